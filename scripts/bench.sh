@@ -4,7 +4,7 @@
 #
 #   scripts/bench.sh            # all of them
 #   scripts/bench.sh core sim   # a subset: core, python, sim, dynamixel, odrive, sysid,
-#                               # transport, realtime (two 60 s runs at 1 kHz)
+#                               # transport, realtime (three 60 s runs at 1 kHz)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 logs=target/bench-logs
@@ -38,6 +38,8 @@ for w in "${which[@]}"; do
             cargo build --release --quiet --bin upright
             run realtime-normal target/release/upright run --robot robots/bbot.toml \
                 --pace realtime --duration 60 --log "$logs/runs"
+            run realtime-awake target/release/upright run --robot robots/bbot.toml \
+                --pace realtime --duration 60 --cpus-awake --log "$logs/runs"
             run realtime-fifo target/release/upright run --robot robots/bbot.toml \
                 --pace realtime --duration 60 --rt --cpu 1 --log "$logs/runs" ;;
         *) echo "unknown benchmark set: $w" >&2; exit 2 ;;

@@ -275,21 +275,26 @@ fn killing_the_controller_trips_the_watchdog_within_three_cycles() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
-#[test]
-fn sigint_stops_a_realtime_run_and_finalizes_its_log() {
-    let dir = scratch("sigint");
-    let dir_arg = dir.display().to_string();
-    let child = spawn_piped(&[
+/// The arguments of a real-time Bbot run of `seconds`, logging into `log_dir`.
+fn realtime_bbot<'a>(seconds: &'a str, log_dir: &'a str) -> [&'a str; 9] {
+    [
         "run",
         "--robot",
         "robots/bbot.toml",
         "--pace",
         "realtime",
         "--duration",
-        "600",
+        seconds,
         "--log",
-        &dir_arg,
-    ]);
+        log_dir,
+    ]
+}
+
+#[test]
+fn sigint_stops_a_realtime_run_and_finalizes_its_log() {
+    let dir = scratch("sigint");
+    let dir_arg = dir.display().to_string();
+    let child = spawn_piped(&realtime_bbot("600", &dir_arg));
     wait_for_log_growth(&dir, 32 * 1024);
     signal(child.id(), "-INT");
     let out = child.wait_with_output().expect("wait");
@@ -391,5 +396,35 @@ fn the_controller_node_reports_a_dead_hardware_node_and_fails() {
         stderr.contains("after cycle Some("),
         "no last cycle named: {stderr}"
     );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// `--cpus-awake` either holds the PM QoS request for the run and says so, or says why not and
+/// runs anyway; without it the summary says idle CPUs may sleep.
+#[test]
+fn cpus_awake_is_reported_as_granted_or_refused_with_the_reason() {
+    let dir = scratch("cpus-awake");
+    let log = dir.to_string_lossy().into_owned();
+    let base = realtime_bbot("0.2", &log);
+    let plain = run(&base);
+    assert!(plain.status.success(), "{}", text(&plain.stderr));
+    assert!(
+        text(&plain.stdout).contains("idle CPUs may sleep"),
+        "{}",
+        text(&plain.stdout)
+    );
+
+    let awake = run(&[&base[..], &["--cpus-awake"]].concat());
+    assert!(awake.status.success(), "{}", text(&awake.stderr));
+    let out = text(&awake.stdout);
+    let granted = out.contains("idle CPUs held awake");
+    let refused = out.contains("idle CPUs not held awake (/dev/cpu_dma_latency: ");
+    assert!(
+        granted != refused,
+        "exactly one of granted or refused: {out}"
+    );
+    if refused {
+        assert!(out.contains("idle CPUs may sleep"), "{out}");
+    }
     let _ = std::fs::remove_dir_all(&dir);
 }

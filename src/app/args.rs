@@ -75,9 +75,14 @@ pub struct RunCommon {
     /// Example: --reply-timeout-ms 500
     #[arg(long, value_name = "MS")]
     pub reply_timeout_ms: Option<u64>,
-    /// Ask for real-time priority (SCHED_FIFO) for the loop thread; warns when refused.
+    /// Run in real time as far as the OS allows: SCHED_FIFO priority for the loop thread, and
+    /// idle CPUs held awake through /dev/cpu_dma_latency for the run; warns for what is refused.
     #[arg(long)]
     pub rt: bool,
+    /// Hold idle CPUs awake for the run (through /dev/cpu_dma_latency), without real-time
+    /// priority; `--rt` implies it.
+    #[arg(long)]
+    pub cpus_awake: bool,
     /// Pin the loop thread to this CPU.
     #[arg(long, value_name = "N")]
     pub cpu: Option<usize>,
@@ -95,6 +100,7 @@ impl RunCommon {
             realtime: crate::runner::RealtimeOptions {
                 priority: self.rt,
                 cpu: self.cpu,
+                cpus_awake: self.rt || self.cpus_awake,
             },
         })
     }

@@ -106,10 +106,15 @@ impl std::fmt::Display for InprocSummary {
             let rt = &self.realtime;
             writeln!(
                 f,
-                "  real time            priority {}, {}",
+                "  real time            priority {}, {}, idle CPUs {}",
                 if rt.priority { "SCHED_FIFO" } else { "normal" },
                 rt.pinned
-                    .map_or("not pinned".to_string(), |c| format!("pinned to CPU {c}"))
+                    .map_or("not pinned".to_string(), |c| format!("pinned to CPU {c}")),
+                if rt.cpus_awake {
+                    "held awake"
+                } else {
+                    "may sleep"
+                }
             )?;
             for warning in &rt.warnings {
                 writeln!(f, "  warning              {warning}")?;

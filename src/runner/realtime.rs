@@ -1,6 +1,10 @@
-//! Optional real-time priority and CPU pinning, with a clear warning when not permitted.
+//! Optional real-time priority, CPU pinning and awake idle CPUs, with a clear warning for
+//! what is not permitted.
+
+use std::time::Duration;
 
 use thread_priority::{ThreadPriority, ThreadPriorityValue};
+use upright_drivers::cpu_wake_latency::CpuWakeLatency;
 
 /// What to ask of the OS for the loop thread.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
@@ -9,6 +13,10 @@ pub struct RealtimeOptions {
     pub priority: bool,
     /// Pin the loop thread to this CPU.
     pub cpu: Option<usize>,
+    /// Keep idle CPUs awake for the run (a CPU wake-up latency bound of 0 through Linux's PM
+    /// QoS), so that neither the pacer's wake-up nor a device's reply waits for a CPU to
+    /// leave an idle state.
+    pub cpus_awake: bool,
 }
 
 /// What the OS granted.
@@ -18,13 +26,34 @@ pub struct RealtimeReport {
     pub priority: bool,
     /// The thread is pinned to this CPU.
     pub pinned: Option<usize>,
+    /// Idle CPUs are held awake.
+    pub cpus_awake: bool,
     /// Warnings for what was asked and refused, with what to do about it.
     pub warnings: Vec<String>,
 }
 
-/// Applies `options` to the calling thread.
-pub fn apply(options: RealtimeOptions) -> RealtimeReport {
+/// What must stay alive for the grants to last: dropping it lets the CPUs sleep again.
+#[derive(Debug, Default)]
+pub struct RealtimeHold {
+    _awake: Option<CpuWakeLatency>,
+}
+
+/// Applies `options` to the calling thread (and, for `cpus_awake`, to the machine until the
+/// returned hold is dropped).
+pub fn apply(options: RealtimeOptions) -> (RealtimeReport, RealtimeHold) {
     let mut report = RealtimeReport::default();
+    let mut hold = RealtimeHold::default();
+    if options.cpus_awake {
+        match CpuWakeLatency::hold(Duration::ZERO) {
+            Ok(awake) => {
+                report.cpus_awake = true;
+                hold._awake = Some(awake);
+            }
+            Err(e) => report.warnings.push(format!(
+                "idle CPUs not held awake ({e}); replies and deadlines may wait for a CPU to wake"
+            )),
+        }
+    }
     if options.priority {
         let max = ThreadPriorityValue::try_from(99u8).map(ThreadPriority::Crossplatform);
         match max.map(|p| p.set_for_current()) {
@@ -47,5 +76,5 @@ pub fn apply(options: RealtimeOptions) -> RealtimeReport {
             )),
         }
     }
-    report
+    (report, hold)
 }

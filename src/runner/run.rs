@@ -73,7 +73,7 @@ where
     H: Hardware<NY, NU>,
     C: LoopController<NY, NU>,
 {
-    let granted = realtime::apply(options.realtime);
+    let (granted, _hold) = realtime::apply(options.realtime);
     let mut pacer = Pacer::new(options.period);
     let mut sensors = SensorFrame::<NY>::default();
     let capacity = usize::try_from(options.cycles)

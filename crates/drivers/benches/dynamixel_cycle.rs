@@ -3,12 +3,20 @@
 //! (124, 12 bytes), side by side for
 //! - upright's `Master::cycle` (Fast Sync Read) and `Master::cycle_with(.., StateRead::Sync)`,
 //! - the `dynamixel2` crate (Sync Read: it has no Fast Sync Read),
+//! - upright's cycle on `EmulatedTransport`, in memory: the protocol work alone,
 //! - the official Python DynamixelSDK (Fast Sync Read; `tests/python/bench_cycle.py`, timed
 //!   inside Python; skipped with a message when `dynamixel_sdk` is not importable).
 //!
 //! The servos are set up first (Return Delay 0, PWM mode, torque on, no watchdog). The
 //! emulator serves on its own thread; a pseudo-terminal has no wire time, so this measures
-//! the software on both sides and the kernel's terminal layer.
+//! the software on both sides and the kernel's terminal layer. The row `pty floor` is that
+//! layer alone: the same number of bytes each way, answered by a thread that does no protocol
+//! work, through upright's `SerialTransport`. No client can be faster than it.
+//!
+//! Every row runs twice: with the CPUs' default idle states, and with idle CPUs held awake
+//! (`CpuWakeLatency::hold(0)`, what `upright run --rt` asks for): waking an idle vCPU is what
+//! makes most of a pseudo-terminal round trip on a virtual machine. The second set is skipped
+//! with a message when `/dev/cpu_dma_latency` cannot be written (not root).
 //!
 //! `cargo bench -p upright-drivers --bench dynamixel_cycle`
 
@@ -21,10 +29,12 @@ use std::time::Duration;
 use criterion::measurement::WallTime;
 use criterion::{criterion_group, criterion_main, BenchmarkGroup, Criterion};
 use dynamixel2::instructions::SyncWriteData;
+use upright_drivers::cpu_wake_latency::CpuWakeLatency;
 use upright_drivers::dynamixel::device::{EmulatedBus, PresentState};
-use upright_drivers::dynamixel::wire_time::LinkTiming;
+use upright_drivers::dynamixel::wire_time::{bbot_cycle, LinkTiming};
 use upright_drivers::dynamixel::{
-    EmulatedTransport, Master, PtyServer, RunningServer, SerialTransport, StateRead, Xm430Setup,
+    EmulatedTransport, Master, PtyServer, RunningServer, SerialTransport, StateRead, Transport,
+    Xm430Setup,
 };
 
 const IDS: [u8; 6] = [1, 2, 3, 4, 5, 6];
@@ -32,6 +42,15 @@ const BAUD: u32 = 4_000_000;
 
 /// The six servos, set up, with distinct present states, served on a pseudo-terminal.
 fn serve() -> RunningServer {
+    PtyServer::open(set_up_bus(), None)
+        .expect("pseudo-terminal")
+        .spawn()
+        .expect("server thread")
+}
+
+/// The six servos, set up (Return Delay 0, PWM mode, torque on, no watchdog), with distinct
+/// present states.
+fn set_up_bus() -> EmulatedBus {
     let mut bus = EmulatedBus::with_ids(&IDS);
     for &id in &IDS {
         let id32 = i32::from(id);
@@ -53,11 +72,7 @@ fn serve() -> RunningServer {
         ..Xm430Setup::default()
     };
     setup.apply(&mut master, &IDS).expect("setup");
-    let bus = master.into_transport().into_bus();
-    PtyServer::open(bus, None)
-        .expect("pseudo-terminal")
-        .spawn()
-        .expect("server thread")
+    master.into_transport().into_bus()
 }
 
 fn upright_master(path: &Path) -> Master<SerialTransport> {
@@ -84,16 +99,22 @@ fn report_failures(name: &str, servos: usize, failures: u64) {
 
 type Group<'a> = BenchmarkGroup<'a, WallTime>;
 
-fn bench_upright(c: &mut Group<'_>, path: &Path, servos: usize, mode: StateRead) {
+/// Upright's cycle through `master`; `place` says where its emulator is.
+fn bench_upright<T: Transport>(
+    c: &mut Group<'_>,
+    mut master: Master<T>,
+    place: &str,
+    servos: usize,
+    mode: StateRead,
+) {
     let ids = &IDS[..servos];
-    let mut master = upright_master(path);
     let mut present = [PresentState::default(); 6];
     let name = match mode {
-        StateRead::Fast => "upright (fast sync read)",
-        StateRead::Sync => "upright (sync read)",
+        StateRead::Fast => format!("upright{place} (fast sync read)"),
+        StateRead::Sync => format!("upright{place} (sync read)"),
     };
     let (mut i, mut failures) = (0u64, 0u64);
-    c.bench_function(name, |b| {
+    c.bench_function(&name, |b| {
         b.iter(|| {
             i += 1;
             let goals = goals(servos, i);
@@ -102,11 +123,22 @@ fn bench_upright(c: &mut Group<'_>, path: &Path, servos: usize, mode: StateRead)
             black_box(&present);
         })
     });
-    report_failures(name, servos, failures);
+    report_failures(&name, servos, failures);
     // Only when the benchmark ran (a filter or --list skips it).
     if i > 0 {
         assert_eq!(present[servos - 1].position, 1000 * servos as i32);
     }
+}
+
+/// A master on the emulator in memory: the protocol work of client and emulator together,
+/// without a kernel in between.
+fn in_memory_master() -> Master<EmulatedTransport> {
+    let link = LinkTiming {
+        baud: BAUD,
+        latency_timer: Duration::ZERO,
+        return_delay: Duration::ZERO,
+    };
+    Master::new(EmulatedTransport::new(set_up_bus()), link)
 }
 
 fn bench_dynamixel2(c: &mut Group<'_>, path: &Path, servos: usize) {
@@ -241,16 +273,97 @@ fn bench_python(c: &mut Group<'_>, path: &Path, servos: usize) {
     report_failures(name, servos, failures);
 }
 
+/// A thread on a fresh pseudo-terminal that answers every `request` bytes with `reply` bytes
+/// of nothing in particular; returns the terminal's path. It lives until the process ends.
+fn serve_floor(request: usize, reply: usize) -> PathBuf {
+    use std::io::Read;
+    let pty = nix::pty::openpty(None, None).expect("pseudo-terminal");
+    let mut termios = nix::sys::termios::tcgetattr(&pty.slave).expect("terminal settings");
+    nix::sys::termios::cfmakeraw(&mut termios);
+    nix::sys::termios::tcsetattr(&pty.slave, nix::sys::termios::SetArg::TCSANOW, &termios)
+        .expect("raw mode");
+    let path = nix::unistd::ttyname(&pty.slave).expect("terminal name");
+    let mut master = std::fs::File::from(pty.master);
+    std::thread::spawn(move || {
+        let _slave = pty.slave; // keeps the terminal open between clients
+        let (mut buf, answer) = ([0u8; 1024], vec![0u8; reply]);
+        let mut pending = 0;
+        while let Ok(n) = master.read(&mut buf) {
+            pending += n;
+            while pending >= request {
+                pending -= request;
+                if master.write_all(&answer).is_err() {
+                    return;
+                }
+            }
+        }
+    });
+    path
+}
+
+/// The pseudo-terminal round trip of a cycle's bytes, with no protocol work on either side.
+fn bench_floor(c: &mut Group<'_>, servos: usize) {
+    let link = LinkTiming {
+        baud: BAUD,
+        latency_timer: Duration::ZERO,
+        return_delay: Duration::ZERO,
+    };
+    let bytes = bbot_cycle(servos as u8, &link).expect("cycle bytes");
+    let path = serve_floor(bytes.bytes_out, bytes.bytes_back);
+    let mut port = SerialTransport::open(&path.to_string_lossy(), BAUD).expect("open");
+    let (request, mut reply) = (vec![0u8; bytes.bytes_out], vec![0u8; bytes.bytes_back]);
+    let mut failures = 0u64;
+    c.bench_function("pty floor (no protocol work)", |b| {
+        b.iter(|| {
+            let deadline = std::time::Instant::now() + Duration::from_millis(100);
+            if port.write_all(&request).is_err() {
+                failures += 1;
+                return;
+            }
+            let mut got = 0;
+            while got < reply.len() {
+                match port.read_until(&mut reply[got..], deadline) {
+                    Ok(0) | Err(_) => {
+                        failures += 1;
+                        return;
+                    }
+                    Ok(n) => got += n,
+                }
+            }
+            black_box(&reply);
+        })
+    });
+    report_failures("pty floor", servos, failures);
+}
+
+/// Every row for 2 and 6 servos, in groups named `dynamixel_cycle/{servos} servos{suffix}`.
+fn all_rows(c: &mut Criterion, path: &Path, suffix: &str) {
+    for servos in [2, 6] {
+        let mut group = c.benchmark_group(format!("dynamixel_cycle/{servos} servos{suffix}"));
+        bench_floor(&mut group, servos);
+        for mode in [StateRead::Fast, StateRead::Sync] {
+            bench_upright(&mut group, upright_master(path), "", servos, mode);
+        }
+        bench_dynamixel2(&mut group, path, servos);
+        bench_python(&mut group, path, servos);
+        group.finish();
+    }
+}
+
 fn cycle(c: &mut Criterion) {
-    let server = serve();
-    let path = server.path().to_owned();
     for servos in [2, 6] {
         let mut group = c.benchmark_group(format!("dynamixel_cycle/{servos} servos"));
-        bench_upright(&mut group, &path, servos, StateRead::Fast);
-        bench_upright(&mut group, &path, servos, StateRead::Sync);
-        bench_dynamixel2(&mut group, &path, servos);
-        bench_python(&mut group, &path, servos);
+        for mode in [StateRead::Fast, StateRead::Sync] {
+            bench_upright(&mut group, in_memory_master(), " in memory", servos, mode);
+        }
         group.finish();
+    }
+    let server = serve();
+    let path = server.path().to_owned();
+    all_rows(c, &path, "");
+    match CpuWakeLatency::hold(Duration::ZERO) {
+        Ok(_awake) => all_rows(c, &path, ", idle CPUs poll"),
+        Err(error) => eprintln!("SKIPPED the rows with idle CPUs held awake: {error}"),
     }
     let stats = server.stop().expect("server").stats();
     eprintln!(

@@ -3,6 +3,7 @@
 #![forbid(unsafe_code)]
 #![warn(missing_docs)]
 
+pub mod cpu_wake_latency;
 #[cfg(feature = "dynamixel")]
 pub mod dynamixel;
 #[cfg(feature = "odrive")]
