@@ -24,10 +24,12 @@ use std::hint::black_box;
 use std::io::{BufRead, BufReader, Write};
 use std::path::{Path, PathBuf};
 use std::process::{Child, ChildStdin, ChildStdout, Command, Stdio};
-use std::time::Duration;
+use std::time::{Duration, Instant};
 
 use criterion::measurement::WallTime;
 use criterion::{criterion_group, criterion_main, BenchmarkGroup, Criterion};
+
+type Bencher<'a> = criterion::Bencher<'a, WallTime>;
 use dynamixel2::instructions::SyncWriteData;
 use upright_drivers::cpu_wake_latency::CpuWakeLatency;
 use upright_drivers::dynamixel::device::{EmulatedBus, PresentState};
@@ -89,12 +91,52 @@ fn goals(servos: usize, i: u64) -> [i16; 6] {
     goals
 }
 
-/// Cycles that failed (a timeout when the machine stalls the emulator thread); a control loop
-/// would lose them, so they are counted and reported, not retried.
-fn report_failures(name: &str, servos: usize, failures: u64) {
-    if failures > 0 {
-        eprintln!("{name}, {servos} servos: {failures} cycles failed");
+/// What a row's cycles cost beyond their wall time: how many ran, the CPU time the client's
+/// thread spent on them (its own work and its system calls, not its waiting) and how many
+/// failed (a timeout when the machine stalls the emulator; a control loop would lose those
+/// cycles, so they are counted, not retried).
+#[derive(Default)]
+struct Tally {
+    cycles: u64,
+    cpu: Duration,
+    failures: u64,
+}
+
+impl Tally {
+    /// Prints the row's CPU time per cycle, and its failures if any.
+    fn report(&self, group: &str, name: &str) {
+        if self.cycles == 0 {
+            return; // filtered out or listed, not run
+        }
+        let per_cycle = self.cpu.as_secs_f64() * 1e6 / self.cycles as f64;
+        eprintln!("client CPU per cycle: {per_cycle:8.2} µs  {group}/{name}");
+        if self.failures > 0 {
+            eprintln!("{group}/{name}: {} cycles failed", self.failures);
+        }
     }
+}
+
+/// CPU time the calling thread has run (`/proc/thread-self/schedstat`, nanoseconds).
+fn thread_cpu() -> Duration {
+    std::fs::read_to_string("/proc/thread-self/schedstat")
+        .ok()
+        .and_then(|text| text.split_whitespace().next()?.parse().ok())
+        .map_or(Duration::ZERO, Duration::from_nanos)
+}
+
+/// Times `cycle` (true: it succeeded) for criterion, adding the CPU time of the timed batches
+/// (not criterion's own analysis) and the cycle count to `tally`.
+fn timed_cycles(b: &mut Bencher<'_>, tally: &mut Tally, mut cycle: impl FnMut(u64) -> bool) {
+    b.iter_custom(|iters| {
+        let (cpu, wall) = (thread_cpu(), Instant::now());
+        for _ in 0..iters {
+            tally.cycles += 1;
+            tally.failures += u64::from(!cycle(tally.cycles));
+        }
+        let elapsed = wall.elapsed();
+        tally.cpu += thread_cpu().saturating_sub(cpu);
+        elapsed
+    });
 }
 
 type Group<'a> = BenchmarkGroup<'a, WallTime>;
@@ -102,6 +144,7 @@ type Group<'a> = BenchmarkGroup<'a, WallTime>;
 /// Upright's cycle through `master`; `place` says where its emulator is.
 fn bench_upright<T: Transport>(
     c: &mut Group<'_>,
+    group: &str,
     mut master: Master<T>,
     place: &str,
     servos: usize,
@@ -113,19 +156,17 @@ fn bench_upright<T: Transport>(
         StateRead::Fast => format!("upright{place} (fast sync read)"),
         StateRead::Sync => format!("upright{place} (sync read)"),
     };
-    let (mut i, mut failures) = (0u64, 0u64);
+    let mut tally = Tally::default();
     c.bench_function(&name, |b| {
-        b.iter(|| {
-            i += 1;
+        timed_cycles(b, &mut tally, |i| {
             let goals = goals(servos, i);
             let result = master.cycle_with(ids, &goals[..servos], &mut present[..servos], mode);
-            failures += u64::from(result.is_err());
             black_box(&present);
+            result.is_ok()
         })
     });
-    report_failures(&name, servos, failures);
-    // Only when the benchmark ran (a filter or --list skips it).
-    if i > 0 {
+    tally.report(group, &name);
+    if tally.cycles > 0 {
         assert_eq!(present[servos - 1].position, 1000 * servos as i32);
     }
 }
@@ -141,15 +182,14 @@ fn in_memory_master() -> Master<EmulatedTransport> {
     Master::new(EmulatedTransport::new(set_up_bus()), link)
 }
 
-fn bench_dynamixel2(c: &mut Group<'_>, path: &Path, servos: usize) {
+fn bench_dynamixel2(c: &mut Group<'_>, group: &str, path: &Path, servos: usize) {
     let name = "dynamixel2 (sync read)";
     let ids = &IDS[..servos];
     let mut bus = dynamixel2::Bus::open(path, BAUD).expect("open");
     let mut positions = [0i32; 6];
-    let (mut i, mut failures) = (0u64, 0u64);
+    let mut tally = Tally::default();
     c.bench_function(name, |b| {
-        b.iter(|| {
-            i += 1;
+        timed_cycles(b, &mut tally, |i| {
             let goals = goals(servos, i);
             let data = ids
                 .iter()
@@ -159,26 +199,25 @@ fn bench_dynamixel2(c: &mut Group<'_>, path: &Path, servos: usize) {
                     data: goal.to_le_bytes(),
                 });
             if bus.sync_write(100, 2, data).is_err() {
-                failures += 1;
-                return;
+                return false;
             }
-            let mut k = 0;
+            let (mut k, mut ok) = (0, true);
             let read = bus.sync_read_cb(ids, PresentState::ADDRESS, 12, |response| {
                 let state = response
                     .ok()
                     .and_then(|response| PresentState::from_le_bytes(response.data).ok());
                 match (state, positions.get_mut(k)) {
                     (Some(state), Some(slot)) => *slot = state.position,
-                    _ => failures += 1,
+                    _ => ok = false,
                 }
                 k += 1;
             });
-            failures += u64::from(read.is_err());
             black_box(&positions);
+            ok && read.is_ok()
         })
     });
-    report_failures(name, servos, failures);
-    if i > 0 {
+    tally.report(group, name);
+    if tally.cycles > 0 {
         assert_eq!(positions[servos - 1], 1000 * servos as i32);
     }
 }
@@ -197,7 +236,8 @@ fn python() -> PathBuf {
     }
 }
 
-/// A running `bench_cycle.py`: write an iteration count, read the nanoseconds it took.
+/// A running `bench_cycle.py`: write an iteration count, read the nanoseconds it took, the
+/// failures and the CPU nanoseconds of its thread.
 struct PythonWorker {
     child: Child,
     stdin: ChildStdin,
@@ -231,17 +271,25 @@ impl PythonWorker {
         })
     }
 
-    /// Runs `iters` cycles; returns the time they took and how many failed.
-    fn run(&mut self, iters: u64) -> (Duration, u64) {
+    /// Runs `iters` cycles; returns the time they took, adding their CPU time, count and
+    /// failures to `tally`.
+    fn run(&mut self, iters: u64, tally: &mut Tally) -> Duration {
         writeln!(self.stdin, "{iters}").expect("worker stdin");
         self.stdin.flush().expect("worker stdin");
         let mut line = String::new();
         self.stdout.read_line(&mut line).expect("worker stdout");
-        let mut fields = line.split_whitespace().map(str::parse::<u64>);
-        match (fields.next(), fields.next()) {
-            (Some(Ok(nanos)), Some(Ok(failures))) => (Duration::from_nanos(nanos), failures),
-            _ => panic!("unexpected worker output {line:?}"),
-        }
+        let fields: Vec<u64> = line
+            .split_whitespace()
+            .map(str::parse)
+            .collect::<Result<_, _>>()
+            .unwrap_or_default();
+        let [nanos, failures, cpu_nanos] = fields[..] else {
+            panic!("unexpected worker output {line:?}");
+        };
+        tally.cycles += iters;
+        tally.failures += failures;
+        tally.cpu += Duration::from_nanos(cpu_nanos);
+        Duration::from_nanos(nanos)
     }
 }
 
@@ -252,7 +300,7 @@ impl Drop for PythonWorker {
     }
 }
 
-fn bench_python(c: &mut Group<'_>, path: &Path, servos: usize) {
+fn bench_python(c: &mut Group<'_>, group: &str, path: &Path, servos: usize) {
     let name = "python-dynamixel-sdk (fast sync read)";
     let Some(mut worker) = PythonWorker::start(path, servos) else {
         eprintln!(
@@ -262,15 +310,11 @@ fn bench_python(c: &mut Group<'_>, path: &Path, servos: usize) {
         );
         return;
     };
-    let mut failures = 0;
+    let mut tally = Tally::default();
     c.bench_function(name, |b| {
-        b.iter_custom(|iters| {
-            let (elapsed, failed) = worker.run(iters);
-            failures += failed;
-            elapsed
-        })
+        b.iter_custom(|iters| worker.run(iters, &mut tally))
     });
-    report_failures(name, servos, failures);
+    tally.report(group, name);
 }
 
 /// A thread on a fresh pseudo-terminal that answers every `request` bytes with `reply` bytes
@@ -302,7 +346,8 @@ fn serve_floor(request: usize, reply: usize) -> PathBuf {
 }
 
 /// The pseudo-terminal round trip of a cycle's bytes, with no protocol work on either side.
-fn bench_floor(c: &mut Group<'_>, servos: usize) {
+fn bench_floor(c: &mut Group<'_>, group: &str, servos: usize) {
+    let name = "pty floor (no protocol work)";
     let link = LinkTiming {
         baud: BAUD,
         latency_timer: Duration::ZERO,
@@ -312,49 +357,55 @@ fn bench_floor(c: &mut Group<'_>, servos: usize) {
     let path = serve_floor(bytes.bytes_out, bytes.bytes_back);
     let mut port = SerialTransport::open(&path.to_string_lossy(), BAUD).expect("open");
     let (request, mut reply) = (vec![0u8; bytes.bytes_out], vec![0u8; bytes.bytes_back]);
-    let mut failures = 0u64;
-    c.bench_function("pty floor (no protocol work)", |b| {
-        b.iter(|| {
-            let deadline = std::time::Instant::now() + Duration::from_millis(100);
+    let mut tally = Tally::default();
+    c.bench_function(name, |b| {
+        timed_cycles(b, &mut tally, |_| {
+            let deadline = Instant::now() + Duration::from_millis(100);
             if port.write_all(&request).is_err() {
-                failures += 1;
-                return;
+                return false;
             }
             let mut got = 0;
             while got < reply.len() {
                 match port.read_until(&mut reply[got..], deadline) {
-                    Ok(0) | Err(_) => {
-                        failures += 1;
-                        return;
-                    }
+                    Ok(0) | Err(_) => return false,
                     Ok(n) => got += n,
                 }
             }
             black_box(&reply);
+            true
         })
     });
-    report_failures("pty floor", servos, failures);
+    tally.report(group, name);
 }
 
 /// Every row for 2 and 6 servos, in groups named `dynamixel_cycle/{servos} servos{suffix}`.
 fn all_rows(c: &mut Criterion, path: &Path, suffix: &str) {
     for servos in [2, 6] {
-        let mut group = c.benchmark_group(format!("dynamixel_cycle/{servos} servos{suffix}"));
-        bench_floor(&mut group, servos);
+        let name = format!("dynamixel_cycle/{servos} servos{suffix}");
+        let mut group = c.benchmark_group(&name);
+        bench_floor(&mut group, &name, servos);
         for mode in [StateRead::Fast, StateRead::Sync] {
-            bench_upright(&mut group, upright_master(path), "", servos, mode);
+            bench_upright(&mut group, &name, upright_master(path), "", servos, mode);
         }
-        bench_dynamixel2(&mut group, path, servos);
-        bench_python(&mut group, path, servos);
+        bench_dynamixel2(&mut group, &name, path, servos);
+        bench_python(&mut group, &name, path, servos);
         group.finish();
     }
 }
 
 fn cycle(c: &mut Criterion) {
     for servos in [2, 6] {
-        let mut group = c.benchmark_group(format!("dynamixel_cycle/{servos} servos"));
+        let name = format!("dynamixel_cycle/{servos} servos");
+        let mut group = c.benchmark_group(&name);
         for mode in [StateRead::Fast, StateRead::Sync] {
-            bench_upright(&mut group, in_memory_master(), " in memory", servos, mode);
+            bench_upright(
+                &mut group,
+                &name,
+                in_memory_master(),
+                " in memory",
+                servos,
+                mode,
+            );
         }
         group.finish();
     }

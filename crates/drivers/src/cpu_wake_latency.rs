@@ -6,7 +6,7 @@
 //! microseconds on bare metal in a shallow state, tens of microseconds in a deep C-state or in
 //! a virtual machine that halted the vCPU. On this project's 2-vCPU VM (haltpoll idle
 //! driver) the bytes of Bbot's 6-servo cycle cross a pseudo-terminal and back in a median
-//! 44–64 µs with the default idle states and 15–16 µs with the wake-up latency held at 0 (the
+//! 44–64 µs with the default idle states and 15–18 µs with the wake-up latency held at 0 (the
 //! `pty floor` rows of `benches/dynamixel_cycle.rs`, in `BENCHMARKS.md`).
 //!
 //! Linux's PM QoS interface takes the request: while `/dev/cpu_dma_latency` is held open with

@@ -6,8 +6,8 @@ Usage: python bench_cycle.py PTY_PATH N_SERVOS
 One cycle = GroupSyncWrite of Goal PWM (100, 2 bytes, parameters changed every cycle as a
 control loop does) + GroupSyncRead.fastSyncRead of Present PWM, Current, Velocity, Position
 (124, 12 bytes) + getData of velocity and position for every servo. Reads an iteration count
-per line on stdin, runs that many cycles and prints the elapsed nanoseconds and the number of
-failed cycles on stdout.
+per line on stdin, runs that many cycles and prints the elapsed nanoseconds, the number of
+failed cycles and the CPU nanoseconds of this thread (its own work and system calls) on stdout.
 """
 
 import sys
@@ -36,7 +36,7 @@ def main(path, servos):
     for line in sys.stdin:
         iters = int(line)
         failures = 0
-        start = time.perf_counter_ns()
+        start, cpu_start = time.perf_counter_ns(), time.thread_time_ns()
         for i in range(iters):
             goal = (i % 200) - 100
             for dxl_id in ids:
@@ -47,7 +47,8 @@ def main(path, servos):
             for dxl_id in ids:
                 read.getData(dxl_id, ADDR_PRESENT_VELOCITY, 4)
                 read.getData(dxl_id, ADDR_PRESENT_POSITION, 4)
-        print(time.perf_counter_ns() - start, failures, flush=True)
+        elapsed, cpu = time.perf_counter_ns() - start, time.thread_time_ns() - cpu_start
+        print(elapsed, failures, cpu, flush=True)
     port.closePort()
 
 
