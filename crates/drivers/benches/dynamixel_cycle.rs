@@ -28,8 +28,6 @@ use std::time::{Duration, Instant};
 
 use criterion::measurement::WallTime;
 use criterion::{criterion_group, criterion_main, BenchmarkGroup, Criterion};
-
-type Bencher<'a> = criterion::Bencher<'a, WallTime>;
 use dynamixel2::instructions::SyncWriteData;
 use upright_drivers::cpu_wake_latency::CpuWakeLatency;
 use upright_drivers::dynamixel::device::{EmulatedBus, PresentState};
@@ -38,6 +36,12 @@ use upright_drivers::dynamixel::{
     EmulatedTransport, Master, PtyServer, RunningServer, SerialTransport, StateRead, Transport,
     Xm430Setup,
 };
+
+#[path = "../tests/dynamixel_python/mod.rs"]
+mod dynamixel_python;
+use dynamixel_python::python;
+
+type Bencher<'a> = criterion::Bencher<'a, WallTime>;
 
 const IDS: [u8; 6] = [1, 2, 3, 4, 5, 6];
 const BAUD: u32 = 4_000_000;
@@ -219,20 +223,6 @@ fn bench_dynamixel2(c: &mut Group<'_>, group: &str, path: &Path, servos: usize) 
     tally.report(group, name);
     if tally.cycles > 0 {
         assert_eq!(positions[servos - 1], 1000 * servos as i32);
-    }
-}
-
-/// The interpreter: `$UPRIGHT_DXL_PYTHON`, the venv of `tests/python/run.sh`, or python3.
-fn python() -> PathBuf {
-    if let Some(python) = std::env::var_os("UPRIGHT_DXL_PYTHON") {
-        return python.into();
-    }
-    let venv = std::env::var_os("UPRIGHT_DXL_VENV").map_or("/tmp/venv-dxl".into(), PathBuf::from);
-    let in_venv = venv.join("bin/python");
-    if in_venv.exists() {
-        in_venv
-    } else {
-        "python3".into()
     }
 }
 

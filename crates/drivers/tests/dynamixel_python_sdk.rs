@@ -7,27 +7,18 @@
 //!
 //! The interpreter is `$UPRIGHT_DXL_PYTHON`, else the venv `tests/python/run.sh` makes
 //! (`$UPRIGHT_DXL_VENV`, default `/tmp/venv-dxl`), else `python3`. Without one that can
-//! import `dynamixel_sdk`, the test prints why and passes without running.
+//! import `dynamixel_sdk`, the test prints why and passes without running, unless
+//! `UPRIGHT_REQUIRE_PEERS` is set (as `scripts/test.sh` does), when it fails.
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::Command;
 
 use upright_drivers::dynamixel::control_table::address;
 use upright_drivers::dynamixel::device::{EmulatedBus, PresentState};
 use upright_drivers::dynamixel::PtyServer;
 
-fn python() -> PathBuf {
-    if let Some(python) = std::env::var_os("UPRIGHT_DXL_PYTHON") {
-        return python.into();
-    }
-    let venv = std::env::var_os("UPRIGHT_DXL_VENV").map_or("/tmp/venv-dxl".into(), PathBuf::from);
-    let in_venv = venv.join("bin/python");
-    if in_venv.exists() {
-        in_venv
-    } else {
-        "python3".into()
-    }
-}
+mod dynamixel_python;
+use dynamixel_python::python;
 
 /// Whether `python` can import the SDK; prints why not.
 fn sdk_available(python: &Path) -> bool {
