@@ -426,5 +426,16 @@ fn cpus_awake_is_reported_as_granted_or_refused_with_the_reason() {
     if refused {
         assert!(out.contains("idle CPUs may sleep"), "{out}");
     }
+
+    // In lockstep the request is made and reported too.
+    let mut lockstep = base;
+    lockstep[4] = "lockstep";
+    let out = run(&[&lockstep[..], &["--cpus-awake"]].concat());
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    let stdout = text(&out.stdout);
+    assert!(
+        stdout.contains("  real time            priority normal"),
+        "{stdout}"
+    );
     let _ = std::fs::remove_dir_all(&dir);
 }

@@ -7,6 +7,7 @@ use super::progress::RunProgress;
 use super::settings::{LoadedRobot, RunSettings};
 use crate::log::LogSummary;
 use crate::robot::BalanceStats;
+use crate::runner::{realtime, RealtimeReport};
 use crate::transport::{run_hardware_node, HardwareNodeOptions, HardwareNodeOutcome};
 use std::sync::atomic::AtomicBool;
 use std::time::Duration;
@@ -35,6 +36,8 @@ pub struct HardwareSummary {
     pub balance: BalanceStats,
     /// The log.
     pub log: LogSummary,
+    /// Real-time priority, pinning and idle CPUs as granted for the node's loop.
+    pub realtime: RealtimeReport,
 }
 
 /// Runs the hardware node of `settings.session` for `robot`.
@@ -54,6 +57,8 @@ pub fn run_hardware(
         lockstep_command_timeout: settings.command_timeout,
         stop_after_trip: Some((settings.linger_after_trip.as_secs_f64() * robot.rate_hz()) as u64),
     };
+    // On this thread, which runs the node's loop; held until the loop is done.
+    let (realtime, _hold) = realtime::apply(settings.run.realtime);
     let progress = RunProgress::watch(robot.config.name.clone(), options.cycles, bot.counter());
     let outcome = run_hardware_node(
         &mut bot,
@@ -70,6 +75,7 @@ pub fn run_hardware(
         outcome,
         balance: bot.stats(),
         log,
+        realtime,
     })
 }
 
@@ -87,6 +93,12 @@ impl std::fmt::Display for HardwareSummary {
             if o.stopped { ", stopped by signal" } else { "" }
         )?;
         writeln!(f, "{}", self.balance)?;
+        if self.realtime.any() {
+            writeln!(f, "real time: {}", self.realtime)?;
+            for warning in &self.realtime.warnings {
+                writeln!(f, "warning: {warning}")?;
+            }
+        }
         let last = o
             .last_command_cycle
             .map_or("none".to_string(), |c| c.to_string());

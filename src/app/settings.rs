@@ -30,7 +30,7 @@ pub struct RunSettings {
     pub log_dir: PathBuf,
     /// What runs the robot.
     pub backend: Backend,
-    /// Real-time priority and CPU pinning of the loop thread (real-time pace).
+    /// Real-time priority and CPU pinning of the loop thread, and idle CPUs held awake.
     pub realtime: crate::runner::RealtimeOptions,
 }
 

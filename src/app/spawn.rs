@@ -50,6 +50,16 @@ pub fn hardware_args(robot: &Path, session: &str, settings: &RunSettings) -> Vec
         args.extend(["--duration".into(), d.to_string()]);
     }
     args.extend(["--log".into(), settings.log_dir.display().to_string()]);
+    // The hardware node runs the paced loop, so it is the one that asks for real time.
+    let rt = settings.realtime;
+    if rt.priority {
+        args.push("--rt".into()); // implies --cpus-awake
+    } else if rt.cpus_awake {
+        args.push("--cpus-awake".into());
+    }
+    if let Some(cpu) = rt.cpu {
+        args.extend(["--cpu".into(), cpu.to_string()]);
+    }
     args
 }
 
@@ -160,4 +170,61 @@ fn terminate(child: &Child) {
     let _ = Command::new("kill")
         .args(["-TERM", &child.id().to_string()])
         .status();
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::app::args::HardwareNodeArgs;
+    use crate::runner::RealtimeOptions;
+    use clap::Parser;
+
+    #[derive(Parser)]
+    struct Node {
+        #[command(flatten)]
+        args: HardwareNodeArgs,
+    }
+
+    /// What the hardware node makes of the arguments it is spawned with.
+    fn node_realtime(realtime: RealtimeOptions) -> RealtimeOptions {
+        let settings = RunSettings {
+            realtime,
+            ..RunSettings::default()
+        };
+        let args = hardware_args(Path::new("robots/bbot.toml"), "s", &settings);
+        assert_eq!(args[..2], ["node", "hardware"]);
+        let node = Node::try_parse_from(
+            std::iter::once("upright").chain(args[2..].iter().map(String::as_str)),
+        )
+        .unwrap_or_else(|e| panic!("{args:?}: {e}"));
+        node.args
+            .common
+            .settings()
+            .map(|s| s.realtime)
+            .unwrap_or_else(|e| panic!("{e}"))
+    }
+
+    #[test]
+    fn the_hardware_node_gets_the_runs_real_time_options() {
+        for realtime in [
+            RealtimeOptions::default(),
+            RealtimeOptions {
+                priority: true,
+                cpu: Some(1),
+                cpus_awake: true,
+            },
+            RealtimeOptions {
+                priority: false,
+                cpu: None,
+                cpus_awake: true,
+            },
+            RealtimeOptions {
+                priority: false,
+                cpu: Some(0),
+                cpus_awake: false,
+            },
+        ] {
+            assert_eq!(node_realtime(realtime), realtime);
+        }
+    }
 }

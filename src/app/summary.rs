@@ -103,20 +103,10 @@ impl std::fmt::Display for InprocSummary {
         writeln!(f, "  compute per cycle    {}", t.compute_us)?;
         if self.pace == PaceKind::Realtime {
             writeln!(f, "  period error         {}", t.period_error_us)?;
-            let rt = &self.realtime;
-            writeln!(
-                f,
-                "  real time            priority {}, {}, idle CPUs {}",
-                if rt.priority { "SCHED_FIFO" } else { "normal" },
-                rt.pinned
-                    .map_or("not pinned".to_string(), |c| format!("pinned to CPU {c}")),
-                if rt.cpus_awake {
-                    "held awake"
-                } else {
-                    "may sleep"
-                }
-            )?;
-            for warning in &rt.warnings {
+        }
+        if self.pace == PaceKind::Realtime || self.realtime.any() {
+            writeln!(f, "  real time            {}", self.realtime)?;
+            for warning in &self.realtime.warnings {
                 writeln!(f, "  warning              {warning}")?;
             }
         }

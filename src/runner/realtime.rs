@@ -32,6 +32,36 @@ pub struct RealtimeReport {
     pub warnings: Vec<String>,
 }
 
+impl RealtimeReport {
+    /// Anything was granted or refused (otherwise nothing was asked).
+    pub fn any(&self) -> bool {
+        self.priority || self.pinned.is_some() || self.cpus_awake || !self.warnings.is_empty()
+    }
+}
+
+impl std::fmt::Display for RealtimeReport {
+    /// `priority SCHED_FIFO, pinned to CPU 1, idle CPUs held awake` (the warnings are not
+    /// included: print them on their own lines).
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "priority {}, {}, idle CPUs {}",
+            if self.priority {
+                "SCHED_FIFO"
+            } else {
+                "normal"
+            },
+            self.pinned
+                .map_or("not pinned".to_string(), |c| format!("pinned to CPU {c}")),
+            if self.cpus_awake {
+                "held awake"
+            } else {
+                "may sleep"
+            }
+        )
+    }
+}
+
 /// What must stay alive for the grants to last: dropping it lets the CPUs sleep again.
 #[derive(Debug, Default)]
 pub struct RealtimeHold {

@@ -13,10 +13,14 @@
 //! layer alone: the same number of bytes each way, answered by a thread that does no protocol
 //! work, through upright's `SerialTransport`. No client can be faster than it.
 //!
-//! Every row runs twice: with the CPUs' default idle states, and with idle CPUs held awake
-//! (`CpuWakeLatency::hold(0)`, what `upright run --rt` asks for): waking an idle vCPU is what
-//! makes most of a pseudo-terminal round trip on a virtual machine. The second set is skipped
-//! with a message when `/dev/cpu_dma_latency` cannot be written (not root).
+//! Every row over the pty runs twice: with the CPUs' default idle states, and with idle CPUs
+//! held awake (`CpuWakeLatency::hold(0)`, what `upright run --rt` asks for): waking an idle
+//! vCPU is what makes most of a pseudo-terminal round trip on a virtual machine. The second
+//! set is skipped with a message when `/dev/cpu_dma_latency` cannot be written (not root).
+//!
+//! Each row also prints the CPU time of the client's thread per cycle (`client CPU per
+//! cycle`). The Python SDK busy-polls its port (pyserial with a zero timeout), so its figure
+//! is close to its wall time and counts its waiting too.
 //!
 //! `cargo bench -p upright-drivers --bench dynamixel_cycle`
 
@@ -96,14 +100,25 @@ fn goals(servos: usize, i: u64) -> [i16; 6] {
 }
 
 /// What a row's cycles cost beyond their wall time: how many ran, the CPU time the client's
-/// thread spent on them (its own work and its system calls, not its waiting) and how many
+/// thread spent on them (its own work and its system calls; not its waiting, unless it
+/// busy-polls, as the Python SDK does) and how many
 /// failed (a timeout when the machine stalls the emulator; a control loop would lose those
 /// cycles, so they are counted, not retried).
-#[derive(Default)]
 struct Tally {
     cycles: u64,
-    cpu: Duration,
+    /// `None` once a reading was unavailable.
+    cpu: Option<Duration>,
     failures: u64,
+}
+
+impl Default for Tally {
+    fn default() -> Self {
+        Self {
+            cycles: 0,
+            cpu: Some(Duration::ZERO),
+            failures: 0,
+        }
+    }
 }
 
 impl Tally {
@@ -112,20 +127,28 @@ impl Tally {
         if self.cycles == 0 {
             return; // filtered out or listed, not run
         }
-        let per_cycle = self.cpu.as_secs_f64() * 1e6 / self.cycles as f64;
-        eprintln!("client CPU per cycle: {per_cycle:8.2} µs  {group}/{name}");
+        match self.cpu {
+            Some(cpu) => {
+                let per_cycle = cpu.as_secs_f64() * 1e6 / self.cycles as f64;
+                eprintln!("client CPU per cycle: {per_cycle:8.2} µs  {group}/{name}");
+            }
+            None => eprintln!("client CPU per cycle: not available  {group}/{name}"),
+        }
         if self.failures > 0 {
             eprintln!("{group}/{name}: {} cycles failed", self.failures);
         }
     }
 }
 
-/// CPU time the calling thread has run (`/proc/thread-self/schedstat`, nanoseconds).
-fn thread_cpu() -> Duration {
-    std::fs::read_to_string("/proc/thread-self/schedstat")
+/// CPU time the calling thread has run (`/proc/thread-self/schedstat`, nanoseconds); `None`
+/// where the kernel does not provide it.
+fn thread_cpu() -> Option<Duration> {
+    let text = std::fs::read_to_string("/proc/thread-self/schedstat").ok()?;
+    text.split_whitespace()
+        .next()?
+        .parse()
         .ok()
-        .and_then(|text| text.split_whitespace().next()?.parse().ok())
-        .map_or(Duration::ZERO, Duration::from_nanos)
+        .map(Duration::from_nanos)
 }
 
 /// Times `cycle` (true: it succeeded) for criterion, adding the CPU time of the timed batches
@@ -138,7 +161,10 @@ fn timed_cycles(b: &mut Bencher<'_>, tally: &mut Tally, mut cycle: impl FnMut(u6
             tally.failures += u64::from(!cycle(tally.cycles));
         }
         let elapsed = wall.elapsed();
-        tally.cpu += thread_cpu().saturating_sub(cpu);
+        tally.cpu = match (tally.cpu, cpu, thread_cpu()) {
+            (Some(sum), Some(start), Some(end)) => Some(sum + end.saturating_sub(start)),
+            _ => None,
+        };
         elapsed
     });
 }
@@ -278,7 +304,7 @@ impl PythonWorker {
         };
         tally.cycles += iters;
         tally.failures += failures;
-        tally.cpu += Duration::from_nanos(cpu_nanos);
+        tally.cpu = tally.cpu.map(|sum| sum + Duration::from_nanos(cpu_nanos));
         Duration::from_nanos(nanos)
     }
 }
@@ -350,22 +376,32 @@ fn bench_floor(c: &mut Group<'_>, group: &str, servos: usize) {
     let mut tally = Tally::default();
     c.bench_function(name, |b| {
         timed_cycles(b, &mut tally, |_| {
-            let deadline = Instant::now() + Duration::from_millis(100);
-            if port.write_all(&request).is_err() {
-                return false;
-            }
-            let mut got = 0;
-            while got < reply.len() {
-                match port.read_until(&mut reply[got..], deadline) {
-                    Ok(0) | Err(_) => return false,
-                    Ok(n) => got += n,
-                }
+            let ok = floor_round_trip(&mut port, &request, &mut reply);
+            if !ok {
+                // A late reply must not be read as the next cycle's.
+                let _ = port.discard_input();
             }
             black_box(&reply);
-            true
+            ok
         })
     });
     tally.report(group, name);
+}
+
+/// One request out and its whole reply back, within 100 ms.
+fn floor_round_trip(port: &mut SerialTransport, request: &[u8], reply: &mut [u8]) -> bool {
+    let deadline = Instant::now() + Duration::from_millis(100);
+    if port.write_all(request).is_err() {
+        return false;
+    }
+    let mut got = 0;
+    while got < reply.len() {
+        match port.read_until(&mut reply[got..], deadline) {
+            Ok(0) | Err(_) => return false,
+            Ok(n) => got += n,
+        }
+    }
+    true
 }
 
 /// Every row for 2 and 6 servos, in groups named `dynamixel_cycle/{servos} servos{suffix}`.

@@ -180,31 +180,54 @@ fn decode_all(bytes: &[u8], chunk: usize) -> Vec<(u8, u8, Vec<u8>)> {
     frames
 }
 
+/// A decoded packet as the references see it: (id, instruction, unstuffed params).
+type PlainPacket = (u8, u8, Vec<u8>);
+
+/// The CRC-valid packet that starts at `bytes[start]`, if any, and its length in bytes.
+fn packet_at(bytes: &[u8], start: usize) -> Option<(usize, PlainPacket)> {
+    let rest = &bytes[start..];
+    if rest.len() < 10 || rest[..3] != [0xFF, 0xFF, 0xFD] || rest[3] == 0xFD {
+        return None;
+    }
+    let len = usize::from(u16::from_le_bytes([rest[5], rest[6]]));
+    let total = 7 + len;
+    if len < 3 || total > rest.len() {
+        return None;
+    }
+    let crc = u16::from_le_bytes([rest[total - 2], rest[total - 1]]);
+    if crc16(&rest[..total - 2]) != crc {
+        return None;
+    }
+    let (id, instruction) = (rest[4], rest[7]);
+    let raw = &rest[8..total - 2];
+    let params = if id == 0xFE && instruction == 0x55 {
+        raw.to_vec()
+    } else {
+        naive_unstuff(instruction, raw)
+    };
+    Some((total, (id, instruction, params)))
+}
+
 /// An independent reference: every (id, instruction, unstuffed params) that a CRC-valid packet
 /// anywhere in `bytes` would give, by brute force over every start position.
-fn crc_valid_packets(bytes: &[u8]) -> Vec<(u8, u8, Vec<u8>)> {
-    let mut found = Vec::new();
-    for start in 0..bytes.len() {
-        let rest = &bytes[start..];
-        if rest.len() < 10 || rest[..3] != [0xFF, 0xFF, 0xFD] || rest[3] == 0xFD {
-            continue;
+fn crc_valid_packets(bytes: &[u8]) -> Vec<PlainPacket> {
+    (0..bytes.len())
+        .filter_map(|start| packet_at(bytes, start).map(|(_, packet)| packet))
+        .collect()
+}
+
+/// The packets a resynchronizing reader takes from `bytes`: at each position, the CRC-valid
+/// packet that starts there (then on after it), else the next position.
+fn resynchronizing_reader(bytes: &[u8]) -> Vec<PlainPacket> {
+    let (mut found, mut start) = (Vec::new(), 0);
+    while start < bytes.len() {
+        match packet_at(bytes, start) {
+            Some((total, packet)) => {
+                found.push(packet);
+                start += total;
+            }
+            None => start += 1,
         }
-        let total = 7 + usize::from(u16::from_le_bytes([rest[5], rest[6]]));
-        if usize::from(u16::from_le_bytes([rest[5], rest[6]])) < 3 || total > rest.len() {
-            continue;
-        }
-        let crc = u16::from_le_bytes([rest[total - 2], rest[total - 1]]);
-        if crc16(&rest[..total - 2]) != crc {
-            continue;
-        }
-        let (id, instruction) = (rest[4], rest[7]);
-        let raw = &rest[8..total - 2];
-        let params = if id == 0xFE && instruction == 0x55 {
-            raw.to_vec()
-        } else {
-            naive_unstuff(instruction, raw)
-        };
-        found.push((id, instruction, params));
     }
     found
 }
@@ -323,6 +346,44 @@ proptest! {
                 }
             });
         }
-        prop_assert_eq!(decoded, expected);
+        // A truncated packet completed by the bytes after it has a valid CRC about once in
+        // 65,536 false starts, and is then a packet (it swallows the next one's header): the
+        // reference reader says which. Without such a coincidence it is every whole packet.
+        let reference = resynchronizing_reader(&stream);
+        prop_assert_eq!(&decoded, &reference);
+        if reference.iter().all(|(id, _, _)| *id == 1) {
+            prop_assert_eq!(decoded, expected);
+        }
     }
+}
+
+/// Regression (found by `packets_are_recovered_after_garbage_and_truncations` in CI): a Sync
+/// Write to ID 2 cut 3 bytes short, whose last kept parameter is FF, followed by a whole
+/// packet. FF FF FD (the next header) completes it with CRC 0xFDFF, which is its CRC: the bytes
+/// are a valid packet to ID 2, so the decoder yields it and the packet to ID 1 is lost, as a
+/// servo on the bus would see it.
+#[test]
+fn a_truncated_packet_completed_by_the_next_header_is_a_packet_when_its_crc_checks() {
+    let records = [
+        (17, vec![37, 253]),
+        (41, vec![255, 253]),
+        (147, vec![95, 255]),
+    ];
+    let owned = Owned::SyncWrite(0xE781, records.to_vec());
+    let (mut stream, mut whole) = (Vec::new(), Vec::new());
+    encode_owned(2, &owned, &mut stream);
+    let crc = u16::from_le_bytes([stream[stream.len() - 2], stream[stream.len() - 1]]);
+    assert_eq!((stream[stream.len() - 3], crc), (0xFF, 0xFDFF));
+    stream.truncate(stream.len() - 3);
+    encode_owned(1, &owned, &mut whole);
+    stream.extend_from_slice(&whole);
+    stream.extend(std::iter::repeat_n(0u8, 64));
+    let mut ids = Vec::new();
+    StreamDecoder::new().feed_all(&stream, |result| {
+        if let Ok(frame) = result {
+            ids.push(frame.id);
+        }
+    });
+    assert_eq!(ids, [2]);
+    assert_eq!(resynchronizing_reader(&stream).len(), 1);
 }
