@@ -11,7 +11,9 @@ use proptest::prelude::*;
 use upright_drivers::odrive::crc::{crc16, crc8, CRC16_INIT, CRC8_INIT};
 use upright_drivers::odrive::device::DeviceConfig;
 use upright_drivers::odrive::packet::{Request, Response};
-use upright_drivers::odrive::stream::{encode_stream_frame, StreamDecoder, MAX_STREAM_FRAME_LEN};
+use upright_drivers::odrive::stream::{
+    encode_stream_frame, StreamDecoder, MAX_STREAM_FRAME_LEN, MAX_STREAM_PACKET_LEN,
+};
 use upright_drivers::odrive::{
     Batch, Client, ClientConfig, EmulatedOdrive, EndpointTable, FirmwareVersion, Framing,
     OdriveError, Transport, Value, ValueType,
@@ -35,6 +37,59 @@ fn decode(bytes: &[u8], splits: &[usize]) -> (Vec<Vec<u8>>, StreamDecoder) {
     }
     decoder.feed(rest, |packet| packets.push(packet.to_vec()));
     (packets, decoder)
+}
+
+/// An independent reference for a reader that resynchronizes: at each position, the intact
+/// frame that starts there (then on after it), else the next position. Each packet comes with
+/// the span of its frame in `bytes`.
+fn resynchronizing_reader(bytes: &[u8]) -> Vec<(Vec<u8>, std::ops::Range<usize>)> {
+    let (mut found, mut start) = (Vec::new(), 0);
+    while start < bytes.len() {
+        let rest = &bytes[start..];
+        let len = rest.get(1).map_or(usize::MAX, |&len| usize::from(len));
+        let end = len.saturating_add(3 + 2); // header, packet, CRC-16
+        let intact = rest.first() == Some(&0xAA)
+            && len <= MAX_STREAM_PACKET_LEN
+            && rest.len() >= end
+            && crc8(CRC8_INIT, &rest[..3]) == 0
+            && crc16(CRC16_INIT, &rest[3..end]) == 0;
+        if intact {
+            found.push((rest[3..3 + len].to_vec(), start..start + end));
+            start += end;
+        } else {
+            start += 1;
+        }
+    }
+    found
+}
+
+/// Feeds `bytes` whole, then tells the decoder the line went idle.
+fn decode_then_idle(bytes: &[u8]) -> Vec<Vec<u8>> {
+    let (mut decoded, mut decoder) = decode(bytes, &[]);
+    decoder.flush_idle(|p| decoded.push(p.to_vec()));
+    decoded
+}
+
+/// Checks what the decoder made of `wire` against the reference reader, and that the frame at
+/// `real` (a span of `wire`) came through unless a frame that happens to be intact overlaps it
+/// (a false header whose CRCs check by chance, about 1 in 2^24, or a truncated frame completed
+/// by the bytes after it, about 1 in 2^16 when it lacks only part of its CRC).
+fn assert_resynchronized(
+    wire: &[u8],
+    real: std::ops::Range<usize>,
+    packet: &[u8],
+) -> Result<(), TestCaseError> {
+    let decoded = decode_then_idle(wire);
+    let reference = resynchronizing_reader(wire);
+    let packets: Vec<Vec<u8>> = reference.iter().map(|(p, _)| p.clone()).collect();
+    prop_assert_eq!(&decoded, &packets);
+    let overlapped = reference
+        .iter()
+        .any(|(_, span)| span.start < real.end && real.start < span.end && *span != real);
+    if !overlapped {
+        prop_assert_eq!(decoded.last().map(Vec::as_slice), Some(packet));
+    }
+    Ok(())
 }
 
 /// Whether a delivered packet's frame really occurs, intact, in the input.
@@ -74,10 +129,11 @@ proptest! {
         garbage in prop::collection::vec(any::<u8>(), 0..300),
         packet in prop::collection::vec(any::<u8>(), 0..=127),
     ) {
+        // A false header in the garbage may still be waiting for bytes when the frame has
+        // arrived: only an idle line tells, so the decoder is told.
         let mut wire = garbage.clone();
         wire.extend(frame(&packet));
-        let (decoded, _) = decode(&wire, &[]);
-        prop_assert_eq!(decoded.last(), Some(&packet));
+        assert_resynchronized(&wire, garbage.len()..wire.len(), &packet)?;
     }
 
     #[test]
@@ -105,14 +161,17 @@ proptest! {
     ) {
         let full = frame(&packet);
         let truncated = &full[..cut.index(full.len())];
-        let (decoded, _) = decode(truncated, &[]);
-        prop_assert!(decoded.is_empty());
+        let alone = decode_then_idle(truncated);
+        prop_assert!(!alone.contains(&packet));
+        let reference: Vec<Vec<u8>> =
+            resynchronizing_reader(truncated).into_iter().map(|(p, _)| p).collect();
+        prop_assert_eq!(alone, reference);
+        // The truncated header may still be waiting for bytes: only an idle line tells.
         let mut wire = truncated.to_vec();
         wire.extend(frame(&next));
-        // The truncated header may still be waiting for bytes: only an idle line tells.
-        let (mut decoded, mut decoder) = decode(&wire, &[]);
-        decoder.flush_idle(|p| decoded.push(p.to_vec()));
-        prop_assert_eq!(decoded.last(), Some(&next));
+        assert_resynchronized(&wire, truncated.len()..wire.len(), &next)?;
+        let (_, mut decoder) = decode(&wire, &[]);
+        decoder.flush_idle(|_| {});
         prop_assert_eq!(decoder.buffered(), 0);
     }
 
