@@ -9,12 +9,13 @@
 //! tends to the continuous one as `dt → 0`; if it does not stabilize the continuous loop, `dt` is
 //! halved. Only multiplications and inversions.
 
-use crate::dare::dare;
+use crate::cancel::{check, Cancel, Never};
+use crate::dare::undiagnosed_dare;
 use crate::dims::{Alloc, SquareDim};
 use crate::eig::{self, Domain};
 use crate::expm::{exp_and_integral, norm1};
 use crate::riccati::{diagnose, solution, validate, LqrError, LqrSolution};
-use crate::stein::{cayley_shift, solve_lyapunov, symmetric_part};
+use crate::stein::{cayley_shift, solve_lyapunov_with, symmetric_part, SteinError};
 use nalgebra::allocator::Allocator;
 use nalgebra::{DefaultAllocator, Dim, OMatrix};
 
@@ -33,17 +34,36 @@ pub fn care<N: SquareDim, M: Dim>(
 where
     DefaultAllocator: Alloc<N, M> + Allocator<N, nalgebra::U0>,
 {
+    care_with(a, b, q, r, &Never)
+}
+
+/// [`care`] that asks `cancel` once per iteration and returns [`LqrError::Cancelled`] when it
+/// says stop.
+pub fn care_with<N: SquareDim, M: Dim>(
+    a: &OMatrix<f64, N, N>,
+    b: &OMatrix<f64, N, M>,
+    q: &OMatrix<f64, N, N>,
+    r: &OMatrix<f64, M, M>,
+    cancel: &dyn Cancel,
+) -> Result<LqrSolution<N, M>, LqrError>
+where
+    DefaultAllocator: Alloc<N, M> + Allocator<N, nalgebra::U0>,
+{
     let v = validate(a, b, q, r)?;
-    if let Some(mode) = eig::unobservable_mode(a, q, Domain::Continuous, true) {
+    if let Some(mode) = eig::unobservable_mode_with(a, q, Domain::Continuous, true, cancel)? {
         return Err(LqrError::NotDetectable { mode });
     }
     let g = symmetric_part(&(b * v.chol_r.solve(&b.transpose())));
-    let fail = |iterations, margin| diagnose(a, b, q, Domain::Continuous, iterations, margin);
+    let fail = |e: LqrError| match e {
+        LqrError::Cancelled => e,
+        _ => diagnose(a, b, q, Domain::Continuous, e, cancel),
+    };
 
-    let mut p = starting_solution(a, b, q, r, &g).ok_or_else(|| fail(0, f64::INFINITY))?;
+    let mut p = starting_solution(a, b, q, r, &g, cancel).map_err(fail)?;
     let mut best = care_residual(a, q, &g, &p).amax();
     let mut iterations = 0;
     for _ in 0..NEWTON_MAX_ITERATIONS {
+        check(cancel)?;
         iterations += 1;
         let closed = a - &g * &p;
         let Some(eigs) = eig::eigenvalues::<N>(&closed) else {
@@ -51,8 +71,10 @@ where
         };
         let (min, max) = eig::modulus_range(&eigs);
         let res = care_residual(a, q, &g, &p);
-        let Ok(dp) = solve_lyapunov(&closed, &res, cayley_shift(min, max)) else {
-            break;
+        let dp = match solve_lyapunov_with(&closed, &res, cayley_shift(min, max), cancel) {
+            Ok(dp) => dp,
+            Err(SteinError::Cancelled) => return Err(LqrError::Cancelled),
+            Err(_) => break,
         };
         let p_next = symmetric_part(&(&p + &dp));
         let size = care_residual(a, q, &g, &p_next).amax();
@@ -71,7 +93,7 @@ where
     let k = v.chol_r.solve(&(b.transpose() * &p));
     let residual = best / p.amax().max(1.0);
     solution(a, b, k, p, residual, Domain::Continuous, iterations).map_err(|e| match e {
-        LqrError::NoConvergence { iterations, margin } => fail(iterations, margin),
+        e @ LqrError::NoConvergence { .. } => fail(e),
         other => other,
     })
 }
@@ -89,6 +111,20 @@ where
     care(a, b, q, r)
 }
 
+/// [`lqr`] with a cancellation hook (see [`care_with`]).
+pub fn lqr_with<N: SquareDim, M: Dim>(
+    a: &OMatrix<f64, N, N>,
+    b: &OMatrix<f64, N, M>,
+    q: &OMatrix<f64, N, N>,
+    r: &OMatrix<f64, M, M>,
+    cancel: &dyn Cancel,
+) -> Result<LqrSolution<N, M>, LqrError>
+where
+    DefaultAllocator: Alloc<N, M> + Allocator<N, nalgebra::U0>,
+{
+    care_with(a, b, q, r, cancel)
+}
+
 /// `AᵀP + PA − PGP + Q`.
 fn care_residual<N: Dim>(
     a: &OMatrix<f64, N, N>,
@@ -103,30 +139,44 @@ where
     symmetric_part(&(pa.transpose() + &pa - p * g * p + q))
 }
 
-/// A `P` whose gain stabilizes the continuous loop, from the discrete LQR of the fast-sampled plant.
+/// A `P` whose gain stabilizes the continuous loop, from the discrete LQR of the fast-sampled
+/// plant; [`LqrError::NoStartingGain`] names the steps tried when none does.
 fn starting_solution<N: SquareDim, M: Dim>(
     a: &OMatrix<f64, N, N>,
     b: &OMatrix<f64, N, M>,
     q: &OMatrix<f64, N, N>,
     r: &OMatrix<f64, M, M>,
     g: &OMatrix<f64, N, N>,
-) -> Option<OMatrix<f64, N, N>>
+    cancel: &dyn Cancel,
+) -> Result<OMatrix<f64, N, N>, LqrError>
 where
     DefaultAllocator: Alloc<N, M> + Allocator<N, nalgebra::U0>,
 {
-    let mut dt = 0.2 / norm1(a).max(1e-3);
-    for _ in 0..START_HALVINGS {
+    let largest_dt = 0.2 / norm1(a).max(1e-3);
+    let mut dt = largest_dt;
+    for step in 1..=START_HALVINGS {
+        check(cancel)?;
         let (ad, bd) = exp_and_integral(a, b, dt);
-        if let Ok(s) = dare(&ad, &bd, &(q * dt), &(r * dt)) {
-            // The continuous gain of this P, R⁻¹BᵀP, is what Newton's first step will use.
-            let closed = a - g * &s.p;
-            let stable = eig::eigenvalues::<N>(&closed)
-                .is_some_and(|e| eig::worst_margin(&e, Domain::Continuous) < 0.0);
-            if stable {
-                return Some(s.p);
+        match undiagnosed_dare(&ad, &bd, &(q * dt), &(r * dt), cancel) {
+            Ok(s) => {
+                // The continuous gain of this P, R⁻¹BᵀP, is what Newton's first step will use.
+                let closed = a - g * &s.p;
+                let stable = eig::eigenvalues::<N>(&closed)
+                    .is_some_and(|e| eig::worst_margin(&e, Domain::Continuous) < 0.0);
+                if stable {
+                    return Ok(s.p);
+                }
             }
+            Err(LqrError::Cancelled) => return Err(LqrError::Cancelled),
+            Err(_) => {}
         }
-        dt *= 0.5;
+        if step < START_HALVINGS {
+            dt *= 0.5;
+        }
     }
-    None
+    Err(LqrError::NoStartingGain {
+        largest_dt,
+        smallest_dt: dt,
+        steps: START_HALVINGS,
+    })
 }

@@ -15,10 +15,11 @@
 //! stabilizing, and lets the Newton stage (which keeps a stabilizing gain stabilizing) converge to
 //! the true stabilizing solution of the original `Q`.
 
+use crate::cancel::{check, Cancel, Cancelled, Never};
 use crate::dims::{Alloc, SquareAlloc, SquareDim};
 use crate::eig::{self, Domain};
 use crate::riccati::{diagnose, solution, validate, LqrError, LqrSolution};
-use crate::stein::{solve_stein, symmetric_part};
+use crate::stein::{solve_stein_with, symmetric_part, SteinError};
 use nalgebra::{Cholesky, DefaultAllocator, Dim, OMatrix};
 
 /// SDA iteration cap (it converges quadratically: 10-30 steps on hard problems).
@@ -38,46 +39,92 @@ pub fn dare<N: SquareDim, M: Dim>(
 where
     DefaultAllocator: Alloc<N, M>,
 {
+    dare_with(a, b, q, r, &Never)
+}
+
+/// [`dare`] that asks `cancel` once per iteration and returns [`LqrError::Cancelled`] when it
+/// says stop.
+pub fn dare_with<N: SquareDim, M: Dim>(
+    a: &OMatrix<f64, N, N>,
+    b: &OMatrix<f64, N, M>,
+    q: &OMatrix<f64, N, N>,
+    r: &OMatrix<f64, M, M>,
+    cancel: &dyn Cancel,
+) -> Result<LqrSolution<N, M>, LqrError>
+where
+    DefaultAllocator: Alloc<N, M>,
+{
+    match undiagnosed_dare(a, b, q, r, cancel) {
+        Err(e @ LqrError::NoConvergence { .. }) => {
+            Err(diagnose(a, b, q, Domain::Discrete, e, cancel))
+        }
+        other => other,
+    }
+}
+
+/// The DARE without the PBH tests that name the cause of a failure: the CARE's starting-gain
+/// search tries several sampled plants and diagnoses once, on the continuous one.
+pub(crate) fn undiagnosed_dare<N: SquareDim, M: Dim>(
+    a: &OMatrix<f64, N, N>,
+    b: &OMatrix<f64, N, M>,
+    q: &OMatrix<f64, N, N>,
+    r: &OMatrix<f64, M, M>,
+    cancel: &dyn Cancel,
+) -> Result<LqrSolution<N, M>, LqrError>
+where
+    DefaultAllocator: Alloc<N, M>,
+{
     let v = validate(a, b, q, r)?;
-    if let Some(mode) = eig::unobservable_mode(a, q, Domain::Discrete, true) {
+    if let Some(mode) = eig::unobservable_mode_with(a, q, Domain::Discrete, true, cancel)? {
         return Err(LqrError::NotDetectable { mode });
     }
     let g = symmetric_part(&(b * v.chol_r.solve(&b.transpose())));
+    let (p, iterations) = stabilizing_start(a, b, q, r, &g, cancel)?;
+    let (p, k, residual) = match newton_refine(a, b, q, r, p, cancel) {
+        Ok(Some(refined)) => refined,
+        Ok(None) => {
+            return Err(LqrError::NoConvergence {
+                iterations,
+                margin: f64::INFINITY,
+            })
+        }
+        Err(Cancelled) => return Err(LqrError::Cancelled),
+    };
+    solution(a, b, k, p, residual, Domain::Discrete, iterations)
+}
+
+/// A stabilizing `P` from SDA on `Q`, or else on `Q + δI` for growing `δ`, and the SDA
+/// iterations it took. The error reports the margin of the last non-stabilizing solution, or an
+/// infinite one when no attempt gave a finite solution at all.
+fn stabilizing_start<N: SquareDim, M: Dim>(
+    a: &OMatrix<f64, N, N>,
+    b: &OMatrix<f64, N, M>,
+    q: &OMatrix<f64, N, N>,
+    r: &OMatrix<f64, M, M>,
+    g: &OMatrix<f64, N, N>,
+    cancel: &dyn Cancel,
+) -> Result<(OMatrix<f64, N, N>, usize), LqrError>
+where
+    DefaultAllocator: Alloc<N, M>,
+{
     let (n, _) = a.shape_generic();
     let identity = OMatrix::<f64, N, N>::identity_generic(n, n);
     let scale = 1.0 + q.amax() + g.amax();
-
-    let mut attempts = 0;
-    let mut start = sda::<N>(a, &g, q);
-    let mut iterations = SDA_MAX_ITERATIONS;
-    while !start.as_ref().is_some_and(|p| stabilizes(a, b, r, p)) {
-        let Some(&delta) = REGULARIZATIONS.get(attempts) else {
-            let margin = start
-                .as_ref()
-                .and_then(|p| closed_loop_margin(a, b, r, p))
-                .unwrap_or(f64::INFINITY);
-            return Err(diagnose(a, b, q, Domain::Discrete, iterations, margin));
-        };
-        attempts += 1;
-        iterations += SDA_MAX_ITERATIONS;
-        start = sda::<N>(a, &g, &(q + &identity * (delta * scale)));
-    }
-    let p = match start {
-        Some(p) => p,
-        None => {
-            return Err(diagnose(
-                a,
-                b,
-                q,
-                Domain::Discrete,
-                iterations,
-                f64::INFINITY,
-            ))
+    let mut iterations = 0;
+    let mut margin = f64::INFINITY;
+    for delta in core::iter::once(0.0).chain(REGULARIZATIONS) {
+        let h = q + &identity * (delta * scale);
+        let (p, used) = sda::<N>(a, g, &h, cancel)?;
+        iterations += used;
+        if let Some(p) = p {
+            match closed_loop_margin(a, b, r, &p) {
+                Some(m) if m < 0.0 => return Ok((p, iterations)),
+                Some(m) => margin = m,
+                None => margin = f64::INFINITY,
+            }
         }
-    };
-    let (p, k, residual) = newton_refine(a, b, q, r, p)
-        .ok_or_else(|| diagnose(a, b, q, Domain::Discrete, iterations, f64::INFINITY))?;
-    solution(a, b, k, p, residual, Domain::Discrete, iterations)
+    }
+    Err(LqrError::NoConvergence { iterations, margin })
 }
 
 /// Discrete LQR: the DARE solution, named as in MATLAB / python-control.
@@ -93,36 +140,54 @@ where
     dare(a, b, q, r)
 }
 
-/// The structure-preserving doubling iteration for `X = Aᵀ X (I + G X)⁻¹ A + H`.
-/// `None` on breakdown (singular `I + GH`, overflow) or no convergence.
+/// [`dlqr`] with a cancellation hook (see [`dare_with`]).
+pub fn dlqr_with<N: SquareDim, M: Dim>(
+    a: &OMatrix<f64, N, N>,
+    b: &OMatrix<f64, N, M>,
+    q: &OMatrix<f64, N, N>,
+    r: &OMatrix<f64, M, M>,
+    cancel: &dyn Cancel,
+) -> Result<LqrSolution<N, M>, LqrError>
+where
+    DefaultAllocator: Alloc<N, M>,
+{
+    dare_with(a, b, q, r, cancel)
+}
+
+/// The structure-preserving doubling iteration for `X = Aᵀ X (I + G X)⁻¹ A + H`, and the
+/// iterations it ran. `None` on breakdown (singular `I + GH`, overflow) or no convergence.
+#[allow(clippy::type_complexity)]
 fn sda<N: SquareDim>(
     a: &OMatrix<f64, N, N>,
     g: &OMatrix<f64, N, N>,
     h: &OMatrix<f64, N, N>,
-) -> Option<OMatrix<f64, N, N>>
+    cancel: &dyn Cancel,
+) -> Result<(Option<OMatrix<f64, N, N>>, usize), Cancelled>
 where
     DefaultAllocator: SquareAlloc<N>,
 {
     let (n, _) = a.shape_generic();
     let identity = OMatrix::<f64, N, N>::identity_generic(n, n);
     let (mut ak, mut gk, mut hk) = (a.clone(), g.clone(), h.clone());
-    for _ in 0..SDA_MAX_ITERATIONS {
+    for iteration in 1..=SDA_MAX_ITERATIONS {
+        check(cancel)?;
         let lu = (&identity + &gk * &hk).lu();
-        let w_a = lu.solve(&ak)?;
-        let w_g = lu.solve(&gk)?;
+        let (Some(w_a), Some(w_g)) = (lu.solve(&ak), lu.solve(&gk)) else {
+            return Ok((None, iteration));
+        };
         let h_next = symmetric_part(&(&hk + ak.transpose() * &hk * &w_a));
         gk = symmetric_part(&(&gk + &ak * &w_g * ak.transpose()));
         ak = &ak * &w_a;
         let change = (&h_next - &hk).amax();
         hk = h_next;
         if !hk.amax().is_finite() {
-            return None;
+            return Ok((None, iteration));
         }
         if change <= 4.0 * f64::EPSILON * hk.amax() {
-            return Some(hk);
+            return Ok((Some(hk), iteration));
         }
     }
-    None
+    Ok((None, SDA_MAX_ITERATIONS))
 }
 
 /// `K = (R + BᵀPB)⁻¹ BᵀPA` and the Cholesky factor of `R + BᵀPB`.
@@ -154,18 +219,6 @@ where
     Some(eig::worst_margin(&eigs, Domain::Discrete))
 }
 
-fn stabilizes<N: SquareDim, M: Dim>(
-    a: &OMatrix<f64, N, N>,
-    b: &OMatrix<f64, N, M>,
-    r: &OMatrix<f64, M, M>,
-    p: &OMatrix<f64, N, N>,
-) -> bool
-where
-    DefaultAllocator: Alloc<N, M>,
-{
-    closed_loop_margin(a, b, r, p).is_some_and(|m| m < 0.0)
-}
-
 /// DARE residual `Res(P) = Q − P + AᵀPA − (BᵀPA)ᵀ K` for the gain `K` of `P`.
 fn residual<N: SquareDim, M: Dim>(
     a: &OMatrix<f64, N, N>,
@@ -182,20 +235,25 @@ where
     symmetric_part(&(q - p + a.transpose() * pa - btpa.transpose() * k))
 }
 
+/// `(P, K, relative residual)` of a refined solution.
+type Refined<N, M> = (OMatrix<f64, N, N>, OMatrix<f64, M, N>, f64);
+
 /// Newton–Hewer steps in correction form from a stabilizing `P`; keeps the best iterate.
-/// Returns `(P, K, relative residual)`.
-#[allow(clippy::type_complexity)]
+/// `Ok(None)` when `P` has no gain (`R + BᵀPB` not positive definite).
 fn newton_refine<N: SquareDim, M: Dim>(
     a: &OMatrix<f64, N, N>,
     b: &OMatrix<f64, N, M>,
     q: &OMatrix<f64, N, N>,
     r: &OMatrix<f64, M, M>,
     mut p: OMatrix<f64, N, N>,
-) -> Option<(OMatrix<f64, N, N>, OMatrix<f64, M, N>, f64)>
+    cancel: &dyn Cancel,
+) -> Result<Option<Refined<N, M>>, Cancelled>
 where
     DefaultAllocator: Alloc<N, M>,
 {
-    let mut k = discrete_gain(a, b, r, &p)?;
+    let Some(mut k) = discrete_gain(a, b, r, &p) else {
+        return Ok(None);
+    };
     let mut res = residual(a, b, q, &p, &k);
     let mut best = res.amax();
     // Already at rounding level (a well-conditioned problem that doubling solved to the last
@@ -204,12 +262,15 @@ where
     let (n, _) = a.shape_generic();
     let rounding = 4.0 * f64::EPSILON * n.value() as f64 * (1.0 + q.amax() + p.amax());
     if best <= rounding {
-        return Some((p.clone(), k, best / p.amax().max(1.0)));
+        return Ok(Some((p.clone(), k, best / p.amax().max(1.0))));
     }
     for _ in 0..NEWTON_MAX_ITERATIONS {
+        check(cancel)?;
         let closed = a - b * &k;
-        let Ok(dp) = solve_stein(&closed, &res) else {
-            break;
+        let dp = match solve_stein_with(&closed, &res, cancel) {
+            Ok(dp) => dp,
+            Err(SteinError::Cancelled) => return Err(Cancelled),
+            Err(_) => break,
         };
         let p_next = symmetric_part(&(&p + &dp));
         let Some(k_next) = discrete_gain(a, b, r, &p_next) else {
@@ -229,5 +290,5 @@ where
             break;
         }
     }
-    Some((p.clone(), k, best / p.amax().max(1.0)))
+    Ok(Some((p.clone(), k, best / p.amax().max(1.0))))
 }

@@ -1,5 +1,6 @@
 //! Eigenvalues, stability, and the PBH tests that name the mode behind a failed design.
 
+use crate::cancel::{check, Cancel, Cancelled, Never};
 use crate::dims::{Alloc, SquareAlloc, SquareDim};
 use nalgebra::{Complex, DefaultAllocator, Dim, OMatrix, OVector, Schur, SymmetricEigen};
 
@@ -113,8 +114,22 @@ pub fn uncontrollable_mode<N: SquareDim, M: Dim>(
 where
     DefaultAllocator: Alloc<N, M>,
 {
+    uncontrollable_mode_with(a, b, domain, &Never).unwrap_or(None)
+}
+
+/// [`uncontrollable_mode`] that asks `cancel` before each eigenvalue's rank test (one `n × n`
+/// Hermitian eigenproblem each: seconds in all for a few hundred states).
+pub fn uncontrollable_mode_with<N: SquareDim, M: Dim>(
+    a: &OMatrix<f64, N, N>,
+    b: &OMatrix<f64, N, M>,
+    domain: Domain,
+    cancel: &dyn Cancel,
+) -> Result<Option<Complex<f64>>, Cancelled>
+where
+    DefaultAllocator: Alloc<N, M>,
+{
     let bbt = b * b.transpose();
-    deficient_mode(a, &bbt, domain, false)
+    deficient_mode(a, &bbt, domain, false, cancel)
 }
 
 /// The dual PBH test for `(A, W)` with `W = CᵀC` (or `Q`): the first eigenvalue not strictly
@@ -130,7 +145,21 @@ pub fn unobservable_mode<N: SquareDim>(
 where
     DefaultAllocator: SquareAlloc<N>,
 {
-    deficient_mode(&a.transpose(), w, domain, on_boundary_only)
+    unobservable_mode_with(a, w, domain, on_boundary_only, &Never).unwrap_or(None)
+}
+
+/// [`unobservable_mode`] that asks `cancel` before each eigenvalue's rank test.
+pub fn unobservable_mode_with<N: SquareDim>(
+    a: &OMatrix<f64, N, N>,
+    w: &OMatrix<f64, N, N>,
+    domain: Domain,
+    on_boundary_only: bool,
+    cancel: &dyn Cancel,
+) -> Result<Option<Complex<f64>>, Cancelled>
+where
+    DefaultAllocator: SquareAlloc<N>,
+{
+    deficient_mode(&a.transpose(), w, domain, on_boundary_only, cancel)
 }
 
 /// Shared body of both PBH tests: `λ_min((A − λI)(A − λI)ᴴ + W)` at the unstable eigenvalues.
@@ -139,11 +168,15 @@ fn deficient_mode<N: SquareDim>(
     w: &OMatrix<f64, N, N>,
     domain: Domain,
     on_boundary_only: bool,
-) -> Option<Complex<f64>>
+    cancel: &dyn Cancel,
+) -> Result<Option<Complex<f64>>, Cancelled>
 where
     DefaultAllocator: SquareAlloc<N>,
 {
-    let eigs = eigenvalues::<N>(a)?;
+    check(cancel)?;
+    let Some(eigs) = eigenvalues::<N>(a) else {
+        return Ok(None);
+    };
     let scale = a.norm_squared() + w.amax() * (a.nrows() as f64) + f64::MIN_POSITIVE;
     let boundary_tol = 1e-9 * (1.0 + spectral_radius(&eigs));
     let (n, _) = a.shape_generic();
@@ -157,14 +190,15 @@ where
         if !considered {
             continue;
         }
+        check(cancel)?;
         let shifted =
             a.map(Complex::from) - OMatrix::<Complex<f64>, N, N>::identity_generic(n, n) * lambda;
         let h = &shifted * shifted.adjoint() + w.map(Complex::from);
         let min = SymmetricEigen::try_new(h, f64::EPSILON, ITERATIONS_PER_DIM * a.nrows().max(1))
             .map(|e| e.eigenvalues.iter().copied().fold(f64::INFINITY, f64::min));
         if matches!(min, Some(v) if v <= PBH_TOLERANCE * scale) {
-            return Some(lambda);
+            return Ok(Some(lambda));
         }
     }
-    None
+    Ok(None)
 }

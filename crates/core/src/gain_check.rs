@@ -3,12 +3,13 @@
 //! The Doggo report prints a `K` that stabilizes its own printed model under neither sign
 //! convention; this is the check that says so.
 
-use crate::care::care;
-use crate::dare::dare;
+use crate::cancel::{check, Cancel, Never};
+use crate::care::care_with;
+use crate::dare::dare_with;
 use crate::dims::{expect_finite, expect_shape, Alloc, SquareDim};
 use crate::eig::{self, Domain};
 use crate::riccati::{LqrError, LqrSolution};
-use crate::stein::{cayley_shift, solve_lyapunov, solve_stein};
+use crate::stein::{cayley_shift, solve_lyapunov_with, solve_stein_with};
 use nalgebra::allocator::Allocator;
 use nalgebra::{Complex, DefaultAllocator, Dim, OMatrix, OVector, U0};
 
@@ -50,13 +51,35 @@ pub fn check_gain<N: SquareDim, M: Dim>(
 where
     DefaultAllocator: Alloc<N, M> + Allocator<N, U0>,
 {
+    check_gain_with(a, b, q, r, k, domain, &Never)
+}
+
+/// [`check_gain`] that asks `cancel` once per iteration of its solvers.
+pub fn check_gain_with<N: SquareDim, M: Dim>(
+    a: &OMatrix<f64, N, N>,
+    b: &OMatrix<f64, N, M>,
+    q: &OMatrix<f64, N, N>,
+    r: &OMatrix<f64, M, M>,
+    k: &OMatrix<f64, M, N>,
+    domain: Domain,
+    cancel: &dyn Cancel,
+) -> Result<GainCheck<N, M>, LqrError>
+where
+    DefaultAllocator: Alloc<N, M> + Allocator<N, U0>,
+{
     expect_shape("K", k, b.ncols(), a.nrows())?;
     expect_finite("K", k)?;
     let optimal = match domain {
-        Domain::Discrete => dare(a, b, q, r),
-        Domain::Continuous => care(a, b, q, r),
+        Domain::Discrete => dare_with(a, b, q, r, cancel),
+        Domain::Continuous => care_with(a, b, q, r, cancel),
     };
-    if let Err(e @ (LqrError::Shape(_) | LqrError::NonFinite(_))) = optimal {
+    if let Err(
+        e @ (LqrError::Shape(_)
+        | LqrError::NonFinite(_)
+        | LqrError::TooLarge { .. }
+        | LqrError::Cancelled),
+    ) = optimal
+    {
         return Err(e);
     }
     let closed = a - b * k;
@@ -73,10 +96,11 @@ where
         Domain::Continuous => margin,
     };
     let cost = if stable {
-        cost_of_gain(&closed, q, r, k, domain, &poles)
+        cost_of_gain(&closed, q, r, k, domain, &poles, cancel)
     } else {
         None
     };
+    check(cancel)?;
     let (cost_ratio, distance_to_optimal) = match &optimal {
         Ok(opt) => {
             let distance = (k - &opt.k).norm() / opt.k.norm().max(f64::MIN_POSITIVE);
@@ -108,16 +132,17 @@ fn cost_of_gain<N: SquareDim, M: Dim>(
     k: &OMatrix<f64, M, N>,
     domain: Domain,
     poles: &OVector<Complex<f64>, N>,
+    cancel: &dyn Cancel,
 ) -> Option<OMatrix<f64, N, N>>
 where
     DefaultAllocator: Alloc<N, M>,
 {
     let w = q + k.transpose() * r * k;
     match domain {
-        Domain::Discrete => solve_stein(closed, &w).ok(),
+        Domain::Discrete => solve_stein_with(closed, &w, cancel).ok(),
         Domain::Continuous => {
             let (min, max) = eig::modulus_range(poles);
-            solve_lyapunov(closed, &w, cayley_shift(min, max)).ok()
+            solve_lyapunov_with(closed, &w, cayley_shift(min, max), cancel).ok()
         }
     }
 }

@@ -1,7 +1,8 @@
 //! The steady-state Kalman gain, with the filter gain `M` and the predictor gain `L = A·M` kept
 //! apart (python-control's `dlqe` returns `L` under the name users expect for `M`: its #1173).
 
-use crate::dare::dare;
+use crate::cancel::{Cancel, Never};
+use crate::dare::dare_with;
 use crate::dims::{Alloc, SquareDim};
 use crate::riccati::LqrError;
 use crate::stein::symmetric_part;
@@ -37,7 +38,21 @@ pub fn kalman_gain<N: SquareDim, P: Dim>(
 where
     DefaultAllocator: Alloc<N, P>,
 {
-    let dual = dare::<N, P>(&a.transpose(), &c.transpose(), qn, rn)?;
+    kalman_gain_with(a, c, qn, rn, &Never)
+}
+
+/// [`kalman_gain`] that asks `cancel` once per iteration of the DARE.
+pub fn kalman_gain_with<N: SquareDim, P: Dim>(
+    a: &OMatrix<f64, N, N>,
+    c: &OMatrix<f64, P, N>,
+    qn: &OMatrix<f64, N, N>,
+    rn: &OMatrix<f64, P, P>,
+    cancel: &dyn Cancel,
+) -> Result<KalmanGains<N, P>, LqrError>
+where
+    DefaultAllocator: Alloc<N, P>,
+{
+    let dual = dare_with::<N, P>(&a.transpose(), &c.transpose(), qn, rn, cancel)?;
     let p_prior = dual.p;
     let pct = &p_prior * c.transpose();
     let s = symmetric_part(&(c * &pct + rn));

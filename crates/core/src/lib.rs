@@ -18,6 +18,7 @@ pub mod hardware;
 
 pub use hardware::{CommandFrame, Hardware, SensorFrame};
 pub mod actuator;
+pub mod cancel;
 pub mod care;
 pub mod controller;
 pub mod dare;
@@ -33,13 +34,14 @@ pub mod safety;
 pub mod stein;
 
 pub use actuator::{deadband, saturate, ActuatorMap};
-pub use care::{care, lqr};
+pub use cancel::{Cancel, Cancelled, Never};
+pub use care::{care, care_with, lqr, lqr_with};
 pub use controller::{Controller, StepOutput};
-pub use dare::{dare, dlqr};
+pub use dare::{dare, dare_with, dlqr, dlqr_with};
 pub use eig::Domain;
-pub use gain_check::{check_gain, GainCheck};
+pub use gain_check::{check_gain, check_gain_with, GainCheck};
 pub use kalman::{Gate, Kalman, KalmanError, UpdateReport};
-pub use kalman_gain::{kalman_gain, KalmanGains};
+pub use kalman_gain::{kalman_gain, kalman_gain_with, KalmanGains};
 pub use model::{zoh, ContinuousModel, DiscreteModel, Discretization, FirstOrderLag};
-pub use riccati::{LqrError, LqrSolution};
+pub use riccati::{LqrError, LqrSolution, MAX_INPUTS, MAX_STATES};
 pub use safety::{Safety, SafetyLimits, SafetyStatus, TripReason, Window};

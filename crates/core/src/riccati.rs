@@ -1,8 +1,18 @@
-//! What the DARE and CARE solvers share: input validation, the error type, the solution.
+//! What the DARE and CARE solvers share: input validation (shapes, values and the size limit),
+//! the error type, the solution.
 
+use crate::cancel::{Cancel, Cancelled};
 use crate::dims::{expect_finite, expect_shape, Alloc, NonFiniteError, ShapeError, SquareDim};
 use crate::eig::{self, Domain};
 use nalgebra::{Cholesky, Complex, DefaultAllocator, Dim, OMatrix, OVector};
+
+/// Most states a Riccati problem may have. The work grows as the cube of the size and the PBH
+/// tests that name a failure's cause solve one `n × n` eigenproblem per unstable mode: at 100
+/// states a CARE that fails takes seconds, at 200 minutes. The bound keeps every solve short and
+/// every step between two cancellation checks a few milliseconds long.
+pub const MAX_STATES: usize = 100;
+/// Most inputs (columns of `B`) a Riccati problem may have.
+pub const MAX_INPUTS: usize = 100;
 
 /// Why an LQR / Riccati problem has no (computable) stabilizing solution.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -39,9 +49,36 @@ pub enum LqrError {
     NoConvergence {
         /// Iterations spent.
         iterations: usize,
-        /// Closed-loop stability margin reached (≥ 0 means unstable).
+        /// Closed-loop stability margin reached (≥ 0 means unstable; not finite when the
+        /// iteration broke down: a singular matrix or an overflow).
         margin: f64,
     },
+    /// CARE: no stabilizing gain to start Newton's iteration from. The discrete LQR of the
+    /// plant sampled at each step tried failed, or its gain did not stabilize the continuous
+    /// loop (typically a plant that is nearly uncontrollable in floating point).
+    NoStartingGain {
+        /// The largest (first) sampling step tried, seconds.
+        largest_dt: f64,
+        /// The smallest (last) sampling step tried, seconds.
+        smallest_dt: f64,
+        /// Sampling steps tried.
+        steps: usize,
+    },
+    /// The problem is larger than [`MAX_STATES`] states or [`MAX_INPUTS`] inputs.
+    TooLarge {
+        /// States (rows of `A`).
+        states: usize,
+        /// Inputs (columns of `B`).
+        inputs: usize,
+    },
+    /// The [`Cancel`] hook stopped the solver.
+    Cancelled,
+}
+
+impl From<Cancelled> for LqrError {
+    fn from(_: Cancelled) -> Self {
+        Self::Cancelled
+    }
 }
 
 impl From<ShapeError> for LqrError {
@@ -78,10 +115,32 @@ impl core::fmt::Display for LqrError {
                 "(A, Q) is not detectable: the mode at {} + {}i is on the stability boundary and Q does not weight it",
                 mode.re, mode.im
             ),
-            Self::NoConvergence { iterations, margin } => write!(
+            Self::NoConvergence { iterations, margin } if margin.is_finite() => write!(
                 f,
                 "no stabilizing solution after {iterations} iterations (closed-loop margin {margin:e})"
             ),
+            Self::NoConvergence { iterations, .. } => write!(
+                f,
+                "no stabilizing solution: the iteration broke down (a singular matrix or an \
+                 overflow) within {iterations} iterations"
+            ),
+            Self::NoStartingGain {
+                largest_dt,
+                smallest_dt,
+                steps,
+            } => write!(
+                f,
+                "no stabilizing gain to start the continuous Riccati iteration from: the discrete \
+                 LQR of the plant sampled at {steps} steps from {largest_dt:.3e} s down to \
+                 {smallest_dt:.3e} s failed or did not stabilize A - BK (the plant is stabilizable \
+                 by the PBH test, but may be too close to uncontrollable for double precision)"
+            ),
+            Self::TooLarge { states, inputs } => write!(
+                f,
+                "the problem has {states} states and {inputs} inputs: the Riccati solvers take at \
+                 most {MAX_STATES} states and {MAX_INPUTS} inputs"
+            ),
+            Self::Cancelled => f.write_str("the Riccati solver was cancelled before it finished"),
         }
     }
 }
@@ -131,6 +190,12 @@ where
     expect_shape("B", b, n, m)?;
     expect_shape("Q", q, n, n)?;
     expect_shape("R", r, m, m)?;
+    if n > MAX_STATES || m > MAX_INPUTS {
+        return Err(LqrError::TooLarge {
+            states: n,
+            inputs: m,
+        });
+    }
     expect_finite("A", a)?;
     expect_finite("B", b)?;
     expect_finite("Q", q)?;
@@ -168,25 +233,28 @@ where
 }
 
 /// Names the reason no stabilizing solution was found: an uncontrollable unstable mode, an
-/// unobservable boundary mode, or else plain non-convergence.
+/// unobservable boundary mode, or else `failure` (what the iteration itself reported).
 pub(crate) fn diagnose<N: SquareDim, M: Dim>(
     a: &OMatrix<f64, N, N>,
     b: &OMatrix<f64, N, M>,
     q: &OMatrix<f64, N, N>,
     domain: Domain,
-    iterations: usize,
-    margin: f64,
+    failure: LqrError,
+    cancel: &dyn Cancel,
 ) -> LqrError
 where
     DefaultAllocator: Alloc<N, M>,
 {
-    if let Some(mode) = eig::uncontrollable_mode(a, b, domain) {
-        return LqrError::NotStabilizable { mode };
+    match eig::uncontrollable_mode_with(a, b, domain, cancel) {
+        Err(Cancelled) => return LqrError::Cancelled,
+        Ok(Some(mode)) => return LqrError::NotStabilizable { mode },
+        Ok(None) => {}
     }
-    if let Some(mode) = eig::unobservable_mode(a, q, domain, true) {
-        return LqrError::NotDetectable { mode };
+    match eig::unobservable_mode_with(a, q, domain, true, cancel) {
+        Err(Cancelled) => LqrError::Cancelled,
+        Ok(Some(mode)) => LqrError::NotDetectable { mode },
+        Ok(None) => failure,
     }
-    LqrError::NoConvergence { iterations, margin }
 }
 
 /// Packs `K`, `P` and the closed loop into a solution.

@@ -6,6 +6,7 @@
 //! Cayley transform `F = (A + γI)(A − γI)⁻¹`, `W_d = 2γ (A − γI)⁻ᵀ W (A − γI)⁻¹`, which only
 //! needs an LU solve. Only multiplications and one inversion: no LAPACK.
 
+use crate::cancel::{Cancel, Never};
 use crate::dims::{SquareAlloc, SquareDim};
 use nalgebra::allocator::Allocator;
 use nalgebra::{DefaultAllocator, Dim, OMatrix};
@@ -20,6 +21,8 @@ pub enum SteinError {
     NotStable,
     /// `A − γI` is singular for the chosen shift.
     SingularShift,
+    /// The [`Cancel`] hook stopped the doubling.
+    Cancelled,
 }
 
 /// Solves `X = Fᵀ X F + W` for stable `F` (spectral radius < 1).
@@ -30,9 +33,24 @@ pub fn solve_stein<N: Dim>(
 where
     DefaultAllocator: Allocator<N, N>,
 {
+    solve_stein_with(f, w, &Never)
+}
+
+/// [`solve_stein`] that asks `cancel` before every doubling step.
+pub fn solve_stein_with<N: Dim>(
+    f: &OMatrix<f64, N, N>,
+    w: &OMatrix<f64, N, N>,
+    cancel: &dyn Cancel,
+) -> Result<OMatrix<f64, N, N>, SteinError>
+where
+    DefaultAllocator: Allocator<N, N>,
+{
     let mut x = symmetric_part(w);
     let mut fk = f.clone();
     for _ in 0..MAX_DOUBLINGS {
+        if cancel.cancelled() {
+            return Err(SteinError::Cancelled);
+        }
         let step = fk.transpose() * &x * &fk;
         let step_norm = step.amax();
         x += step;
@@ -60,6 +78,19 @@ pub fn solve_lyapunov<N: SquareDim>(
 where
     DefaultAllocator: SquareAlloc<N>,
 {
+    solve_lyapunov_with(a, w, gamma, &Never)
+}
+
+/// [`solve_lyapunov`] that asks `cancel` before every doubling step.
+pub fn solve_lyapunov_with<N: SquareDim>(
+    a: &OMatrix<f64, N, N>,
+    w: &OMatrix<f64, N, N>,
+    gamma: f64,
+    cancel: &dyn Cancel,
+) -> Result<OMatrix<f64, N, N>, SteinError>
+where
+    DefaultAllocator: SquareAlloc<N>,
+{
     let (n, _) = a.shape_generic();
     let identity = OMatrix::<f64, N, N>::identity_generic(n, n);
     let shifted = a - &identity * gamma;
@@ -68,7 +99,7 @@ where
     let v = lu.try_inverse().ok_or(SteinError::SingularShift)?;
     let f = &identity + &v * (2.0 * gamma);
     let wd = v.transpose() * w * &v * (2.0 * gamma);
-    solve_stein(&f, &wd)
+    solve_stein_with(&f, &wd, cancel)
 }
 
 /// The Cayley shift `γ = √(|λ|min · |λ|max)` from eigenvalue moduli, clamped away from zero.

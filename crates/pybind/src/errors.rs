@@ -10,7 +10,9 @@ use std::panic::{catch_unwind, AssertUnwindSafe};
 
 use nalgebra::Complex;
 use pyo3::create_exception;
-use pyo3::exceptions::{PyException, PyFileNotFoundError, PyOSError, PyValueError};
+use pyo3::exceptions::{
+    PyException, PyFileNotFoundError, PyKeyboardInterrupt, PyOSError, PyValueError,
+};
 use pyo3::prelude::*;
 use pyo3::types::PyComplex;
 use upright_core::kalman::KalmanError;
@@ -170,6 +172,14 @@ pub(crate) fn lqr_error(py: Python<'_>, e: LqrError, problem: Problem) -> PyErr 
             let err = with_attr(py, err, "iterations", iterations);
             with_attr(py, err, "margin", margin)
         }
+        LqrError::NoStartingGain { .. } => {
+            let err = NoConvergenceError::new_err(e.to_string());
+            let err = with_attr(py, err, "iterations", 0);
+            with_attr(py, err, "margin", f64::NAN)
+        }
+        LqrError::TooLarge { .. } => PyValueError::new_err(e.to_string()),
+        // Only reached when a cancel hook stopped the solver without a pending Python signal.
+        LqrError::Cancelled => PyKeyboardInterrupt::new_err(e.to_string()),
     }
 }
 
@@ -248,12 +258,13 @@ pub(crate) fn sysid_error(py: Python<'_>, e: SysidError) -> PyErr {
 }
 
 /// Converts a log-reading error: a missing or unreadable file is `FileNotFoundError` /
-/// `OSError`, a file that is not MCAP is `ValueError`.
+/// `OSError`; a file that is not MCAP, is empty or is corrupted (the message names the file and
+/// the byte offset) is `ValueError`.
 pub(crate) fn log_error(e: upright::log::reader::LogReadError) -> PyErr {
     use upright::log::reader::LogReadError;
     match e {
         LogReadError::Io { ref source, .. } => io_error(source.kind(), e.to_string()),
-        LogReadError::NotMcap { .. } => PyValueError::new_err(e.to_string()),
+        _ => PyValueError::new_err(e.to_string()),
     }
 }
 
