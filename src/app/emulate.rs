@@ -98,9 +98,11 @@ fn emulate_doggo_boards(args: &EmulateOdriveArgs, stop: &AtomicBool) -> Result<S
     let failure = report
         .failure
         .map_or(String::new(), |f| format!("; the simulation stopped: {f}"));
+    let mocap = report.mocap;
     Ok(format!(
-        "{} control periods simulated, MoCap {:?}{failure}",
-        report.steps, report.mocap
+        "{} control periods simulated; MoCap: {} samples taken, {} lost on purpose, {} packets \
+         sent ({} corrupted on purpose), {} not taken by the stream{failure}",
+        report.steps, mocap.sampled, mocap.lost, mocap.delivered, mocap.corrupted, mocap.refused
     ))
 }
 
@@ -118,7 +120,7 @@ fn emulate_plain_odrive(args: &EmulateOdriveArgs, stop: &AtomicBool) -> Result<S
     }
     let stats =
         serve_until_stopped(&options, stop, &mut std::io::stdout()).map_err(|e| e.to_string())?;
-    Ok(format!("{stats:?}"))
+    Ok(stats.to_string())
 }
 
 /// `upright emulate dynamixel`.
@@ -166,7 +168,7 @@ fn emulate_physics(args: &EmulateDynamixelArgs, stop: &AtomicBool) -> Result<Str
         .failure
         .map_or(String::new(), |f| format!("; the simulation stopped: {f}"));
     Ok(format!(
-        "{} control periods simulated, {:?}{failure}",
+        "{} control periods simulated; {}{failure}",
         report.steps, report.stats
     ))
 }
@@ -185,5 +187,5 @@ fn emulate_plain(args: &EmulateDynamixelArgs, stop: &AtomicBool) -> Result<Strin
         .and_then(|()| out.flush())
         .map_err(|e| format!("print the terminal's path: {e}"))?;
     let stats = server.serve(stop).map_err(|e| e.to_string())?;
-    Ok(format!("{stats:?}"))
+    Ok(stats.to_string())
 }

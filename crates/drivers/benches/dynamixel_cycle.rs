@@ -443,10 +443,7 @@ fn cycle(c: &mut Criterion) {
         Err(error) => eprintln!("SKIPPED the rows with idle CPUs held awake: {error}"),
     }
     let stats = server.stop().expect("server").stats();
-    eprintln!(
-        "emulator: {} bytes in, {} replies, {} reply bytes dropped",
-        stats.bytes_in, stats.replies, stats.dropped_bytes
-    );
+    eprintln!("emulator: {stats}");
 }
 
 criterion_group! {

@@ -28,10 +28,7 @@ fn main() -> ExitCode {
     }
     match emulate(&ids, link.as_deref(), &stop, &mut std::io::stdout()) {
         Ok(stats) => {
-            eprintln!(
-                "served {} bytes in, {} replies ({} reply bytes dropped)",
-                stats.bytes_in, stats.replies, stats.dropped_bytes
-            );
+            eprintln!("emulate_dynamixel: {stats}");
             ExitCode::SUCCESS
         }
         Err(error) => {

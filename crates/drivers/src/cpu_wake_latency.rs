@@ -47,7 +47,8 @@ impl std::fmt::Display for WakeLatencyError {
         match self {
             Self::OutOfRange { requested } => write!(
                 f,
-                "a CPU wake-up latency bound of {requested:?} does not fit in {} µs",
+                "a CPU wake-up latency bound of {} µs does not fit in {} µs",
+                requested.as_micros(),
                 i32::MAX
             ),
             Self::Io {

@@ -111,7 +111,8 @@ fn master_over_a_pseudo_terminal() {
     let server = running.stop().unwrap();
     let stats = server.stats();
     assert!(stats.replies > 20, "{stats:?}");
-    assert_eq!(stats.dropped_bytes, 0);
+    assert_eq!(stats.unsent_reply_bytes, 0);
+    assert_eq!(stats.dropped_input_bytes, 0);
     let bus = server.into_bus();
     for &id in &ids {
         let servo = bus.servo(id).unwrap();
@@ -254,4 +255,110 @@ fn latency_timer_follows_links_to_the_device() {
         }
         other => panic!("expected the timer, got {other:?}"),
     }
+}
+
+/// Ping to ID 1.
+const PING: [u8; 10] = [0xFF, 0xFF, 0xFD, 0x00, 0x01, 0x03, 0x00, 0x01, 0x19, 0x4E];
+/// Bounds every wait of the deafness tests, so that a deaf emulator fails them instead of
+/// hanging them. Never reached by a working one, however loaded the machine.
+const HANG_GUARD: Duration = Duration::from_secs(10);
+
+/// Writes each of `writes` to the terminal at `path` (one write call each for a short one, so
+/// that it arrives whole), then reads until a status packet decodes and returns its ID; `None`
+/// if none came within [`HANG_GUARD`].
+fn first_status_after(path: &Path, writes: &[&[u8]]) -> Option<u8> {
+    use upright_drivers::dynamixel::{StreamDecoder, Transport};
+    let mut transport = SerialTransport::open(&path.to_string_lossy(), 57_600).unwrap();
+    for bytes in writes {
+        transport.write_all(bytes).unwrap();
+    }
+    let deadline = std::time::Instant::now() + HANG_GUARD;
+    let (mut decoder, mut buf) = (StreamDecoder::new(), [0u8; 256]);
+    loop {
+        let n = transport.read_until(&mut buf, deadline).unwrap();
+        if n == 0 {
+            return None;
+        }
+        let mut id = None;
+        decoder.feed_all(&buf[..n], |result| {
+            if let Ok(frame) = result {
+                id = id.or(Some(frame.id));
+            }
+        });
+        if id.is_some() {
+            return id;
+        }
+    }
+}
+
+/// Issue 18: `FF FF FD` then a valid ping. The stray header's fourth byte (FF, not the
+/// reserved 00) made it a header whose LEN was read from the ping: 253 bytes swallowed.
+#[test]
+fn the_emulator_answers_a_ping_after_a_stray_header() {
+    let running = PtyServer::open(seeded_bus(&[1]), None)
+        .unwrap()
+        .spawn()
+        .unwrap();
+    let mut bytes = vec![0xFF, 0xFF, 0xFD];
+    bytes.extend_from_slice(&PING);
+    assert_eq!(first_status_after(running.path(), &[&bytes]), Some(1));
+}
+
+/// Issue 18: a valid header announcing 255 bytes, then a ping, then silence. The pause ends
+/// the false packet (a servo drops a packet after an inter-byte gap), and the ping inside it
+/// is found. Whether the emulator sees the pause before the ping or after it, it answers.
+#[test]
+fn the_emulator_drops_a_packet_cut_short_by_a_pause() {
+    let running = PtyServer::open(seeded_bus(&[1]), None)
+        .unwrap()
+        .spawn()
+        .unwrap();
+    let mut bytes = vec![0xFF, 0xFF, 0xFD, 0x00, 0x01, 0xFF, 0x00];
+    bytes.extend_from_slice(&PING);
+    assert_eq!(first_status_after(running.path(), &[&bytes]), Some(1));
+}
+
+/// Issue 18: after 1 MiB of garbage the exit line said `dropped_bytes: 0` (a count of unread
+/// replies). Every garbage byte is now counted as dropped, and the line is plain text.
+#[test]
+fn garbage_is_counted_and_the_summary_is_text() {
+    let running = PtyServer::open(seeded_bus(&[1]), None)
+        .unwrap()
+        .spawn()
+        .unwrap();
+    // Header fragments and false starts, never a whole packet (no CRC-valid LEN fits).
+    let garbage: Vec<u8> = (0..1usize << 20)
+        .map(|i| match i % 11 {
+            0 | 1 => 0xFF,
+            2 => 0xFD,
+            3 => 0x00,
+            _ => (i.wrapping_mul(2_654_435_761) >> 13) as u8,
+        })
+        .collect();
+    let mut alone = upright_drivers::dynamixel::StreamDecoder::new();
+    let mut frames = 0;
+    alone.feed_all(&garbage, |result| frames += usize::from(result.is_ok()));
+    alone.flush_idle(|result| frames += usize::from(result.is_ok()));
+    assert_eq!(
+        frames, 0,
+        "the garbage holds no packet, however a pause splits it"
+    );
+    assert_eq!(
+        first_status_after(running.path(), &[&garbage, &PING]),
+        Some(1)
+    );
+    let stats = running.stop().unwrap().stats();
+    assert_eq!(stats.bytes_in, (1 << 20) + 10);
+    // The ping decoded after all the garbage, so all of it had been dropped by then.
+    assert_eq!(stats.dropped_input_bytes, 1 << 20);
+    assert!(
+        stats.rejected_packets + stats.truncated_packets > 0,
+        "{stats:?}"
+    );
+    let line = stats.to_string();
+    assert!(line.contains("1048576 received bytes dropped"), "{line}");
+    assert!(
+        !line.contains('{') && !line.contains("ServeStats"),
+        "{line}"
+    );
 }

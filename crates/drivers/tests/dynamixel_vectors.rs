@@ -559,6 +559,6 @@ fn vectors_decode_in_any_chunking() {
             });
         }
         assert_eq!(seen, vectors.len(), "chunk size {chunk}");
-        assert_eq!(decoder.skipped_bytes(), 0);
+        assert_eq!(decoder.stats().dropped_bytes, 0);
     }
 }

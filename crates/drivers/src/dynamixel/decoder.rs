@@ -1,13 +1,20 @@
 //! A streaming decoder: bytes go in with any chunking, checked frames come out. It hunts for a
-//! header, waits for LEN bytes, checks the CRC, and after anything invalid drops one byte and
-//! hunts again, so it resynchronizes after garbage or a corrupted packet. Its buffer is a fixed
-//! array, so a packet longer than the buffer is rejected rather than grown into.
+//! header (`FF FF FD 00`), waits for LEN bytes, checks the CRC, and after anything invalid
+//! drops one byte and hunts again, so it resynchronizes after garbage or a corrupted packet.
+//! Told that the line went idle ([`StreamDecoder::line_idle`]), it gives up the packet it was
+//! waiting for, as a servo does after an inter-byte gap: no packet spans a pause, and the bytes
+//! before it are rescanned on their own, so a packet swallowed by a false start is still found.
+//! Its buffer is a fixed array, so a packet longer than the buffer is rejected rather than
+//! grown into.
+//!
+//! Every byte fed is, in the end, in exactly one of: a frame handed out, the buffer, or
+//! [`DecoderStats::dropped_bytes`].
 //!
 //! It parses by LEN and accepts `FF FF FD` inside a packet when no stuffing byte follows, so
 //! the unstuffed packets the Python SDK 4.1.0 sends (its stuffing bug) decode as intended.
 
 use super::error::Error;
-use super::packet::{is_header_prefix, measure, verify_crc, view_verified, Extent, Frame};
+use super::packet::{is_header_prefix, measure, verify_crc, view_verified, Extent, Frame, HEADER};
 
 /// Buffer size of [`StreamDecoder::new`]: larger than any reply of the XM430 control table.
 pub const DEFAULT_CAPACITY: usize = 1024;
@@ -21,6 +28,20 @@ pub struct RejectedFrame {
     pub error: Error,
 }
 
+/// What a decoder did with the bytes it was fed.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct DecoderStats {
+    /// Frames handed out (CRC checked).
+    pub frames: u64,
+    /// Bytes discarded, each counted once: garbage between packets, and the bytes of rejected
+    /// or truncated packets (a false header's too) that no frame found on rescanning took.
+    pub dropped_bytes: u64,
+    /// Packets rejected (bad CRC, impossible LEN), each handed out as a [`RejectedFrame`].
+    pub rejected_frames: u64,
+    /// Packets whose header had come but whose rest had not when the line went idle.
+    pub truncated_frames: u64,
+}
+
 /// A streaming Protocol 2.0 decoder with a fixed buffer of `N` bytes.
 #[derive(Debug, Clone)]
 pub struct StreamDecoder<const N: usize = DEFAULT_CAPACITY> {
@@ -28,8 +49,10 @@ pub struct StreamDecoder<const N: usize = DEFAULT_CAPACITY> {
     len: usize,
     /// Length of the frame handed out by the last `poll`, dropped at the next call.
     handed_out: usize,
-    skipped_bytes: u64,
-    rejected_frames: u64,
+    /// Bytes at the front that came before the line last went idle: a packet starting there
+    /// must end there too.
+    stale: usize,
+    stats: DecoderStats,
 }
 
 impl StreamDecoder {
@@ -52,8 +75,13 @@ impl<const N: usize> StreamDecoder<N> {
             buf: [0; N],
             len: 0,
             handed_out: 0,
-            skipped_bytes: 0,
-            rejected_frames: 0,
+            stale: 0,
+            stats: DecoderStats {
+                frames: 0,
+                dropped_bytes: 0,
+                rejected_frames: 0,
+                truncated_frames: 0,
+            },
         }
     }
 
@@ -72,17 +100,25 @@ impl<const N: usize> StreamDecoder<N> {
     /// needed. A returned frame borrows the buffer until the next call.
     pub fn poll(&mut self) -> Option<Result<Frame<'_>, RejectedFrame>> {
         self.drop_handed_out();
-        self.skip_to_header();
-        let extent = measure(&self.buf[..self.len], N);
-        let total = match extent {
-            Extent::NeedMore(_) => return None,
-            Extent::Invalid(error) => return Some(Err(self.reject(error))),
-            Extent::Packet(total) => total,
+        let total = loop {
+            let end = self.scan_end();
+            let start = self.header_start(end);
+            if start > 0 {
+                self.discard(start);
+                continue;
+            }
+            match measure(&self.buf[..end], N) {
+                Extent::Packet(total) => break total,
+                Extent::Invalid(error) => return Some(Err(self.reject(error))),
+                Extent::NeedMore(_) if self.stale > 0 => self.truncate(),
+                Extent::NeedMore(_) => return None,
+            }
         };
         if let Err(error) = verify_crc(&self.buf[..total]) {
             return Some(Err(self.reject(error)));
         }
         self.handed_out = total;
+        self.stats.frames += 1;
         Some(Ok(view_verified(&mut self.buf[..total])))
     }
 
@@ -104,11 +140,32 @@ impl<const N: usize> StreamDecoder<N> {
         }
     }
 
-    /// Forgets buffered bytes, e.g. after an inter-byte gap longer than the protocol's 1.5 ms.
+    /// The line has been quiet for an inter-byte gap (see [`idle_gap`]): the packet being
+    /// received is cut short. The bytes buffered now are decoded on their own by the next
+    /// [`Self::poll`] calls (complete packets among them still come out; the rest is dropped),
+    /// and bytes fed later never complete a packet begun before the pause.
+    ///
+    /// [`idle_gap`]: super::line_idle::idle_gap
+    pub fn line_idle(&mut self) {
+        self.drop_handed_out();
+        self.stale = self.len;
+    }
+
+    /// [`Self::line_idle`], then every frame and rejection the bytes before the pause hold.
+    /// Afterwards the buffer is empty.
+    pub fn flush_idle(&mut self, mut on_result: impl FnMut(Result<Frame<'_>, RejectedFrame>)) {
+        self.line_idle();
+        while let Some(result) = self.poll() {
+            on_result(result);
+        }
+    }
+
+    /// Forgets buffered bytes (counted as dropped), e.g. after the input was discarded.
     pub fn clear(&mut self) {
-        self.skipped_bytes += (self.len - self.handed_out.min(self.len)) as u64;
+        self.drop_handed_out();
+        self.stats.dropped_bytes += self.len as u64;
         self.len = 0;
-        self.handed_out = 0;
+        self.stale = 0;
     }
 
     /// Bytes waiting in the buffer.
@@ -116,14 +173,9 @@ impl<const N: usize> StreamDecoder<N> {
         self.len - self.handed_out.min(self.len)
     }
 
-    /// Bytes dropped while hunting for a header (garbage, or the first byte of a bad packet).
-    pub fn skipped_bytes(&self) -> u64 {
-        self.skipped_bytes
-    }
-
-    /// Packets rejected (bad CRC, bad length).
-    pub fn rejected_frames(&self) -> u64 {
-        self.rejected_frames
+    /// What the decoder did so far.
+    pub fn stats(&self) -> DecoderStats {
+        self.stats
     }
 
     fn drop_handed_out(&mut self) {
@@ -131,18 +183,22 @@ impl<const N: usize> StreamDecoder<N> {
         self.drop_front(n);
     }
 
-    /// Drops bytes before the first position that could start a header (a partial header at
-    /// the end is kept, it may complete with the next bytes).
-    fn skip_to_header(&mut self) {
-        let buffered = &self.buf[..self.len];
-        let start = (0..buffered.len())
-            .find(|&i| {
-                let end = buffered.len().min(i + 4);
-                is_header_prefix(&buffered[i..end])
-            })
-            .unwrap_or(buffered.len());
-        self.skipped_bytes += start as u64;
-        self.drop_front(start);
+    /// Where the packet at the front must end by: before the pause if there was one.
+    fn scan_end(&self) -> usize {
+        if self.stale > 0 {
+            self.stale
+        } else {
+            self.len
+        }
+    }
+
+    /// The first position before `end` that could start a header (a partial header at `end`
+    /// counts: it may complete with the next bytes, or be truncated by a pause), else `end`.
+    fn header_start(&self, end: usize) -> usize {
+        let scanned = &self.buf[..end];
+        (0..end)
+            .find(|&i| is_header_prefix(&scanned[i..end.min(i + HEADER.len())]))
+            .unwrap_or(end)
     }
 
     /// Rejects the packet at the front: drop its first byte so the hunt restarts after it.
@@ -152,16 +208,31 @@ impl<const N: usize> StreamDecoder<N> {
         } else {
             None
         };
-        self.rejected_frames += 1;
-        self.skipped_bytes += 1;
-        self.drop_front(1);
+        self.stats.rejected_frames += 1;
+        self.discard(1);
         RejectedFrame { id, error }
+    }
+
+    /// The packet at the front was cut by a pause: drop its first byte, as for a rejection.
+    fn truncate(&mut self) {
+        if self.stale >= HEADER.len() {
+            self.stats.truncated_frames += 1;
+        }
+        self.discard(1);
+    }
+
+    /// Drops `n` bytes from the front, counted.
+    fn discard(&mut self, n: usize) {
+        let n = n.min(self.len);
+        self.stats.dropped_bytes += n as u64;
+        self.drop_front(n);
     }
 
     fn drop_front(&mut self, n: usize) {
         let n = n.min(self.len);
         self.buf.copy_within(n..self.len, 0);
         self.len -= n;
+        self.stale = self.stale.saturating_sub(n);
     }
 }
 
@@ -188,8 +259,9 @@ mod tests {
         let mut bytes = vec![0x00, 0xFF, 0x12, 0xFF, 0xFF, 0x34];
         bytes.extend_from_slice(&PING);
         assert_eq!(results(&mut decoder, &bytes), [Ok((1, 0x01))]);
-        assert_eq!(decoder.skipped_bytes(), 6);
-        assert_eq!(decoder.rejected_frames(), 0);
+        let stats = decoder.stats();
+        assert_eq!((stats.frames, stats.dropped_bytes), (1, 6));
+        assert_eq!((stats.rejected_frames, stats.truncated_frames), (0, 0));
     }
 
     #[test]
@@ -245,8 +317,43 @@ mod tests {
         assert_eq!(decoder.buffered(), 6);
         decoder.clear();
         assert_eq!(decoder.buffered(), 0);
+        assert_eq!(decoder.stats().dropped_bytes, 6);
         assert_eq!(results(&mut decoder, &PING[6..]), []);
         assert_eq!(results(&mut decoder, &PING), [Ok((1, 0x01))]);
+    }
+
+    #[test]
+    fn a_pause_ends_a_false_start_and_the_packet_it_swallowed_is_found() {
+        // A header announcing 255 bytes, then a ping, then the line goes idle.
+        let mut decoder = StreamDecoder::new();
+        let mut bytes = vec![0xFF, 0xFF, 0xFD, 0x00, 0x01, 0xFF, 0x00];
+        bytes.extend_from_slice(&PING);
+        assert_eq!(results(&mut decoder, &bytes), []);
+        let mut found = Vec::new();
+        decoder.flush_idle(|result| found.push(result.map(|frame| frame.id)));
+        assert_eq!(found, [Ok(1)]);
+        assert_eq!(decoder.buffered(), 0);
+        let stats = decoder.stats();
+        assert_eq!((stats.frames, stats.dropped_bytes), (1, 7));
+        assert_eq!(stats.truncated_frames, 1);
+    }
+
+    #[test]
+    fn no_packet_spans_a_pause() {
+        // Half a ping, a pause, the other half: nothing. Then a whole ping: decoded.
+        let mut decoder = StreamDecoder::new();
+        assert_eq!(results(&mut decoder, &PING[..6]), []);
+        decoder.line_idle();
+        assert_eq!(results(&mut decoder, &PING[6..]), []);
+        assert_eq!(results(&mut decoder, &PING), [Ok((1, 0x01))]);
+        let stats = decoder.stats();
+        assert_eq!((stats.dropped_bytes, stats.truncated_frames), (10, 1));
+        // A pause with only a partial header held drops it without counting a packet.
+        assert_eq!(results(&mut decoder, &[0xFF, 0xFF, 0xFD]), []);
+        decoder.line_idle();
+        assert_eq!(results(&mut decoder, &PING), [Ok((1, 0x01))]);
+        assert_eq!(decoder.stats().truncated_frames, 1);
+        assert_eq!(decoder.stats().dropped_bytes, 13);
     }
 
     #[test]

@@ -18,10 +18,12 @@ pub use servo::{
     DriveCommand, EmulatedServo, DEFAULT_INPUT_VOLTAGE, DEFAULT_TEMPERATURE, EMULATED_FIRMWARE,
 };
 
-use super::decoder::StreamDecoder;
+use super::control_table::address;
+use super::decoder::{DecoderStats, StreamDecoder};
 use super::error::{Error, StatusError};
 use super::fast_read::{reply_len, FastReadBlock, FastReplyWriter};
 use super::instruction::{FactoryResetScope, Instruction, InstructionPacket, ReadTarget};
+use super::line_idle::{baud_of_code, DEFAULT_BAUD};
 use super::packet::{Frame, BROADCAST_ID, MAX_PACKET_LEN, STATUS_INSTRUCTION};
 use super::status::Status;
 use bus_device::DeviceMut;
@@ -158,16 +160,61 @@ impl EmulatedBus {
         loop {
             let taken = self.decoder.feed(bytes);
             bytes = bytes.get(taken..).unwrap_or_default();
-            while let Some(executed) = self.execute_next(&mut replies) {
-                if let Some(frame) = executed {
-                    let frame = frame.as_frame();
-                    if let Ok(packet) = InstructionPacket::decode(&frame) {
-                        hook.after_packet(self, &packet);
-                    }
-                }
-            }
+            self.execute_buffered(&mut replies, hook);
             if bytes.is_empty() {
                 return replies;
+            }
+        }
+    }
+
+    /// The line has been quiet for an inter-byte gap ([`line_idle::idle_gap`] of
+    /// [`Self::baud`]): the servos drop the packet they were receiving and hunt for a header
+    /// again. Complete packets among the bytes before the pause are still executed (a false
+    /// start may have swallowed one), and their replies returned.
+    ///
+    /// [`line_idle::idle_gap`]: super::line_idle::idle_gap
+    pub fn line_idle(&mut self) -> Vec<Reply> {
+        self.line_idle_with(&mut ())
+    }
+
+    /// [`Self::line_idle`], with `hook` run after every instruction packet executed.
+    pub fn line_idle_with(&mut self, hook: &mut impl BusHook) -> Vec<Reply> {
+        let mut replies = Vec::new();
+        self.decoder.line_idle();
+        self.execute_buffered(&mut replies, hook);
+        replies
+    }
+
+    /// Bytes received that are not a complete packet yet.
+    pub fn pending_input(&self) -> usize {
+        self.decoder.buffered()
+    }
+
+    /// What the servos' decoder did with the bytes received: garbage and bad packets dropped.
+    pub fn input_stats(&self) -> DecoderStats {
+        self.decoder.stats()
+    }
+
+    /// The bus' bit rate: the Baud Rate item of its first servo (all servos on a bus share
+    /// one), the factory 57,600 bit/s without servos or with a code the servo does not know.
+    pub fn baud(&self) -> u32 {
+        self.devices
+            .list
+            .first()
+            .and_then(|servo| servo.value_at(address::BAUD_RATE))
+            .and_then(|code| u8::try_from(code).ok())
+            .and_then(baud_of_code)
+            .unwrap_or(DEFAULT_BAUD)
+    }
+
+    /// Executes every packet the decoder holds, running `hook` after each instruction packet.
+    fn execute_buffered(&mut self, replies: &mut Vec<Reply>, hook: &mut impl BusHook) {
+        while let Some(executed) = self.execute_next(replies) {
+            if let Some(frame) = executed {
+                let frame = frame.as_frame();
+                if let Ok(packet) = InstructionPacket::decode(&frame) {
+                    hook.after_packet(self, &packet);
+                }
             }
         }
     }

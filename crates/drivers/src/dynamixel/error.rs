@@ -211,7 +211,10 @@ pub enum Error {
     },
     /// A reply did not arrive in full before its deadline (derived from the baud rate, the
     /// packet sizes, the Return Delay Times and the USB latency timer). Nothing was retried.
-    #[error("timeout: expected {expected_bytes} reply bytes, received {received} in {waited:?}")]
+    #[error(
+        "timeout: expected {expected_bytes} reply bytes, received {received} in {:.3} ms",
+        .waited.as_secs_f64() * 1e3
+    )]
     Timeout {
         /// Reply bytes the request implies.
         expected_bytes: usize,
@@ -221,7 +224,7 @@ pub enum Error {
         waited: Duration,
     },
     /// The operating system refused an operation on the port or pseudo-terminal.
-    #[error("{operation}: {message} ({kind:?})")]
+    #[error("{operation}: {message} ({kind})")]
     Io {
         /// What was being done (e.g. "open serial port", "write").
         operation: &'static str,

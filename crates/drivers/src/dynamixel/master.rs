@@ -7,11 +7,14 @@
 //! reply has a deadline derived from the link ([`LinkTiming`]: baud rate, Return Delay Time,
 //! USB latency timer) and the packet sizes, with the same model as [`wire_time`], plus a
 //! margin for the host. A reply that misses it is an [`Error::Timeout`]; nothing is ever
-//! retried inside a call: the caller decides whether the cycle is lost. After a failed
-//! transaction the next one first drops any late bytes, and a status from another servo than
-//! the one awaited is passed over, so a late reply is not mistaken for the answer to a new
-//! request. (A late reply of exactly the awaited shape that is still in flight when the input is
-//! dropped cannot be told apart: no protocol field identifies the request.)
+//! retried inside a call: the caller decides whether the cycle is lost. A partial packet (a
+//! false start in line noise) is given up when the line stays quiet for the inter-byte gap, so
+//! it cannot swallow the reply behind it, and bytes held from before a request are dropped when
+//! it is sent. After a failed transaction the next one first drops any late bytes, and a
+//! status from another servo than the one awaited is passed over, so a late reply is not
+//! mistaken for the answer to a new request. (A late reply of exactly the awaited shape that is
+//! still in flight when the input is dropped cannot be told apart: no protocol field identifies
+//! the request.)
 //!
 //! [`wire_time`]: super::wire_time
 
@@ -22,6 +25,7 @@ use super::decoder::StreamDecoder;
 use super::error::Error;
 use super::fast_read::{decode_reply, FastReadBlock};
 use super::instruction::{Instruction, InstructionPacket};
+use super::line_idle::idle_gap;
 use super::packet::{Frame, BROADCAST_ID, STATUS_INSTRUCTION};
 use super::present_state::PresentState;
 use super::records::{BulkReadRecord, Records, SyncWriteRecord};
@@ -158,6 +162,15 @@ impl<T: Transport> Master<T> {
     pub fn reply_deadline(&self, packet: &InstructionPacket<'_>) -> Result<Duration, Error> {
         let transaction = Transaction::for_packet(packet)?;
         Ok(self.deadline_of(&transaction))
+    }
+
+    /// How long a read must see nothing before a partial packet is given up: the bus'
+    /// inter-byte gap, plus what the host adds between bytes that were back to back on the
+    /// wire (the adapter's latency timer, the margin for scheduling).
+    fn idle_wait(&self) -> Duration {
+        idle_gap(self.link.baud)
+            .saturating_add(self.link.latency_timer)
+            .saturating_add(self.margin)
     }
 
     fn deadline_of(&self, transaction: &Transaction) -> Duration {
@@ -489,9 +502,11 @@ impl<T: Transport> Master<T> {
         let len = offset + packet.encode(rest)?;
         if self.dirty {
             self.transport.discard_input()?;
-            self.decoder.clear();
             self.dirty = false;
         }
+        // Bytes held from before this request (a partial packet after the last reply) cannot
+        // belong to its answer on a half-duplex bus: they would swallow it.
+        self.decoder.clear();
         let sent = self
             .transport
             .write_all(self.tx.get(..len).unwrap_or_default());
@@ -526,6 +541,7 @@ impl<T: Transport> Master<T> {
         exchange: &Exchange,
         on_frame: &mut impl FnMut(&mut Alerts, &Frame<'_>) -> Option<Result<R, Error>>,
     ) -> Result<R, Error> {
+        let gap = self.idle_wait();
         let Self {
             transport,
             decoder,
@@ -557,7 +573,20 @@ impl<T: Transport> Master<T> {
                 }
                 continue;
             }
-            let n = transport.read_until(rx, exchange.deadline)?;
+            // While part of a packet is held, a read that sees nothing for the inter-byte gap
+            // means the line went idle: the partial packet is given up (a reply it swallowed
+            // is still found) and the wait for the deadline goes on.
+            let holding = decoder.buffered() > 0;
+            let until = if holding {
+                exchange.deadline.min(Instant::now() + gap)
+            } else {
+                exchange.deadline
+            };
+            let n = transport.read_until(rx, until)?;
+            if n == 0 && holding {
+                decoder.line_idle();
+                continue;
+            }
             if n == 0 {
                 return Err(Error::Timeout {
                     expected_bytes: exchange.expected_bytes,

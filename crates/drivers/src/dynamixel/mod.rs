@@ -64,6 +64,7 @@ pub mod fast_read;
 pub mod imu_registers;
 pub mod instruction;
 pub mod latency_timer;
+pub mod line_idle;
 pub mod master;
 pub mod packet;
 pub mod present_state;
@@ -79,7 +80,7 @@ mod wire_bytes;
 pub mod wire_time;
 pub mod xm430_setup;
 
-pub use decoder::{RejectedFrame, StreamDecoder};
+pub use decoder::{DecoderStats, RejectedFrame, StreamDecoder};
 pub use error::{Error, StatusError};
 pub use fast_read::{FastReadBlock, FastReplyWriter};
 pub use imu_registers::ImuState;

@@ -141,13 +141,12 @@ pub(crate) fn measure(buf: &[u8], max_packet: usize) -> Extent {
     }
 }
 
-/// Whether `bytes` (up to 4 of them) could begin a header: `FF FF FD`, then anything but `FD`.
+/// Whether `bytes` (up to 4 of them) could begin a header: `FF FF FD 00`. The reserved fourth
+/// byte must be 00 (Protocol 2.0): accepting anything but the stuffing byte FD, as some readers
+/// do, takes `FF FF FD` in garbage followed by a real packet for a header whose LEN is read
+/// from that packet, and swallows it and what follows.
 pub(crate) fn is_header_prefix(bytes: &[u8]) -> bool {
-    bytes.iter().enumerate().all(|(i, &byte)| match i {
-        0 | 1 => byte == 0xFF,
-        2 => byte == 0xFD,
-        _ => byte != 0xFD,
-    })
+    HEADER.get(..bytes.len()) == Some(bytes)
 }
 
 /// Writes one packet into `buf`, stuffed, and returns its length. `params` writes the
@@ -261,6 +260,9 @@ mod tests {
         assert!(is_header_prefix(&[0xFF, 0xFF, 0xFD, 0x00]));
         assert!(is_header_prefix(&[0xFF, 0xFF]));
         assert!(!is_header_prefix(&[0xFF, 0xFF, 0xFD, 0xFD]));
+        assert!(!is_header_prefix(&[0xFF, 0xFF, 0xFD, 0xFF]));
+        assert!(!is_header_prefix(&[0xFF, 0xFF, 0xFD, 0x01]));
+        assert!(!is_header_prefix(&[0xFF, 0xFF, 0xFD, 0x00, 0x01]));
         assert_eq!(
             measure(&[0xFF, 0xFF, 0xFD, 0x00, 1, 2, 0], 64),
             Extent::Invalid(Error::LengthTooShort { min: 3, actual: 2 })

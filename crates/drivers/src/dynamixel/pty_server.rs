@@ -3,7 +3,9 @@
 //! serial port. The terminal is raw (no echo, no line editing, 8 bits); every instruction
 //! packet received is executed by the bus, and each servo's reply is written after its Return
 //! Delay Time, as on the wire. The bus' time advances with the monotonic clock (Realtime Tick,
-//! bus watchdog). Baud rate and wire time are not emulated: a pseudo-terminal has none.
+//! bus watchdog). Baud rate and wire time are not emulated: a pseudo-terminal has none. Only
+//! the inter-byte gap is: a packet whose bytes stop for longer than the gap at the servos' baud
+//! rate is dropped, as a servo drops it, so a false start never leaves the bus deaf.
 //!
 //! The server keeps the terminal's client side open itself, so clients may come and go.
 //!
@@ -18,6 +20,7 @@
 //! # Ok::<(), upright_drivers::dynamixel::Error>(())
 //! ```
 
+use std::fmt;
 use std::fs::File;
 use std::io::{ErrorKind, Read, Write};
 use std::os::fd::{AsFd, OwnedFd};
@@ -25,15 +28,16 @@ use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 use std::thread::JoinHandle;
-use std::time::Instant;
+use std::time::{Duration, Instant};
 
 use nix::fcntl::{fcntl, FcntlArg, OFlag};
 use nix::poll::{poll, PollFd, PollFlags, PollTimeout};
 use nix::pty::openpty;
 use nix::sys::termios::{cfmakeraw, tcgetattr, tcsetattr, SetArg};
 
-use super::device::{BusHook, EmulatedBus};
+use super::device::{BusHook, EmulatedBus, Reply};
 use super::error::Error;
+use super::line_idle::idle_gap;
 
 /// How often the serving loop looks at its stop flag when no bytes come, in ms.
 const STOP_POLL_MS: u16 = 20;
@@ -48,8 +52,42 @@ pub struct ServeStats {
     pub bytes_in: u64,
     /// Replies sent (one per answering servo).
     pub replies: u64,
+    /// Received bytes dropped by the servos' decoder: garbage, and the bytes of bad or
+    /// cut-short packets.
+    pub dropped_input_bytes: u64,
+    /// Packets rejected (bad CRC, impossible LEN).
+    pub rejected_packets: u64,
+    /// Packets cut short by a pause longer than the inter-byte gap.
+    pub truncated_packets: u64,
     /// Reply bytes dropped because no client read the terminal.
-    pub dropped_bytes: u64,
+    pub unsent_reply_bytes: u64,
+}
+
+impl fmt::Display for ServeStats {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(
+            f,
+            "{} bytes received, {} replies sent; {} received bytes dropped ({} bad packets, \
+             {} cut short by a pause); {} reply bytes not read by any client",
+            self.bytes_in,
+            self.replies,
+            self.dropped_input_bytes,
+            self.rejected_packets,
+            self.truncated_packets,
+            self.unsent_reply_bytes
+        )
+    }
+}
+
+/// What one wait for the terminal found.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Wait {
+    /// Readable or writable, as asked.
+    Ready,
+    /// Nothing for the whole wait.
+    TimedOut,
+    /// Cut short by a signal: says nothing about the line.
+    Interrupted,
 }
 
 /// An emulated bus on a pseudo-terminal.
@@ -111,7 +149,13 @@ impl PtyServer {
 
     /// What the server did so far.
     pub fn stats(&self) -> ServeStats {
-        self.stats
+        let input = self.bus.input_stats();
+        ServeStats {
+            dropped_input_bytes: input.dropped_bytes,
+            rejected_packets: input.rejected_frames,
+            truncated_packets: input.truncated_frames,
+            ..self.stats
+        }
     }
 
     /// Serves the bus until `stop` is set (checked at least every 20 ms).
@@ -121,6 +165,11 @@ impl PtyServer {
 
     /// [`Self::serve`], with `hook` run after every instruction packet the bus executed (a
     /// physics simulation in step with the client), before the next one is executed.
+    ///
+    /// While part of a packet is held, the terminal is watched for the bus' inter-byte gap
+    /// ([`idle_gap`] of [`EmulatedBus::baud`]): when it stays quiet that long, the bus is told
+    /// the line went idle. Only waits that saw no byte at all count as quiet, so a server that
+    /// was descheduled while a client wrote never takes the delay for a pause.
     pub fn serve_with(
         &mut self,
         stop: &AtomicBool,
@@ -128,13 +177,35 @@ impl PtyServer {
     ) -> Result<ServeStats, Error> {
         let mut buf = [0u8; 1024];
         let mut last = Instant::now();
+        // Sum of consecutive waits that timed out while a partial packet was held.
+        let mut quiet = Duration::ZERO;
         while !stop.load(Ordering::Relaxed) {
-            let ready = self.wait(PollFlags::POLLIN, STOP_POLL_MS)?;
+            let gap = idle_gap(self.bus.baud());
+            let holding = self.bus.pending_input() > 0;
+            let wait_ms = if holding {
+                whole_ms(gap).min(STOP_POLL_MS)
+            } else {
+                quiet = Duration::ZERO;
+                STOP_POLL_MS
+            };
+            let wait = self.wait(PollFlags::POLLIN, wait_ms)?;
             let now = Instant::now();
             self.bus.advance(now.saturating_duration_since(last));
             last = now;
-            if !ready {
-                continue;
+            match wait {
+                Wait::Interrupted => continue,
+                Wait::TimedOut => {
+                    if holding {
+                        quiet += Duration::from_millis(u64::from(wait_ms));
+                    }
+                    if holding && quiet >= gap {
+                        quiet = Duration::ZERO;
+                        let replies = self.bus.line_idle_with(hook);
+                        self.send(replies)?;
+                    }
+                    continue;
+                }
+                Wait::Ready => quiet = Duration::ZERO,
             }
             let n = match self.master.read(&mut buf) {
                 Ok(n) => n,
@@ -142,24 +213,28 @@ impl PtyServer {
                 Err(error) => return Err(Error::io("read pseudo-terminal", &error)),
             };
             self.stats.bytes_in += n as u64;
-            // Replies follow each other on the bus: those with no delay between them go out
-            // in one write, as the bytes would arrive back to back.
-            let mut out: Vec<u8> = Vec::new();
-            for reply in self
+            let replies = self
                 .bus
-                .receive_with(buf.get(..n).unwrap_or_default(), hook)
-            {
-                if !reply.delay.is_zero() {
-                    self.write_replies(&out)?;
-                    out.clear();
-                    std::thread::sleep(reply.delay);
-                }
-                out.extend_from_slice(&reply.bytes);
-                self.stats.replies += 1;
-            }
-            self.write_replies(&out)?;
+                .receive_with(buf.get(..n).unwrap_or_default(), hook);
+            self.send(replies)?;
         }
-        Ok(self.stats)
+        Ok(self.stats())
+    }
+
+    /// Sends replies as on the bus, each after its Return Delay Time: those with no delay
+    /// between them go out in one write, as the bytes would arrive back to back.
+    fn send(&mut self, replies: Vec<Reply>) -> Result<(), Error> {
+        let mut out: Vec<u8> = Vec::new();
+        for reply in replies {
+            if !reply.delay.is_zero() {
+                self.write_replies(&out)?;
+                out.clear();
+                std::thread::sleep(reply.delay);
+            }
+            out.extend_from_slice(&reply.bytes);
+            self.stats.replies += 1;
+        }
+        self.write_replies(&out)
     }
 
     /// Serves on a new thread until [`RunningServer::stop`] (or drop).
@@ -191,8 +266,8 @@ impl PtyServer {
                 Ok(n) => bytes = bytes.get(n..).unwrap_or_default(),
                 Err(error) if error.kind() == ErrorKind::Interrupted => {}
                 Err(error) if error.kind() == ErrorKind::WouldBlock => {
-                    if !self.wait(PollFlags::POLLOUT, WRITE_WAIT_MS)? {
-                        self.stats.dropped_bytes += bytes.len() as u64;
+                    if self.wait(PollFlags::POLLOUT, WRITE_WAIT_MS)? != Wait::Ready {
+                        self.stats.unsent_reply_bytes += bytes.len() as u64;
                         return Ok(());
                     }
                 }
@@ -203,17 +278,29 @@ impl PtyServer {
     }
 
     /// Waits up to `ms` for the terminal to become readable or writable.
-    fn wait(&self, events: PollFlags, ms: u16) -> Result<bool, Error> {
+    fn wait(&self, events: PollFlags, ms: u16) -> Result<Wait, Error> {
         let mut fds = [PollFd::new(self.master.as_fd(), events)];
         match poll(&mut fds, PollTimeout::from(ms)) {
-            Ok(count) => Ok(count > 0
-                && fds[0]
+            Ok(0) => Ok(Wait::TimedOut),
+            Ok(_)
+                if fds[0]
                     .revents()
-                    .is_some_and(|revents| revents.intersects(events))),
-            Err(nix::errno::Errno::EINTR) => Ok(false),
+                    .is_some_and(|revents| revents.intersects(events)) =>
+            {
+                Ok(Wait::Ready)
+            }
+            // Another event (a hang-up): not a wait that saw the line quiet.
+            Ok(_) => Ok(Wait::Interrupted),
+            Err(nix::errno::Errno::EINTR) => Ok(Wait::Interrupted),
             Err(errno) => Err(errno_error("poll pseudo-terminal", errno)),
         }
     }
+}
+
+/// `gap` in whole milliseconds, rounded up (a poll's unit), at least 1.
+fn whole_ms(gap: Duration) -> u16 {
+    let ms = gap.as_nanos().div_ceil(1_000_000).max(1);
+    u16::try_from(ms).unwrap_or(u16::MAX)
 }
 
 impl Drop for PtyServer {

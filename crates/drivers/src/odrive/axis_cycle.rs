@@ -46,7 +46,10 @@ impl AxisCycle {
                 firmware
                     .axis_path(axis, signal)
                     .ok_or_else(|| OdriveError::WrongEndpointKind {
-                        name: format!("axis{axis} {signal:?}"),
+                        // Named as 0.5.x names it: this firmware has no name for it.
+                        name: FirmwareVersion::V0_5
+                            .axis_path(axis, signal)
+                            .unwrap_or_else(|| format!("axis{axis} signal")),
                         actual: "signal this firmware lacks",
                         expected: "property",
                     })

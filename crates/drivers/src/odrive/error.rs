@@ -136,7 +136,7 @@ pub enum OdriveError {
         maximum: usize,
     },
     /// The transport got nothing within the time allowed.
-    #[error("transport read timed out after {waited:?}")]
+    #[error("transport read timed out after {:.3} ms", .waited.as_secs_f64() * 1e3)]
     TransportTimeout {
         /// How long it waited.
         waited: Duration,
@@ -148,7 +148,10 @@ pub enum OdriveError {
         message: String,
     },
     /// A request got no response in time.
-    #[error("no response to {request} (seq {seq:#06x}) within {waited:?}")]
+    #[error(
+        "no response to {request} (seq {seq:#06x}) within {:.3} ms",
+        .waited.as_secs_f64() * 1e3
+    )]
     Timeout {
         /// What was asked, e.g. `read axis0.encoder.pos_estimate`.
         request: String,

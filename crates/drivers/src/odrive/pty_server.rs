@@ -75,6 +75,16 @@ pub struct PtyServerStats {
     pub bytes_dropped: u64,
 }
 
+impl std::fmt::Display for PtyServerStats {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "{} bytes received, {} response bytes sent, {} response bytes not read by any client",
+            self.bytes_received, self.bytes_sent, self.bytes_dropped
+        )
+    }
+}
+
 /// One served pty.
 #[derive(Debug)]
 struct Port {
