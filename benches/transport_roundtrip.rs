@@ -68,6 +68,7 @@ fn echo(session: &str) -> Result<(), String> {
         estimate: [0.0; MAX_CHANNELS],
         enable: 1,
         rejected: 0,
+        publisher: [0; 2],
     };
     loop {
         let Some(sample) = state.receive().map_err(|e| fail("receive")(&e))? else {
@@ -110,6 +111,7 @@ fn round_trip() -> Result<(), String> {
         fresh: [1; MAX_CHANNELS],
         count: 5,
         done: 0,
+        controller_id: 1,
     };
     let mut samples = Vec::with_capacity(ROUND_TRIPS as usize);
     let total = WARMUP + ROUND_TRIPS;

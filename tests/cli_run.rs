@@ -392,10 +392,15 @@ fn the_controller_node_reports_a_dead_hardware_node_and_fails() {
     let stderr = text(&out.stderr);
     assert_eq!(out.status.code(), Some(4), "{stderr}");
     assert!(stderr.contains("lost the hardware node"), "{stderr}");
+    // The cycle is named as a number (no `Some(..)`), and the loss is seen at once.
     assert!(
-        stderr.contains("after cycle Some("),
+        stderr
+            .split("after cycle ")
+            .nth(1)
+            .is_some_and(|rest| rest.starts_with(|c: char| c.is_ascii_digit())),
         "no last cycle named: {stderr}"
     );
+    assert!(stderr.contains("hardware node gone"), "{stderr}");
     let _ = std::fs::remove_dir_all(&dir);
 }
 

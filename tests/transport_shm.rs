@@ -1,5 +1,6 @@
 //! The two-node split over iceoryx2, with the nodes on two threads: same trajectory as in
-//! process, the command watchdog, foreign controllers ignored, owner-only shared memory.
+//! process (however slow the controller), the command watchdog, foreign controllers ignored, a
+//! second node on a session refused, a vanished peer noticed, owner-only shared memory.
 
 mod common_cart;
 
@@ -21,7 +22,8 @@ fn hw_options(cycles: u64) -> HardwareNodeOptions {
         period: Duration::from_millis(10),
         cycles,
         connect_timeout: Duration::from_secs(10),
-        lockstep_command_timeout: Duration::from_millis(200),
+        // Lockstep waits for every command of a live controller; this only bounds a hung one.
+        lockstep_command_timeout: Duration::from_secs(60),
         stop_after_trip: None,
     }
 }
@@ -127,6 +129,7 @@ fn commands_from_a_foreign_controller_are_ignored() {
                 estimate: [0.0; 16],
                 enable: 1,
                 rejected: 0,
+                publisher: [0; 2],
             };
             msg.values[0] = 50.0;
             let _ = publisher.send_copy(msg);
@@ -217,21 +220,209 @@ fn a_controller_slow_to_its_first_command_is_not_taken_for_dead() {
     });
     let mut cart = Cart::new(0.5);
     let mut safety = Safety::new(cart_limits()).unwrap();
-    let options = HardwareNodeOptions {
-        // Ten times shorter than the first cycle: cycles 0.. go unanswered for a while.
-        lockstep_command_timeout: Duration::from_millis(10),
-        ..hw_options(100)
-    };
-    let out = run_hardware_node(&mut cart, &mut safety, &name, &options, &stop, None).unwrap();
+    let out =
+        run_hardware_node(&mut cart, &mut safety, &name, &hw_options(100), &stop, None).unwrap();
     controller.join().unwrap().unwrap();
-    assert!(
-        out.ignored_commands > 0,
-        "the slow first answer was not late"
-    );
+    // Lockstep waited for the slow first answer: nothing was late, nothing was missed.
+    assert_eq!(out.ignored_commands, 0, "a lockstep command came late");
     assert_eq!(
         out.watchdog_trip_cycle, None,
         "tripped before the first command"
     );
     assert_eq!(out.last_command_cycle, Some(99));
     assert!(safety.tripped().is_none());
+}
+
+/// A controller that is descheduled for longer than the old per-command wall-clock timeout
+/// (200 ms) on every tenth cycle, as on a loaded machine.
+struct Descheduled<C> {
+    inner: C,
+    cycles: u64,
+}
+
+impl<C: upright::runner::LoopController<1, 1>> upright::runner::LoopController<1, 1>
+    for Descheduled<C>
+{
+    fn cycle(
+        &mut self,
+        sensors: &upright_core::SensorFrame<1>,
+    ) -> Result<upright::runner::CycleOutput<1>, String> {
+        self.cycles += 1;
+        if self.cycles % 10 == 5 {
+            std::thread::sleep(Duration::from_millis(300));
+        }
+        self.inner.cycle(sensors)
+    }
+}
+
+#[test]
+fn lockstep_waits_for_a_slow_controller_and_keeps_the_inproc_trajectory() {
+    let mut cart = Cart::new(1.0);
+    let mut ctl = cart_controller();
+    let stop = AtomicBool::new(false);
+    let opts = RunOptions {
+        pace: Pace::Lockstep,
+        period: Duration::from_millis(10),
+        cycles: 40,
+        realtime: RealtimeOptions::default(),
+    };
+    run_loop(&mut cart, &mut ctl, &opts, &stop, None, |_, _, _, _| {}).unwrap();
+    let inproc = cart.trajectory.clone();
+
+    let name = session("slow");
+    let stop = Arc::new(AtomicBool::new(false));
+    let (n2, s2) = (name.clone(), stop.clone());
+    let controller = std::thread::spawn(move || {
+        let mut ctl = Descheduled {
+            inner: cart_controller(),
+            cycles: 0,
+        };
+        run_controller_node::<_, 1, 1>(&mut ctl, &n2, 5, Duration::from_secs(30), &s2)
+    });
+    let mut cart = Cart::new(1.0);
+    let mut safety = Safety::new(cart_limits()).unwrap();
+    let out =
+        run_hardware_node(&mut cart, &mut safety, &name, &hw_options(40), &stop, None).unwrap();
+    controller.join().unwrap().unwrap();
+    assert_eq!(out.watchdog_trip_cycle, None);
+    assert_eq!(out.ignored_commands, 0);
+    assert_eq!(
+        cart.trajectory, inproc,
+        "a slow controller changed the lockstep trajectory"
+    );
+}
+
+/// Waits (bounded) until `check` holds, polling.
+fn eventually(what: &str, mut check: impl FnMut() -> bool) {
+    for _ in 0..6000 {
+        if check() {
+            return;
+        }
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    panic!("{what} did not happen within 60 s");
+}
+
+#[test]
+fn a_second_hardware_node_on_a_session_is_refused() {
+    let name = session("twohw");
+    let stop = Arc::new(AtomicBool::new(false));
+    let (n1, s1) = (name.clone(), stop.clone());
+    let first = std::thread::spawn(move || {
+        let mut cart = Cart::new(0.5);
+        let mut safety = Safety::new(cart_limits()).unwrap();
+        run_hardware_node(&mut cart, &mut safety, &n1, &hw_options(10), &s1, None)
+            .map(|o| o.stopped)
+    });
+    let probe = upright::transport::services::Session::open(&name).unwrap();
+    eventually("the first hardware node's start", || {
+        probe.state_publishers() == 1
+    });
+    let mut cart = Cart::new(0.5);
+    let mut safety = Safety::new(cart_limits()).unwrap();
+    let second = run_hardware_node(&mut cart, &mut safety, &name, &hw_options(10), &stop, None);
+    let message = second
+        .expect_err("a second hardware node was accepted")
+        .to_string();
+    assert!(message.contains("already has a hardware node"), "{message}");
+    assert!(
+        cart.writes.is_empty(),
+        "the refused node drove its hardware"
+    );
+    stop.store(true, Ordering::Relaxed);
+    assert!(
+        first.join().unwrap().unwrap(),
+        "the first node ends on stop"
+    );
+}
+
+#[test]
+fn a_second_controller_on_a_session_is_refused() {
+    let name = session("twoctl");
+    let stop = Arc::new(AtomicBool::new(false));
+    let (n1, s1) = (name.clone(), stop.clone());
+    let first = std::thread::spawn(move || {
+        let mut ctl = cart_controller();
+        run_controller_node::<_, 1, 1>(&mut ctl, &n1, 1, Duration::from_secs(30), &s1)
+    });
+    let (n0, s0) = (name.clone(), stop.clone());
+    let hardware = std::thread::spawn(move || {
+        let mut cart = Cart::new(0.1);
+        let mut safety = Safety::new(cart_limits()).unwrap();
+        run_hardware_node(
+            &mut cart,
+            &mut safety,
+            &n0,
+            &hw_options(u64::MAX),
+            &s0,
+            None,
+        )
+    });
+    // Once the hardware node serves controller 1, a second controller joins.
+    let probe = upright::transport::services::Session::open(&name).unwrap();
+    let states = probe.state.subscriber_builder().create().unwrap();
+    eventually("a state for controller 1", || {
+        std::iter::from_fn(|| states.receive().ok().flatten()).any(|s| s.controller_id == 1)
+    });
+    let mut ctl = cart_controller();
+    let never = AtomicBool::new(false);
+    let second =
+        run_controller_node::<_, 1, 1>(&mut ctl, &name, 2, Duration::from_secs(30), &never);
+    let message = second.expect_err("a second controller ran").to_string();
+    assert!(
+        message.contains("already has a controller (identity 1)"),
+        "{message}"
+    );
+    stop.store(true, Ordering::Relaxed);
+    let out = hardware.join().unwrap().unwrap();
+    if let Err(e) = first.join().unwrap() {
+        panic!("controller 1: {e}");
+    }
+    assert_eq!(out.controller_id, 1);
+    assert_eq!(
+        out.watchdog_trip_cycle, None,
+        "controller 1 kept commanding"
+    );
+}
+
+#[test]
+fn a_controller_notices_at_once_that_its_hardware_node_is_gone() {
+    let name = session("hwgone");
+    let hw_stop = Arc::new(AtomicBool::new(false));
+    let never = Arc::new(AtomicBool::new(false));
+    let (n1, s1) = (name.clone(), never.clone());
+    // A silence timeout no test waits out: only the hardware node's absence can end the run.
+    let controller = std::thread::spawn(move || {
+        let mut ctl = cart_controller();
+        run_controller_node::<_, 1, 1>(&mut ctl, &n1, 3, Duration::from_secs(3600), &s1)
+    });
+    let mut cart = Cart::new(0.1);
+    let stopper = hw_stop.clone();
+    cart.on_write = Some(Box::new(move |writes: usize| {
+        if writes == 20 {
+            stopper.store(true, Ordering::Relaxed); // stops without a `done` state
+        }
+    }));
+    let mut safety = Safety::new(cart_limits()).unwrap();
+    let out = run_hardware_node(
+        &mut cart,
+        &mut safety,
+        &name,
+        &hw_options(u64::MAX),
+        &hw_stop,
+        None,
+    )
+    .unwrap();
+    assert!(out.stopped);
+    let lost = controller
+        .join()
+        .unwrap()
+        .expect_err("the controller must notice");
+    assert!(
+        matches!(
+            lost,
+            upright::transport::ControllerNodeError::HardwareLost { waited, .. } if waited.is_zero()
+        ),
+        "{lost}"
+    );
 }

@@ -75,6 +75,14 @@ pub struct RunCommon {
     /// Example: --reply-timeout-ms 500
     #[arg(long, value_name = "MS")]
     pub reply_timeout_ms: Option<u64>,
+    /// Real-time priority, idle CPUs, pinning.
+    #[command(flatten)]
+    pub realtime: RealtimeArgs,
+}
+
+/// `--rt`, `--cpus-awake` and `--cpu`, for every command that runs a loop.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, clap::Args)]
+pub struct RealtimeArgs {
     /// Run in real time as far as the OS allows: SCHED_FIFO priority for the loop thread, and
     /// idle CPUs held awake through /dev/cpu_dma_latency for the run; warns for what is refused.
     #[arg(long)]
@@ -88,6 +96,17 @@ pub struct RunCommon {
     pub cpu: Option<usize>,
 }
 
+impl RealtimeArgs {
+    /// What these flags ask of the OS.
+    pub fn options(&self) -> crate::runner::RealtimeOptions {
+        crate::runner::RealtimeOptions {
+            priority: self.rt,
+            cpu: self.cpu,
+            cpus_awake: self.rt || self.cpus_awake,
+        }
+    }
+}
+
 impl RunCommon {
     /// The settings these arguments ask for, or which flag does not fit the backend.
     pub fn settings(&self) -> Result<RunSettings, AppError> {
@@ -97,11 +116,7 @@ impl RunCommon {
             seed: self.seed,
             log_dir: self.log.clone(),
             backend: self.backend_settings()?,
-            realtime: crate::runner::RealtimeOptions {
-                priority: self.rt,
-                cpu: self.cpu,
-                cpus_awake: self.rt || self.cpus_awake,
-            },
+            realtime: self.realtime.options(),
         })
     }
 
@@ -166,8 +181,10 @@ pub struct HardwareNodeArgs {
     /// Seconds to wait for the controller node.
     #[arg(long, value_name = "S", default_value_t = 30.0)]
     pub connect_timeout: f64,
-    /// Lockstep: milliseconds (wall clock) to wait for each command before it counts as missing.
-    #[arg(long, value_name = "MS", default_value_t = 250)]
+    /// Lockstep: milliseconds (wall clock) a controller that is still alive may take over one
+    /// command before the cycle counts as missed (a hung controller). Lockstep waits for every
+    /// command of a live controller; a controller that died is noticed at once.
+    #[arg(long, value_name = "MS", default_value_t = 10_000)]
     pub command_timeout_ms: u64,
     /// Seconds of run time to keep logging after the command watchdog tripped, then stop.
     #[arg(long, value_name = "S", default_value_t = 0.5)]
@@ -189,9 +206,13 @@ pub struct ControllerNodeArgs {
     /// Seconds to wait for the hardware node to appear.
     #[arg(long, value_name = "S", default_value_t = 30.0)]
     pub connect_timeout: f64,
-    /// Seconds the running hardware node may stay silent before it counts as lost.
-    #[arg(long, value_name = "S", default_value_t = 2.0)]
+    /// Seconds a running hardware node that is still alive may stay silent before it counts
+    /// as hung; a hardware node that died or stopped is noticed at once.
+    #[arg(long, value_name = "S", default_value_t = 10.0)]
     pub silence_timeout: f64,
+    /// Real-time priority, idle CPUs, pinning, for the controller's loop.
+    #[command(flatten)]
+    pub realtime: RealtimeArgs,
 }
 
 fn flag_error(flag: &'static str, message: &str) -> AppError {

@@ -134,6 +134,7 @@ pub fn controller_command(args: &ControllerNodeArgs, stop: &AtomicBool) -> ExitC
         let robot = LoadedRobot::from_path(&args.robot, &settings)?;
         robot.require_bbot("upright node controller")?;
         let ctl = ControllerSettings {
+            realtime: args.realtime.options(),
             session: args.session.clone(),
             connect_timeout: seconds("connect-timeout", args.connect_timeout)?,
             silence_timeout: seconds("silence-timeout", args.silence_timeout)?,
@@ -141,11 +142,17 @@ pub fn controller_command(args: &ControllerNodeArgs, stop: &AtomicBool) -> ExitC
         run_controller(&robot, &ctl, stop)
     })();
     match result {
-        Ok(outcome) => {
+        Ok((outcome, granted)) => {
             println!(
                 "controller node: {} cycles answered, {} stale states skipped",
                 outcome.cycles, outcome.skipped
             );
+            if granted.any() {
+                println!("real time: {granted}");
+                for warning in &granted.warnings {
+                    println!("warning: {warning}");
+                }
+            }
             exit_stopped_or_ok(outcome.stopped)
         }
         Err(AppError::ControllerNode(e @ ControllerNodeError::HardwareLost { .. })) => {

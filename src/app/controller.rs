@@ -4,6 +4,7 @@
 use super::bbot_setup::bbot_with_controller;
 use super::error::AppError;
 use super::settings::LoadedRobot;
+use crate::runner::{realtime, RealtimeOptions, RealtimeReport};
 use crate::transport::services::Session;
 use crate::transport::{run_controller_node, ControllerNodeOutcome};
 use iceoryx2::prelude::PortFactory;
@@ -13,6 +14,8 @@ use std::time::{Duration, Instant};
 /// The controller node's settings.
 #[derive(Clone, Debug, PartialEq)]
 pub struct ControllerSettings {
+    /// Real-time priority, idle CPUs and pinning for the controller's loop thread.
+    pub realtime: RealtimeOptions,
     /// The session both nodes share.
     pub session: String,
     /// How long to wait for the hardware node to appear.
@@ -21,27 +24,32 @@ pub struct ControllerSettings {
     pub silence_timeout: Duration,
 }
 
-/// Runs the controller node of `settings.session` for `robot`.
+/// Runs the controller node of `settings.session` for `robot`; says what real time the OS
+/// granted its loop.
 pub fn run_controller(
     robot: &LoadedRobot,
     settings: &ControllerSettings,
     stop: &AtomicBool,
-) -> Result<ControllerNodeOutcome, AppError> {
+) -> Result<(ControllerNodeOutcome, RealtimeReport), AppError> {
     let (_, mut controller, _) = bbot_with_controller(robot)?;
     if !wait_for_hardware(&settings.session, settings.connect_timeout, stop)? {
         return Err(AppError::HardwareNode(format!(
-            "no hardware node in session `{}` within {:?}",
-            settings.session, settings.connect_timeout
+            "no hardware node in session `{}` within {:.1} s",
+            settings.session,
+            settings.connect_timeout.as_secs_f64()
         )));
     }
     let id = u64::from(std::process::id());
-    Ok(run_controller_node::<_, 5, 2>(
+    // On this thread, which runs the node's loop; held until the loop is done.
+    let (granted, _hold) = realtime::apply(settings.realtime);
+    let outcome = run_controller_node::<_, 5, 2>(
         &mut controller,
         &settings.session,
         id,
         settings.silence_timeout,
         stop,
-    )?)
+    )?;
+    Ok((outcome, granted))
 }
 
 /// Waits until the session's state service has a publisher (the hardware node is set up).

@@ -50,22 +50,31 @@ pub fn hardware_args(robot: &Path, session: &str, settings: &RunSettings) -> Vec
         args.extend(["--duration".into(), d.to_string()]);
     }
     args.extend(["--log".into(), settings.log_dir.display().to_string()]);
-    // The hardware node runs the paced loop, so it is the one that asks for real time.
+    push_realtime(&mut args, settings, true);
+    args
+}
+
+/// The arguments of `upright node controller` for this run.
+pub fn controller_args(robot: &Path, session: &str, settings: &RunSettings) -> Vec<String> {
+    let mut args = node_args("controller", robot, session, settings);
+    push_realtime(&mut args, settings, false);
+    args
+}
+
+/// Real time is asked for both nodes: a hardware node at SCHED_FIFO next to a controller at
+/// normal priority starves the controller on a loaded machine, and the watchdog trips. `--cpu`
+/// pins the hardware node (it owns the paced loop); the controller is left to the scheduler,
+/// which gives it another core when there is one.
+fn push_realtime(args: &mut Vec<String>, settings: &RunSettings, pin: bool) {
     let rt = settings.realtime;
     if rt.priority {
         args.push("--rt".into()); // implies --cpus-awake
     } else if rt.cpus_awake {
         args.push("--cpus-awake".into());
     }
-    if let Some(cpu) = rt.cpu {
+    if let (true, Some(cpu)) = (pin, rt.cpu) {
         args.extend(["--cpu".into(), cpu.to_string()]);
     }
-    args
-}
-
-/// The arguments of `upright node controller` for this run.
-pub fn controller_args(robot: &Path, session: &str, settings: &RunSettings) -> Vec<String> {
-    node_args("controller", robot, session, settings)
 }
 
 fn node_args(role: &str, robot: &Path, session: &str, settings: &RunSettings) -> Vec<String> {
@@ -202,6 +211,33 @@ mod tests {
             .settings()
             .map(|s| s.realtime)
             .unwrap_or_else(|e| panic!("{e}"))
+    }
+
+    #[derive(Parser)]
+    struct Controller {
+        #[command(flatten)]
+        args: crate::app::args::ControllerNodeArgs,
+    }
+
+    #[test]
+    fn the_controller_node_gets_real_time_too_but_no_pinning() {
+        let settings = RunSettings {
+            realtime: RealtimeOptions {
+                priority: true,
+                cpu: Some(1),
+                cpus_awake: true,
+            },
+            ..RunSettings::default()
+        };
+        let args = controller_args(Path::new("robots/bbot.toml"), "s", &settings);
+        assert_eq!(args[..2], ["node", "controller"]);
+        let node = Controller::try_parse_from(
+            std::iter::once("upright").chain(args[2..].iter().map(String::as_str)),
+        )
+        .unwrap_or_else(|e| panic!("{args:?}: {e}"));
+        let got = node.args.realtime.options();
+        assert!(got.priority && got.cpus_awake, "{got:?}");
+        assert_eq!(got.cpu, None);
     }
 
     #[test]

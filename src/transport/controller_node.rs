@@ -1,8 +1,9 @@
 //! The controller node: answers every state with a command until the hardware node says done,
 //! and reports the hardware node's death instead of waiting forever.
 
+use super::hardware_node::LIVENESS_POLL;
 use super::messages::{CommandMsg, StateMsg, HELLO};
-use super::services::{err, Session, TransportError};
+use super::services::{err, split_id, Session, TransportError};
 use crate::log::record::{fill, MAX_ACTUATORS, MAX_CHANNELS};
 use crate::runner::LoopController;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -27,12 +28,27 @@ pub enum ControllerNodeError {
     #[error(transparent)]
     Transport(#[from] TransportError),
     /// The hardware node stopped publishing (it died, or hung).
-    #[error("hardware node silent for {waited:?} after cycle {last_cycle:?}: it stopped or died")]
+    #[error(
+        "hardware node {} after {}: it stopped or died",
+        silence(waited),
+        after(last_cycle)
+    )]
     HardwareLost {
         /// The last state received.
         last_cycle: Option<u64>,
         /// How long the controller waited.
         waited: Duration,
+    },
+    /// The session's hardware node accepted another controller; this one's commands would be
+    /// ignored.
+    #[error("session `{session}` already has a controller (identity {accepted}); this one (identity {id}) was refused")]
+    Refused {
+        /// The session.
+        session: String,
+        /// The controller the hardware node accepted.
+        accepted: u64,
+        /// This controller's identity.
+        id: u64,
     },
     /// The controller faulted.
     #[error("controller fault at cycle {cycle}: {message}")]
@@ -42,6 +58,18 @@ pub enum ControllerNodeError {
         /// What it said.
         message: String,
     },
+}
+
+fn silence(waited: &Duration) -> String {
+    if waited.is_zero() {
+        "gone".into()
+    } else {
+        format!("silent for {:.2} s", waited.as_secs_f64())
+    }
+}
+
+fn after(last_cycle: &Option<u64>) -> String {
+    last_cycle.map_or("before its first state".into(), |c| format!("cycle {c}"))
 }
 
 /// Runs `controller` as the controller of `session` with identity `id`.
@@ -73,6 +101,7 @@ where
         estimate: [0.0; MAX_CHANNELS],
         enable: 0,
         rejected: 0,
+        publisher: split_id(command.id().value()),
     };
     let mut out = ControllerNodeOutcome {
         cycles: 0,
@@ -82,6 +111,7 @@ where
     let mut last_cycle = None;
     let mut last_heard = Instant::now();
     let mut last_hello = None::<Instant>;
+    let mut last_asked = Instant::now();
     let mut frame = SensorFrame::<NY>::default();
     let mut spins = 0u32;
     loop {
@@ -104,6 +134,18 @@ where
                     waited: last_heard.elapsed(),
                 });
             }
+            // Once it has served states, a hardware node whose publisher is gone has died or
+            // stopped: no need to wait out the silence timeout.
+            if last_cycle.is_some() && last_asked.elapsed() >= LIVENESS_POLL {
+                last_asked = Instant::now();
+                // A stop requested meanwhile wins: the hardware node may have stopped on it.
+                if !s.hardware_alive() && !stop.load(Ordering::Relaxed) {
+                    return Err(ControllerNodeError::HardwareLost {
+                        last_cycle,
+                        waited: Duration::ZERO,
+                    });
+                }
+            }
             // Busy-poll; after a long silence let a hardware node sharing this core run now and
             // then (never within a cycle: a yield can cost a whole scheduler slice).
             spins = spins.wrapping_add(1);
@@ -121,6 +163,13 @@ where
         while let Some(newer) = state.receive().map_err(|e| err("receive state")(&e))? {
             msg = *newer;
             out.skipped += 1;
+        }
+        if msg.controller_id != id {
+            return Err(ControllerNodeError::Refused {
+                session: session.to_string(),
+                accepted: msg.controller_id,
+                id,
+            });
         }
         last_heard = Instant::now();
         last_cycle = Some(msg.seq);
@@ -143,6 +192,7 @@ where
             estimate: cycle.estimate,
             enable: u32::from(cycle.command.enable),
             rejected: cycle.rejected,
+            publisher: hello.publisher,
         };
         fill(&mut reply.values, &cycle.command.values);
         command

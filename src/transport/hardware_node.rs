@@ -2,7 +2,7 @@
 //! layer, and logs.
 
 use super::messages::{event_kind, CommandMsg, EventMsg, StateMsg, HELLO};
-use super::services::{err, Pub, Session, Sub, TransportError};
+use super::services::{err, join_id, Pub, Session, Sub, TransportError};
 use super::WATCHDOG_CYCLES;
 use crate::log::record::{fill, MAX_CHANNELS};
 use crate::log::{CycleRecord, LogHandle};
@@ -22,7 +22,10 @@ pub struct HardwareNodeOptions {
     pub cycles: u64,
     /// How long to wait for a controller's hello.
     pub connect_timeout: Duration,
-    /// Lockstep only: how long (wall clock) to wait for each command before counting it missing.
+    /// Lockstep only: how long (wall clock) a controller that is still alive may take over one
+    /// command before the cycle counts as missed (a hung controller). Lockstep waits for every
+    /// command of a live controller, so a slow or descheduled controller never changes the
+    /// trajectory; a controller that died is noticed at once, whatever this is.
     pub lockstep_command_timeout: Duration,
     /// End the run this many cycles after the command watchdog tripped (the safe state is
     /// latched and the controller is gone; the log keeps the aftermath); `None`: run all cycles.
@@ -30,7 +33,7 @@ pub struct HardwareNodeOptions {
 }
 
 /// What a hardware node run did.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, Default, PartialEq)]
 pub struct HardwareNodeOutcome {
     /// Cycles run.
     pub cycles: u64,
@@ -50,15 +53,20 @@ pub struct HardwareNodeOutcome {
 
 /// Why the hardware node stopped.
 #[derive(Debug, thiserror::Error)]
-pub enum HardwareNodeError<E: std::fmt::Debug> {
+pub enum HardwareNodeError<E: std::fmt::Debug + std::fmt::Display> {
     /// Shared memory failed.
     #[error(transparent)]
     Transport(#[from] TransportError),
     /// No controller said hello in time.
-    #[error("no controller connected within {0:?}")]
+    #[error("no controller connected within {:.1} s", .0.as_secs_f64())]
     NoController(Duration),
+    /// Another hardware node already serves this session.
+    #[error(
+        "session `{0}` already has a hardware node: stop it, or give this one another --session"
+    )]
+    SessionTaken(String),
     /// The backend failed (the safe command was sent if possible).
-    #[error("hardware error at cycle {cycle}: {error:?}")]
+    #[error("hardware error at cycle {cycle}: {error}")]
     Hardware {
         /// The cycle.
         cycle: u64,
@@ -68,10 +76,21 @@ pub enum HardwareNodeError<E: std::fmt::Debug> {
 }
 
 struct Ports {
+    session: Session,
     state: Pub<StateMsg>,
     command: Sub<CommandMsg>,
     events: Pub<EventMsg>,
 }
+
+/// The accepted controller: who it is, and whether it is known to be gone.
+struct Peer {
+    id: u64,
+    publisher: u128,
+    gone: bool,
+}
+
+/// How often a lockstep node waiting for its peer asks iceoryx2 whether the peer still lives.
+pub(crate) const LIVENESS_POLL: Duration = Duration::from_millis(20);
 
 /// Runs the hardware side of session `session` against `hardware`.
 pub fn run_hardware_node<H, const NY: usize, const NU: usize>(
@@ -84,14 +103,21 @@ pub fn run_hardware_node<H, const NY: usize, const NU: usize>(
 ) -> Result<HardwareNodeOutcome, HardwareNodeError<H::Error>>
 where
     H: Hardware<NY, NU>,
+    H::Error: std::fmt::Display,
 {
     let s = Session::open(session)?;
+    // A hardware node killed earlier in this session left its publisher behind; a live one is
+    // refused by the state service's limit of one publisher.
+    s.remove_dead_nodes();
+    let state = match s.state.publisher_builder().create() {
+        Ok(p) => p,
+        Err(_) if s.state_publishers() > 0 => {
+            return Err(HardwareNodeError::SessionTaken(session.to_string()))
+        }
+        Err(e) => return Err(err("state publisher")(&e).into()),
+    };
     let ports = Ports {
-        state: s
-            .state
-            .publisher_builder()
-            .create()
-            .map_err(|e| err("state publisher")(&e))?,
+        state,
         command: s
             .command
             .subscriber_builder()
@@ -102,12 +128,20 @@ where
             .publisher_builder()
             .create()
             .map_err(|e| err("event publisher")(&e))?,
+        session: s,
     };
-    let controller_id = wait_for_hello(&ports, options.connect_timeout, stop)?
-        .ok_or(HardwareNodeError::NoController(options.connect_timeout))?;
+    let Some(mut peer) = wait_for_hello(&ports, options.connect_timeout, stop)? else {
+        if stop.load(Ordering::Relaxed) {
+            return Ok(HardwareNodeOutcome {
+                stopped: true,
+                ..HardwareNodeOutcome::default()
+            });
+        }
+        return Err(HardwareNodeError::NoController(options.connect_timeout));
+    };
     let mut out = HardwareNodeOutcome {
         cycles: 0,
-        controller_id,
+        controller_id: peer.id,
         watchdog_trip_cycle: None,
         last_command_cycle: None,
         ignored_commands: 0,
@@ -145,10 +179,17 @@ where
             let _ = hardware.write(&CommandFrame::SAFE);
             return Err(HardwareNodeError::Hardware { cycle, error });
         }
-        publish_state(&ports.state, cycle, &sensors, cycle + 1 == options.cycles)?;
+        let done = cycle + 1 == options.cycles;
+        publish_state(&ports.state, cycle, &sensors, done, peer.id)?;
         let waiting_pays = out.watchdog_trip_cycle.is_none();
         let command = if waiting_pays {
-            receive_command(&ports, controller_id, cycle, deadline, &mut out)?
+            let wait = Wait {
+                cycle,
+                deadline,
+                lockstep: options.pace == Pace::Lockstep,
+                stop,
+            };
+            receive_command(&ports, &mut peer, &wait, &mut out)?
         } else {
             None
         };
@@ -161,17 +202,12 @@ where
             }
             None => missed = missed.saturating_add(1),
         }
-        if missed >= watchdog_limit(&out, options) && out.watchdog_trip_cycle.is_none() {
+        if missed >= watchdog_limit(&out, options, peer.gone) && out.watchdog_trip_cycle.is_none() {
             safety.trip(TripReason::CommandTimeout {
                 missed_cycles: missed,
             });
             out.watchdog_trip_cycle = Some(cycle);
-            send_event(
-                &ports.events,
-                cycle,
-                event_kind::COMMAND_TIMEOUT,
-                controller_id,
-            );
+            send_event(&ports.events, cycle, event_kind::COMMAND_TIMEOUT, peer.id);
         }
         let (mut frame, status) = safety.check(&sensors, &held);
         frame.enable &= held_enable;
@@ -208,11 +244,12 @@ where
     Ok(out)
 }
 
-/// Missed cycles that trip the watchdog: [`WATCHDOG_CYCLES`] once the controller has commanded;
-/// before its first command (the actuators are still disabled) it has the connect timeout, so
-/// a controller that is slow to answer its first states is not mistaken for a dead one.
-fn watchdog_limit(out: &HardwareNodeOutcome, options: &HardwareNodeOptions) -> u32 {
-    if out.last_command_cycle.is_some() {
+/// Missed cycles that trip the watchdog: [`WATCHDOG_CYCLES`] once the controller has commanded
+/// (or is known to be gone); before its first command (the actuators are still disabled) it has
+/// the connect timeout, so a controller that is slow to answer its first states is not mistaken
+/// for a dead one.
+fn watchdog_limit(out: &HardwareNodeOutcome, options: &HardwareNodeOptions, gone: bool) -> u32 {
+    if out.last_command_cycle.is_some() || gone {
         return WATCHDOG_CYCLES;
     }
     let grace = options.connect_timeout.as_secs_f64() / options.period.as_secs_f64().max(1e-9);
@@ -239,12 +276,16 @@ fn wait_for_hello(
     ports: &Ports,
     timeout: Duration,
     stop: &AtomicBool,
-) -> Result<Option<u64>, TransportError> {
+) -> Result<Option<Peer>, TransportError> {
     let until = Instant::now() + timeout;
     while Instant::now() < until && !stop.load(Ordering::Relaxed) {
         while let Some(sample) = ports.command.receive().map_err(|e| err("receive")(&e))? {
             if sample.seq == HELLO {
-                return Ok(Some(sample.controller_id));
+                return Ok(Some(Peer {
+                    id: sample.controller_id,
+                    publisher: join_id(sample.publisher),
+                    gone: false,
+                }));
             }
         }
         std::thread::sleep(Duration::from_micros(200));
@@ -257,6 +298,7 @@ fn publish_state<const NY: usize>(
     cycle: u64,
     sensors: &SensorFrame<NY>,
     done: bool,
+    controller_id: u64,
 ) -> Result<(), TransportError> {
     let mut msg = StateMsg {
         seq: cycle,
@@ -265,6 +307,7 @@ fn publish_state<const NY: usize>(
         fresh: [0; MAX_CHANNELS],
         count: NY as u32,
         done: u32::from(done),
+        controller_id,
     };
     fill(&mut msg.values, &sensors.values);
     for (f, s) in msg.fresh.iter_mut().zip(sensors.fresh.iter()) {
@@ -276,41 +319,41 @@ fn publish_state<const NY: usize>(
         .map_err(|e| err("send state")(&e))
 }
 
-/// Busy-polls for the command answering `cycle` until `deadline`; ignores and reports others.
+/// One cycle's wait for its command.
+struct Wait<'a> {
+    cycle: u64,
+    /// Real time: the end of the command window; lockstep: the hang limit.
+    deadline: Instant,
+    /// Lockstep waits for every command of a live controller.
+    lockstep: bool,
+    stop: &'a AtomicBool,
+}
+
+/// Busy-polls for the command answering `wait.cycle`; ignores and reports others. Gives up at
+/// the deadline, on a stop request, or (lockstep) as soon as the controller's publisher is gone.
 fn receive_command(
     ports: &Ports,
-    controller_id: u64,
-    cycle: u64,
-    deadline: Instant,
+    peer: &mut Peer,
+    wait: &Wait,
     out: &mut HardwareNodeOutcome,
 ) -> Result<Option<CommandMsg>, TransportError> {
     let mut spins = 0u32;
     let waiting = Instant::now();
+    let mut asked = waiting;
     loop {
-        while let Some(sample) = ports.command.receive().map_err(|e| err("receive")(&e))? {
-            let msg = *sample;
-            if msg.controller_id != controller_id {
-                out.ignored_commands += 1;
-                send_event(
-                    &ports.events,
-                    cycle,
-                    event_kind::FOREIGN_COMMAND,
-                    msg.controller_id,
-                );
-            } else if msg.seq == cycle {
-                return Ok(Some(msg));
-            } else if msg.seq != HELLO {
-                out.ignored_commands += 1;
-                send_event(
-                    &ports.events,
-                    cycle,
-                    event_kind::STALE_COMMAND,
-                    msg.controller_id,
-                );
-            }
+        if let Some(msg) = take_command(ports, peer.id, wait.cycle, out)? {
+            return Ok(Some(msg));
         }
-        if Instant::now() >= deadline {
+        if peer.gone || wait.stop.load(Ordering::Relaxed) || Instant::now() >= wait.deadline {
             return Ok(None);
+        }
+        if wait.lockstep && asked.elapsed() >= LIVENESS_POLL {
+            asked = Instant::now();
+            if !ports.session.command_publisher_alive(peer.publisher) {
+                peer.gone = true;
+                // Its last command may have arrived just before it left.
+                return take_command(ports, peer.id, wait.cycle, out);
+            }
         }
         spins = spins.wrapping_add(1);
         if spins % 1024 == 0 && waiting.elapsed() > super::YIELD_AFTER {
@@ -319,6 +362,39 @@ fn receive_command(
             std::hint::spin_loop();
         }
     }
+}
+
+/// Drains the command queue: the command answering `cycle` from `controller_id`, if it came;
+/// every other command is counted as ignored and reported as an event.
+fn take_command(
+    ports: &Ports,
+    controller_id: u64,
+    cycle: u64,
+    out: &mut HardwareNodeOutcome,
+) -> Result<Option<CommandMsg>, TransportError> {
+    while let Some(sample) = ports.command.receive().map_err(|e| err("receive")(&e))? {
+        let msg = *sample;
+        if msg.controller_id != controller_id {
+            out.ignored_commands += 1;
+            send_event(
+                &ports.events,
+                cycle,
+                event_kind::FOREIGN_COMMAND,
+                msg.controller_id,
+            );
+        } else if msg.seq == cycle {
+            return Ok(Some(msg));
+        } else if msg.seq != HELLO {
+            out.ignored_commands += 1;
+            send_event(
+                &ports.events,
+                cycle,
+                event_kind::STALE_COMMAND,
+                msg.controller_id,
+            );
+        }
+    }
+    Ok(None)
 }
 
 fn send_event(publisher: &Pub<EventMsg>, cycle: u64, kind: u32, controller_id: u64) {
@@ -332,4 +408,40 @@ fn send_event(publisher: &Pub<EventMsg>, cycle: u64, kind: u32, controller_id: u
 
 fn duration_ns(d: Duration) -> u64 {
     u64::try_from(d.as_nanos()).unwrap_or(u64::MAX)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn options() -> HardwareNodeOptions {
+        HardwareNodeOptions {
+            pace: Pace::RealTime { rate_hz: 100.0 },
+            period: Duration::from_millis(10),
+            cycles: 1000,
+            connect_timeout: Duration::from_secs(2),
+            lockstep_command_timeout: Duration::from_secs(10),
+            stop_after_trip: None,
+        }
+    }
+
+    #[test]
+    fn a_controller_gets_the_connect_timeout_for_its_first_command() {
+        let out = HardwareNodeOutcome::default();
+        assert_eq!(watchdog_limit(&out, &options(), false), 200);
+    }
+
+    #[test]
+    fn once_commanding_or_gone_three_missed_cycles_trip() {
+        let commanding = HardwareNodeOutcome {
+            last_command_cycle: Some(4),
+            ..HardwareNodeOutcome::default()
+        };
+        assert_eq!(
+            watchdog_limit(&commanding, &options(), false),
+            WATCHDOG_CYCLES
+        );
+        let never = HardwareNodeOutcome::default();
+        assert_eq!(watchdog_limit(&never, &options(), true), WATCHDOG_CYCLES);
+    }
 }

@@ -22,6 +22,9 @@ pub struct StateMsg {
     pub count: u32,
     /// 1 on the last state of the run: the controller node then exits cleanly.
     pub done: u32,
+    /// The controller the hardware node accepted (its hello's identity): any other controller
+    /// that receives this state knows it was refused.
+    pub controller_id: u64,
 }
 
 /// A command, controller node → hardware node.
@@ -40,6 +43,9 @@ pub struct CommandMsg {
     pub enable: u32,
     /// Measurements the controller's estimator rejected this cycle.
     pub rejected: u32,
+    /// The sender's iceoryx2 command-publisher id (high, low halves of the `u128`): the
+    /// hardware node watches that publisher to tell a live controller from a dead one.
+    pub publisher: [u64; 2],
 }
 
 /// Kinds of [`EventMsg`].
