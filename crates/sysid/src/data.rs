@@ -8,6 +8,15 @@ use std::path::Path;
 /// Logged timestamps carry float rounding (EMPS: ±2e-5 relative), never this much.
 const IRREGULAR_TOLERANCE: f64 = 0.05;
 
+/// Most samples a data set may hold, read or resampled: about 17 minutes at 1 kHz. Checked before
+/// anything of that size is allocated, so that a jump in `t` or a tiny `dt` is an error rather
+/// than a resampling grid of billions of points; identification at the limit takes about a
+/// minute and a half on one core.
+pub const MAX_SAMPLES: usize = 1_000_000;
+
+/// The byte-order mark some editors put at the start of a UTF-8 file.
+const BOM: char = '\u{feff}';
+
 /// How the time axis of a data set was obtained.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Timing {
@@ -45,6 +54,7 @@ impl Dataset {
             return Err(SysidError::InvalidSampleTime(dt));
         }
         let len = columns.first().map_or(0, Vec::len);
+        check_sample_count(len, "data set")?;
         if let Some((i, c)) = columns.iter().enumerate().find(|(_, c)| c.len() != len) {
             return Err(SysidError::RaggedRow {
                 row: i,
@@ -82,13 +92,17 @@ impl Dataset {
         Self::from_csv_str(&text, dt)
     }
 
-    /// Parses CSV text with a header row. A column named `t` is taken as time in seconds; without
-    /// one, `dt` must be given. Empty fields are kept as NaN and reported when the column is used.
+    /// Parses CSV text with a header row (a UTF-8 byte-order mark before it is skipped). A
+    /// column named `t` is taken as time in seconds; without one, `dt` must be given and the
+    /// samples are taken as evenly spaced. Empty fields are kept as NaN and reported when the
+    /// column is used. At most [`MAX_SAMPLES`] data rows.
     pub fn from_csv_str(text: &str, dt: Option<f64>) -> Result<Self, SysidError> {
         let table = parse_table(text)?;
         let time_index = table.names.iter().position(|n| n == "t");
         let Some(ti) = time_index else {
-            let dt = dt.ok_or(SysidError::InvalidSampleTime(f64::NAN))?;
+            let dt = dt.ok_or_else(|| SysidError::MissingTime {
+                columns: table.names.clone(),
+            })?;
             let mut ds = Self::from_columns(table.names, table.columns, dt)?;
             ds.lines = table.lines;
             return Ok(ds);
@@ -126,9 +140,7 @@ impl Dataset {
                 reason: format!("{} names for {} columns", names.len(), columns.len()),
             });
         }
-        if let Some(dt) = dt.filter(|d| !(d.is_finite() && *d > 0.0)) {
-            return Err(SysidError::InvalidSampleTime(dt));
-        }
+        check_sample_count(time.len(), "data set")?;
         Self::with_time(names, time, columns, (1..=time.len()).collect(), dt)
     }
 
@@ -140,6 +152,9 @@ impl Dataset {
         lines: Vec<usize>,
         dt: Option<f64>,
     ) -> Result<Self, SysidError> {
+        if let Some(dt) = dt.filter(|d| !(d.is_finite() && *d > 0.0)) {
+            return Err(SysidError::InvalidSampleTime(dt));
+        }
         check_time(time, &lines)?;
         let steps: Vec<f64> = time.windows(2).map(|w| w[1] - w[0]).collect();
         let median_dt = median(&steps).ok_or_else(|| too_few(time.len(), 2, "a time axis"))?;
@@ -149,12 +164,23 @@ impl Dataset {
             .iter()
             .any(|s| (s - median_dt).abs() > IRREGULAR_TOLERANCE * median_dt);
         let uniform_dt = dt.unwrap_or(median_dt);
+        // A dt other than the data's own step asks for a grid too (the data were labelled with
+        // it and left as they were before).
+        let regrid = (uniform_dt - median_dt).abs() > IRREGULAR_TOLERANCE * median_dt;
         let mut warnings = Vec::new();
-        let (columns, lines) = if irregular {
-            warnings.push(format!(
-                "irregular timestamps (dt from {min_dt:.6} to {max_dt:.6} s): resampled by linear \
-                 interpolation onto a uniform grid at {uniform_dt:.6} s"
-            ));
+        let (columns, lines) = if irregular || regrid {
+            check_grid(time, uniform_dt, max_dt)?;
+            warnings.push(if irregular {
+                format!(
+                    "irregular timestamps (dt from {min_dt:.6} to {max_dt:.6} s): resampled by \
+                     linear interpolation onto a uniform grid at {uniform_dt:.6} s"
+                )
+            } else {
+                format!(
+                    "timestamps every {median_dt:.6} s: resampled by linear interpolation onto \
+                     the grid at dt = {uniform_dt:.6} s that was asked for"
+                )
+            });
             resample(time, &columns, &lines, uniform_dt)
         } else {
             (columns, lines)
@@ -165,7 +191,7 @@ impl Dataset {
             lines,
             timing: Timing {
                 dt: uniform_dt,
-                resampled: irregular,
+                resampled: irregular || regrid,
                 min_dt,
                 max_dt,
                 original_samples: time.len(),
@@ -233,6 +259,7 @@ struct Table {
 }
 
 fn parse_table(text: &str) -> Result<Table, SysidError> {
+    let text = text.strip_prefix(BOM).unwrap_or(text);
     let mut rows = text
         .lines()
         .enumerate()
@@ -255,6 +282,13 @@ fn parse_table(text: &str) -> Result<Table, SysidError> {
         if trailing && fields.len() == names.len() + 1 {
             fields.pop();
         }
+        if lines.len() == MAX_SAMPLES {
+            return Err(SysidError::TooManySamples {
+                found: MAX_SAMPLES + 1,
+                limit: MAX_SAMPLES,
+                what: format!("CSV rows (line {line} is one too many)"),
+            });
+        }
         if fields.len() != names.len() {
             return Err(SysidError::RaggedRow {
                 row: line,
@@ -266,6 +300,11 @@ fn parse_table(text: &str) -> Result<Table, SysidError> {
             column.push(parse_field(field, line, name)?);
         }
         lines.push(line);
+    }
+    if lines.is_empty() {
+        return Err(SysidError::NoDataRows {
+            columns: names.clone(),
+        });
     }
     Ok(Table {
         names,
@@ -320,6 +359,44 @@ fn check_time(time: &[f64], lines: &[usize]) -> Result<(), SysidError> {
     Ok(())
 }
 
+/// [`SysidError::TooManySamples`] when `count` is over [`MAX_SAMPLES`].
+fn check_sample_count(count: usize, what: &str) -> Result<(), SysidError> {
+    if count > MAX_SAMPLES {
+        return Err(SysidError::TooManySamples {
+            found: count,
+            limit: MAX_SAMPLES,
+            what: what.to_string(),
+        });
+    }
+    Ok(())
+}
+
+/// Number of points of the uniform grid at `dt` over the span of `time` (see [`resample`]), as a
+/// float so that a grid of 10¹⁸ points is counted, not allocated.
+fn grid_points(time: &[f64], dt: f64) -> f64 {
+    // A span that is a whole number of steps in decimal (0.3 / 0.1) is not quite one in binary:
+    // round within a part per million of a step so that the last sample is not lost.
+    match (time.first(), time.last()) {
+        (Some(t0), Some(t_end)) => ((t_end - t0) / dt + 1e-6).floor() + 1.0,
+        _ => 0.0,
+    }
+}
+
+/// Refuses a resampling grid of more than [`MAX_SAMPLES`] points before it is allocated.
+fn check_grid(time: &[f64], dt: f64, max_step: f64) -> Result<(), SysidError> {
+    let points = grid_points(time, dt);
+    if points <= MAX_SAMPLES as f64 {
+        return Ok(());
+    }
+    Err(SysidError::GridTooLarge {
+        span: time.last().copied().unwrap_or(0.0) - time.first().copied().unwrap_or(0.0),
+        dt,
+        max_step,
+        points,
+        limit: MAX_SAMPLES,
+    })
+}
+
 /// For each instant of `at`, the index j of the sample at or before it in `time` (strictly
 /// increasing) and the weight of sample j + 1; instants outside the span take the end value.
 fn brackets(time: &[f64], at: &[f64]) -> Vec<(usize, f64)> {
@@ -370,10 +447,8 @@ fn resample(
     let (Some(&t0), Some(&t_end)) = (time.first(), time.last()) else {
         return (columns.to_vec(), lines.to_vec());
     };
-    // A span that is a whole number of steps in decimal (0.3 / 0.1) is not quite one in binary:
-    // round within a part per million of a step so that the last sample is not lost, and keep
-    // the grid inside the span.
-    let count = ((t_end - t0) / dt + 1e-6).floor() as usize + 1;
+    // Inside the span: the grid stops at its last point, at most t_end.
+    let count = grid_points(time, dt) as usize;
     let grid: Vec<f64> = (0..count)
         .map(|k| (t0 + k as f64 * dt).min(t_end))
         .collect();
@@ -465,7 +540,7 @@ mod tests {
         ));
         assert!(matches!(
             Dataset::from_csv_str("u,y\n1,2\n", None),
-            Err(SysidError::InvalidSampleTime(_))
+            Err(SysidError::MissingTime { .. })
         ));
     }
 

@@ -53,8 +53,14 @@ pub fn applies(kind: EffectKind, prepared: &Prepared, current: &Structure) -> bo
     }
 }
 
-/// The candidate for `kind`, its parameter searched on the estimation data.
-pub fn propose(kind: EffectKind, prepared: &Prepared, current: &Structure) -> Option<Candidate> {
+/// The candidate for `kind`, its parameter searched on the estimation data. The search asks
+/// `cancel` before every fit and stops early (with any answer) once it says stop.
+pub fn propose(
+    kind: EffectKind,
+    prepared: &Prepared,
+    current: &Structure,
+    cancel: &dyn Fn() -> bool,
+) -> Option<Candidate> {
     let u = match prepared {
         Prepared::Arx { est, .. } => est.u.as_slice(),
         Prepared::Idim { .. } => &[],
@@ -64,7 +70,14 @@ pub fn propose(kind: EffectKind, prepared: &Prepared, current: &Structure) -> Op
         f(&mut s);
         s
     };
-    let cost = |s: Structure| estimation_cost(prepared, &s);
+    // A cancelled search sees every cost as infinite: it ends at once, with no candidate.
+    let cost = |s: Structure| {
+        if cancel() {
+            f64::INFINITY
+        } else {
+            estimation_cost(prepared, &s)
+        }
+    };
     let linear = |structure: Structure| Candidate {
         kind,
         structure,

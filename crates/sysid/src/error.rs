@@ -16,6 +16,57 @@ pub enum SysidError {
     /// The file has no header row, or the header is empty.
     #[error("CSV has no header row")]
     MissingHeader,
+    /// The file has a header row but no data rows.
+    #[error("CSV has a header row ({}) but no data rows: the file holds no samples", columns.join(", "))]
+    NoDataRows {
+        /// The header's column names.
+        columns: Vec<String>,
+    },
+    /// A CSV without a `t` column, read without a sample time.
+    #[error(
+        "CSV has no `t` column (time in seconds) among its columns {} and no sample time was \
+         given: add a `t` column, or give the sample time of the evenly spaced rows \
+         (`upright sysid --dt SECONDS`)",
+        columns.join(", ")
+    )]
+    MissingTime {
+        /// The header's column names.
+        columns: Vec<String>,
+    },
+    /// More samples than [`crate::data::MAX_SAMPLES`].
+    #[error("{what}: {found} samples, more than the limit of {limit}")]
+    TooManySamples {
+        /// Samples found (or the first count past the limit).
+        found: usize,
+        /// The limit.
+        limit: usize,
+        /// What held them.
+        what: String,
+    },
+    /// Resampling irregular timestamps would need a grid over [`crate::data::MAX_SAMPLES`].
+    #[error(
+        "resampling the irregular timestamps ({span} s from first to last, steps up to \
+         {max_step} s) onto a grid at dt = {dt} s would take {points:.3e} samples, more than \
+         the limit of {limit}: look for a jump in the `t` column, or give a larger dt"
+    )]
+    GridTooLarge {
+        /// Time from the first to the last sample, s.
+        span: f64,
+        /// The grid's step, s.
+        dt: f64,
+        /// The largest step between two timestamps, s.
+        max_step: f64,
+        /// Points the grid would have.
+        points: f64,
+        /// The limit.
+        limit: usize,
+    },
+    /// The data set holds no samples.
+    #[error("the data set is empty: it holds no samples")]
+    EmptyData,
+    /// The computation was cancelled (Ctrl-C, or the caller's cancel hook) before it finished.
+    #[error("cancelled before it finished")]
+    Cancelled,
     /// A row has a different number of fields than the header.
     #[error("CSV row {row}: expected {expected} fields, found {found}")]
     RaggedRow {

@@ -6,7 +6,7 @@ use crate::inverse_model::IdimSignals;
 use crate::report::Report;
 use crate::spec::ModelSpec;
 use crate::structure::{IoData, Prepared};
-use crate::trace::{trace, TraceOptions};
+use crate::trace::{trace_with, TraceOptions};
 
 /// Fewest samples an estimation or validation segment may have.
 pub const MIN_SEGMENT: usize = 20;
@@ -52,6 +52,20 @@ pub fn identify_with_progress(
     options: &IdentifyOptions,
     progress: &mut dyn FnMut(f64, &str),
 ) -> Result<Report, SysidError> {
+    identify_cancellable(data, options, progress, &|| false)
+}
+
+/// [`identify_with_progress`] that asks `cancel` between model fits (each well under a second at
+/// [`crate::data::MAX_SAMPLES`] samples) and returns [`SysidError::Cancelled`] once it says stop.
+pub fn identify_cancellable(
+    data: &Dataset,
+    options: &IdentifyOptions,
+    progress: &mut dyn FnMut(f64, &str),
+    cancel: &dyn Fn() -> bool,
+) -> Result<Report, SysidError> {
+    if cancel() {
+        return Err(SysidError::Cancelled);
+    }
     if !(options.estimation_fraction > 0.0 && options.estimation_fraction < 1.0) {
         return Err(SysidError::InvalidOption {
             name: "estimation_fraction".into(),
@@ -59,12 +73,15 @@ pub fn identify_with_progress(
         });
     }
     let prepared = prepare(data, options)?;
-    let trace = trace(&prepared, &options.trace, progress)?;
+    let trace = trace_with(&prepared, &options.trace, progress, cancel)?;
     Ok(Report::build(data, options, &prepared, &trace))
 }
 
-/// Reads the input and output columns, checked finite and exciting.
+/// Reads the input and output columns, checked non-empty, finite and exciting.
 fn io_columns(data: &Dataset, options: &IdentifyOptions) -> Result<IoData, SysidError> {
+    if data.is_empty() {
+        return Err(SysidError::EmptyData);
+    }
     let u = data.column(&options.input)?.to_vec();
     let y = data.column(&options.output)?.to_vec();
     let (lo, hi) = u

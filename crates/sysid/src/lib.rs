@@ -46,7 +46,7 @@ pub mod trace;
 
 pub use data::Dataset;
 pub use error::SysidError;
-pub use identify::{identify, identify_with_progress, IdentifyOptions};
+pub use identify::{identify, identify_cancellable, identify_with_progress, IdentifyOptions};
 pub use kind::EffectKind;
 pub use report::Report;
 pub use spec::ModelSpec;

@@ -112,6 +112,24 @@ pub fn trace(
     options: &TraceOptions,
     progress: &mut dyn FnMut(f64, &str),
 ) -> Result<Trace, SysidError> {
+    trace_with(prepared, options, progress, &|| false)
+}
+
+/// [`trace`] that asks `cancel` between model fits and returns [`SysidError::Cancelled`] once it
+/// says stop.
+pub fn trace_with(
+    prepared: &Prepared,
+    options: &TraceOptions,
+    progress: &mut dyn FnMut(f64, &str),
+    cancel: &dyn Fn() -> bool,
+) -> Result<Trace, SysidError> {
+    let stop = || {
+        if cancel() {
+            Err(SysidError::Cancelled)
+        } else {
+            Ok(())
+        }
+    };
     progress(0.0, "fitting the declared model");
     let declared = evaluate(prepared, &Structure::default_for(prepared))?;
     let mut current = declared.clone();
@@ -127,9 +145,13 @@ pub fn trace(
             .collect();
         let mut scored: Vec<(CandidateScore, Evaluation)> = Vec::new();
         for (i, kind) in kinds.iter().enumerate() {
+            stop()?;
             let fraction = (round as f64 + i as f64 / kinds.len().max(1) as f64) / rounds as f64;
             progress(fraction, kind.name());
-            if let Some(scored_candidate) = score(prepared, &current, *kind) {
+            let scored_candidate = score(prepared, &current, *kind, cancel);
+            // A search cut short by `cancel` scores nothing; it must not pass for a result.
+            stop()?;
+            if let Some(scored_candidate) = scored_candidate {
                 scored.push(scored_candidate);
             }
         }
@@ -172,12 +194,16 @@ fn score(
     prepared: &Prepared,
     current: &Evaluation,
     kind: EffectKind,
+    cancel: &dyn Fn() -> bool,
 ) -> Option<(CandidateScore, Evaluation)> {
     let Candidate {
         structure,
         parameter,
         ..
-    } = propose(kind, prepared, &current.structure)?;
+    } = propose(kind, prepared, &current.structure, cancel)?;
+    if cancel() {
+        return None;
+    }
     let after = evaluate(prepared, &structure).ok()?;
     let delta_bic = after.bic() - current.bic();
     let simulates = after.fit_percent >= current.fit_percent - MAX_FIT_LOSS;
