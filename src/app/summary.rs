@@ -121,6 +121,10 @@ impl std::fmt::Display for InprocSummary {
             self.log.path.display(),
             self.log.records,
             self.log.dropped
-        )
+        )?;
+        match self.log.warning() {
+            Some(warning) => write!(f, "\n  warning              {warning}"),
+            None => Ok(()),
+        }
     }
 }

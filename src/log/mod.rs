@@ -9,17 +9,28 @@
 //!
 //! Crash safety: the writer closes the current chunk every [`FLUSH_INTERVAL`], so after
 //! `kill -9` the file is readable up to its last closed chunk: at most that interval of data
-//! (plus what was still queued) is lost. [`reader`] reads such a file without its footer.
+//! (plus what was still queued) is lost. [`reader`] reads such a file without its footer, and
+//! tells it apart from a corrupted one (which is an error naming the byte offset).
 
+pub mod completeness;
+mod crc32;
+pub mod damage;
+mod decode;
+mod fields;
+mod file_end;
 pub mod layout;
 pub mod reader;
 pub mod record;
 pub mod summary;
+mod walk;
 pub mod writer;
 
+pub use completeness::{warnings, LogWarning};
+pub use damage::{Cut, Damage, Truncation};
 pub use layout::LogLayout;
-pub use reader::{read_log, LogContents};
+pub use reader::{parse_log, read_log, LogContents, LogReadError};
 pub use record::{CycleRecord, MAX_ACTUATORS, MAX_CHANNELS};
+pub use walk::MAX_RECORD_LEN;
 pub use writer::{LogHandle, LogSummary, LogWriterError};
 
 /// How often the writer closes a chunk (the most a hard kill can lose, plus the queue).

@@ -1,18 +1,20 @@
 //! `upright log info` and `upright log export`: a summary of a log, and one CSV per channel.
 
+use super::completeness::warnings;
 use super::reader::{ChannelData, LogContents};
 use serde_json::Value;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
-/// A human-readable summary: channels with message counts and time span, metadata, drops.
+/// A human-readable summary: channels with message counts and time span, metadata, drops, and
+/// a warning for every cycle the log is missing.
 pub fn info(path: &Path, log: &LogContents) -> String {
     let mut out = String::new();
     let _ = writeln!(out, "{}", path.display());
-    if let Some(reason) = &log.truncated {
+    if let Some(t) = &log.truncated {
         let _ = writeln!(
             out,
-            "  truncated (no footer: the writer did not finish): read up to the damage ({reason})"
+            "  truncated (the writer did not finish) {t}; what comes before it is read"
         );
     }
     for (topic, ch) in &log.channels {
@@ -32,11 +34,28 @@ pub fn info(path: &Path, log: &LogContents) -> String {
             get("records"),
             get("dropped")
         );
-    } else if let Some(stats) = log.channels.get("/log_stats") {
-        let _ = writeln!(out, "  log stats: {:?}", stats.messages.last());
+    } else if let Some(stats) = log
+        .channels
+        .get("/log_stats")
+        .and_then(|c| c.messages.last())
+    {
+        let get = |k: &str| stats.get(k).map_or("?".to_string(), Value::to_string);
+        let _ = writeln!(
+            out,
+            "  cycles logged {}, dropped {} (from /log_stats)",
+            get("records"),
+            get("dropped")
+        );
+    } else {
+        let _ = writeln!(
+            out,
+            "  cycles logged: not recorded (the writer stores its counts when it finishes)"
+        );
     }
     if let Some(timing) = log.channels.get("/timing") {
-        let overruns = timing.column("overrun").map_or(0.0, |c| c.iter().sum());
+        let overruns = timing
+            .column("overrun")
+            .map_or(0, |c| c.iter().filter(|&&o| o != 0.0).count());
         let _ = writeln!(out, "  overruns {overruns}");
     }
     if let Some(safety) = log.channels.get("/safety") {
@@ -53,6 +72,9 @@ pub fn info(path: &Path, log: &LogContents) -> String {
     }
     for name in log.metadata.keys() {
         let _ = writeln!(out, "  metadata: {name}");
+    }
+    for warning in warnings(log) {
+        let _ = writeln!(out, "  warning: {warning}");
     }
     out
 }

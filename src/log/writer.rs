@@ -58,6 +58,16 @@ pub struct LogSummary {
     pub dropped: u64,
 }
 
+impl LogSummary {
+    /// The warning a run prints when the log is missing cycles (its queue was full).
+    pub fn warning(&self) -> Option<super::LogWarning> {
+        (self.dropped > 0).then(|| super::LogWarning::QueueDrops {
+            dropped: self.dropped,
+            cycles: self.records.saturating_add(self.dropped),
+        })
+    }
+}
+
 /// The loop's end of the log: push records, never block.
 pub struct LogHandle {
     producer: rtrb::Producer<CycleRecord>,

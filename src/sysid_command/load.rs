@@ -87,11 +87,14 @@ pub fn load_dataset(path: &Path, columns: &[&str], dt: Option<f64>) -> Result<Da
     };
     let data = if is_mcap(path)? {
         let log = read_log(path)?;
-        if let Some(reason) = &log.truncated {
+        if let Some(t) = &log.truncated {
             eprintln!(
-                "upright sysid: warning: {}: log cut short ({reason}); using the messages before it",
+                "upright sysid: warning: {}: log cut short {t}; using the messages before it",
                 path.display()
             );
+        }
+        for warning in crate::log::warnings(&log) {
+            eprintln!("upright sysid: warning: {}: {warning}", path.display());
         }
         log_dataset(path, &log, columns, dt)?
     } else {

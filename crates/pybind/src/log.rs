@@ -9,7 +9,7 @@ use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
 use serde_json::Value;
 use upright::log::reader::ChannelData;
-use upright::log::{read_log, CycleRecord, LogHandle, LogLayout, LogWriterError};
+use upright::log::{read_log, warnings, CycleRecord, LogHandle, LogLayout, LogWriterError};
 
 use crate::errors::{compute, io_error, log_error, UprightError};
 
@@ -66,7 +66,8 @@ fn json_value<'py>(py: Python<'py>, v: Option<&Value>) -> PyResult<Bound<'py, Py
 /// `/log_stats`); fields are in schema order, `t` (s) first. Numeric fields are float64 arrays,
 /// flags (`*_fresh`, `enabled`, `overrun`, `tripped`) bool arrays, text fields (`reason`) lists
 /// of str. A file cut short by a crash is read up to its last intact record. Raises
-/// `FileNotFoundError` / `OSError` for an unreadable path, `ValueError` if it is not MCAP.
+/// `FileNotFoundError` / `OSError` for an unreadable path, `ValueError` if it is not MCAP, is
+/// empty (nothing was logged) or is corrupted (the message names the file and the byte offset).
 ///
 /// >>> import tempfile, os
 /// >>> path = os.path.join(tempfile.mkdtemp(), "run.mcap")
@@ -101,13 +102,17 @@ pub(crate) fn read<'py>(py: Python<'py>, path: PathBuf) -> PyResult<Bound<'py, P
 
 /// The log's metadata records, `{name: {key: text}}` (`upright.config` holds the robot TOML,
 /// `upright.effects` the simulation's effects as JSON, `upright.summary` the counts), plus
-/// `"truncated"`: why reading stopped early, or `None`.
+/// `"truncated"`: where and why reading stopped early (the writer did not finish), or `None`,
+/// and `"warnings"`: what the log is missing (cycles the full queue dropped, messages a channel
+/// lacks against the writer's count), a list of str, empty for a complete log.
 ///
 /// >>> import tempfile, os
 /// >>> path = os.path.join(tempfile.mkdtemp(), "run.mcap")
 /// >>> _ = upright.log._write_test_log(path, 5)
 /// >>> upright.log.metadata(path)["truncated"] is None
 /// True
+/// >>> upright.log.metadata(path)["warnings"]
+/// []
 #[pyfunction]
 pub(crate) fn metadata<'py>(py: Python<'py>, path: PathBuf) -> PyResult<Bound<'py, PyDict>> {
     let contents = compute(py, move || read_log(&path))?.map_err(log_error)?;
@@ -119,7 +124,9 @@ pub(crate) fn metadata<'py>(py: Python<'py>, path: PathBuf) -> PyResult<Bound<'p
         }
         out.set_item(name, d)?;
     }
-    out.set_item("truncated", contents.truncated)?;
+    let warnings: Vec<String> = warnings(&contents).iter().map(|w| w.to_string()).collect();
+    out.set_item("truncated", contents.truncated.map(|t| t.to_string()))?;
+    out.set_item("warnings", warnings)?;
     Ok(out)
 }
 

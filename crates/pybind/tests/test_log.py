@@ -37,6 +37,7 @@ def test_metadata(log_path):
     assert meta["upright.summary"]["dropped"] == "0"
     assert meta["upright.effects"]["effects.json"] == "[]"
     assert meta["truncated"] is None
+    assert meta["warnings"] == []
 
 
 def test_a_file_cut_short_reads_what_is_intact(log_path, tmp_path):
@@ -59,6 +60,27 @@ def test_errors(tmp_path):
         upright.log.read(42)
     with pytest.raises(OSError):
         upright.log._write_test_log(str(tmp_path), 3)  # a directory
+
+
+def test_a_corrupted_or_empty_log_is_a_value_error_naming_the_file_and_offset(log_path, tmp_path):
+    good = log_path.read_bytes()
+    # The header record is at byte 8; its length field (bytes 9..17) set to u64::MAX.
+    huge = tmp_path / "huge.mcap"
+    huge.write_bytes(good[:9] + b"\xff" * 8 + good[17:])
+    for read in (upright.log.read, upright.log.metadata):
+        with pytest.raises(ValueError, match=r"huge\.mcap: corrupt log at byte 8: .*18446744073709551615"):
+            read(huge)
+    flipped = bytearray(good)
+    flipped[len(good) // 2] ^= 0x10
+    flip = tmp_path / "flip.mcap"
+    flip.write_bytes(bytes(flipped))
+    with pytest.raises(ValueError, match=r"flip\.mcap: corrupt log at byte \d+"):
+        upright.log.read(flip)
+    for name, data in (("empty.mcap", b""), ("magic.mcap", good[:8])):
+        path = tmp_path / name
+        path.write_bytes(data)
+        with pytest.raises(ValueError, match=rf"{name}: empty log \({len(data)} bytes\)"):
+            upright.log.read(path)
 
 
 def test_reads_a_log_of_the_real_loop(tmp_path):

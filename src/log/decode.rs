@@ -1,0 +1,217 @@
+//! Turning the records of a log's data section into channels, messages and metadata: schema,
+//! channel, message and metadata records decoded through [`Fields`], chunks opened and their
+//! records walked within the chunk, everything that cannot be right reported as [`Damage`].
+
+use super::crc32::crc32;
+use super::damage::Damage;
+use super::fields::Fields;
+use super::reader::LogContents;
+use super::walk::{End, RawRecord, Stop, Walker};
+use serde_json::Value;
+use std::collections::BTreeMap;
+
+/// A channel as its record defined it.
+struct ChannelInfo {
+    topic: String,
+    /// JSON messages (upright's encoding); others are not decoded.
+    json: bool,
+}
+
+/// The decoded log so far.
+#[derive(Default)]
+pub(crate) struct Decoder {
+    /// What the caller gets back.
+    pub(crate) out: LogContents,
+    /// Field names by schema id.
+    schemas: BTreeMap<u16, Vec<String>>,
+    channels: BTreeMap<u16, ChannelInfo>,
+}
+
+impl Decoder {
+    /// Decodes one record of the data section (not the header or the data end record).
+    pub(crate) fn top_level(&mut self, r: RawRecord<'_>) -> Result<(), Stop> {
+        let damaged = |damage| Stop::Damaged {
+            offset: r.offset,
+            damage,
+        };
+        match r.opcode {
+            0x01 => Err(damaged(Damage::OutOfPlace {
+                opcode: r.opcode,
+                place: "after the first record (a log has one header)",
+            })),
+            0x02 => Err(damaged(Damage::OutOfPlace {
+                opcode: r.opcode,
+                place: "inside the data section",
+            })),
+            0x06 => self.chunk(r),
+            0x03 | 0x04 | 0x05 | 0x0C => self.content(r).map_err(damaged),
+            // Indexes, statistics and attachments: nothing upright reads.
+            _ => Ok(()),
+        }
+    }
+
+    /// A chunk: its header checked, its records walked within it.
+    fn chunk(&mut self, r: RawRecord<'_>) -> Result<(), Stop> {
+        let damaged = |damage| Stop::Damaged {
+            offset: r.offset,
+            damage,
+        };
+        let mut f = Fields::new(r.opcode, r.body);
+        f.u64("message_start_time").map_err(damaged)?;
+        f.u64("message_end_time").map_err(damaged)?;
+        let declared = f.u64("uncompressed_size").map_err(damaged)?;
+        let stored = f.u32("uncompressed_crc").map_err(damaged)?;
+        let compression = f.string("compression").map_err(damaged)?;
+        let records = f.bytes_u64("records").map_err(damaged)?;
+        if !compression.is_empty() {
+            return Err(damaged(Damage::Compressed {
+                compression: shown(compression),
+            }));
+        }
+        if declared != records.len() as u64 {
+            return Err(damaged(Damage::ChunkSize {
+                declared,
+                actual: records.len() as u64,
+            }));
+        }
+        if stored != 0 {
+            let computed = crc32(records);
+            if computed != stored {
+                return Err(damaged(Damage::BadCrc {
+                    what: "chunk",
+                    stored,
+                    computed,
+                }));
+            }
+        }
+        let base = r.offset + 9 + (r.body.len() - f.rest().len() - records.len()) as u64;
+        for inner in Walker::new(records, base, End::Bound("in its chunk")) {
+            let inner = inner?;
+            if !matches!(inner.opcode, 0x03..=0x05) {
+                return Err(Stop::Damaged {
+                    offset: inner.offset,
+                    damage: Damage::OutOfPlace {
+                        opcode: inner.opcode,
+                        place:
+                            "inside a chunk, which holds only schema, channel and message records",
+                    },
+                });
+            }
+            self.content(inner).map_err(|damage| Stop::Damaged {
+                offset: inner.offset,
+                damage,
+            })?;
+        }
+        Ok(())
+    }
+
+    /// A schema, channel, message or metadata record.
+    fn content(&mut self, r: RawRecord<'_>) -> Result<(), Damage> {
+        let mut f = Fields::new(r.opcode, r.body);
+        match r.opcode {
+            0x03 => self.schema(&mut f),
+            0x04 => self.channel(&mut f),
+            0x05 => self.message(&mut f),
+            _ => {
+                let name = f.string("name")?.to_string();
+                let entries = f.map("metadata")?;
+                self.out.metadata.insert(name, entries);
+                Ok(())
+            }
+        }
+    }
+
+    fn schema(&mut self, f: &mut Fields<'_>) -> Result<(), Damage> {
+        let id = f.u16("id")?;
+        let name = f.string("name")?;
+        let encoding = f.string("encoding")?;
+        let data = f.bytes_u32("data")?;
+        let fields = if encoding == "jsonschema" {
+            schema_fields(data).map_err(|error| Damage::BadJson {
+                what: format!("schema `{}`", shown(name)),
+                error,
+            })?
+        } else {
+            Vec::new()
+        };
+        self.schemas.insert(id, fields);
+        Ok(())
+    }
+
+    fn channel(&mut self, f: &mut Fields<'_>) -> Result<(), Damage> {
+        let id = f.u16("id")?;
+        let schema_id = f.u16("schema_id")?;
+        let topic = f.string("topic")?.to_string();
+        let json = f.string("message_encoding")? == "json";
+        f.map("metadata")?;
+        let fields = match self.schemas.get(&schema_id) {
+            Some(fields) => fields.clone(),
+            None if schema_id == 0 => Vec::new(),
+            None => {
+                return Err(Damage::UnknownSchema {
+                    topic: shown(&topic),
+                    schema_id,
+                })
+            }
+        };
+        self.out.channels.entry(topic.clone()).or_default().fields = fields;
+        self.channels.insert(id, ChannelInfo { topic, json });
+        Ok(())
+    }
+
+    fn message(&mut self, f: &mut Fields<'_>) -> Result<(), Damage> {
+        let channel_id = f.u16("channel_id")?;
+        f.u32("sequence")?;
+        f.u64("log_time")?;
+        f.u64("publish_time")?;
+        let channel = self
+            .channels
+            .get(&channel_id)
+            .ok_or(Damage::UnknownChannel { channel_id })?;
+        if !channel.json {
+            return Ok(());
+        }
+        let message = match serde_json::from_slice::<Value>(f.rest()) {
+            Ok(Value::Object(m)) => m,
+            Ok(_) => return Err(bad_message(&channel.topic, "not an object".into())),
+            Err(e) => return Err(bad_message(&channel.topic, e.to_string())),
+        };
+        if let Some(ch) = self.out.channels.get_mut(&channel.topic) {
+            ch.messages.push(message);
+        }
+        Ok(())
+    }
+}
+
+fn bad_message(topic: &str, error: String) -> Damage {
+    Damage::BadJson {
+        what: format!("a message on `{}`", shown(topic)),
+        error,
+    }
+}
+
+/// Field names of a JSON Schema, in the writer's order (serde_json keeps insertion order here:
+/// the `preserve_order` feature).
+fn schema_fields(data: &[u8]) -> Result<Vec<String>, String> {
+    match serde_json::from_slice::<Value>(data) {
+        Ok(Value::Object(schema)) => Ok(match schema.get("properties") {
+            Some(Value::Object(props)) => props.keys().cloned().collect(),
+            _ => Vec::new(),
+        }),
+        Ok(_) => Err("not an object".into()),
+        Err(e) => Err(e.to_string()),
+    }
+}
+
+/// Text from the file as it may be shown in a message: escaped, at most 32 characters.
+fn shown(text: &str) -> String {
+    let mut out: String = text
+        .chars()
+        .take(32)
+        .flat_map(char::escape_default)
+        .collect();
+    if text.chars().count() > 32 {
+        out.push('…');
+    }
+    out
+}
