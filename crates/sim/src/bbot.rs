@@ -109,11 +109,39 @@ pub struct BbotPlant {
 /// A Bbot run: the plant in lockstep with a controller; implements `Hardware<5, 2>`.
 pub type Bbot = Lockstep<BbotPlant, 5, 2>;
 
+/// Simulated time the plant settles onto its wheels before a run (s).
+const SETTLE_S: f64 = 0.5;
+/// Most physics steps settling may take: [`SETTLE_S`] at 5 µs steps. A finer physics step (a
+/// control rate above 200 kHz) is refused before any work starts, instead of stepping for hours.
+pub const MAX_SETTLE_STEPS: usize = 100_000;
+
+/// The physics steps settling takes at step `dt`, or why that is too many.
+fn settle_steps(dt: f64) -> Result<usize> {
+    let steps = (SETTLE_S / dt).floor();
+    if steps <= MAX_SETTLE_STEPS as f64 {
+        Ok(steps as usize)
+    } else {
+        Err(SimError::InvalidConfig {
+            field: "physics_dt",
+            value: dt,
+            reason: "must be >= 5e-6 s (control_hz <= 200 kHz): settling would take more than 100000 physics steps",
+        })
+    }
+}
+
 impl Lockstep<BbotPlant, 5, 2> {
     /// Builds a Bbot run from its configuration.
     pub fn bbot(config: &BbotConfig) -> Result<Self> {
+        Self::bbot_until(config, &|| false)
+    }
+
+    /// [`Self::bbot`], giving up with [`SimError::Stopped`] once `stop` answers true. It is
+    /// asked before every physics step of the settling, the one long part of building.
+    pub fn bbot_until(config: &BbotConfig, stop: &dyn Fn() -> bool) -> Result<Self> {
         let timing = Timing::new(config.control_hz, config.max_physics_dt)?;
+        let settle = settle_steps(timing.physics_dt)?;
         let mut plant = BbotPlant::build(config, timing.physics_dt)?;
+        plant.settle(settle, stop)?;
         plant.set_planar_state(&BbotPlanarState {
             pitch: config.initial_pitch,
             ..BbotPlanarState::default()
@@ -157,7 +185,7 @@ impl BbotPlant {
             world.rotary_joint(WHEELS[1])?,
         ];
         let motor = Xm430::new(config.motor)?;
-        let mut plant = Self {
+        Ok(Self {
             body: world.link(BODY)?,
             world,
             wheels,
@@ -169,20 +197,25 @@ impl BbotPlant {
             axle_height: wheel_radius,
             wheel_angle: [0.0; 2],
             last_wrapped: [0.0; 2],
-        };
-        plant.settle();
-        Ok(plant)
+        })
     }
 
     /// Lets the soft wheel contacts take the weight with the robot exactly upright, and keeps
     /// the resulting axle height: states set later then start in contact equilibrium, instead
     /// of in a partial free fall that would corrupt the first steps (and the linearization).
-    fn settle(&mut self) {
+    /// Takes `steps` physics steps, asking `stop` before each.
+    fn settle(&mut self, steps: usize, stop: &dyn Fn() -> bool) -> Result<()> {
         self.set_planar_state(&BbotPlanarState::default());
-        for _ in 0..(0.5 / self.world.dt()) as usize {
+        for _ in 0..steps {
+            if stop() {
+                return Err(SimError::Stopped {
+                    during: "settling the simulated Bbot",
+                });
+            }
             self.world.step();
         }
         self.axle_height = self.world.body(self.body).translation().z as f64;
+        Ok(())
     }
 
     /// The physics world.

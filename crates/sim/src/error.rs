@@ -107,6 +107,12 @@ pub enum SimError {
         /// Why it is rejected.
         reason: &'static str,
     },
+    /// Building the simulation was given up because the caller asked to stop (SIGINT/SIGTERM).
+    #[error("stopped while {during}")]
+    Stopped {
+        /// What was being done.
+        during: &'static str,
+    },
     /// The physics diverged (a non-finite state), usually from a command far outside limits.
     #[error("simulation diverged at t = {time_s} s")]
     Diverged {
