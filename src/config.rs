@@ -5,10 +5,30 @@
 //! Motor directions are explicit per actuator (`direction = 1` or `-1`): Doggo's team lost
 //! a week to conventions that differed between motors and encoders.
 
+mod channels;
+mod checker;
+mod range;
+mod sections;
+mod spans;
+
 use crate::toml_span::line_of;
 use serde::Deserialize;
 use std::path::{Path, PathBuf};
 use toml::Spanned;
+
+pub use sections::{MAX_PUSH_IMPULSE, MAX_TILT_RAD};
+
+/// Highest loop rate (Hz): beyond it no backend keeps up, and the simulation's settling alone
+/// would take millions of physics steps.
+pub const MAX_RATE_HZ: f64 = 100_000.0;
+/// Longest run (s), about 11.6 days.
+pub const MAX_DURATION_S: f64 = 1e6;
+/// Most model states (`lqr.q_diag`, `model.A`).
+pub const MAX_STATES: usize = 64;
+/// Most model inputs (`lqr.r_diag`, columns of `model.B`).
+pub const MAX_INPUTS: usize = 64;
+/// Most sensors, and most actuators.
+pub const MAX_CHANNELS: usize = 64;
 
 /// A whole robot config.
 #[derive(Clone, Debug, Deserialize, PartialEq)]
@@ -241,6 +261,8 @@ pub enum ConfigError {
     Parse {
         /// The file.
         path: PathBuf,
+        /// 1-based line the parser points at.
+        line: usize,
         /// The parser's message with line, column and key.
         message: String,
     },
@@ -256,6 +278,48 @@ pub enum ConfigError {
         /// What is wrong.
         message: String,
     },
+    /// A value outside its allowed range (a number, or an array of the wrong size).
+    #[error("{path}:{line}: key `{key}` = {value}: expected {allowed}")]
+    OutOfRange {
+        /// The file.
+        path: PathBuf,
+        /// 1-based line of the value.
+        line: usize,
+        /// The key (`actuators.pwm_left.limit`, `lqr.q_diag[1]`).
+        key: String,
+        /// The value as written in the file.
+        value: String,
+        /// What is allowed (`a finite number > 0`).
+        allowed: String,
+    },
+}
+
+impl ConfigError {
+    /// The 1-based line the error points at (`None`: the file could not be read).
+    pub fn line(&self) -> Option<usize> {
+        match self {
+            Self::Io { .. } => None,
+            Self::Parse { line, .. }
+            | Self::Invalid { line, .. }
+            | Self::OutOfRange { line, .. } => Some(*line),
+        }
+    }
+}
+
+/// The cycles of a run of `duration_s` at `rate_hz`, or what the duration must be instead: a
+/// finite number of seconds in (0, [`MAX_DURATION_S`]] that makes at least one cycle.
+pub fn run_cycles(duration_s: f64, rate_hz: f64) -> Result<u64, String> {
+    let allowed = range::Interval::positive_up_to(MAX_DURATION_S, "s");
+    if !allowed.contains(duration_s) {
+        return Err(allowed.to_string());
+    }
+    match (duration_s * rate_hz).round() {
+        c if c >= 1.0 => Ok(c as u64),
+        _ => Err(format!(
+            "at least one cycle: {duration_s} s at {rate_hz} Hz is none, {} s is one",
+            0.5 / rate_hz
+        )),
+    }
 }
 
 impl RobotConfig {
@@ -272,82 +336,27 @@ impl RobotConfig {
     pub fn from_str_at(text: &str, path: &Path) -> Result<Self, ConfigError> {
         let config: RobotConfig = toml::from_str(text).map_err(|e| ConfigError::Parse {
             path: path.to_path_buf(),
+            line: e.span().map_or(1, |s| line_of(text, s.start)),
             message: e.to_string().trim_end().to_string(),
         })?;
         config.validate(text, path)?;
         Ok(config)
     }
 
-    /// Checks what serde cannot: positive rate, ±1 directions, consistent sizes, known names.
+    /// Checks what serde cannot, table by table in file order: every number in its range,
+    /// ±1 directions, consistent sizes, known names. The first fault is returned.
     fn validate(&self, text: &str, path: &Path) -> Result<(), ConfigError> {
-        let invalid =
-            |span: std::ops::Range<usize>, key: &str, message: String| ConfigError::Invalid {
-                path: path.to_path_buf(),
-                line: line_of(text, span.start),
-                key: key.to_string(),
-                message,
-            };
-        let rate = *self.loop_.rate_hz.get_ref();
-        if !(rate.is_finite() && rate > 0.0) {
-            return Err(invalid(
-                self.loop_.rate_hz.span(),
-                "loop.rate_hz",
-                format!("{rate} is not a positive rate"),
-            ));
-        }
-        for a in &self.actuators {
-            let d = *a.direction.get_ref();
-            if d != 1 && d != -1 {
-                return Err(invalid(
-                    a.direction.span(),
-                    &format!("actuators.{}.direction", a.name),
-                    format!("{d} must be 1 or -1"),
-                ));
-            }
-        }
-        let inputs = self.lqr.r_diag.get_ref().len();
-        if let Some(a) = self.actuators.iter().find(|a| a.model_input >= inputs) {
-            return Err(invalid(
-                self.lqr.r_diag.span(),
-                &format!("actuators.{}.model_input", a.name),
-                format!(
-                    "{} but the model has {inputs} inputs (r_diag)",
-                    a.model_input
-                ),
-            ));
-        }
+        let c = checker::Checker::new(text, path);
         let states = self.lqr.q_diag.get_ref().len();
-        if self.estimator.process_noise_diag.get_ref().len() != states {
-            return Err(invalid(
-                self.estimator.process_noise_diag.span(),
-                "estimator.process_noise_diag",
-                format!(
-                    "has {} entries, q_diag has {states}",
-                    self.estimator.process_noise_diag.get_ref().len()
-                ),
-            ));
-        }
-        if let Some(s) = self
-            .sensors
-            .iter()
-            .find(|s| s.state.is_some_and(|i| i >= states))
-        {
-            return Err(invalid(
-                0..0,
-                &format!("sensors.{}.state", s.name),
-                format!("{:?} but the model has {states} states", s.state),
-            ));
-        }
-        if let Some(tilt) = &self.safety.tilt_channel {
-            if !self.sensors.iter().any(|s| &s.name == tilt) {
-                let names: Vec<&str> = self.sensors.iter().map(|s| s.name.as_str()).collect();
-                return Err(invalid(
-                    0..0,
-                    "safety.tilt_channel",
-                    format!("`{tilt}` is not a sensor (sensors: {})", names.join(", ")),
-                ));
-            }
-        }
-        Ok(())
+        let inputs = self.lqr.r_diag.get_ref().len();
+        sections::check_loop(&c, &self.loop_)?;
+        sections::check_lqr(&c, &self.lqr)?;
+        sections::check_model(&c, self)?;
+        sections::check_estimator(&c, &self.estimator, states)?;
+        channels::check_sensors(&c, &self.sensors, states)?;
+        channels::check_actuators(&c, &self.actuators, inputs)?;
+        sections::check_safety(&c, self)?;
+        sections::check_backend(&c, self)?;
+        sections::check_sim(&c, &self.sim)
     }
 }

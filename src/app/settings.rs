@@ -153,12 +153,13 @@ impl LoadedRobot {
         let mut config = RobotConfig::from_str_at(text, path)?;
         let kind = RobotKind::of(&config, path)?;
         if let Some(d) = settings.duration_s {
-            if !(d.is_finite() && d > 0.0) {
-                return Err(AppError::Argument {
+            // The same rule as the config's loop.duration_s: finite, bounded, one cycle or more.
+            crate::config::run_cycles(d, *config.loop_.rate_hz.get_ref()).map_err(|allowed| {
+                AppError::Argument {
                     flag: "duration",
-                    message: format!("{d} is not a positive number of seconds"),
-                });
-            }
+                    message: format!("{d}: expected {allowed}"),
+                }
+            })?;
             config.loop_.duration_s = d;
         }
         if let Some(seed) = settings.seed {
@@ -236,6 +237,30 @@ mod tests {
         let message = load(&text).err().map(|e| e.to_string()).unwrap_or_default();
         assert!(message.starts_with("robot.toml: robot `cart`"), "{message}");
         assert!(message.contains("Doggo (name = \"doggo\")"), "{message}");
+    }
+
+    #[test]
+    fn a_duration_override_must_make_at_least_one_cycle() {
+        for bad in [-5.0, 0.0, f64::NAN, f64::INFINITY, 1e-5, 1e7] {
+            let settings = RunSettings {
+                duration_s: Some(bad),
+                ..RunSettings::default()
+            };
+            let message = LoadedRobot::from_text(BBOT, Path::new("b.toml"), &settings)
+                .err()
+                .map(|e| e.to_string())
+                .unwrap_or_default();
+            assert!(
+                message.starts_with(&format!("--duration: {bad}: expected ")),
+                "{message}"
+            );
+        }
+        let one = RunSettings {
+            duration_s: Some(0.001),
+            ..RunSettings::default()
+        };
+        let robot = LoadedRobot::from_text(BBOT, Path::new("b.toml"), &one);
+        assert_eq!(robot.map(|r| r.cycles()).ok(), Some(1));
     }
 
     #[test]

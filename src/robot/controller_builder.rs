@@ -37,8 +37,23 @@ pub enum BuildError {
     #[error("estimator: {0}")]
     Kalman(upright_core::KalmanError),
     /// The safety limits are unusable.
-    #[error("safety limits: {0:?}")]
+    #[error("safety limits: {}", limits_text(.0))]
     Limits(upright_core::safety::LimitsError),
+}
+
+/// What a [`upright_core::safety::LimitsError`] means, in the config's terms (the core crate has
+/// no text of its own: it is `no_std`).
+fn limits_text(e: &upright_core::safety::LimitsError) -> String {
+    use upright_core::safety::LimitsError;
+    match e {
+        LimitsError::EmptyCommandWindow { actuator } => format!(
+            "actuator {actuator}: its command window is empty or NaN (actuators[{actuator}].limit must be a finite number > 0)"
+        ),
+        LimitsError::BadRate { actuator } => format!(
+            "actuator {actuator}: its rate limit is negative or NaN (actuators[{actuator}].rate_limit must be a finite number > 0)"
+        ),
+        LimitsError::BadTilt => "the tilt cutoff is unusable: safety.tilt_channel must name a sensor and safety.tilt_limit be a finite number > 0".into(),
+    }
 }
 
 /// The design behind a controller, for reports.

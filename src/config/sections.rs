@@ -1,0 +1,204 @@
+//! The checks of the config's tables other than the sensor and actuator lists: the loop, the
+//! model, the LQR weights, the estimator, the safety limits, the backend and the scenario.
+//! One function per table; each returns the first value that is out of range.
+
+use super::checker::Checker;
+use super::range::Interval;
+use super::spans::Step::{Item, Key};
+use super::{
+    run_cycles, ConfigError, EstimatorConfig, LoopConfig, LqrWeights, ModelConfig, RobotConfig,
+    SimScenario, MAX_INPUTS, MAX_RATE_HZ, MAX_STATES,
+};
+
+/// Largest |tilt| a tilt cutoff or a starting tilt may be (rad): beyond it the body lies flat.
+pub const MAX_TILT_RAD: f64 = 1.5;
+/// Largest |push| of a simulated scenario (N·s): about 7.7 m/s on the 1.3 kg Bbot, far beyond
+/// any recovery, still well inside what the physics integrates.
+pub const MAX_PUSH_IMPULSE: f64 = 10.0;
+
+/// `[loop]`: the rate within (0, [`MAX_RATE_HZ`]], a duration of at least one cycle.
+pub(crate) fn check_loop(c: &Checker<'_>, l: &LoopConfig) -> Result<(), ConfigError> {
+    let rate = *l.rate_hz.get_ref();
+    let at = [Key("loop"), Key("rate_hz")];
+    c.number(
+        &at,
+        "loop.rate_hz",
+        rate,
+        Interval::positive_up_to(MAX_RATE_HZ, "Hz"),
+    )?;
+    run_cycles(l.duration_s, rate)
+        .map(|_| ())
+        .map_err(|allowed| {
+            let at = [Key("loop"), Key("duration_s")];
+            c.out_of_range(&at, "loop.duration_s", l.duration_s.to_string(), allowed)
+        })
+}
+
+/// `[model]`: printed matrices are finite, `A` square, `B` with as many rows, and their sizes
+/// agree with the LQR weights.
+pub(crate) fn check_model(c: &Checker<'_>, config: &RobotConfig) -> Result<(), ConfigError> {
+    let ModelConfig::Matrices { a, b } = &config.model else {
+        return Ok(());
+    };
+    let n = a.len();
+    c.count(&[Key("model"), Key("A")], "model.A", n, MAX_STATES)?;
+    check_rows(c, "A", a, n)?;
+    let states = config.lqr.q_diag.get_ref().len();
+    if n != states {
+        let message = format!("has {n} states, lqr.q_diag has {states}");
+        return Err(c.invalid(&[Key("model"), Key("A")], "model.A", message));
+    }
+    if b.len() != n {
+        let message = format!("has {} rows, A has {n}", b.len());
+        return Err(c.invalid(&[Key("model"), Key("B")], "model.B", message));
+    }
+    let m = b.first().map_or(0, Vec::len);
+    let first = [Key("model"), Key("B"), Item(0)];
+    c.count(&first, "model.B[0]", m, MAX_INPUTS)?;
+    check_rows(c, "B", b, m)?;
+    let inputs = config.lqr.r_diag.get_ref().len();
+    if m != inputs {
+        let message = format!("has {m} inputs (columns), lqr.r_diag has {inputs}");
+        return Err(c.invalid(&[Key("model"), Key("B")], "model.B", message));
+    }
+    Ok(())
+}
+
+/// Every row of matrix `name` has `width` finite entries.
+fn check_rows(
+    c: &Checker<'_>,
+    name: &str,
+    rows: &[Vec<f64>],
+    width: usize,
+) -> Result<(), ConfigError> {
+    let per = if name == "A" {
+        "one per state: A is square"
+    } else {
+        "one per model input, as in row 0"
+    };
+    for (i, row) in rows.iter().enumerate() {
+        let at = [Key("model"), Key(name), Item(i)];
+        let key = format!("model.{name}[{i}]");
+        if row.len() != width {
+            let message = format!("has {} entries, expected {width} ({per})", row.len());
+            return Err(c.invalid(&at, &key, message));
+        }
+        c.entries(&at, &key, row, Interval::FINITE)?;
+    }
+    Ok(())
+}
+
+/// `[lqr]`: one weight per state (each >= 0) and per model input (each > 0).
+pub(crate) fn check_lqr(c: &Checker<'_>, lqr: &LqrWeights) -> Result<(), ConfigError> {
+    let q = [Key("lqr"), Key("q_diag")];
+    c.count(&q, "lqr.q_diag", lqr.q_diag.get_ref().len(), MAX_STATES)?;
+    c.entries(
+        &q,
+        "lqr.q_diag",
+        lqr.q_diag.get_ref(),
+        Interval::NON_NEGATIVE,
+    )?;
+    let r = [Key("lqr"), Key("r_diag")];
+    c.count(&r, "lqr.r_diag", lqr.r_diag.get_ref().len(), MAX_INPUTS)?;
+    c.entries(&r, "lqr.r_diag", lqr.r_diag.get_ref(), Interval::POSITIVE)
+}
+
+/// `[estimator]`: one process noise per state (each >= 0), a positive gate.
+pub(crate) fn check_estimator(
+    c: &Checker<'_>,
+    e: &EstimatorConfig,
+    states: usize,
+) -> Result<(), ConfigError> {
+    let at = [Key("estimator"), Key("process_noise_diag")];
+    let key = "estimator.process_noise_diag";
+    let noise = e.process_noise_diag.get_ref();
+    if noise.len() != states {
+        let message = format!("has {} entries, q_diag has {states}", noise.len());
+        return Err(c.invalid(&at, key, message));
+    }
+    c.entries(&at, key, noise, Interval::NON_NEGATIVE)?;
+    let gate = [Key("estimator"), Key("gate_chi2")];
+    c.optional(
+        &gate,
+        "estimator.gate_chi2",
+        e.gate_chi2,
+        Interval::POSITIVE,
+    )
+}
+
+/// `[safety]`: the tilt channel is a sensor; the cutoff is within (0, [`MAX_TILT_RAD`]] and
+/// comes with a channel.
+pub(crate) fn check_safety(c: &Checker<'_>, config: &RobotConfig) -> Result<(), ConfigError> {
+    let safety = &config.safety;
+    if let Some(tilt) = &safety.tilt_channel {
+        if !config.sensors.iter().any(|s| &s.name == tilt) {
+            let names: Vec<&str> = config.sensors.iter().map(|s| s.name.as_str()).collect();
+            let message = format!("`{tilt}` is not a sensor (sensors: {})", names.join(", "));
+            let at = [Key("safety"), Key("tilt_channel")];
+            return Err(c.invalid(&at, "safety.tilt_channel", message));
+        }
+    }
+    let at = [Key("safety"), Key("tilt_limit")];
+    let range = Interval::positive_up_to(MAX_TILT_RAD, "rad");
+    c.optional(&at, "safety.tilt_limit", safety.tilt_limit, range)?;
+    if safety.tilt_limit.is_some() && safety.tilt_channel.is_none() {
+        let message = "a tilt cutoff needs safety.tilt_channel, the sensor it watches".into();
+        return Err(c.invalid(&at, "safety.tilt_limit", message));
+    }
+    Ok(())
+}
+
+/// `[backend]`: what can be checked without the hardware (the backends check the rest when
+/// they connect): a positive baud rate, ODrive axes 0 and 1.
+pub(crate) fn check_backend(c: &Checker<'_>, config: &RobotConfig) -> Result<(), ConfigError> {
+    let backend = &config.backend;
+    if backend.baud == Some(0) {
+        let at = [Key("backend"), Key("baud")];
+        return Err(c.out_of_range(&at, "backend.baud", "0".into(), "a rate > 0".into()));
+    }
+    let motors = backend.odrive.as_ref().map_or(&[][..], |o| &o.motors[..]);
+    if let Some((i, m)) = motors.iter().enumerate().find(|(_, m)| m.axis > 1) {
+        let at = [
+            Key("backend"),
+            Key("odrive"),
+            Key("motors"),
+            Item(i),
+            Key("axis"),
+        ];
+        let key = format!("backend.odrive.motors.{}.axis", m.name);
+        return Err(c.out_of_range(&at, &key, m.axis.to_string(), "0 or 1".into()));
+    }
+    Ok(())
+}
+
+/// `[sim]`: a starting tilt within ±[`MAX_TILT_RAD`], a push at a time >= 0 of at most
+/// ±[`MAX_PUSH_IMPULSE`], a deadband >= 0.
+pub(crate) fn check_sim(c: &Checker<'_>, sim: &SimScenario) -> Result<(), ConfigError> {
+    c.number(
+        &[Key("sim"), Key("initial_pitch")],
+        "sim.initial_pitch",
+        sim.initial_pitch,
+        Interval::symmetric(MAX_TILT_RAD, "rad"),
+    )?;
+    c.optional(
+        &[Key("sim"), Key("push_at_s")],
+        "sim.push_at_s",
+        sim.push_at_s,
+        Interval {
+            unit: "s",
+            ..Interval::NON_NEGATIVE
+        },
+    )?;
+    c.optional(
+        &[Key("sim"), Key("push_impulse")],
+        "sim.push_impulse",
+        sim.push_impulse,
+        Interval::symmetric(MAX_PUSH_IMPULSE, "N·s"),
+    )?;
+    c.optional(
+        &[Key("sim"), Key("undeclared_deadband")],
+        "sim.undeclared_deadband",
+        sim.undeclared_deadband,
+        Interval::NON_NEGATIVE,
+    )
+}
