@@ -269,6 +269,8 @@ fn demo() -> ExitCode {
 /// A flag raised by SIGINT or SIGTERM, so loops stop cleanly and logs are finalized.
 fn stop_on_signal() -> std::sync::Arc<std::sync::atomic::AtomicBool> {
     let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+    // Building a simulation (before any loop) stops on the same flag.
+    upright::robot::stop_setup_on(stop.clone());
     let flag = stop.clone();
     if let Err(e) =
         ctrlc::set_handler(move || flag.store(true, std::sync::atomic::Ordering::Relaxed))

@@ -38,6 +38,10 @@ pub fn run_command(args: &RunArgs, stop: &AtomicBool) -> ExitCode {
         TransportKind::Inproc => match run_inproc(&robot, &settings, stop) {
             Ok(summary) => {
                 println!("{summary}");
+                if let Some(why) = summary.failure() {
+                    eprintln!("upright run: {why}");
+                    return ExitCode::from(EXIT_ERROR);
+                }
                 exit_stopped_or_ok(summary.stopped)
             }
             Err(e) => fail("upright run", &e),
@@ -195,5 +199,9 @@ fn exit_stopped_or_ok(stopped: bool) -> ExitCode {
 
 fn fail(what: &str, e: &AppError) -> ExitCode {
     eprintln!("{what}: {e}");
-    ExitCode::from(EXIT_ERROR)
+    if e.stopped_by_signal() {
+        ExitCode::from(EXIT_STOPPED)
+    } else {
+        ExitCode::from(EXIT_ERROR)
+    }
 }

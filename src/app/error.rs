@@ -33,6 +33,14 @@ pub enum AppError {
     /// The log could not be written.
     #[error(transparent)]
     Log(#[from] crate::log::LogWriterError),
+    /// The log directory (`--log`) is, or lies under, something that is not a directory.
+    #[error("--log {dir}: {file} is a file, expected a directory")]
+    LogDirIsFile {
+        /// The directory asked for.
+        dir: PathBuf,
+        /// The path in the way: `dir` itself or one of its parents.
+        file: PathBuf,
+    },
     /// The loop stopped on an error.
     #[error("loop: {0}")]
     Run(String),
@@ -63,4 +71,12 @@ pub enum AppError {
         /// The OS error.
         source: std::io::Error,
     },
+}
+
+impl AppError {
+    /// Whether the process was asked to stop (SIGINT/SIGTERM) before the loop started, while
+    /// building the simulation: exit 130 as for a stopped run, not 1.
+    pub fn stopped_by_signal(&self) -> bool {
+        matches!(self, Self::Sim(upright_sim::SimError::Stopped { .. }))
+    }
 }

@@ -25,9 +25,25 @@ pub fn start_run_log(
     effects: &str,
     dir: &Path,
 ) -> Result<(LogHandle, PathBuf), AppError> {
+    check_log_dir(dir)?;
     let path = new_log_path(dir, &robot.config.name);
     let log = LogHandle::start(&path, run_layout(robot, states), &robot.text, effects)?;
     Ok((log, path))
+}
+
+/// Fails when `dir`, or the nearest of its parents that exists, is not a directory (creating
+/// the log there would fail with a bare "File exists" or "Not a directory").
+pub fn check_log_dir(dir: &Path) -> Result<(), AppError> {
+    let existing = dir.ancestors().find(|p| p.exists());
+    match existing {
+        Some(file) if !file.as_os_str().is_empty() && !file.is_dir() => {
+            Err(AppError::LogDirIsFile {
+                dir: dir.to_path_buf(),
+                file: file.to_path_buf(),
+            })
+        }
+        _ => Ok(()),
+    }
 }
 
 /// `DIR/<robot>-<unix ms>-<pid>.mcap`: unique per run, even for two nodes started together.
@@ -36,4 +52,31 @@ pub fn new_log_path(dir: &Path, robot: &str) -> PathBuf {
         .duration_since(std::time::UNIX_EPOCH)
         .map_or(0, |d| d.as_millis());
     dir.join(format!("{robot}-{stamp}-{}.mcap", std::process::id()))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::check_log_dir;
+
+    #[test]
+    fn a_file_where_the_log_directory_should_be_is_named() {
+        let dir = std::env::temp_dir().join(format!("upright-run-log-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).expect("scratch dir");
+        let file = dir.join("a-file");
+        std::fs::write(&file, b"x").expect("write file");
+        let message = |p: &std::path::Path| check_log_dir(p).err().map(|e| e.to_string());
+        let expected = format!("{} is a file, expected a directory", file.display());
+        for under in [file.clone(), file.join("sub"), file.join("sub/deeper")] {
+            let got = message(&under).unwrap_or_default();
+            assert!(
+                got.starts_with(&format!("--log {}: ", under.display())),
+                "{got}"
+            );
+            assert!(got.ends_with(&expected), "{got}");
+        }
+        assert_eq!(message(&dir), None);
+        assert_eq!(message(&dir.join("new/dirs")), None);
+        assert_eq!(message(std::path::Path::new("relative-runs")), None);
+        let _ = std::fs::remove_dir_all(&dir);
+    }
 }

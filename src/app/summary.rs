@@ -68,6 +68,39 @@ impl InprocSummary {
     }
 }
 
+/// Why a run that ended by itself did not do its work (it exits non-zero).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, thiserror::Error)]
+pub enum RunFailure {
+    /// The loop ran no cycle at all.
+    #[error("the run did no cycle")]
+    NoCycles,
+    /// The safety layer was tripped on every cycle: the robot was never driven.
+    #[error("the safety layer was tripped on all {cycles} cycles: the robot was never driven (see the safety events above and in the log)")]
+    TrippedThroughout {
+        /// Cycles run.
+        cycles: u64,
+    },
+}
+
+impl InprocSummary {
+    /// `None` when the run did its work, or was stopped by a signal (which has its own exit
+    /// status); otherwise why it did not.
+    pub fn failure(&self) -> Option<RunFailure> {
+        run_failure(self.timing.cycles, self.tripped_cycles, self.stopped)
+    }
+}
+
+/// Whether a run of `cycles` cycles, `tripped` of them with the safety layer tripped, did no
+/// work; a run `stopped` by a signal is not judged.
+pub fn run_failure(cycles: u64, tripped: u64, stopped: bool) -> Option<RunFailure> {
+    match (stopped, cycles) {
+        (true, _) => None,
+        (false, 0) => Some(RunFailure::NoCycles),
+        (false, c) if tripped >= c => Some(RunFailure::TrippedThroughout { cycles: c }),
+        _ => None,
+    }
+}
+
 impl std::fmt::Display for InprocSummary {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         let t = &self.timing;
@@ -126,5 +159,24 @@ impl std::fmt::Display for InprocSummary {
             Some(warning) => write!(f, "\n  warning              {warning}"),
             None => Ok(()),
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::{run_failure, RunFailure};
+
+    #[test]
+    fn a_run_did_its_work_unless_it_ran_nothing_or_was_tripped_throughout() {
+        assert_eq!(run_failure(1000, 0, false), None);
+        assert_eq!(run_failure(1000, 999, false), None);
+        assert_eq!(
+            run_failure(1000, 1000, false),
+            Some(RunFailure::TrippedThroughout { cycles: 1000 })
+        );
+        assert_eq!(run_failure(0, 0, false), Some(RunFailure::NoCycles));
+        // A signal has its own exit status (130), whatever the loop did.
+        assert_eq!(run_failure(0, 0, true), None);
+        assert_eq!(run_failure(5, 5, true), None);
     }
 }

@@ -9,6 +9,8 @@ use upright_sim::{
 
 /// Builds the simulated Bbot at the config's loop rate and returns it with its continuous
 /// linearization about upright `(A, B)`, model state `[θ, ψ, θ̇, ψ̇, V]`, input common-mode PWM.
+/// Gives up with [`SimError::Stopped`] when the process is asked to stop while it settles
+/// ([`super::setup_stop`]).
 pub fn bbot_sim(config: &RobotConfig) -> Result<(Bbot, DMatrix<f64>, DMatrix<f64>), SimError> {
     let mut sim = BbotConfig {
         control_hz: *config.loop_.rate_hz.get_ref(),
@@ -21,7 +23,7 @@ pub fn bbot_sim(config: &RobotConfig) -> Result<(Bbot, DMatrix<f64>, DMatrix<f64
             input.deadband = Some(Effect::undeclared(Deadband { width }));
         }
     }
-    let mut bot = Bbot::bbot(&sim)?;
+    let mut bot = Bbot::bbot_until(&sim, &super::setup_stop::setup_stopped)?;
     let model = bbot_linear_model(bot.plant_mut());
     // Linearizing leaves the plant upright at rest; start the run from the configured tilt.
     bot.plant_mut().set_planar_state(&BbotPlanarState {

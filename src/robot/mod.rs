@@ -5,9 +5,11 @@ pub mod balance_stats;
 pub mod bbot_scenario;
 pub mod bbot_sim;
 pub mod controller_builder;
+pub mod setup_stop;
 
 pub use balance_stats::BalanceStats;
 pub use bbot_scenario::BbotScenario;
 pub use controller_builder::{
     build_controller, build_controller_discrete, safety_limits, BuildError, Design,
 };
+pub use setup_stop::stop_setup_on;

@@ -1,0 +1,169 @@
+//! `upright run` on bad configs and arguments: each fails at once with exit 1 and a message that
+//! names the file, the line and the key (or the flag) in words; a run that did no work does not
+//! exit 0.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output, Stdio};
+use std::time::{Duration, Instant};
+
+fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+/// A fresh, empty directory for one test.
+fn scratch(name: &str) -> PathBuf {
+    let dir =
+        std::env::temp_dir().join(format!("upright-cli-config-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).expect("scratch dir");
+    dir
+}
+
+/// Runs `upright args…`; a run still going after two minutes is killed and fails the test (it
+/// hung: before the fix, `rate_hz = 1e9` settled for hours).
+fn run(args: &[&str]) -> Output {
+    let mut child = Command::new(env!("CARGO_BIN_EXE_upright"))
+        .current_dir(root())
+        .args(args)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("spawn upright");
+    let until = Instant::now() + Duration::from_secs(120);
+    while child.try_wait().expect("wait").is_none() {
+        if Instant::now() > until {
+            let _ = child.kill();
+            let out = child.wait_with_output().expect("wait");
+            panic!(
+                "upright {args:?} hung; killed. stdout:\n{}",
+                String::from_utf8_lossy(&out.stdout)
+            );
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    child.wait_with_output().expect("output")
+}
+
+fn text(bytes: &[u8]) -> String {
+    String::from_utf8_lossy(bytes).into_owned()
+}
+
+/// `robots/bbot.toml` with its first `from` replaced by `to`, written into `dir`.
+fn edited_bbot(dir: &Path, from: &str, to: &str) -> String {
+    let good = std::fs::read_to_string(root().join("robots/bbot.toml")).expect("bbot.toml");
+    assert!(good.contains(from), "bbot.toml has no {from:?}");
+    let path = dir.join("edited.toml");
+    std::fs::write(&path, good.replacen(from, to, 1)).expect("write config");
+    path.display().to_string()
+}
+
+#[test]
+fn a_rate_too_high_to_simulate_is_refused_at_its_line_instead_of_settling_for_hours() {
+    let dir = scratch("rate");
+    let log = dir.join("log").display().to_string();
+    for rate in ["1e9", "1e300"] {
+        let robot = edited_bbot(&dir, "rate_hz = 1000.0", &format!("rate_hz = {rate}"));
+        let out = run(&["run", "--robot", &robot, "--duration", "1", "--log", &log]);
+        let stderr = text(&out.stderr);
+        assert_eq!(out.status.code(), Some(1), "{rate}: {stderr}");
+        assert!(
+            stderr.contains(&format!("{robot}:9: key `loop.rate_hz` = {rate}: expected")),
+            "{rate}: {stderr}"
+        );
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn unusable_limits_are_named_by_file_line_and_key_not_by_debug_text() {
+    let dir = scratch("limits");
+    let log = dir.join("log").display().to_string();
+    let cases = [
+        (
+            "limit = 885.0",
+            "limit = nan",
+            63,
+            "actuators.pwm_left.limit",
+        ),
+        (
+            "tilt_limit = 0.6",
+            "tilt_limit = -0.6",
+            75,
+            "safety.tilt_limit",
+        ),
+        ("scale = 1.0", "scale = nan", 61, "actuators.pwm_left.scale"),
+    ];
+    for (from, to, line, key) in cases {
+        let robot = edited_bbot(&dir, from, to);
+        let out = run(&["run", "--robot", &robot, "--log", &log]);
+        let stderr = text(&out.stderr);
+        assert_eq!(out.status.code(), Some(1), "{to}: {stderr}");
+        assert!(
+            stderr.contains(&format!("{robot}:{line}: key `{key}` = ")),
+            "{to}: {stderr}"
+        );
+        for debug in ["EmptyCommandWindow", "BadTilt", "{ "] {
+            assert!(!stderr.contains(debug), "{to}: {stderr}");
+        }
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn a_log_directory_that_is_a_file_is_named_as_such() {
+    let dir = scratch("logfile");
+    let file = dir.join("not-a-dir");
+    std::fs::write(&file, b"x").expect("write file");
+    let file_arg = file.display().to_string();
+    let out = run(&[
+        "run",
+        "--robot",
+        "robots/bbot.toml",
+        "--duration",
+        "0.01",
+        "--log",
+        &file_arg,
+    ]);
+    let stderr = text(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{stderr}");
+    assert!(
+        stderr.contains(&format!(
+            "--log {file_arg}: {file_arg} is a file, expected a directory"
+        )),
+        "{stderr}"
+    );
+    assert!(!stderr.contains("os error"), "{stderr}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn a_duration_of_no_cycle_is_refused() {
+    let out = run(&["run", "--robot", "robots/bbot.toml", "--duration", "0.0001"]);
+    let stderr = text(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{stderr}");
+    assert!(
+        stderr.contains("--duration: 0.0001: expected at least one cycle"),
+        "{stderr}"
+    );
+}
+
+/// Starting tilted past the tilt cutoff (0.7 rad, cutoff 0.6) trips the safety layer on the
+/// first cycle, and it latches: the robot is never driven, and the run must not exit 0.
+#[test]
+fn a_run_tripped_on_every_cycle_exits_non_zero_and_says_why() {
+    let dir = scratch("tripped");
+    let log = dir.join("log").display().to_string();
+    let robot = edited_bbot(&dir, "initial_pitch = 0.05", "initial_pitch = 0.7");
+    let out = run(&["run", "--robot", &robot, "--duration", "0.2", "--log", &log]);
+    let (stdout, stderr) = (text(&out.stdout), text(&out.stderr));
+    assert_eq!(out.status.code(), Some(1), "{stdout}\n{stderr}");
+    assert!(
+        stdout.contains("safety events        200 tripped cycles"),
+        "{stdout}"
+    );
+    assert!(
+        stderr.contains("upright run: the safety layer was tripped on all 200 cycles"),
+        "{stderr}"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}

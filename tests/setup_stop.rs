@@ -1,0 +1,26 @@
+//! The process's stop flag (registered by `main` for SIGINT/SIGTERM) interrupts building the
+//! simulated Bbot, which settles for up to 100,000 physics steps before any loop starts. Its own
+//! test binary: the flag is process-wide.
+
+use std::path::Path;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+use upright::config::RobotConfig;
+use upright::robot::bbot_sim::bbot_sim;
+use upright_sim::SimError;
+
+#[test]
+fn a_raised_stop_flag_stops_building_the_simulation() {
+    let text = include_str!("../robots/bbot.toml");
+    let config = RobotConfig::from_str_at(text, Path::new("robots/bbot.toml")).expect("bbot");
+    let flag = Arc::new(AtomicBool::new(false));
+    upright::robot::stop_setup_on(flag.clone());
+    assert!(bbot_sim(&config).is_ok(), "builds while the flag is down");
+    flag.store(true, Ordering::Relaxed);
+    let err = bbot_sim(&config).err();
+    assert!(
+        matches!(err, Some(SimError::Stopped { .. })),
+        "{:?}",
+        err.map(|e| e.to_string())
+    );
+}
