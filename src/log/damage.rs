@@ -3,7 +3,7 @@
 //! something impossible); a [`Truncation`] is a file the writer did not finish.
 
 /// The name of an MCAP record opcode, for messages.
-pub fn record_name(opcode: u8) -> &'static str {
+pub(crate) fn record_name(opcode: u8) -> &'static str {
     match opcode {
         0x01 => "header",
         0x02 => "footer",

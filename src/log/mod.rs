@@ -10,7 +10,8 @@
 //! Crash safety: the writer closes the current chunk every [`FLUSH_INTERVAL`], so after
 //! `kill -9` the file is readable up to its last closed chunk: at most that interval of data
 //! (plus what was still queued) is lost. [`reader`] reads such a file without its footer, and
-//! tells it apart from a corrupted one (which is an error naming the byte offset).
+//! tells it apart from a corrupted one (which is an error naming the byte offset);
+//! [`completeness`] holds the messages against the writer's counts and says what is missing.
 
 pub mod completeness;
 mod crc32;
@@ -30,7 +31,6 @@ pub use damage::{Cut, Damage, Truncation};
 pub use layout::LogLayout;
 pub use reader::{parse_log, read_log, LogContents, LogReadError};
 pub use record::{CycleRecord, MAX_ACTUATORS, MAX_CHANNELS};
-pub use walk::MAX_RECORD_LEN;
 pub use writer::{LogHandle, LogSummary, LogWriterError};
 
 /// How often the writer closes a chunk (the most a hard kill can lose, plus the queue).

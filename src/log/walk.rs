@@ -6,7 +6,7 @@ use super::damage::{Cut, Damage, Truncation};
 
 /// No record upright writes comes near this (chunks close at 256 KiB; the largest metadata is
 /// the robot's TOML), so in a file cut short, a record claiming more is corruption, not a cut.
-pub const MAX_RECORD_LEN: u64 = 256 << 20;
+pub(crate) const MAX_RECORD_LEN: u64 = 256 << 20;
 
 /// Bytes of a record's opcode and length.
 const RECORD_HEADER: usize = 9;
