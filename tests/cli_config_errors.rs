@@ -167,3 +167,26 @@ fn a_run_tripped_on_every_cycle_exits_non_zero_and_says_why() {
     );
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// The banner names the transport and pace as the flags spell them, not as Rust Debug text.
+#[test]
+fn the_banner_names_transport_and_pace_as_the_flags_do() {
+    let dir = scratch("banner");
+    let log = dir.display().to_string();
+    let out = run(&[
+        "run",
+        "--robot",
+        "robots/bbot.toml",
+        "--duration",
+        "0.01",
+        "--log",
+        &log,
+    ]);
+    let stdout = text(&out.stdout);
+    assert!(out.status.success(), "{stdout}\n{}", text(&out.stderr));
+    assert!(
+        stdout.contains(", inproc transport, lockstep pace, "),
+        "{stdout}"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -20,6 +20,16 @@ pub enum TransportKind {
     Shm,
 }
 
+impl std::fmt::Display for TransportKind {
+    /// The name as given to `--transport`.
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            Self::Inproc => "inproc",
+            Self::Shm => "shm",
+        })
+    }
+}
+
 /// The backend that runs the robot.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default, clap::ValueEnum)]
 pub enum BackendKind {

@@ -169,7 +169,7 @@ pub fn controller_command(args: &ControllerNodeArgs, stop: &AtomicBool) -> ExitC
 
 fn banner(robot: &LoadedRobot, settings: &RunSettings, transport: TransportKind) -> String {
     format!(
-        "upright run: {} on {}, {:?} transport, {:?} pace, {} s at {} Hz ({} cycles), seed {}, log under {}",
+        "upright run: {} on {}, {} transport, {} pace, {} s at {} Hz ({} cycles), seed {}, log under {}",
         robot.config.name,
         settings.backend,
         transport,

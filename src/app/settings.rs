@@ -17,6 +17,16 @@ pub enum PaceKind {
     Realtime,
 }
 
+impl std::fmt::Display for PaceKind {
+    /// The name as given to `--pace`.
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            Self::Lockstep => "lockstep",
+            Self::Realtime => "realtime",
+        })
+    }
+}
+
 /// A run's settings beyond the robot config.
 #[derive(Clone, Debug, PartialEq)]
 pub struct RunSettings {
