@@ -9,6 +9,7 @@ use nalgebra::DMatrix;
 use serde::Deserialize;
 use std::path::{Path, PathBuf};
 use toml::Spanned;
+use upright_core::{MAX_INPUTS, MAX_STATES};
 
 /// An LQR problem read from a file.
 #[derive(Clone, Debug, PartialEq)]
@@ -114,9 +115,11 @@ pub fn read_problem(path: &Path) -> Result<LqrProblem, LqrFileError> {
     let a = matrix(path, &text, "A", &raw.a)?;
     let n = a.nrows();
     expect_dims(path, &text, "A", &raw.a, &a, Some(n), Some(n))?;
+    expect_at_most(path, &text, "A", &raw.a, n, MAX_STATES, "states")?;
     let b = matrix(path, &text, "B", &raw.b)?;
     expect_dims(path, &text, "B", &raw.b, &b, Some(n), None)?;
     let m = b.ncols();
+    expect_at_most(path, &text, "B", &raw.b, m, MAX_INPUTS, "inputs (columns)")?;
     let q = matrix(path, &text, "Q", &raw.q)?;
     expect_dims(path, &text, "Q", &raw.q, &q, Some(n), Some(n))?;
     let r = matrix(path, &text, "R", &raw.r)?;
@@ -220,6 +223,28 @@ fn matrix(
         }
     }
     Ok(DMatrix::from_fn(data.len(), cols, |r, c| data[r][c]))
+}
+
+/// The Riccati solvers' size limit, checked with the key's line before any work.
+fn expect_at_most(
+    path: &Path,
+    text: &str,
+    key: &'static str,
+    rows: &Rows,
+    size: usize,
+    limit: usize,
+    what: &str,
+) -> Result<(), LqrFileError> {
+    if size <= limit {
+        return Ok(());
+    }
+    Err(shape_error(
+        path,
+        text,
+        key,
+        rows,
+        format!("{size} {what}: the Riccati solvers take at most {limit}"),
+    ))
 }
 
 fn expect_dims(

@@ -1,11 +1,34 @@
 //! Designing the gain of an [`LqrProblem`] or checking a given one, and printing the result as
-//! text or as the JSON other tools read (`{"K", "P", "poles", "stable"}`).
+//! text or as the JSON other tools read (`{"K", "P", "poles", "stable"}`); [`run`] is the
+//! `upright lqr` command.
 
-use crate::lqr_file::LqrProblem;
+use crate::lqr_file::{read_gain, read_problem, LqrFileError, LqrProblem};
 use nalgebra::{Complex, DMatrix, DVector};
 use serde_json::{json, Value};
+use std::path::Path;
+use std::process::ExitCode;
 use upright_core::eig::symmetric_eigen_range;
-use upright_core::{check_gain, dlqr, lqr, zoh, Domain, LqrError};
+use upright_core::{check_gain_with, dlqr_with, lqr_with, zoh, Cancel, Domain, LqrError, Never};
+
+/// Exit status of `upright lqr` stopped by SIGINT or SIGTERM (128 + SIGINT, as a shell reports).
+pub const EXIT_INTERRUPTED: u8 = 130;
+
+/// Why a design or a check failed.
+#[derive(Debug, thiserror::Error)]
+pub enum DesignError {
+    /// The model could not be discretized at `rate_hz`.
+    #[error("{0}")]
+    Discretize(String),
+    /// The Riccati solver found no answer (or was cancelled).
+    #[error("{0}")]
+    Solve(LqrError),
+}
+
+impl From<LqrError> for DesignError {
+    fn from(e: LqrError) -> Self {
+        Self::Solve(e)
+    }
+}
 
 /// A design or a check, ready to print.
 #[derive(Clone, Debug, PartialEq)]
@@ -50,12 +73,16 @@ fn plant(problem: &LqrProblem) -> Result<(DMatrix<f64>, DMatrix<f64>, Domain), S
 
 /// Solves the problem (DARE at `rate_hz`, else CARE).
 pub fn design(problem: &LqrProblem) -> Result<LqrReport, String> {
-    let (a, b, domain) = plant(problem)?;
-    let solve = match domain {
-        Domain::Discrete => dlqr(&a, &b, &problem.q, &problem.r),
-        Domain::Continuous => lqr(&a, &b, &problem.q, &problem.r),
-    };
-    let s = solve.map_err(|e: LqrError| e.to_string())?;
+    design_with(problem, &Never).map_err(|e| e.to_string())
+}
+
+/// [`design`] whose solver asks `cancel` once per iteration.
+pub fn design_with(problem: &LqrProblem, cancel: &dyn Cancel) -> Result<LqrReport, DesignError> {
+    let (a, b, domain) = plant(problem).map_err(DesignError::Discretize)?;
+    let s = match domain {
+        Domain::Discrete => dlqr_with(&a, &b, &problem.q, &problem.r, cancel),
+        Domain::Continuous => lqr_with(&a, &b, &problem.q, &problem.r, cancel),
+    }?;
     Ok(LqrReport {
         k: s.k,
         p: Some(s.p),
@@ -68,8 +95,17 @@ pub fn design(problem: &LqrProblem) -> Result<LqrReport, String> {
 
 /// Evaluates a given gain on the problem.
 pub fn check(problem: &LqrProblem, k: &DMatrix<f64>) -> Result<LqrReport, String> {
-    let (a, b, domain) = plant(problem)?;
-    let c = check_gain(&a, &b, &problem.q, &problem.r, k, domain).map_err(|e| e.to_string())?;
+    check_with(problem, k, &Never).map_err(|e| e.to_string())
+}
+
+/// [`check`] whose solvers ask `cancel` once per iteration.
+pub fn check_with(
+    problem: &LqrProblem,
+    k: &DMatrix<f64>,
+    cancel: &dyn Cancel,
+) -> Result<LqrReport, DesignError> {
+    let (a, b, domain) = plant(problem).map_err(DesignError::Discretize)?;
+    let c = check_gain_with(&a, &b, &problem.q, &problem.r, k, domain, cancel)?;
     Ok(LqrReport {
         k: k.clone(),
         p: c.cost.clone(),
@@ -185,4 +221,57 @@ pub fn to_text(report: &LqrReport) -> String {
         }
     }
     out
+}
+
+/// Why `upright lqr` stopped.
+#[derive(Debug, thiserror::Error)]
+enum CommandError {
+    #[error(transparent)]
+    File(#[from] LqrFileError),
+    #[error("{path}: {source}")]
+    Design { path: String, source: DesignError },
+}
+
+/// `upright lqr FILE [--json] [--check-gain K.toml]`: designs (or checks `gain`), prints the
+/// report and returns the exit status: 0 designed / the gain stabilizes, 1 bad input, 3 the gain
+/// does not stabilize, [`EXIT_INTERRUPTED`] when `cancel` stopped the solver.
+pub fn run(file: &Path, json: bool, gain: Option<&Path>, cancel: &dyn Cancel) -> ExitCode {
+    let named = |source| CommandError::Design {
+        path: file.display().to_string(),
+        source,
+    };
+    let result = read_problem(file)
+        .map_err(CommandError::from)
+        .and_then(|problem| match gain {
+            Some(path) => {
+                let k = read_gain(path, &problem)?;
+                check_with(&problem, &k, cancel).map_err(named)
+            }
+            None => design_with(&problem, cancel).map_err(named),
+        });
+    match result {
+        Ok(report) => {
+            if json {
+                println!("{}", to_json(&report));
+            } else {
+                print!("{}", to_text(&report));
+            }
+            if report.stable {
+                ExitCode::SUCCESS
+            } else {
+                ExitCode::from(3)
+            }
+        }
+        Err(CommandError::Design {
+            source: DesignError::Solve(LqrError::Cancelled),
+            ..
+        }) => {
+            eprintln!("upright lqr: interrupted");
+            ExitCode::from(EXIT_INTERRUPTED)
+        }
+        Err(e) => {
+            eprintln!("upright lqr: {e}");
+            ExitCode::from(1)
+        }
+    }
 }

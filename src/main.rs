@@ -3,8 +3,6 @@
 use clap::{Parser, Subcommand};
 use std::path::PathBuf;
 use std::process::ExitCode;
-use upright::lqr_file::{read_gain, read_problem};
-use upright::lqr_report::{check, design, to_json, to_text};
 
 /// upright: a control runtime for balancing robots.
 #[derive(Parser)]
@@ -31,7 +29,8 @@ enum Command {
     ///
     /// Example: upright lqr robots/doggo_report.toml --check-gain robots/doggo_report_gain.toml
     ///
-    /// Exit status: 0 designed / gain stabilizes; 1 bad input; 3 the checked gain does not stabilize.
+    /// Exit status: 0 designed / gain stabilizes; 1 bad input; 3 the checked gain does not stabilize;
+    /// 130 stopped by a signal.
     Lqr {
         /// The problem file.
         file: PathBuf,
@@ -161,9 +160,9 @@ fn main() -> ExitCode {
             file,
             json,
             check_gain,
-        }) => lqr_command(&file, json, check_gain.as_deref()),
+        }) => upright::lqr_report::run(&file, json, check_gain.as_deref(), &*stop_on_signal()),
         Some(Command::Log { action }) => log_command(action),
-        Some(Command::Sysid(args)) => upright::sysid_command::run(&args),
+        Some(Command::Sysid(args)) => upright::sysid_command::run(&args, &stop_on_signal()),
         Some(Command::Dynamixel { tool }) => {
             upright::app::dynamixel_tools::dynamixel_command(&tool)
         }
@@ -207,35 +206,6 @@ fn log_command(action: LogAction) -> ExitCode {
         },
     }
     ExitCode::SUCCESS
-}
-
-fn lqr_command(file: &std::path::Path, json: bool, gain: Option<&std::path::Path>) -> ExitCode {
-    let result = read_problem(file)
-        .map_err(|e| e.to_string())
-        .and_then(|problem| match gain {
-            Some(path) => read_gain(path, &problem)
-                .map_err(|e| e.to_string())
-                .and_then(|k| check(&problem, &k).map_err(|e| format!("{}: {e}", file.display()))),
-            None => design(&problem).map_err(|e| format!("{}: {e}", file.display())),
-        });
-    match result {
-        Ok(report) => {
-            if json {
-                println!("{}", to_json(&report));
-            } else {
-                print!("{}", to_text(&report));
-            }
-            if report.stable {
-                ExitCode::SUCCESS
-            } else {
-                ExitCode::from(3)
-            }
-        }
-        Err(e) => {
-            eprintln!("upright lqr: {e}");
-            ExitCode::from(1)
-        }
-    }
 }
 
 /// The main job: the simulated Bbot balancing at 1 kHz with a push, logged, summarized.

@@ -2,18 +2,24 @@
 //! the residual to the effects the model lacks, print the error before and after, and write the
 //! JSON report (the interface fixed in DESIGN.md) and the HTML report when asked.
 
+mod interrupt;
 mod load;
 mod progress;
 
 use clap::Args;
+use interrupt::{run_until_stopped, Outcome};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
-use upright_sysid::{identify_with_progress, IdentifyOptions, ModelSpec, SysidError};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+use upright_sysid::{identify_cancellable, IdentifyOptions, ModelSpec, SysidError};
 
 pub use load::{load_dataset, LoadError};
 
 /// Exit status of a run that failed on its input, its data or its output files.
 pub const EXIT_FAILURE: u8 = 1;
+/// Exit status of a run stopped by SIGINT or SIGTERM (128 + SIGINT, as a shell reports).
+pub const EXIT_INTERRUPTED: u8 = 130;
 
 /// The arguments of `upright sysid`.
 #[derive(Args, Debug, Clone)]
@@ -24,14 +30,15 @@ pub const EXIT_FAILURE: u8 = 1;
                   backlash, output offset, quantization, outliers), add that effect, and report \
                   the error before and after on held-out data (the last 30 % of the samples, or \
                   --validate DATA2).\n\nDATA is a CSV file with a header row (an optional `t` \
-                  column in seconds) or an upright MCAP log, whose fields are named \
+                  column in seconds; without one, --dt gives the time between rows) or an upright MCAP log, whose fields are named \
                   `channel.field` (e.g. `command.applied_left`, `sensors.pitch`).",
     after_help = "Examples:\n  upright sysid run.csv --input pwm --output velocity --json report.json\n  \
                   upright sysid runs/bbot.mcap --input command.applied_left --output sensors.wheel_velocity \
                   --model arx:na=1,nb=1,nk=1 --report report.html\n  upright sysid \
                   emps_estimation.csv --input qm --output vir --model idim:gain=35.15065188248547 \
                   --validate emps_validation_pulses.csv\n\nExit status: 0 identified; 1 bad input, \
-                  data or output file; 2 bad command line."
+                  data or output file; 2 bad command line; 130 stopped by a signal.\n\nAt most \
+                  1,000,000 samples (rows, or points of the resampling grid)."
 )]
 pub struct SysidArgs {
     /// Measured data: a CSV file with a header row, or an upright MCAP log.
@@ -85,15 +92,32 @@ pub enum CommandError {
 }
 
 /// Runs `upright sysid`: prints the before/after table to stdout, or the error to stderr and
-/// returns [`EXIT_FAILURE`].
-pub fn run(args: &SysidArgs) -> ExitCode {
-    match execute(args) {
-        Ok(table) => {
+/// returns [`EXIT_FAILURE`]; returns [`EXIT_INTERRUPTED`] at once when `stop` is raised (by the
+/// SIGINT/SIGTERM handler), whatever the work is doing.
+pub fn run(args: &SysidArgs, stop: &Arc<AtomicBool>) -> ExitCode {
+    let (work_args, flag) = (args.clone(), stop.clone());
+    let outcome = run_until_stopped(stop, move || {
+        execute_cancellable(&work_args, &|| flag.load(Ordering::Relaxed))
+    });
+    match outcome {
+        Outcome::Done(Ok(table)) => {
             print!("{table}");
             ExitCode::SUCCESS
         }
-        Err(e) => {
+        Outcome::Stopped
+        | Outcome::Done(Err(CommandError::Identify {
+            source: SysidError::Cancelled,
+            ..
+        })) => {
+            eprintln!("upright sysid: interrupted");
+            ExitCode::from(EXIT_INTERRUPTED)
+        }
+        Outcome::Done(Err(e)) => {
             eprintln!("upright sysid: {e}");
+            ExitCode::from(EXIT_FAILURE)
+        }
+        Outcome::Panicked => {
+            eprintln!("upright sysid: internal error (please report): the identification panicked");
             ExitCode::from(EXIT_FAILURE)
         }
     }
@@ -101,6 +125,14 @@ pub fn run(args: &SysidArgs) -> ExitCode {
 
 /// Does the work of [`run`] and returns the text it prints.
 pub fn execute(args: &SysidArgs) -> Result<String, CommandError> {
+    execute_cancellable(args, &|| false)
+}
+
+/// [`execute`] that asks `cancel` between the identification's model fits.
+pub fn execute_cancellable(
+    args: &SysidArgs,
+    cancel: &dyn Fn() -> bool,
+) -> Result<String, CommandError> {
     let (input, output) = column_names(args)?;
     let columns = [input.as_str(), output.as_str()];
     let data = load_dataset(&args.data, &columns, args.dt)?;
@@ -117,9 +149,12 @@ pub fn execute(args: &SysidArgs) -> Result<String, CommandError> {
         ..IdentifyOptions::default()
     };
     let mut bar = progress::Progress::start(data.len());
-    let result = identify_with_progress(&data, &options, &mut |fraction, stage| {
-        bar.update(fraction, stage)
-    });
+    let result = identify_cancellable(
+        &data,
+        &options,
+        &mut |fraction, stage| bar.update(fraction, stage),
+        cancel,
+    );
     bar.finish();
     let report = result.map_err(|source| CommandError::Identify {
         path: args.data.clone(),

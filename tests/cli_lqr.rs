@@ -1,8 +1,11 @@
 //! `upright lqr` end to end: golden gains, the report's gain rejected, bad files named.
 
+mod common_signal;
+
 use serde_json::Value;
 use std::path::PathBuf;
 use std::process::Command;
+use std::time::Duration;
 
 fn root() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
@@ -146,4 +149,87 @@ fn embedded_lqr_table_in_a_robot_config() {
     let v: Value = serde_json::from_str(&out).expect("JSON");
     // Continuous scalar a=b=q=r=1: K = 1 + √2.
     assert!((num(&v["K"][0][0]) - (1.0 + 2f64.sqrt())).abs() < 1e-12);
+}
+
+/// A TOML matrix of `rows × cols` from `entry(i, j)`.
+fn toml_matrix(rows: usize, cols: usize, entry: impl Fn(usize, usize) -> f64) -> String {
+    let body: Vec<String> = (0..rows)
+        .map(|i| {
+            let row: Vec<String> = (0..cols).map(|j| format!("{:?}", entry(i, j))).collect();
+            format!("[{}]", row.join(", "))
+        })
+        .collect();
+    format!("[\n{}\n]", body.join(",\n"))
+}
+
+/// A continuous problem: `n` states with the pseudo-random `A`, `m` inputs, `Q = I`, `R = I`.
+fn random_problem(n: usize, m: usize) -> String {
+    let mut seed = 7u64;
+    let mut next = move || {
+        seed = seed
+            .wrapping_mul(6_364_136_223_846_793_005)
+            .wrapping_add(1_442_695_040_888_963_407);
+        (seed >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
+    };
+    let a: Vec<f64> = (0..n * n).map(|_| next()).collect();
+    let b: Vec<f64> = (0..n * m).map(|_| next()).collect();
+    let eye = |i: usize, j: usize| if i == j { 1.0 } else { 0.0 };
+    format!(
+        "A = {}\nB = {}\nQ = {}\nR = {}\n",
+        toml_matrix(n, n, |i, j| a[i * n + j]),
+        toml_matrix(n, m, |i, j| b[i * m + j]),
+        toml_matrix(n, n, eye),
+        toml_matrix(m, m, eye),
+    )
+}
+
+#[test]
+fn a_problem_over_the_size_limit_is_refused_at_once() {
+    // 200 states ran for 128 s and ended "after 0 iterations (closed-loop margin inf)".
+    let path = write("big.toml", &random_problem(200, 2));
+    let (code, _, err) = upright(&["lqr", &path]);
+    assert_eq!(code, 1, "{err}");
+    assert!(
+        err.contains("big.toml:1: key `A`")
+            && err.contains("200 states")
+            && err.contains("at most 100"),
+        "{err}"
+    );
+}
+
+#[test]
+fn a_care_without_a_starting_gain_says_what_failed() {
+    // Four unstable modes 0.01 apart driven by one input: stabilizable, but not in double
+    // precision for the starting-gain search.
+    let eye = |i: usize, j: usize| if i == j { 1.0 } else { 0.0 };
+    let text = format!(
+        "A = {}\nB = {}\nQ = {}\nR = [[1.0]]\n",
+        toml_matrix(4, 4, |i, j| eye(i, j) * (1.0 + 0.01 * i as f64)),
+        toml_matrix(4, 1, |_, _| 1.0),
+        toml_matrix(4, 4, eye),
+    );
+    let path = write("near.toml", &text);
+    let (code, _, err) = upright(&["lqr", &path]);
+    assert_eq!(code, 1, "{err}");
+    assert!(
+        err.contains("near.toml") && err.contains("no stabilizing gain to start"),
+        "{err}"
+    );
+    assert!(
+        !err.contains("0 iterations") && !err.contains("inf)"),
+        "{err}"
+    );
+}
+
+#[test]
+fn a_signal_stops_a_long_design_at_once() {
+    // A 100-state CARE that fails runs for seconds (minutes in a debug build): SIGINT or
+    // SIGTERM ends it with exit 130 (it used to kill the process by the signal).
+    let path = write("long.toml", &random_problem(100, 2));
+    for signal in [2, 15] {
+        let out = common_signal::interrupt(&["lqr", &path], signal, Duration::from_millis(200));
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(130), "signal {signal}: {err}");
+        assert!(err.contains("upright lqr: interrupted"), "{err}");
+    }
 }

@@ -1,8 +1,11 @@
 //! `upright sysid` end to end: the real EMPS data against the published IDIM-LS figures, an
 //! upright MCAP log with an injected deadband, and bad input (exit status and message).
 
+mod common_signal;
+
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
+use std::time::Duration;
 use upright::log::{CycleRecord, LogHandle, LogLayout};
 
 const EMPS: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../shared/data/emps/");
@@ -313,4 +316,118 @@ fn an_mcap_log_is_read_by_channel_field_and_the_deadband_is_found() {
     );
     let _ = std::fs::remove_file(log);
     let _ = std::fs::remove_file(renamed);
+}
+
+/// `rows` rows of `t,u,y` from a first-order plant sampled every `dt` (`t` column unless
+/// `with_time` is false), `t` jumping by `jump` seconds halfway.
+fn plant_csv(rows: usize, dt: f64, jump: f64, with_time: bool) -> String {
+    let mut s = String::from(if with_time { "t,u,y\n" } else { "u,y\n" });
+    let mut y = 0.0;
+    let mut u_prev = 0.0;
+    for k in 0..rows {
+        let u = (((k / 9) * 7919) % 200) as f64 / 100.0 - 1.0;
+        y = 0.8 * y + 0.5 * u_prev + 1e-3 * (((k * 37) % 11) as f64 - 5.0);
+        u_prev = u;
+        let t = k as f64 * dt + if k >= rows / 2 { jump } else { 0.0 };
+        if with_time {
+            s.push_str(&format!("{t},{u},{y}\n"));
+        } else {
+            s.push_str(&format!("{u},{y}\n"));
+        }
+    }
+    s
+}
+
+fn sysid_on(name: &str, csv: &str, extra: &[&str]) -> (Option<i32>, String, String) {
+    let path = temp(name);
+    std::fs::write(&path, csv).expect("write the CSV");
+    let mut args: Vec<&std::ffi::OsStr> = vec![path.as_os_str()];
+    args.extend(extra.iter().map(std::ffi::OsStr::new));
+    let out = sysid(&args);
+    let _ = std::fs::remove_file(&path);
+    (out.status.code(), text(&out.stdout), text(&out.stderr))
+}
+
+#[test]
+fn a_jump_in_time_is_refused_before_it_is_resampled() {
+    // 2000 rows whose t jumps by 1e6 s halfway: a 1e9-point grid, 7.9 GB, then an abort.
+    let (code, _, stderr) = sysid_on("jump.csv", &plant_csv(2000, 1e-3, 1e6, true), &[]);
+    assert_eq!(code, Some(1), "{stderr}");
+    assert!(
+        stderr.contains("jump.csv") && stderr.contains("jump in the `t` column"),
+        "{stderr}"
+    );
+    assert!(stderr.contains("limit of 1000000"), "{stderr}");
+}
+
+#[test]
+fn a_tiny_dt_on_uneven_time_is_refused() {
+    let mut csv = plant_csv(600, 0.01, 0.0, true);
+    csv = csv.replacen("\n0.03,", "\n0.035,", 1);
+    let (code, _, stderr) = sysid_on("tiny-dt.csv", &csv, &["--dt", "1e-12"]);
+    assert_eq!(code, Some(1), "{stderr}");
+    assert!(
+        stderr.contains("tiny-dt.csv") && stderr.contains("dt = 1e-12 s"),
+        "{stderr}"
+    );
+}
+
+#[test]
+fn a_csv_with_a_byte_order_mark_is_read() {
+    // Used to say "invalid sample time NaN s": the first column was read as "\u{feff}t".
+    let csv = format!("\u{feff}{}", plant_csv(600, 0.01, 0.0, true));
+    let (code, stdout, stderr) = sysid_on("bom.csv", &csv, &[]);
+    assert_eq!(code, Some(0), "{stderr}");
+    assert!(stdout.contains("identified"), "{stdout}");
+}
+
+#[test]
+fn a_csv_without_time_needs_dt_and_says_so() {
+    let csv = plant_csv(600, 0.01, 0.0, false);
+    let (code, _, stderr) = sysid_on("no-t.csv", &csv, &[]);
+    assert_eq!(code, Some(1), "{stderr}");
+    assert!(
+        stderr.contains("no-t.csv")
+            && stderr.contains("no `t` column")
+            && stderr.contains("--dt")
+            && !stderr.contains("NaN"),
+        "{stderr}"
+    );
+    // With --dt the rows are evenly spaced samples, as the help says.
+    let (code, stdout, stderr) = sysid_on("no-t-dt.csv", &csv, &["--dt", "0.01"]);
+    assert_eq!(code, Some(0), "{stderr}");
+    assert!(stdout.contains("identified"), "{stdout}");
+}
+
+#[test]
+fn a_csv_without_rows_says_it_is_empty() {
+    // Used to say "too few samples" (with t) or "not persistently exciting" (without).
+    for (name, csv, extra) in [
+        ("empty-t.csv", "t,u,y\n", &[][..]),
+        ("empty-dt.csv", "u,y\n", &["--dt", "0.01"][..]),
+    ] {
+        let (code, _, stderr) = sysid_on(name, csv, extra);
+        assert_eq!(code, Some(1), "{stderr}");
+        assert!(
+            stderr.contains(name) && stderr.contains("no data rows"),
+            "{name}: {stderr}"
+        );
+    }
+}
+
+#[test]
+fn a_signal_stops_a_long_identification_at_once() {
+    // 300,000 samples take tens of seconds to identify; SIGINT or SIGTERM ends the command
+    // (it used to go on for 20 s after SIGINT in Python and die by the signal here).
+    let path = temp("long.csv");
+    std::fs::write(&path, plant_csv(300_000, 1e-3, 0.0, true)).expect("write the CSV");
+    let data = path.to_string_lossy().into_owned();
+    for signal in [2, 15] {
+        let out = common_signal::interrupt(&["sysid", &data], signal, Duration::from_millis(300));
+        let stderr = text(&out.stderr);
+        assert_eq!(out.status.code(), Some(130), "signal {signal}: {stderr}");
+        assert!(stderr.contains("upright sysid: interrupted"), "{stderr}");
+        assert!(out.stdout.is_empty(), "{}", text(&out.stdout));
+    }
+    let _ = std::fs::remove_file(path);
 }

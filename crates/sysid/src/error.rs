@@ -43,11 +43,11 @@ pub enum SysidError {
         /// What held them.
         what: String,
     },
-    /// Resampling irregular timestamps would need a grid over [`crate::data::MAX_SAMPLES`].
+    /// Resampling the timestamps would need a grid over [`crate::data::MAX_SAMPLES`] points.
     #[error(
-        "resampling the irregular timestamps ({span} s from first to last, steps up to \
-         {max_step} s) onto a grid at dt = {dt} s would take {points:.3e} samples, more than \
-         the limit of {limit}: look for a jump in the `t` column, or give a larger dt"
+        "resampling the timestamps ({span:.6} s from first to last, steps up to {max_step:.6} \
+         s) onto a grid at dt = {dt:e} s would take {points:.3e} samples, more than the limit \
+         of {limit}: look for a jump in the `t` column, or give a larger dt"
     )]
     GridTooLarge {
         /// Time from the first to the last sample, s.
