@@ -168,6 +168,33 @@ fn a_run_tripped_on_every_cycle_exits_non_zero_and_says_why() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
+/// The same over shared memory: the hardware node counts its tripped cycles and fails the run.
+#[test]
+fn a_two_process_run_tripped_on_every_cycle_exits_non_zero_and_says_why() {
+    let dir = scratch("tripped-shm");
+    let log = dir.join("log").display().to_string();
+    let robot = edited_bbot(&dir, "initial_pitch = 0.05", "initial_pitch = 0.7");
+    let out = run(&[
+        "run",
+        "--robot",
+        &robot,
+        "--transport",
+        "shm",
+        "--duration",
+        "0.2",
+        "--log",
+        &log,
+    ]);
+    let (stdout, stderr) = (text(&out.stdout), text(&out.stderr));
+    assert_eq!(out.status.code(), Some(1), "{stdout}\n{stderr}");
+    assert!(stdout.contains("200 tripped cycles"), "{stdout}");
+    assert!(
+        stderr.contains("upright node hardware: the safety layer was tripped on all 200 cycles"),
+        "{stderr}"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
 /// The banner names the transport and pace as the flags spell them, not as Rust Debug text.
 #[test]
 fn the_banner_names_transport_and_pace_as_the_flags_do() {

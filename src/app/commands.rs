@@ -8,6 +8,7 @@ use super::hardware::{run_hardware, HardwareSettings};
 use super::inproc::run_inproc;
 use super::settings::{LoadedRobot, RunSettings};
 use super::spawn::run_shm;
+use super::summary::run_failure;
 use crate::transport::ControllerNodeError;
 use std::io::Write as _;
 use std::process::ExitCode;
@@ -117,11 +118,15 @@ pub fn hardware_command(args: &HardwareNodeArgs, stop: &AtomicBool) -> ExitCode 
     match result {
         Ok(summary) => {
             println!("{summary}");
-            if summary.outcome.watchdog_trip_cycle.is_some() {
+            let o = &summary.outcome;
+            if o.watchdog_trip_cycle.is_some() {
                 eprintln!("upright node hardware: the controller stopped commanding; the safety layer put the robot in its safe state");
                 ExitCode::from(EXIT_WATCHDOG)
+            } else if let Some(why) = run_failure(o.cycles, o.tripped_cycles, o.stopped) {
+                eprintln!("upright node hardware: {why}");
+                ExitCode::from(EXIT_ERROR)
             } else {
-                exit_stopped_or_ok(summary.outcome.stopped)
+                exit_stopped_or_ok(o.stopped)
             }
         }
         Err(e) => fail("upright node hardware", &e),

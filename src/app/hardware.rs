@@ -84,12 +84,13 @@ impl std::fmt::Display for HardwareSummary {
         let o = &self.outcome;
         writeln!(
             f,
-            "hardware node: {} cycles in {:.2} s wall ({:.0} cycles/s), controller {}, {} commands ignored{}",
+            "hardware node: {} cycles in {:.2} s wall ({:.0} cycles/s), controller {}, {} commands ignored, {} tripped cycles{}",
             o.cycles,
             o.wall_s,
             o.cycles as f64 / o.wall_s.max(1e-9),
             o.controller_id,
             o.ignored_commands,
+            o.tripped_cycles,
             if o.stopped { ", stopped by signal" } else { "" }
         )?;
         writeln!(f, "{}", self.balance)?;

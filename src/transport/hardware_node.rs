@@ -45,6 +45,8 @@ pub struct HardwareNodeOutcome {
     pub last_command_cycle: Option<u64>,
     /// Commands ignored (foreign identity or stale sequence).
     pub ignored_commands: u64,
+    /// Cycles on which the safety layer was tripped (the safe command went out).
+    pub tripped_cycles: u64,
     /// Whether the stop flag ended the run.
     pub stopped: bool,
     /// Wall-clock time from the first cycle to the end of the run, seconds.
@@ -145,6 +147,7 @@ where
         watchdog_trip_cycle: None,
         last_command_cycle: None,
         ignored_commands: 0,
+        tripped_cycles: 0,
         stopped: false,
         wall_s: 0.0,
     };
@@ -210,6 +213,7 @@ where
             send_event(&ports.events, cycle, event_kind::COMMAND_TIMEOUT, peer.id);
         }
         let (mut frame, status) = safety.check(&sensors, &held);
+        out.tripped_cycles += u64::from(status.tripped.is_some());
         frame.enable &= held_enable;
         if let Err(error) = hardware.write(&frame) {
             let _ = hardware.write(&CommandFrame::SAFE);
