@@ -186,12 +186,13 @@ type PlainPacket = (u8, u8, Vec<u8>);
 /// The CRC-valid packet that starts at `bytes[start]`, if any, and its length in bytes.
 fn packet_at(bytes: &[u8], start: usize) -> Option<(usize, PlainPacket)> {
     let rest = &bytes[start..];
-    if rest.len() < 10 || rest[..3] != [0xFF, 0xFF, 0xFD] || rest[3] == 0xFD {
+    if rest.len() < 10 || rest[..4] != [0xFF, 0xFF, 0xFD, 0x00] {
         return None;
     }
     let len = usize::from(u16::from_le_bytes([rest[5], rest[6]]));
     let total = 7 + len;
-    if len < 3 || total > rest.len() {
+    // The decoder's buffer is 1024 bytes: a longer packet is rejected.
+    if len < 3 || total > 1024 || total > rest.len() {
         return None;
     }
     let crc = u16::from_le_bytes([rest[total - 2], rest[total - 1]]);

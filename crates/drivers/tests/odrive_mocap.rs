@@ -151,6 +151,40 @@ fn sequence_wraps_without_a_gap() {
     assert_eq!(decoder.stats().missed, 0);
 }
 
+/// A false sync byte in radio noise, 6 bytes before a real packet, whose 32-byte window (the
+/// noise and the packet's first 26 bytes) passes the CRC-8, as 1 in 256 do. Read straight on,
+/// it is a sample and the real packet is lost; a pause between them (the burst ended) gives
+/// the false start up, and the real packet arrives.
+#[test]
+fn a_pause_gives_up_a_false_start_before_the_next_packet() {
+    let real = pose(9, 0.1).encode();
+    let mut noise = vec![0x4D, 7, 1, 0, 0xAB, 0xCD];
+    let mut window = noise.clone();
+    window.extend_from_slice(&real[..MOCAP_PACKET_LEN - noise.len()]);
+    noise[3] = (0..=255u8)
+        .find(|&crc| {
+            window[3] = crc;
+            RigidBodyPose::decode(&window).is_ok()
+        })
+        .expect("one checksum fits");
+
+    let mut straight = noise.clone();
+    straight.extend_from_slice(&real);
+    let (samples, _) = decode_all(&straight);
+    assert_eq!(samples.len(), 1);
+    assert_eq!(samples[0].pose.body_id, 7, "the false start won");
+
+    let mut decoder = MocapDecoder::new();
+    let mut samples = Vec::new();
+    decoder.feed(&noise, |sample| samples.push(sample));
+    assert_eq!(decoder.buffered(), 6);
+    decoder.line_idle();
+    decoder.feed(&real, |sample| samples.push(sample));
+    assert_eq!(samples.len(), 1);
+    assert_eq!(samples[0].pose, pose(9, 0.1));
+    assert_eq!(decoder.stats().dropped_bytes, 6);
+}
+
 proptest! {
     #[test]
     fn garbage_never_panics_and_only_intact_packets_come_out(

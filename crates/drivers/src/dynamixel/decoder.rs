@@ -110,7 +110,9 @@ impl<const N: usize> StreamDecoder<N> {
             match measure(&self.buf[..end], N) {
                 Extent::Packet(total) => break total,
                 Extent::Invalid(error) => return Some(Err(self.reject(error))),
-                Extent::NeedMore(_) if self.stale > 0 => self.truncate(),
+                // Cut by a pause, or (with a buffer smaller than a packet's prefix) never to
+                // complete: waiting would stall the feed forever.
+                Extent::NeedMore(_) if self.stale > 0 || self.len == N => self.truncate(),
                 Extent::NeedMore(_) => return None,
             }
         };
@@ -215,7 +217,7 @@ impl<const N: usize> StreamDecoder<N> {
 
     /// The packet at the front was cut by a pause: drop its first byte, as for a rejection.
     fn truncate(&mut self) {
-        if self.stale >= HEADER.len() {
+        if self.scan_end() >= HEADER.len() {
             self.stats.truncated_frames += 1;
         }
         self.discard(1);
@@ -354,6 +356,18 @@ mod tests {
         assert_eq!(results(&mut decoder, &PING), [Ok((1, 0x01))]);
         assert_eq!(decoder.stats().truncated_frames, 1);
         assert_eq!(decoder.stats().dropped_bytes, 13);
+    }
+
+    #[test]
+    fn a_buffer_too_small_for_a_header_and_len_never_stalls() {
+        let mut decoder = StreamDecoder::<4>::with_capacity();
+        let mut got = Vec::new();
+        decoder.feed_all(&PING, |result| got.push(result.map(|frame| frame.id)));
+        assert_eq!(got, []);
+        assert_eq!(
+            decoder.stats().dropped_bytes + decoder.buffered() as u64,
+            10
+        );
     }
 
     #[test]

@@ -150,7 +150,7 @@ pub struct MocapStats {
     pub corrupted: u64,
     /// Packets repeated or arriving after a later one (not delivered).
     pub stale: u64,
-    /// Bytes skipped while resynchronizing.
+    /// Bytes skipped while resynchronizing, and partial packets given up on an idle line.
     pub dropped_bytes: u64,
 }
 
@@ -177,6 +177,20 @@ impl MocapDecoder {
     /// Counters so far.
     pub const fn stats(&self) -> MocapStats {
         self.stats
+    }
+
+    /// Bytes held of a packet not complete yet.
+    pub fn buffered(&self) -> usize {
+        self.buf.len()
+    }
+
+    /// The stream went quiet (a radio burst ended, a read found nothing for a packet's air
+    /// time): the partial packet held is given up and its bytes counted as dropped, so a false
+    /// sync byte in noise cannot swallow the start of the next real packet. (Fewer than 32
+    /// bytes hold no whole packet, so there is nothing to rescan.)
+    pub fn line_idle(&mut self) {
+        self.stats.dropped_bytes += self.buf.len() as u64;
+        self.buf.clear();
     }
 
     /// Feeds received bytes; `on_sample` gets each valid, new sample in order.
