@@ -195,3 +195,35 @@ fn a_false_start_and_silence_is_still_a_timeout() {
         Err(Error::Timeout { received: 7, .. })
     ));
 }
+
+/// A link at 0 bit/s makes every wait endless: the master still returns (the script runs
+/// dry) instead of panicking on an `Instant` overflow.
+#[test]
+fn a_link_at_zero_baud_is_a_timeout_not_a_panic() {
+    let link = LinkTiming { baud: 0, ..link() };
+    let reads = vec![FALSE_START.to_vec()];
+    let mut master = Master::new(Script::new(vec![reads]), link);
+    assert!(matches!(master.ping(1), Err(Error::Timeout { .. })));
+}
+
+#[test]
+fn errors_read_as_text() {
+    let timeout = Error::Timeout {
+        expected_bytes: 14,
+        received: 3,
+        waited: Duration::from_micros(2_500),
+    };
+    assert_eq!(
+        timeout.to_string(),
+        "timeout: expected 14 reply bytes, received 3 in 2.500 ms"
+    );
+    let io = Error::Io {
+        operation: "open serial port",
+        kind: std::io::ErrorKind::NotFound,
+        message: "No such file or directory".into(),
+    };
+    assert_eq!(
+        io.to_string(),
+        "open serial port: No such file or directory (entity not found)"
+    );
+}

@@ -482,3 +482,25 @@ fn fire_and_forget_writes_in_a_batch_apply_without_responses() {
         );
     }
 }
+
+/// A response timeout too long for an `Instant` (Duration::MAX, "wait for ever") is waited
+/// as time left, not added to the clock, which panicked.
+#[test]
+fn an_endless_response_timeout_does_not_panic() {
+    let transport = LoopbackTransport::new(device(FirmwareVersion::V0_5, 2), Link::Stream);
+    let config = ClientConfig {
+        response_timeout: std::time::Duration::MAX,
+        ..ClientConfig::new(Framing::Stream)
+    };
+    let mut client = Client::new(transport, config);
+    client.connect().expect("the JSON downloads");
+    assert!(matches!(client.read("vbus_voltage"), Ok(Value::Float(_))));
+}
+
+#[test]
+fn timeouts_read_as_milliseconds() {
+    let error = OdriveError::TransportTimeout {
+        waited: std::time::Duration::from_micros(1_500),
+    };
+    assert_eq!(error.to_string(), "transport read timed out after 1.500 ms");
+}

@@ -517,7 +517,7 @@ impl<T: Transport> Master<T> {
         let start = Instant::now();
         Ok(Exchange {
             start,
-            deadline: start + deadline,
+            deadline: later(start, deadline),
             expected_bytes: transaction.reply_bytes,
         })
     }
@@ -578,7 +578,7 @@ impl<T: Transport> Master<T> {
             // is still found) and the wait for the deadline goes on.
             let holding = decoder.buffered() > 0;
             let until = if holding {
-                exchange.deadline.min(Instant::now() + gap)
+                exchange.deadline.min(later(Instant::now(), gap))
             } else {
                 exchange.deadline
             };
@@ -598,6 +598,15 @@ impl<T: Transport> Master<T> {
             (fed, filled) = (0, n);
         }
     }
+}
+
+/// `by` after `start`; a day after it when `by` is beyond what an `Instant` holds (a link at
+/// 0 bit/s, whose bytes never arrive), rather than a panic.
+fn later(start: Instant, by: Duration) -> Instant {
+    start
+        .checked_add(by)
+        .or_else(|| start.checked_add(Duration::from_secs(86_400)))
+        .unwrap_or(start)
 }
 
 /// A request on its way: when it went out, when its replies are due, how many bytes they are.

@@ -400,10 +400,11 @@ impl<T: Transport> Client<T> {
         outstanding: &mut usize,
     ) -> Result<(), OdriveError> {
         let timeout = self.config.response_timeout;
-        let deadline = Instant::now() + timeout;
+        // Time left, not a deadline: `Instant + Duration::MAX` would panic.
+        let start = Instant::now();
         let before = *outstanding;
         while *outstanding == before {
-            let remaining = deadline.saturating_duration_since(Instant::now());
+            let remaining = timeout.saturating_sub(start.elapsed());
             let read = if remaining.is_zero() {
                 Err(OdriveError::TransportTimeout { waited: timeout })
             } else {
