@@ -6,12 +6,12 @@ use nalgebra::{DMatrix, Dyn};
 use numpy::{Complex64, PyArray1, PyArray2};
 use pyo3::exceptions::{PyOverflowError, PyValueError};
 use pyo3::prelude::*;
-use upright_core::{Discretization, Domain, LqrError, LqrSolution};
+use upright_core::{Cancel, Discretization, Domain, LqrError, LqrSolution};
 
 use crate::convert::{
     expect_nonempty, expect_shape, expect_square, matrix, number, to_py_complex, to_py_matrix,
 };
-use crate::errors::{compute, lqr_error, model_error, Problem};
+use crate::errors::{compute, compute_cancellable, lqr_error, model_error, Problem};
 
 /// `(matrix, matrix, eigenvalues)`: what `dlqr`/`lqr` return as `(K, S, E)`.
 type GainTriple<'py> = (
@@ -63,14 +63,20 @@ impl LqrProblem {
 }
 
 type Solved = LqrSolution<Dyn, Dyn>;
-/// A Riccati solver of the core, on dynamically sized matrices.
-type Solver =
-    fn(&DMatrix<f64>, &DMatrix<f64>, &DMatrix<f64>, &DMatrix<f64>) -> Result<Solved, LqrError>;
+/// A Riccati solver of the core, on dynamically sized matrices, with its cancellation hook.
+type Solver = fn(
+    &DMatrix<f64>,
+    &DMatrix<f64>,
+    &DMatrix<f64>,
+    &DMatrix<f64>,
+    &dyn Cancel,
+) -> Result<Solved, LqrError>;
 /// `(Ad, Bd)` as numpy arrays.
 type PyPair<'py> = (Bound<'py, PyArray2<f64>>, Bound<'py, PyArray2<f64>>);
 
+/// Solves with Ctrl-C checked every iteration (`KeyboardInterrupt`).
 fn solve(py: Python<'_>, p: LqrProblem, solver: Solver) -> PyResult<Solved> {
-    compute(py, move || solver(&p.a, &p.b, &p.q, &p.r))?
+    compute_cancellable(py, move |cancel| solver(&p.a, &p.b, &p.q, &p.r, cancel))?
         .map_err(|e| lqr_error(py, e, Problem::Regulator))
 }
 
@@ -96,7 +102,8 @@ fn riccati_triple<'py>(py: Python<'py>, s: &Solved) -> RiccatiTriple<'py> {
 /// `K = (R + BᵀSB)⁻¹ BᵀSA`, `S` the stabilizing DARE solution, `E` the eigenvalues of `A - BK`
 /// (complex). Same convention as `control.dlqr` (no cross term `N`).
 ///
-/// Raises `ValueError` for bad shapes, NaN or asymmetric weights; `NotStabilizableError`,
+/// Raises `ValueError` for bad shapes, NaN, asymmetric weights or more than 100 states or inputs;
+/// `KeyboardInterrupt` on Ctrl-C; `NotStabilizableError`,
 /// `NotDetectableError`, `NoConvergenceError`, `NotPositiveSemidefiniteError` (Q),
 /// `NotPositiveDefiniteError` (R).
 ///
@@ -113,7 +120,7 @@ pub(crate) fn dlqr<'py>(
     R: &Bound<'py, PyAny>,
 ) -> PyResult<GainTriple<'py>> {
     let p = LqrProblem::read(A, B, Some(Q), Some(R))?;
-    let s = solve(py, p, upright_core::dlqr)?;
+    let s = solve(py, p, upright_core::dlqr_with)?;
     Ok(gain_triple(py, &s))
 }
 
@@ -135,7 +142,7 @@ pub(crate) fn lqr<'py>(
     R: &Bound<'py, PyAny>,
 ) -> PyResult<GainTriple<'py>> {
     let p = LqrProblem::read(A, B, Some(Q), Some(R))?;
-    let s = solve(py, p, upright_core::lqr)?;
+    let s = solve(py, p, upright_core::lqr_with)?;
     Ok(gain_triple(py, &s))
 }
 
@@ -157,7 +164,7 @@ pub(crate) fn dare<'py>(
     R: &Bound<'py, PyAny>,
 ) -> PyResult<RiccatiTriple<'py>> {
     let p = LqrProblem::read(A, B, Some(Q), Some(R))?;
-    let s = solve(py, p, upright_core::dare)?;
+    let s = solve(py, p, upright_core::dare_with)?;
     Ok(riccati_triple(py, &s))
 }
 
@@ -179,7 +186,7 @@ pub(crate) fn care<'py>(
     R: &Bound<'py, PyAny>,
 ) -> PyResult<RiccatiTriple<'py>> {
     let p = LqrProblem::read(A, B, Some(Q), Some(R))?;
-    let s = solve(py, p, upright_core::care)?;
+    let s = solve(py, p, upright_core::care_with)?;
     Ok(riccati_triple(py, &s))
 }
 
@@ -369,8 +376,8 @@ pub(crate) fn check_gain(
             (Domain::Discrete, Some((ad, bd)))
         }
     };
-    let check = compute(py, move || {
-        upright_core::check_gain(&p.a, &p.b, &p.q, &p.r, &k, domain)
+    let check = compute_cancellable(py, move |cancel| {
+        upright_core::check_gain_with(&p.a, &p.b, &p.q, &p.r, &k, domain, cancel)
     })?
     .map_err(|e| lqr_error(py, e, Problem::Regulator))?;
     let (optimal, optimal_error) = match check.optimal {

@@ -6,7 +6,11 @@
 //! stabilizable, not detectable, no convergence, `Q` not PSD, `R` not PD) is one of upright's own
 //! classes, all subclasses of `upright.UprightError`, carrying the evidence as attributes.
 
+use std::cell::{Cell, RefCell};
 use std::panic::{catch_unwind, AssertUnwindSafe};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::{mpsc, Arc};
+use std::time::{Duration, Instant};
 
 use nalgebra::Complex;
 use pyo3::create_exception;
@@ -18,7 +22,7 @@ use pyo3::types::PyComplex;
 use upright_core::kalman::KalmanError;
 use upright_core::model::ModelError;
 use upright_core::safety::LimitsError;
-use upright_core::LqrError;
+use upright_core::{Cancel, LqrError};
 use upright_sim::SimError;
 use upright_sysid::SysidError;
 
@@ -253,6 +257,8 @@ pub(crate) fn sysid_error(py: Python<'_>, e: SysidError) -> PyErr {
                 regressor,
             )
         }
+        // Only reached when the stop flag was set without a pending Python signal.
+        SysidError::Cancelled => PyKeyboardInterrupt::new_err(e.to_string()),
         other => PyValueError::new_err(other.to_string()),
     }
 }
@@ -290,6 +296,107 @@ where
         .map_err(|payload| internal_error(payload.as_ref()))
 }
 
+/// How often a long computation looks for a pending signal: Ctrl-C raises `KeyboardInterrupt`
+/// within this (plus one solver step, a few milliseconds at the size limits).
+const SIGNAL_POLL: Duration = Duration::from_millis(10);
+
+/// Python's signal handlers, run from a detached computation on the thread that called it: at
+/// most every [`SIGNAL_POLL`] it attaches and runs them, keeps the first exception they raise
+/// (`KeyboardInterrupt` for Ctrl-C) and from then on asks the computation to stop.
+struct PythonSignals {
+    last: Cell<Instant>,
+    raised: RefCell<Option<PyErr>>,
+}
+
+impl PythonSignals {
+    fn new() -> Self {
+        Self {
+            last: Cell::new(Instant::now()),
+            raised: RefCell::new(None),
+        }
+    }
+
+    /// Runs the handlers now; their exception, if any.
+    fn poll() -> Option<PyErr> {
+        Python::attach(|py| py.check_signals()).err()
+    }
+}
+
+impl Cancel for PythonSignals {
+    fn cancelled(&self) -> bool {
+        if self.raised.borrow().is_some() {
+            return true;
+        }
+        if self.last.get().elapsed() < SIGNAL_POLL {
+            return false;
+        }
+        self.last.set(Instant::now());
+        let raised = Self::poll();
+        let stop = raised.is_some();
+        *self.raised.borrow_mut() = raised;
+        stop
+    }
+}
+
+/// [`compute`] for an iterative solver: `f` gets a [`Cancel`] hook that runs Python's signal
+/// handlers every [`SIGNAL_POLL`], so Ctrl-C stops it and its `KeyboardInterrupt` is raised.
+pub(crate) fn compute_cancellable<T, E, F>(py: Python<'_>, f: F) -> PyResult<Result<T, E>>
+where
+    T: Send,
+    E: Send,
+    F: FnOnce(&dyn Cancel) -> Result<T, E> + Send,
+{
+    let (result, raised) = py.detach(|| {
+        let signals = PythonSignals::new();
+        let result = catch_unwind(AssertUnwindSafe(|| f(&signals)));
+        (result, signals.raised.into_inner())
+    });
+    if let Some(e) = raised {
+        return Err(e);
+    }
+    result.map_err(|payload| internal_error(payload.as_ref()))
+}
+
+/// Runs `f` on a thread of its own while the calling thread, detached, runs Python's signal
+/// handlers every [`SIGNAL_POLL`]: the first exception they raise (`KeyboardInterrupt`) is
+/// raised at once, and `f`'s stop flag is set so that it ends at its next check. For work with
+/// long steps that cannot be interrupted inside (a least-squares fit of a million samples).
+pub(crate) fn compute_interruptible<T, F>(py: Python<'_>, f: F) -> PyResult<T>
+where
+    T: Send + 'static,
+    F: FnOnce(&dyn Fn() -> bool) -> T + Send + 'static,
+{
+    let stop = Arc::new(AtomicBool::new(false));
+    let flag = stop.clone();
+    let (tx, rx) = mpsc::channel();
+    std::thread::Builder::new()
+        .name("upright-compute".into())
+        .spawn(move || {
+            let result = catch_unwind(AssertUnwindSafe(|| f(&|| flag.load(Ordering::Relaxed))))
+                .map_err(|payload| panic_text(payload.as_ref()));
+            // The receiver is gone when the call was interrupted: nobody waits for the result.
+            let _ = tx.send(result);
+        })
+        .map_err(|e| UprightError::new_err(format!("cannot start a worker thread: {e}")))?;
+    let outcome = py.detach(move || loop {
+        match rx.recv_timeout(SIGNAL_POLL) {
+            Ok(result) => break Ok(result),
+            Err(mpsc::RecvTimeoutError::Disconnected) => {
+                break Ok(Err("the worker thread ended without a result".to_string()))
+            }
+            Err(mpsc::RecvTimeoutError::Timeout) => {
+                if let Some(e) = PythonSignals::poll() {
+                    stop.store(true, Ordering::Relaxed);
+                    break Err(e);
+                }
+            }
+        }
+    })?;
+    outcome.map_err(|what| {
+        UprightError::new_err(format!("internal error in upright (please report): {what}"))
+    })
+}
+
 /// Runs `f` (which needs the interpreter) with any Rust panic turned into `UprightError`.
 pub(crate) fn guard<T>(f: impl FnOnce() -> PyResult<T>) -> PyResult<T> {
     catch_unwind(AssertUnwindSafe(f))
@@ -297,12 +404,16 @@ pub(crate) fn guard<T>(f: impl FnOnce() -> PyResult<T>) -> PyResult<T> {
 }
 
 fn internal_error(payload: &(dyn std::any::Any + Send)) -> PyErr {
-    let what = payload
+    let what = panic_text(payload);
+    UprightError::new_err(format!("internal error in upright (please report): {what}"))
+}
+
+fn panic_text(payload: &(dyn std::any::Any + Send)) -> String {
+    payload
         .downcast_ref::<&str>()
         .map(|s| s.to_string())
         .or_else(|| payload.downcast_ref::<String>().cloned())
-        .unwrap_or_else(|| "unknown panic".to_string());
-    UprightError::new_err(format!("internal error in upright (please report): {what}"))
+        .unwrap_or_else(|| "unknown panic".to_string())
 }
 
 /// Self-test of the panic guard (used by the test suite): panics inside [`compute`] (detached)

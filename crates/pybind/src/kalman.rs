@@ -14,7 +14,7 @@ use crate::convert::{
     expect_len, expect_nonempty, expect_shape, expect_square, matrix, number, to_py_matrix,
     to_py_vector, vector, Finite,
 };
-use crate::errors::{compute, guard, kalman_error, lqr_error, Problem};
+use crate::errors::{compute, compute_cancellable, guard, kalman_error, lqr_error, Problem};
 
 /// The model and covariances of a filter, shape-checked: `A` n×n, `C` p×n, `Qn` n×n, `Rn` p×p.
 struct NoiseModel {
@@ -118,8 +118,8 @@ pub(crate) fn kalman_gain(
     Rn: &Bound<'_, PyAny>,
 ) -> PyResult<PyKalmanGains> {
     let m = NoiseModel::read(A, C, Qn, Rn, ("Qn", "Rn"))?;
-    let gains = compute(py, move || {
-        upright_core::kalman_gain(&m.a, &m.c, &m.qn, &m.rn)
+    let gains = compute_cancellable(py, move |cancel| {
+        upright_core::kalman_gain_with(&m.a, &m.c, &m.qn, &m.rn, cancel)
     })?
     .map_err(|e| lqr_error(py, e, Problem::Estimator))?;
     Ok(PyKalmanGains { gains })

@@ -13,7 +13,7 @@ use upright_sysid::trace::TraceOptions;
 use upright_sysid::{Dataset, EffectKind, IdentifyOptions, ModelSpec, Report};
 
 use crate::convert::{vector, Finite};
-use crate::errors::{compute, sysid_error, UprightError};
+use crate::errors::{compute_interruptible, sysid_error, UprightError};
 
 /// The JSON text `value` as Python objects (dicts, lists, floats; NaN is `None`).
 fn json_to_py<'py>(py: Python<'py>, text: &str) -> PyResult<Bound<'py, PyAny>> {
@@ -225,8 +225,12 @@ pub(crate) fn identify(
         estimation_fraction,
         trace,
     };
-    let report = compute(py, move || upright_sysid::identify(&data, &options))?
-        .map_err(|e| sysid_error(py, e))?;
+    // On a worker thread: one fit of a million samples takes most of a second and cannot check
+    // for Ctrl-C inside, so the calling thread watches for it and raises KeyboardInterrupt.
+    let report = compute_interruptible(py, move |cancel| {
+        upright_sysid::identify_cancellable(&data, &options, &mut |_, _| {}, cancel)
+    })?
+    .map_err(|e| sysid_error(py, e))?;
     Ok(PyReport { report })
 }
 

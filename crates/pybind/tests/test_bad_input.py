@@ -207,3 +207,9 @@ def test_a_rust_panic_becomes_an_upright_error():
             _upright._panic_guard_selftest(detached)
     # The interpreter and the module are still fine afterwards.
     assert upright.dlqr(1, 1, 1, 1)[0][0, 0] == pytest.approx(0.6180339887498949)
+
+
+def test_empty_identification_data_says_it_is_empty():
+    # Used to say "input is not persistently exciting".
+    with pytest.raises(ValueError, match="empty"):
+        upright.sysid.identify(np.array([]), np.array([]), dt=0.01)
