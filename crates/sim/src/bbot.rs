@@ -323,16 +323,15 @@ impl BbotPlant {
         for i in 0..2 {
             let joint = self.wheels[i];
             let p = *self.motors[i].params();
-            let (speed, damping) = if self.enabled {
-                (
-                    p.free_speed(self.motors[i].voltage()),
-                    p.electrical_damping(),
-                )
+            if self.enabled {
+                let speed = p.free_speed(self.motors[i].voltage());
+                self.world
+                    .set_dc_motor(&joint, speed, p.electrical_damping(), joint.limits.effort);
             } else {
-                (0.0, 0.0)
-            };
-            self.world
-                .set_dc_motor(&joint, speed, damping, joint.limits.effort);
+                // Torque off: the H-bridge floats, the wheel turns freely (a zero-damping motor
+                // would be a brake, see `RobotWorld::release_motor`).
+                self.world.release_motor(&joint);
+            }
             if let Some(f) = self.friction[i] {
                 let omega = self.world.joint_velocity(&joint);
                 self.world.apply_joint_torque(&joint, f.torque(omega));

@@ -10,8 +10,8 @@ use std::path::PathBuf;
 
 use rapier3d::math::{Real, Rotation, Vector};
 use rapier3d::prelude::{
-    ColliderBuilder, ImpulseJointHandle, IntegrationParameters, JointAxis, MotorModel,
-    MultibodyJointHandle, PhysicsWorld, RigidBody, RigidBodyBuilder, RigidBodyHandle,
+    ColliderBuilder, ImpulseJointHandle, IntegrationParameters, JointAxesMask, JointAxis,
+    MotorModel, MultibodyJointHandle, PhysicsWorld, RigidBody, RigidBodyBuilder, RigidBodyHandle,
 };
 use rapier3d_urdf::{UrdfLoaderOptions, UrdfMultibodyOptions, UrdfRobot};
 
@@ -313,6 +313,21 @@ impl RobotWorld {
                     damping as Real,
                 )
                 .set_motor_max_force(JointAxis::AngX, max_torque as Real);
+        }
+    }
+
+    /// Takes a joint's motor off: the joint turns freely, as a motor whose drive floats does.
+    ///
+    /// A force-based motor with zero damping is not free: rapier then solves it as a rigid
+    /// velocity constraint (a brake up to its force cap), so the motor axis is removed instead.
+    /// Only impulse joints have motors here; on a multibody joint this does nothing.
+    pub fn release_motor(&mut self, joint: &RotaryJoint) {
+        let JointRef::Impulse(handle) = joint.handle else {
+            return;
+        };
+        if let Some(j) = self.physics.impulse_joints.get_mut(handle, true) {
+            j.data.motor_axes.remove(JointAxesMask::ANG_X);
+            j.data.set_motor_max_force(JointAxis::AngX, 0.0);
         }
     }
 
