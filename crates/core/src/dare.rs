@@ -113,8 +113,14 @@ where
     let mut iterations = 0;
     let mut margin = f64::INFINITY;
     for delta in core::iter::once(0.0).chain(REGULARIZATIONS) {
-        let h = q + &identity * (delta * scale);
-        let (p, used) = sda::<N>(a, g, &h, cancel)?;
+        let regularized;
+        let h = if delta == 0.0 {
+            q
+        } else {
+            regularized = q + &identity * (delta * scale);
+            &regularized
+        };
+        let (p, used) = sda::<N>(a, g, h, cancel)?;
         iterations += used;
         if let Some(p) = p {
             match closed_loop_margin(a, b, r, &p) {

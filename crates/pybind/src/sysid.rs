@@ -166,7 +166,8 @@ fn candidates(names: Vec<String>) -> PyResult<Vec<EffectKind>> {
 /// pandas DataFrame with `input=` / `output=` naming its columns (and its `t` column giving
 /// time when `dt` is omitted). `validation`: a separate `(u, y)` pair or DataFrame; without it
 /// the last `1 - estimation_fraction` of the data validate. `candidates`: effect kinds to try
-/// (default all), `max_effects`: how many to accept.
+/// (default all), `max_effects`: how many to accept. At most 1,000,000 samples (`ValueError`
+/// beyond); Ctrl-C raises `KeyboardInterrupt` at once.
 ///
 /// >>> rng = np.random.default_rng(0)
 /// >>> u = rng.uniform(-1, 1, 2000); y = np.zeros(2000)
