@@ -180,6 +180,12 @@ pub struct BackendConfig {
     pub port: Option<String>,
     /// Baud rate for serial backends.
     pub baud: Option<u32>,
+    /// Dynamixel: the USB-serial adapter's latency timer in ms (1–255; absent: Linux's FTDI
+    /// default, 16). `upright check` times the bus with it.
+    pub latency_timer_ms: Option<u32>,
+    /// Dynamixel: every servo's Return Delay Time in µs (0–508, a multiple of 2; absent: the
+    /// XM430 default, 500). `upright check` times the bus with it.
+    pub return_delay_us: Option<u32>,
     /// Servo or axis ids, in actuator order.
     pub ids: Option<Vec<u8>>,
     /// Dynamixel: servos read every cycle but not driven by the loop (Bbot's legs, held in

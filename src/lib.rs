@@ -7,6 +7,7 @@
 pub mod app;
 pub mod backend;
 pub mod bench_identification;
+pub mod check;
 pub mod closed_loop_demo;
 pub mod config;
 pub mod demo;

@@ -69,6 +69,17 @@ enum Command {
     /// Exit status: 0 done; 1 bad config or setup failure; 3 the hardware node's command watchdog
     /// tripped; 4 the controller node lost the hardware node; 130 stopped by a signal.
     Run(upright::app::args::RunArgs),
+    /// The bring-up report to read before a robot's first run: the model's unstable modes,
+    /// whether each is reachable by the actuators (controllability) and seen by the declared
+    /// sensors (observability), the LQR's closed-loop poles and gain check, the cycle time the
+    /// declared Dynamixel bus allows against the loop rate (from its baud, latency timer and
+    /// Return Delay Time, with what to change), and what the LQR asks of each actuator for the
+    /// configured tilt and push against its limit; then a verdict.
+    ///
+    /// Example: upright check --robot robots/bbot.toml
+    ///
+    /// Exit status: 0 can run; 2 cannot run as configured (each failure on stderr); 1 bad input.
+    Check(upright::app::check_command::CheckArgs),
     /// One node of a two-process run (started by `upright run --transport shm`, or by hand).
     ///
     /// Example: upright node hardware --robot robots/bbot.toml --session s1 &
@@ -172,6 +183,7 @@ fn main() -> ExitCode {
         Some(Command::Emulate {
             device: EmulateDevice::Odrive(args),
         }) => upright::app::emulate::emulate_odrive_command(&args, &stop_on_signal()),
+        Some(Command::Check(args)) => upright::app::check_command::check_command(&args),
         Some(Command::Run(args)) => upright::app::commands::run_command(&args, &stop_on_signal()),
         Some(Command::Node {
             role: NodeRole::Hardware(args),

@@ -5,6 +5,7 @@
 pub mod args;
 pub mod balance_run;
 pub mod bbot_setup;
+pub mod check_command;
 pub mod commands;
 pub mod controller;
 pub mod doggo_odrive_run;

@@ -156,6 +156,24 @@ pub(crate) fn check_backend(c: &Checker<'_>, config: &RobotConfig) -> Result<(),
         let at = [Key("backend"), Key("baud")];
         return Err(c.out_of_range(&at, "backend.baud", "0".into(), "a rate > 0".into()));
     }
+    c.optional(
+        &[Key("backend"), Key("latency_timer_ms")],
+        "backend.latency_timer_ms",
+        backend.latency_timer_ms.map(f64::from),
+        Interval {
+            lo: Some(1.0),
+            lo_closed: true,
+            hi: Some(255.0),
+            unit: "ms",
+        },
+    )?;
+    if let Some(us) = backend.return_delay_us {
+        if us > 508 || us % 2 != 0 {
+            let at = [Key("backend"), Key("return_delay_us")];
+            let allowed = "an even number of µs in [0, 508] (the servo counts in 2 µs units)";
+            return Err(c.out_of_range(&at, "backend.return_delay_us", us.to_string(), allowed.into()));
+        }
+    }
     let motors = backend.odrive.as_ref().map_or(&[][..], |o| &o.motors[..]);
     if let Some((i, m)) = motors.iter().enumerate().find(|(_, m)| m.axis > 1) {
         let at = [
