@@ -367,7 +367,7 @@ fn a_tiny_dt_on_uneven_time_is_refused() {
     let (code, _, stderr) = sysid_on("tiny-dt.csv", &csv, &["--dt", "1e-12"]);
     assert_eq!(code, Some(1), "{stderr}");
     assert!(
-        stderr.contains("tiny-dt.csv") && stderr.contains("dt = 1e-12 s"),
+        stderr.contains("tiny-dt.csv") && stderr.contains("dt = 1.000e-12 s"),
         "{stderr}"
     );
 }

@@ -46,7 +46,7 @@ pub enum SysidError {
     /// Resampling the timestamps would need a grid over [`crate::data::MAX_SAMPLES`] points.
     #[error(
         "resampling the timestamps ({span:.6} s from first to last, steps up to {max_step:.6} \
-         s) onto a grid at dt = {dt:e} s would take {points:.3e} samples, more than the limit \
+         s) onto a grid at dt = {dt:.3e} s would take {points:.3e} samples, more than the limit \
          of {limit}: look for a jump in the `t` column, or give a larger dt"
     )]
     GridTooLarge {
