@@ -2,6 +2,10 @@
 //! without waiting and fed to the driver's [`MocapDecoder`], which drops corrupted packets and
 //! counts lost ones from sequence gaps. A cycle without a new intact sample of the robot's
 //! body leaves the channel stale; the safety layer's stale-sensor watchdog decides.
+//!
+//! Two polls in a row that find no byte mean the radio has been quiet for two loop periods,
+//! longer than any packet takes on the air: the decoder is told the line went idle, so a
+//! partial packet begun by a false sync byte in noise cannot swallow the next real one.
 
 use super::doggo_odrive_error::DoggoOdriveError;
 use std::time::Duration;
@@ -19,6 +23,8 @@ pub struct MocapStream<M: Transport> {
     decoder: MocapDecoder,
     body_id: u8,
     buf: [u8; READ_CHUNK],
+    /// Polls in a row that found no byte.
+    quiet_polls: u32,
 }
 
 impl<M: Transport> MocapStream<M> {
@@ -29,6 +35,7 @@ impl<M: Transport> MocapStream<M> {
             decoder: MocapDecoder::new(),
             body_id,
             buf: [0; READ_CHUNK],
+            quiet_polls: 0,
         }
     }
 
@@ -46,12 +53,14 @@ impl<M: Transport> MocapStream<M> {
     /// `None` if none arrived since the last poll.
     pub fn poll(&mut self) -> Result<Option<f64>, DoggoOdriveError> {
         let mut newest = None;
+        let mut got = 0usize;
         for _ in 0..MAX_READS_PER_POLL {
             let received = match self.source.read(&mut self.buf, Duration::ZERO) {
                 Ok(received) => received,
                 Err(OdriveError::TransportTimeout { .. }) => break,
                 Err(source) => return Err(DoggoOdriveError::Mocap { source }),
             };
+            got += received;
             let body_id = self.body_id;
             let bytes = self.buf.get(..received).unwrap_or_default();
             self.decoder.feed(bytes, |sample| {
@@ -65,6 +74,69 @@ impl<M: Transport> MocapStream<M> {
                 break;
             }
         }
+        self.quiet_polls = if got == 0 { self.quiet_polls + 1 } else { 0 };
+        if self.quiet_polls == 2 {
+            self.decoder.line_idle();
+        }
         Ok(newest)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::collections::VecDeque;
+    use upright_drivers::odrive::mocap::{Quaternion, RigidBodyPose, MOCAP_SYNC};
+
+    /// Byte chunks handed out one per read; an empty queue times out.
+    struct Chunks(VecDeque<Vec<u8>>);
+
+    impl Transport for Chunks {
+        fn write(&mut self, _: &[u8]) -> Result<(), OdriveError> {
+            Ok(())
+        }
+        fn read(&mut self, buf: &mut [u8], _: Duration) -> Result<usize, OdriveError> {
+            match self.0.pop_front() {
+                Some(c) if !c.is_empty() => {
+                    buf[..c.len()].copy_from_slice(&c);
+                    Ok(c.len())
+                }
+                _ => Err(OdriveError::TransportTimeout {
+                    waited: Duration::ZERO,
+                }),
+            }
+        }
+    }
+
+    fn packet(sequence: u8) -> Vec<u8> {
+        RigidBodyPose {
+            body_id: 1,
+            sequence,
+            position: [0.0; 3],
+            orientation: Quaternion {
+                w: 1.0,
+                x: 0.0,
+                y: 0.0,
+                z: 0.0,
+            },
+        }
+        .encode()
+        .to_vec()
+    }
+
+    #[test]
+    fn a_false_sync_byte_before_a_quiet_spell_does_not_swallow_the_next_packet() {
+        // Noise: a sync byte and a few bytes, then the radio is quiet for two polls, then a
+        // real packet. Without the idle event the packet's first bytes would complete the
+        // false start's 32-byte window.
+        let noise = vec![MOCAP_SYNC, 1, 9, 0, 7];
+        let chunks = VecDeque::from([noise, vec![], vec![], packet(0)]);
+        let mut stream = MocapStream::new(Chunks(chunks), 1);
+        let mut samples = Vec::new();
+        for _ in 0..4 {
+            samples.extend(stream.poll().ok().flatten());
+        }
+        assert_eq!(samples, vec![0.0], "the real packet was lost");
+        assert_eq!(stream.stats().dropped_bytes, 5);
     }
 }
