@@ -5,12 +5,14 @@
 //! the loop falls more than a whole period behind, the missed deadlines are counted as skipped
 //! and the schedule re-anchors (running them back to back would only make things worse).
 
+pub mod cycle;
 pub mod loop_controller;
 pub mod pacer;
 pub mod realtime;
 pub mod run;
 pub mod stats;
 
+pub use cycle::{cycle_record, run_cycle, CycleError, CycleTiming};
 pub use loop_controller::{CycleOutput, LoopController};
 pub use pacer::{Pace, Pacer};
 pub use realtime::{RealtimeOptions, RealtimeReport};

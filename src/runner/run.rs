@@ -1,11 +1,11 @@
 //! The loop itself.
 
+use super::cycle::{cycle_record, run_cycle, CycleError, CycleTiming};
 use super::loop_controller::LoopController;
 use super::pacer::{Pace, Pacer};
 use super::realtime::{self, RealtimeOptions, RealtimeReport};
 use super::stats::{Percentiles, TimingStats};
-use crate::log::record::fill;
-use crate::log::{CycleRecord, LogHandle};
+use crate::log::LogHandle;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 use upright_core::{CommandFrame, Hardware, SensorFrame};
@@ -108,21 +108,13 @@ where
                 (now, p, None)
             }
         };
-        if let Err(error) = hardware.read(&mut sensors) {
-            let _ = hardware.write(&CommandFrame::SAFE);
-            return Err(RunError::Hardware { cycle, error });
-        }
-        let out = match controller.cycle(&sensors) {
+        let out = match run_cycle(hardware, &mut sensors, |s| controller.cycle(s)) {
             Ok(out) => out,
-            Err(message) => {
-                let _ = hardware.write(&CommandFrame::SAFE);
-                return Err(RunError::Controller { cycle, message });
+            Err(CycleError::Hardware(error)) => return Err(RunError::Hardware { cycle, error }),
+            Err(CycleError::Decide(message)) => {
+                return Err(RunError::Controller { cycle, message })
             }
         };
-        if let Err(error) = hardware.write(&out.command) {
-            let _ = hardware.write(&CommandFrame::SAFE);
-            return Err(RunError::Hardware { cycle, error });
-        }
         let end = Instant::now();
         let compute_ns = duration_ns(end - start);
         compute.push(compute_ns);
@@ -132,23 +124,12 @@ where
         rejected += u64::from(out.rejected);
         observe(cycle, hardware, &sensors, &out.command);
         if let Some(log) = log.as_deref_mut() {
-            let mut r = CycleRecord {
-                cycle,
-                t_ns: sensors.stamp_ns,
-                enabled: out.command.enable,
+            let timing = CycleTiming {
                 period_ns: duration_ns(period),
                 compute_ns,
                 overrun,
-                trip: out.trip,
-                rejected: out.rejected,
-                estimate: out.estimate,
-                ..Default::default()
             };
-            fill(&mut r.sensors, &sensors.values);
-            fill(&mut r.fresh, &sensors.fresh);
-            fill(&mut r.requested, &out.requested);
-            fill(&mut r.applied, &out.command.values);
-            log.push(r);
+            log.push(cycle_record(cycle, &sensors, &out, timing));
         }
         stats.cycles += 1;
     }

@@ -5,8 +5,8 @@ use super::messages::{event_kind, CommandMsg, EventMsg, StateMsg, HELLO};
 use super::services::{err, join_id, Pub, Session, Sub, TransportError};
 use super::WATCHDOG_CYCLES;
 use crate::log::record::{fill, MAX_CHANNELS};
-use crate::log::{CycleRecord, LogHandle};
-use crate::runner::{Pace, Pacer};
+use crate::log::LogHandle;
+use crate::runner::{cycle_record, run_cycle, CycleError, CycleOutput, CycleTiming, Pace, Pacer};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 use upright_core::{CommandFrame, Hardware, Safety, SensorFrame, TripReason};
@@ -154,9 +154,7 @@ where
     let wall = Instant::now();
     let mut pacer = Pacer::new(options.period);
     let mut sensors = SensorFrame::<NY>::default();
-    let mut held = [0.0; NU];
-    let mut held_enable = false;
-    let mut missed = 0u32;
+    let mut held = Held::<NU>::default();
     let mut last_start = Instant::now();
     for cycle in 0..options.cycles {
         if stop.load(Ordering::Relaxed) {
@@ -178,74 +176,104 @@ where
         };
         let period_ns = duration_ns(start - last_start);
         last_start = start;
-        if let Err(error) = hardware.read(&mut sensors) {
-            let _ = hardware.write(&CommandFrame::SAFE);
-            return Err(HardwareNodeError::Hardware { cycle, error });
-        }
-        let done = cycle + 1 == options.cycles;
-        publish_state(&ports.state, cycle, &sensors, done, peer.id)?;
-        let waiting_pays = out.watchdog_trip_cycle.is_none();
-        let command = if waiting_pays {
-            let wait = Wait {
-                cycle,
-                deadline,
-                lockstep: options.pace == Pace::Lockstep,
-                stop,
-            };
-            receive_command(&ports, &mut peer, &wait, &mut out)?
-        } else {
-            None
+        let wait = Wait {
+            cycle,
+            deadline,
+            lockstep: options.pace == Pace::Lockstep,
+            stop,
         };
-        match &command {
-            Some(c) => {
-                missed = 0;
-                fill(&mut held, &c.values);
-                held_enable = c.enable != 0;
-                out.last_command_cycle = Some(cycle);
+        let decided = run_cycle(hardware, &mut sensors, |s| {
+            let done = cycle + 1 == options.cycles;
+            publish_state(&ports.state, cycle, s, done, peer.id)?;
+            let command = match out.watchdog_trip_cycle {
+                None => receive_command(&ports, &mut peer, &wait, &mut out)?,
+                Some(_) => None, // latched safe: nobody's command matters any more
+            };
+            held.take(command.as_ref(), cycle, &mut out);
+            if held.missed >= watchdog_limit(&out, options, peer.gone)
+                && out.watchdog_trip_cycle.is_none()
+            {
+                safety.trip(TripReason::CommandTimeout {
+                    missed_cycles: held.missed,
+                });
+                out.watchdog_trip_cycle = Some(cycle);
+                send_event(&ports.events, cycle, event_kind::COMMAND_TIMEOUT, peer.id);
             }
-            None => missed = missed.saturating_add(1),
-        }
-        if missed >= watchdog_limit(&out, options, peer.gone) && out.watchdog_trip_cycle.is_none() {
-            safety.trip(TripReason::CommandTimeout {
-                missed_cycles: missed,
-            });
-            out.watchdog_trip_cycle = Some(cycle);
-            send_event(&ports.events, cycle, event_kind::COMMAND_TIMEOUT, peer.id);
-        }
-        let (mut frame, status) = safety.check(&sensors, &held);
-        out.tripped_cycles += u64::from(status.tripped.is_some());
-        frame.enable &= held_enable;
-        if let Err(error) = hardware.write(&frame) {
-            let _ = hardware.write(&CommandFrame::SAFE);
-            return Err(HardwareNodeError::Hardware { cycle, error });
-        }
+            Ok(held.screen(safety, s, command.as_ref()))
+        });
+        let decided = match decided {
+            Ok(d) => d,
+            Err(CycleError::Hardware(error)) => {
+                return Err(HardwareNodeError::Hardware { cycle, error })
+            }
+            Err(CycleError::Decide(e)) => return Err(HardwareNodeError::Transport(e)),
+        };
+        out.tripped_cycles += u64::from(decided.trip.is_some());
         if let Some(log) = log.as_deref_mut() {
-            let mut r = CycleRecord {
-                cycle,
-                t_ns: sensors.stamp_ns,
-                enabled: frame.enable,
+            let timing = CycleTiming {
                 period_ns,
                 compute_ns: duration_ns(start.elapsed()),
                 overrun: matches!(options.pace, Pace::RealTime { .. })
                     && Instant::now() > deadline + options.period / 10,
-                trip: status.tripped,
-                ..Default::default()
             };
-            if let Some(c) = &command {
-                r.estimate = c.estimate;
-                r.rejected = c.rejected;
-            }
-            fill(&mut r.sensors, &sensors.values);
-            fill(&mut r.fresh, &sensors.fresh);
-            fill(&mut r.requested, &held);
-            fill(&mut r.applied, &frame.values);
-            log.push(r);
+            log.push(cycle_record(cycle, &sensors, &decided, timing));
         }
         out.cycles += 1;
     }
     let _ = hardware.write(&CommandFrame::SAFE);
     out.wall_s = wall.elapsed().as_secs_f64();
     Ok(out)
+}
+
+/// The last command received, held until the next one, and the cycles missed since.
+struct Held<const NU: usize> {
+    values: [f64; NU],
+    enable: bool,
+    missed: u32,
+}
+
+impl<const NU: usize> Default for Held<NU> {
+    fn default() -> Self {
+        Self {
+            values: [0.0; NU],
+            enable: false,
+            missed: 0,
+        }
+    }
+}
+
+impl<const NU: usize> Held<NU> {
+    /// Takes this cycle's command, or counts it missed.
+    fn take(&mut self, command: Option<&CommandMsg>, cycle: u64, out: &mut HardwareNodeOutcome) {
+        match command {
+            Some(c) => {
+                self.missed = 0;
+                fill(&mut self.values, &c.values);
+                self.enable = c.enable != 0;
+                out.last_command_cycle = Some(cycle);
+            }
+            None => self.missed = self.missed.saturating_add(1),
+        }
+    }
+
+    /// The held command through the safety layer, as the cycle's output (the estimate and the
+    /// rejections are the controller's, when its command came).
+    fn screen<const NY: usize>(
+        &self,
+        safety: &mut Safety<NY, NU>,
+        sensors: &SensorFrame<NY>,
+        command: Option<&CommandMsg>,
+    ) -> CycleOutput<NU> {
+        let (mut frame, status) = safety.check(sensors, &self.values);
+        frame.enable &= self.enable;
+        CycleOutput {
+            command: frame,
+            requested: self.values,
+            estimate: command.map_or([0.0; MAX_CHANNELS], |c| c.estimate),
+            trip: status.tripped,
+            rejected: command.map_or(0, |c| c.rejected),
+        }
+    }
 }
 
 /// Missed cycles that trip the watchdog: [`WATCHDOG_CYCLES`] once the controller has commanded
