@@ -196,10 +196,11 @@ impl DoggoPlant {
         let options = WorldOptions {
             fixed_root: true,
             multibody: true,
-            // rapier integrates the multibody in solver substeps; the one-step accelerations move
-            // by 12 % between 8 and 128 of them. 8 keeps a step under 50 µs, and controllers are
-            // designed on the sampled model of this same physics (doggo_discrete_model), which
-            // is consistent with it whatever the count.
+            // rapier integrates the multibody in solver substeps (8, the default). Read through
+            // the generalized velocities (`joint_rates`), the one-step accelerations agree
+            // within 0.1 % from 1 to 128 of them, so 8 keeps a step under 50 µs at no cost in
+            // accuracy. Controllers are designed on the sampled model of this same physics
+            // (doggo_discrete_model).
             ..WorldOptions::default()
         };
         let mut world = RobotWorld::build(description, options, dt)?;
@@ -334,12 +335,36 @@ impl DoggoPlant {
         }
         let dt = self.world.dt();
         self.world.step();
-        let after = self.state();
+        let [foot, knee, hip] = self.joint_rates();
         [
-            (after.theta_rate[0] - state.theta_rate[0]) / dt,
-            (after.theta_rate[1] - state.theta_rate[1]) / dt,
-            (after.phi_rate - state.phi_rate) / dt,
+            (knee - state.theta_rate[0]) / dt,
+            (hip - state.theta_rate[1]) / dt,
+            (foot + knee + hip - state.phi_rate) / dt,
         ]
+    }
+
+    /// Rates of the foot pin, knee and hip (rad/s): the multibody's generalized velocities.
+    ///
+    /// Not the links' angular velocities, which [`Self::state`] reads: rapier writes those back
+    /// from the generalized velocities before each solver substep but not after the last one,
+    /// so they lag by one substep. Over the single physics step of [`Self::accelerations`]
+    /// (8 substeps) that hid 1/8 of every acceleration, and the linearization's growth rate
+    /// came out 6.6 % low (65.5 against the free triple pendulum's 70.05 1/s).
+    fn joint_rates(&self) -> [f64; 3] {
+        let joints = [self.foot, self.motors[0], self.motors[1]];
+        let from_bodies = joints.map(|j| self.world.joint_velocity(&j));
+        let JointRef::Multibody(handle) = self.foot.handle else {
+            return from_bodies;
+        };
+        let Some((multibody, _)) = self.world.physics.multibody_joints.get(handle) else {
+            return from_bodies;
+        };
+        let v = multibody.generalized_velocity();
+        if v.len() < 3 {
+            return from_bodies;
+        }
+        // One degree of freedom per link below the fixed root, in chain order (as `set_state`).
+        [v[0] as f64, v[1] as f64, v[2] as f64]
     }
 }
 

@@ -1,0 +1,134 @@
+//! Doggo with its ODrive axes idle (zero current) is a free triple pendulum pinned at the foot:
+//! its linearization about upright must grow at the rate that pendulum's equations give from
+//! the URDF alone, and its fall must neither gain nor lose mechanical energy.
+
+use nalgebra::{DMatrix, DVector};
+use upright_core::CommandFrame;
+use upright_sim::{doggo_linearization, Doggo, DoggoConfig, DoggoState, RobotDescription};
+
+const URDF: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../../robots/doggo.urdf");
+const G: f64 = 9.81;
+
+/// The chain from the foot up: each link's mass, centre-of-mass height above its joint, pitch
+/// inertia about its centre of mass, and the height of the next joint above its own.
+fn chain() -> Vec<(f64, f64, f64, f64)> {
+    let d = RobotDescription::load(URDF).expect("robots/doggo.urdf is valid");
+    let joint_height = |name: &str| d.find_joint(name).expect("joint").origin.xyz.0[2];
+    let links = [("shank", "knee"), ("thigh", "hip"), ("body", "")];
+    links
+        .iter()
+        .map(|(link, next)| {
+            let l = d
+                .robot
+                .links
+                .iter()
+                .find(|l| l.name == *link)
+                .expect("link");
+            let height = if next.is_empty() {
+                0.0
+            } else {
+                joint_height(next)
+            };
+            let i = &l.inertial;
+            (i.mass.value, i.origin.xyz.0[2], i.inertia.iyy, height)
+        })
+        .collect()
+}
+
+/// λ of the fastest mode of M a'' = K a about upright, in absolute link angles a: to first
+/// order link i's centre of mass moves sideways by Σ_k r_ik a_k, with r_ik the height of the
+/// centre of mass above joint i for k = i and link k's length for k < i, and rises by
+/// −½ Σ_k r_ik a_k², so K = diag(g Σ_i m_i r_ik).
+fn triple_pendulum_growth_rate() -> f64 {
+    let links = chain();
+    let n = links.len();
+    let r = |i: usize, k: usize| match k.cmp(&i) {
+        std::cmp::Ordering::Less => links[k].3,
+        std::cmp::Ordering::Equal => links[i].1,
+        std::cmp::Ordering::Greater => 0.0,
+    };
+    let mut m: DMatrix<f64> = DMatrix::zeros(n, n);
+    let mut k: DVector<f64> = DVector::zeros(n);
+    for (i, link) in links.iter().enumerate() {
+        m[(i, i)] += link.2;
+        for a in 0..n {
+            k[a] += G * link.0 * r(i, a);
+            for b in 0..n {
+                m[(a, b)] += link.0 * r(i, a) * r(i, b);
+            }
+        }
+    }
+    let minv_k = m.try_inverse().expect("positive definite") * DMatrix::from_diagonal(&k);
+    let fastest = minv_k
+        .complex_eigenvalues()
+        .iter()
+        .map(|e| e.re)
+        .fold(f64::NEG_INFINITY, f64::max);
+    fastest.sqrt()
+}
+
+#[test]
+fn linearization_grows_as_the_free_triple_pendulum() {
+    let expected = triple_pendulum_growth_rate();
+    let mut bot = Doggo::doggo(&DoggoConfig::default()).expect("default Doggo builds");
+    let model = doggo_linearization(bot.plant_mut());
+    let sim = model
+        .a
+        .complex_eigenvalues()
+        .iter()
+        .map(|e| e.re)
+        .fold(f64::NEG_INFINITY, f64::max);
+    let err = (sim - expected).abs() / expected;
+    println!(
+        "growth rate: sim {sim:.3} 1/s, triple pendulum {expected:.3} 1/s ({:.2} %)",
+        100.0 * err
+    );
+    assert!(err < 0.01, "sim {sim:.3} vs {expected:.3}");
+}
+
+#[test]
+fn motors_off_fall_keeps_its_mechanical_energy() {
+    let config = DoggoConfig {
+        control_hz: 1000.0,
+        initial: DoggoState {
+            phi: 0.05,
+            ..DoggoState::default()
+        },
+        ..DoggoConfig::default()
+    };
+    let mut bot = Doggo::doggo(&config).expect("default Doggo builds");
+    let off = CommandFrame {
+        values: [0.0; 2],
+        enable: false,
+    };
+    let start = bot.plant().world().mechanical_energy();
+    let mut potential_lost = 0.0;
+    let mut drift: f64 = 0.0;
+    // Until the leg's tilt at the foot reaches 0.5 rad, before the knee meets its stop.
+    while {
+        let s = bot.plant().state();
+        s.phi - s.theta[0] - s.theta[1] < 0.5
+    } {
+        bot.advance(&off).expect("stays finite");
+        let world = bot.plant().world();
+        let now = world.mechanical_energy();
+        drift = drift.max((now - start).abs());
+        potential_lost = start - (now - kinetic(world));
+        assert!(bot.time() < 1.0, "the leg did not fall");
+    }
+    println!(
+        "potential energy turned to motion {potential_lost:.4} J, largest drift {drift:.2e} J"
+    );
+    assert!(potential_lost > 0.1, "{potential_lost} J");
+    assert!(drift < 0.01 * potential_lost, "drift {drift} J");
+}
+
+fn kinetic(world: &upright_sim::RobotWorld) -> f64 {
+    world
+        .physics
+        .bodies
+        .iter()
+        .filter(|(_, b)| b.is_dynamic())
+        .map(|(_, b)| b.kinetic_energy() as f64)
+        .sum()
+}
