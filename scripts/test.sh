@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # Every test in the project, as CI runs it: formatting, lints, the Rust test suites (with the
-# official Python DynamixelSDK and odrive 0.4.12 clients as peers), the Python wheel tests, and the
+# official Python DynamixelSDK and odrive 0.4.12 clients as peers, and MuJoCo as an independent
+# physics engine on the same URDF files), the Python wheel tests, and the
 # proof that upright-core builds with neither std nor alloc. Needs only cargo and python3 (rustfmt and
 # clippy ship with the toolchain); tests read measured data and golden values from ../shared.
 set -euo pipefail
@@ -17,7 +18,7 @@ cargo fmt --all -- --check
 step "cargo clippy (all targets, warnings are errors)"
 cargo clippy --workspace --all-targets -- -D warnings
 
-step "Python peers: the official DynamixelSDK and odrive==0.4.12 (venvs under target/)"
+step "Python peers: the official DynamixelSDK, odrive==0.4.12 and MuJoCo (venvs under target/)"
 # The driver tests run these independent clients against the emulated devices; with
 # UPRIGHT_REQUIRE_PEERS set, a peer that cannot run fails the test instead of skipping it.
 export UPRIGHT_DXL_VENV="${UPRIGHT_DXL_VENV:-$PWD/target/venv-dxl}"
@@ -25,6 +26,11 @@ export UPRIGHT_ODRIVE_VENV="${UPRIGHT_ODRIVE_VENV:-$PWD/target/venv-odrive}"
 UPRIGHT_DXL_PYTHON="$(crates/drivers/tests/python/run.sh)"
 crates/drivers/tests/python_odrive/run.sh --setup
 export UPRIGHT_DXL_PYTHON UPRIGHT_ODRIVE_PYTHON="$UPRIGHT_ODRIVE_VENV/bin/python"
+# MuJoCo loads the same URDF files: the simulation's eigenvalues and fall times are checked
+# against it (crates/sim/tests/mujoco_comparison.rs).
+export UPRIGHT_MUJOCO_VENV="${UPRIGHT_MUJOCO_VENV:-$PWD/target/venv-mujoco}"
+UPRIGHT_MUJOCO_PYTHON="$(crates/sim/tests/mujoco/run.sh)"
+export UPRIGHT_MUJOCO_PYTHON
 export UPRIGHT_REQUIRE_PEERS=1
 
 step "cargo test (workspace)"

@@ -6,14 +6,14 @@
 //! URDF's masses, inertias and wheel radius and integrated with RK4: nothing of the simulation
 //! but the file it reads.
 
-use upright_core::CommandFrame;
-use upright_sim::{Bbot, BbotConfig, RobotDescription};
+use upright_sim::RobotDescription;
 use urdf_rs::Geometry;
+
+mod falls;
+use falls::{bbot_fall_time, END, START};
 
 const URDF: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../../robots/bbot.urdf");
 const G: f64 = 9.81;
-const START: f64 = 0.05;
-const END: f64 = 0.5;
 
 /// The sagittal constants of the wheel-free pendulum, from the URDF.
 struct Pendulum {
@@ -100,36 +100,11 @@ impl Pendulum {
     }
 }
 
-/// The simulated time from `START` to `END` with every command disabled, interpolated between
-/// 1 ms control instants.
-fn simulated_fall_time() -> f64 {
-    let config = BbotConfig {
-        control_hz: 1000.0,
-        initial_pitch: START,
-        ..BbotConfig::default()
-    };
-    let mut bot = Bbot::bbot(&config).expect("default Bbot builds");
-    let off = CommandFrame {
-        values: [0.0; 2],
-        enable: false,
-    };
-    let mut last = (0.0, bot.plant().planar_state().pitch);
-    while bot.time() < 2.0 {
-        bot.advance(&off).expect("stays finite");
-        let now = (bot.time(), bot.plant().planar_state().pitch);
-        if now.1 >= END {
-            return last.0 + (now.0 - last.0) * (END - last.1) / (now.1 - last.1);
-        }
-        last = now;
-    }
-    panic!("Bbot with torque off did not reach {END} rad in 2 s");
-}
-
 #[test]
 fn torque_off_falls_like_a_pendulum_on_free_wheels() {
     let pendulum = Pendulum::from_urdf(URDF);
     let expected = pendulum.fall_time();
-    let simulated = simulated_fall_time();
+    let simulated = bbot_fall_time();
     let err = (simulated - expected).abs() / expected;
     println!(
         "fall {START} -> {END} rad, torque off: sim {simulated:.4} s, free-wheel pendulum \

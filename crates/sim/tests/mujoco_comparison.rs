@@ -1,0 +1,172 @@
+//! The simulation against an independent engine: MuJoCo (PyPI `mujoco`) loads the same URDF
+//! files (`tests/mujoco/compare.py`), and for each robot with the motors off its open-loop
+//! unstable eigenvalue about upright and its fall time from 0.05 to 0.5 rad must agree with
+//! upright's within 2 %. Bbot's eigenvalue is also compared with the servos' back-EMF damping on
+//! the wheels (torque on, zero PWM). Doggo's fall is its leg's tilt at the foot, which reaches
+//! 0.5 rad before any joint stop; the body angle's fall, which ends against the knee's stop, is
+//! printed beside MuJoCo's but not compared (see `compare.py`).
+//!
+//! The interpreter is `$UPRIGHT_MUJOCO_PYTHON`, else the venv `tests/mujoco/run.sh` makes
+//! (`$UPRIGHT_MUJOCO_VENV`, default `target/venv-mujoco`), else `python3`. Without one that can
+//! import `mujoco`, the test prints why and passes without running, unless
+//! `UPRIGHT_REQUIRE_PEERS` is set (as `scripts/test.sh` does), when it fails.
+
+use std::collections::HashMap;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+use upright_sim::{
+    bbot_linear_model, bbot_mechanics, doggo_linearization, Bbot, BbotConfig, Doggo, DoggoConfig,
+    LinearModel, Xm430Params,
+};
+
+mod falls;
+use falls::{bbot_fall_time, doggo_fall_time, DoggoAngle, END, START};
+
+/// The agreement the issue asks of every figure.
+const TOLERANCE: f64 = 0.02;
+
+fn manifest_dir() -> &'static Path {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+}
+
+/// `$UPRIGHT_MUJOCO_PYTHON`, else the venv's python if it exists, else `python3`.
+fn python() -> PathBuf {
+    if let Some(python) = std::env::var_os("UPRIGHT_MUJOCO_PYTHON") {
+        return python.into();
+    }
+    let venv = std::env::var_os("UPRIGHT_MUJOCO_VENV").map_or_else(
+        || manifest_dir().join("../../target/venv-mujoco"),
+        PathBuf::from,
+    );
+    let in_venv = venv.join("bin/python");
+    if in_venv.exists() {
+        in_venv
+    } else {
+        "python3".into()
+    }
+}
+
+/// Whether `python` can import mujoco; prints why not.
+fn mujoco_available(python: &Path) -> bool {
+    match Command::new(python).args(["-c", "import mujoco"]).output() {
+        Ok(output) if output.status.success() => true,
+        Ok(output) => {
+            eprintln!(
+                "SKIPPED mujoco_comparison: {} cannot import mujoco ({}); run \
+                 crates/sim/tests/mujoco/run.sh to install it",
+                python.display(),
+                String::from_utf8_lossy(&output.stderr).trim()
+            );
+            false
+        }
+        Err(error) => {
+            eprintln!(
+                "SKIPPED mujoco_comparison: no Python interpreter at {} ({error}); run \
+                 crates/sim/tests/mujoco/run.sh",
+                python.display()
+            );
+            false
+        }
+    }
+}
+
+/// MuJoCo's figures, by the names `compare.py` prints them under.
+fn mujoco_figures(python: &Path, wheel_damping: f64) -> HashMap<String, String> {
+    let output = Command::new(python)
+        .arg(manifest_dir().join("tests/mujoco/compare.py"))
+        .arg(manifest_dir().join("../../robots"))
+        .args(["--wheel-damping", &wheel_damping.to_string()])
+        .output()
+        .expect("compare.py starts");
+    let stdout = String::from_utf8_lossy(&output.stdout);
+    assert!(
+        output.status.success(),
+        "compare.py failed:\n{stdout}\n{}",
+        String::from_utf8_lossy(&output.stderr)
+    );
+    stdout
+        .lines()
+        .filter_map(|line| line.split_once(' '))
+        .map(|(k, v)| (k.to_string(), v.to_string()))
+        .collect()
+}
+
+fn figure(figures: &HashMap<String, String>, name: &str) -> f64 {
+    let text = figures
+        .get(name)
+        .unwrap_or_else(|| panic!("compare.py printed no {name}"));
+    text.parse()
+        .unwrap_or_else(|_| panic!("compare.py's {name} is not a number: {text}"))
+}
+
+/// The largest real part among a model's eigenvalues (1/s).
+fn unstable_eigenvalue(model: &LinearModel) -> f64 {
+    model
+        .a
+        .complex_eigenvalues()
+        .iter()
+        .map(|e| e.re)
+        .fold(f64::NEG_INFINITY, f64::max)
+}
+
+/// upright's figures, named as compare.py names MuJoCo's.
+fn upright_figures() -> Vec<(&'static str, f64)> {
+    let mut bbot = Bbot::bbot(&BbotConfig::default()).expect("default Bbot builds");
+    let free = unstable_eigenvalue(&bbot_mechanics(bbot.plant_mut()));
+    let damped = unstable_eigenvalue(&bbot_linear_model(bbot.plant_mut()));
+    let mut doggo = Doggo::doggo(&DoggoConfig::default()).expect("default Doggo builds");
+    let doggo_free = unstable_eigenvalue(&doggo_linearization(doggo.plant_mut()));
+    vec![
+        ("bbot.eigenvalue_free", free),
+        ("bbot.eigenvalue_back_emf", damped),
+        ("bbot.fall_time", bbot_fall_time()),
+        ("doggo.eigenvalue_free", doggo_free),
+        ("doggo.fall_time", doggo_fall_time(DoggoAngle::Leg)),
+    ]
+}
+
+#[test]
+fn upright_agrees_with_mujoco_on_the_same_urdf() {
+    let python = python();
+    if !mujoco_available(&python) {
+        // scripts/test.sh installs MuJoCo and sets this: there a skip would hide a failure.
+        assert!(
+            std::env::var_os("UPRIGHT_REQUIRE_PEERS").is_none(),
+            "UPRIGHT_REQUIRE_PEERS is set but mujoco is not importable"
+        );
+        return;
+    }
+    let mujoco = mujoco_figures(&python, Xm430Params::default().electrical_damping());
+    assert_eq!(
+        mujoco.get("fall").map(String::as_str),
+        Some(format!("{START} {END}").as_str()),
+        "compare.py falls over another range"
+    );
+    let mut disagree = Vec::new();
+    for (name, ours) in upright_figures() {
+        let theirs = figure(&mujoco, name);
+        let err = (ours - theirs).abs() / theirs.abs();
+        println!(
+            "{name:<26} upright {ours:9.4}  MuJoCo {theirs:9.4}  ({:+.2} %)",
+            100.0 * (ours - theirs) / theirs
+        );
+        if err >= TOLERANCE {
+            disagree.push(name);
+        }
+    }
+    // Reported, not compared: the body angle's fall ends against the knee's joint stop, whose
+    // impact the URDF leaves to each engine (rapier's stop is rigid and inelastic; MuJoCo's
+    // default is a soft 20 ms spring the knee overshoots by 0.4 rad).
+    let body = doggo_fall_time(DoggoAngle::Body);
+    let theirs = figure(&mujoco, "doggo.body_fall_time");
+    println!(
+        "{:<26} upright {body:9.4}  MuJoCo {theirs:9.4}  (not compared: joint stops)",
+        "doggo.body_fall_time"
+    );
+    assert!(
+        disagree.is_empty(),
+        "beyond {} % of MuJoCo: {disagree:?}",
+        100.0 * TOLERANCE
+    );
+}
