@@ -113,18 +113,31 @@ fn commands_from_a_foreign_controller_are_ignored() {
         let mut ctl = cart_controller();
         run_controller_node::<_, 1, 1>(&mut ctl, &n2, 1, Duration::from_secs(5), &s2)
     });
-    // An impostor publishing full-scale commands for every cycle number.
-    let (n3, s3) = (name.clone(), stop.clone());
+    // An impostor answering every state it sees with a full-scale command of that cycle. It
+    // never says hello, so only its commands can be refused. The hardware node's first write
+    // waits until the impostor listens, and its second until a forged command is out, so the
+    // two overlap on any machine, however loaded: no sleep decides it.
+    let listening = Arc::new(AtomicBool::new(false));
+    let forged = Arc::new(std::sync::atomic::AtomicU64::new(0));
+    let (n3, s3, l3, f3) = (
+        name.clone(),
+        stop.clone(),
+        listening.clone(),
+        forged.clone(),
+    );
     let impostor = std::thread::spawn(move || {
         let s = upright::transport::services::Session::open(&n3).unwrap();
+        let states = s.state.subscriber_builder().create().unwrap();
         let publisher = s.command.publisher_builder().create().unwrap();
-        // It never says hello, so only its commands can be refused; it starts at once, and the
-        // hardware loop below is slowed so that it overlaps the impostor on any machine.
-        let mut seq = 0;
+        l3.store(true, Ordering::Release);
         while !s3.load(Ordering::Relaxed) {
+            let Some(state) = states.receive().unwrap() else {
+                std::thread::yield_now();
+                continue;
+            };
             let mut msg = upright::transport::CommandMsg {
                 controller_id: 666,
-                seq,
+                seq: state.seq,
                 values: [0.0; 8],
                 estimate: [0.0; 16],
                 enable: 1,
@@ -132,19 +145,31 @@ fn commands_from_a_foreign_controller_are_ignored() {
                 publisher: [0; 2],
             };
             msg.values[0] = 50.0;
-            let _ = publisher.send_copy(msg);
-            seq = (seq + 1) % 200;
-            std::thread::sleep(Duration::from_micros(200));
+            if publisher.send_copy(msg).is_ok() {
+                f3.fetch_add(1, Ordering::Release);
+            }
         }
     });
     let mut cart = Cart::new(0.5);
-    cart.on_write = Some(Box::new(|_| std::thread::sleep(Duration::from_millis(1))));
+    let forged_seen = forged.clone();
+    cart.on_write = Some(Box::new(move |writes: usize| {
+        while writes == 1 && !listening.load(Ordering::Acquire) {
+            std::thread::sleep(Duration::from_millis(1));
+        }
+        while writes == 2 && forged_seen.load(Ordering::Acquire) == 0 {
+            std::thread::sleep(Duration::from_millis(1));
+        }
+    }));
     let mut safety = Safety::new(cart_limits()).unwrap();
     let out =
         run_hardware_node(&mut cart, &mut safety, &name, &hw_options(200), &stop, None).unwrap();
     stop.store(true, Ordering::Relaxed);
     controller.join().unwrap().unwrap();
     impostor.join().unwrap();
+    assert!(
+        forged.load(Ordering::Acquire) > 0,
+        "the impostor saw no state"
+    );
     assert_eq!(
         out.controller_id, 1,
         "the first hello is the accepted controller"
