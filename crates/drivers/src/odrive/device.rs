@@ -6,17 +6,21 @@
 //! 0.5.x JSON version id, the axis state machine, the watchdog, and the current/torque command
 //! path. Not modelled: motor and encoder calibration (calibration states complete at once),
 //! the motor itself (a physics simulation drives the encoder through [`EmulatedOdrive::set_encoder`]
-//! and reads the command through [`EmulatedOdrive::commanded_current`]).
+//! and reads the command through [`EmulatedOdrive::commanded_current`]), unless an unloaded
+//! motor is put on an axis ([`EmulatedOdrive::attach_free_rotor`]), as on a bench.
 
 use std::collections::BTreeMap;
 
 use super::crc::crc16;
 use super::device_axis::AxisModel;
+use super::device_rotor::Rotor;
 use super::device_store::PropertyStore;
 use super::device_tree::{odrive_tree, render_json};
 use super::endpoints::{Endpoint, EndpointTable, Function};
 use super::error::OdriveError;
-use super::firmware::{AxisSignal, FirmwareVersion, FW_VERSION_MAJOR, FW_VERSION_MINOR};
+use super::firmware::{
+    AxisSignal, FirmwareVersion, PositionUnit, FW_VERSION_MAJOR, FW_VERSION_MINOR,
+};
 use super::packet::{trailer_for, Request, Response};
 use super::stream::{encode_stream_frame, StreamDecoder, MAX_STREAM_FRAME_LEN};
 use super::value::Value;
@@ -74,7 +78,8 @@ enum Behavior {
     /// 0.4.x `controller.set_current_setpoint(current_setpoint)`: writes the sibling
     /// `current_setpoint` property (this id).
     SetCurrentSetpoint(Option<u16>),
-    /// `clear_errors()`: clears every axis error.
+    /// `clear_errors()`: clears every error field (the board's, each axis's and each of its
+    /// motor's, encoder's and controller's), as 0.5.x does.
     ClearErrors,
     /// `save_configuration()`: reports success.
     SaveConfiguration,
@@ -103,6 +108,10 @@ pub struct EmulatedOdrive {
     store: PropertyStore,
     functions: BTreeMap<u16, (Function, Behavior)>,
     axes: Vec<AxisModel>,
+    /// Unloaded motors, by axis.
+    rotors: BTreeMap<usize, Rotor>,
+    /// Every error field of the tree, cleared by `clear_errors()`.
+    error_ids: Vec<u16>,
     test_count: i64,
     stream_decoder: StreamDecoder,
     stats: DeviceStats,
@@ -134,10 +143,20 @@ impl EmulatedOdrive {
                 Endpoint::Property(_) => None,
             })
             .collect();
+        let error_ids = table
+            .iter()
+            .filter(|(name, _)| *name == "error" || name.ends_with(".error"))
+            .filter_map(|(_, endpoint)| match endpoint {
+                Endpoint::Property(property) => Some(property.id),
+                Endpoint::Function(_) => None,
+            })
+            .collect();
         let mut device = Self {
             store: PropertyStore::for_table(&table),
             functions,
             axes,
+            rotors: BTreeMap::new(),
+            error_ids,
             test_count: 0,
             stream_decoder: StreamDecoder::new(),
             stats: DeviceStats::default(),
@@ -294,8 +313,36 @@ impl EmulatedOdrive {
         Ok(self.axis(axis)?.error(&self.store))
     }
 
-    /// Advances device time by `dt` seconds: runs the watchdogs.
+    /// Puts an unloaded motor on `axis` (see [`super::device_rotor`]): in closed loop its
+    /// torque turns the rotor and the axis's encoder follows, positive with positive torque,
+    /// or negative when `reversed` (an encoder mounted the other way round). The encoder
+    /// reports turns (0.5.x) or counts (0.4.x: `encoder.config.cpr`, set to 8192 when zero).
+    pub fn attach_free_rotor(&mut self, axis: usize, reversed: bool) -> Result<(), OdriveError> {
+        self.axis(axis)?;
+        let units_per_turn = match self.config.naming.position_unit() {
+            PositionUnit::Turns => 1.0,
+            PositionUnit::Counts => self.counts_per_turn(axis)?,
+        };
+        let rotor = Rotor::new(reversed, units_per_turn);
+        self.rotors.insert(axis, rotor);
+        let (position, velocity) = rotor.encoder();
+        self.set_encoder(axis, position, velocity)
+    }
+
+    /// Advances device time by `dt` seconds: turns the unloaded motors, then runs the
+    /// watchdogs (so a watchdog that expires within `dt` stops a motor after it ran).
     pub fn advance(&mut self, dt: f32) {
+        for (&axis, rotor) in &mut self.rotors {
+            let Some(model) = self.axes.get(axis) else {
+                continue;
+            };
+            rotor.advance(
+                f64::from(model.commanded_torque(&self.store)),
+                f64::from(dt),
+            );
+            let (position, velocity) = rotor.encoder();
+            model.set_encoder(&mut self.store, position, velocity);
+        }
         for model in &mut self.axes {
             model.advance(&mut self.store, dt);
         }
@@ -372,8 +419,8 @@ impl EmulatedOdrive {
                 self.refresh_currents();
             }
             Behavior::ClearErrors => {
-                for model in &self.axes {
-                    model.clear_error(&mut self.store);
+                for &id in &self.error_ids {
+                    self.store.store_number(Some(id), 0.0);
                 }
             }
             Behavior::SaveConfiguration => self.store.store_number(first_output, 1.0),
@@ -385,6 +432,27 @@ impl EmulatedOdrive {
         for model in &self.axes {
             model.refresh_current(&mut self.store);
         }
+    }
+
+    /// 0.4.x `encoder.config.cpr` of `axis`, set to the firmware's default 8192 when zero.
+    fn counts_per_turn(&mut self, axis: usize) -> Result<f64, OdriveError> {
+        let name = self
+            .config
+            .naming
+            .axis_path(axis, AxisSignal::EncoderCpr)
+            .ok_or(OdriveError::AxisOutOfRange {
+                actual: axis,
+                available: self.axes.len(),
+            })?;
+        let cpr = self.value(&name)?.as_f64();
+        if cpr > 0.0 {
+            return Ok(cpr);
+        }
+        self.set_value(
+            &name,
+            Value::from_f64(self.table.property(&name)?.value_type, 8192.0)?,
+        )?;
+        Ok(8192.0)
     }
 
     fn axis(&self, axis: usize) -> Result<&AxisModel, OdriveError> {

@@ -166,10 +166,6 @@ impl AxisModel {
         store.number(self.error) as u32
     }
 
-    pub(crate) fn clear_error(&self, store: &mut PropertyStore) {
-        store.store_number(self.error, 0.0);
-    }
-
     fn torque_constant(&self, store: &PropertyStore) -> f32 {
         let from_tree = store.number(self.torque_constant) as f32;
         if from_tree.is_finite() && from_tree > 0.0 {

@@ -111,8 +111,19 @@ pub fn serve_until_stopped(
     stop: &AtomicBool,
     out: &mut dyn Write,
 ) -> Result<PtyServerStats, OdriveError> {
-    let links: Vec<PathBuf> = options.link.iter().cloned().collect();
-    let server = PtyServer::spawn(vec![options.device()?], &links)?;
+    serve_device_until_stopped(options.device()?, options.link.as_deref(), stop, out)
+}
+
+/// [`serve_until_stopped`] for a device the caller built (e.g. with unloaded motors on its
+/// axes, [`EmulatedOdrive::attach_free_rotor`]), with a symbolic link to its pty at `link`.
+pub fn serve_device_until_stopped(
+    device: EmulatedOdrive,
+    link: Option<&std::path::Path>,
+    stop: &AtomicBool,
+    out: &mut dyn Write,
+) -> Result<PtyServerStats, OdriveError> {
+    let links: Vec<PathBuf> = link.iter().map(|link| link.to_path_buf()).collect();
+    let server = PtyServer::spawn(vec![device], &links)?;
     let path = server.path(0).map(|path| path.display().to_string());
     writeln!(out, "{}", path.unwrap_or_default())
         .and_then(|()| out.flush())

@@ -22,6 +22,28 @@ pub const AXIS_STATE_ENCODER_INDEX_SEARCH: u8 = 6;
 pub const AXIS_STATE_ENCODER_OFFSET_CALIBRATION: u8 = 7;
 /// Axis state `AXIS_STATE_CLOSED_LOOP_CONTROL`.
 pub const AXIS_STATE_CLOSED_LOOP_CONTROL: u8 = 8;
+/// The firmware's name of axis state `state` (the same numbers in 0.4.x and 0.5.x; 5 is
+/// 0.4.x's sensorless control, 11 to 13 are 0.5.x's homing and Hall calibrations).
+pub const fn axis_state_name(state: u8) -> Option<&'static str> {
+    Some(match state {
+        AXIS_STATE_UNDEFINED => "UNDEFINED",
+        AXIS_STATE_IDLE => "IDLE",
+        AXIS_STATE_STARTUP_SEQUENCE => "STARTUP_SEQUENCE",
+        AXIS_STATE_FULL_CALIBRATION_SEQUENCE => "FULL_CALIBRATION_SEQUENCE",
+        AXIS_STATE_MOTOR_CALIBRATION => "MOTOR_CALIBRATION",
+        5 => "SENSORLESS_CONTROL",
+        AXIS_STATE_ENCODER_INDEX_SEARCH => "ENCODER_INDEX_SEARCH",
+        AXIS_STATE_ENCODER_OFFSET_CALIBRATION => "ENCODER_OFFSET_CALIBRATION",
+        AXIS_STATE_CLOSED_LOOP_CONTROL => "CLOSED_LOOP_CONTROL",
+        9 => "LOCKIN_SPIN",
+        10 => "ENCODER_DIR_FIND",
+        11 => "HOMING",
+        12 => "ENCODER_HALL_POLARITY_CALIBRATION",
+        13 => "ENCODER_HALL_PHASE_CALIBRATION",
+        _ => return None,
+    })
+}
+
 /// Control mode for torque (0.5.x `TORQUE_CONTROL`) or current (0.4.x `CURRENT_CONTROL`).
 pub const CONTROL_MODE_TORQUE_OR_CURRENT: u8 = 1;
 /// Axis error bit `INVALID_STATE`.

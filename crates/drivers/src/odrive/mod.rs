@@ -8,6 +8,7 @@
 //!   typed values, 0.4.x vs 0.5.x naming, and a cache keyed by JSON CRC.
 //! * [`transport`], [`batch`], [`client`]: the transport-agnostic client with pipelining.
 //! * [`device`], [`device_tree`], [`loopback`]: an emulated ODrive and an in-memory transport.
+//! * [`error_bits`]: the names of the error bits, as each firmware family names them.
 //! * [`mocap`]: Doggo's 32-byte motion-capture rigid-body packets.
 //! * [`serial_transport`], [`usb_transport`]: the real links (serial port with stream framing,
 //!   USB bulk on the native interface with packet framing).
@@ -36,6 +37,7 @@ pub mod client;
 pub mod crc;
 pub mod device;
 mod device_axis;
+mod device_rotor;
 mod device_store;
 pub mod device_tree;
 mod edit_distance;
@@ -43,6 +45,7 @@ mod edit_distance;
 pub mod emulate;
 pub mod endpoints;
 pub mod error;
+pub mod error_bits;
 pub mod firmware;
 mod firmware_parse;
 pub mod loopback;
@@ -62,7 +65,7 @@ pub use cache::EndpointCache;
 pub use client::{Client, ClientConfig, ClientStats, TableSource};
 pub use device::{DeviceConfig, EmulatedOdrive, Link};
 #[cfg(unix)]
-pub use emulate::{serve_until_stopped, EmulatorOptions};
+pub use emulate::{serve_device_until_stopped, serve_until_stopped, EmulatorOptions};
 pub use endpoints::{Access, Argument, Endpoint, EndpointTable, Function, Property};
 pub use error::OdriveError;
 pub use firmware::{AxisSignal, FirmwareVersion};
