@@ -94,6 +94,12 @@ enum Command {
         #[command(subcommand)]
         tool: upright::app::dynamixel_tools::DynamixelTool,
     },
+    /// Bring up ODrive boards: find them, read or write endpoints by name, decode and clear
+    /// axis errors, probe an axis's motor and encoder directions.
+    Odrive {
+        #[command(subcommand)]
+        tool: upright::app::odrive_tools::OdriveTool,
+    },
     /// Serve an emulated device on a pseudo-terminal (its path is the first line of stdout)
     /// until SIGINT or SIGTERM.
     Emulate {
@@ -119,6 +125,9 @@ enum EmulateDevice {
     /// terminals first, then the MoCap stream's, one per line).
     ///
     /// Example: upright emulate odrive --physics doggo --robot robots/doggo.toml --mocap-loss 0.02
+    ///
+    /// Example: upright emulate odrive --flip-axis 1
+    ///          then: upright odrive probe --port PTY --axis 1
     Odrive(upright::app::emulate::EmulateOdriveArgs),
 }
 
@@ -176,6 +185,15 @@ fn main() -> ExitCode {
         Some(Command::Sysid(args)) => upright::sysid_command::run(&args, &stop_on_signal()),
         Some(Command::Dynamixel { tool }) => {
             upright::app::dynamixel_tools::dynamixel_command(&tool)
+        }
+        Some(Command::Odrive { tool }) => {
+            // Only the probe catches signals (to leave its axis safe); the rest stop at once.
+            let stop = if tool.drives_a_motor() {
+                stop_on_signal()
+            } else {
+                std::sync::Arc::default()
+            };
+            upright::app::odrive_tools::odrive_command(&tool, &stop)
         }
         Some(Command::Emulate {
             device: EmulateDevice::Dynamixel(args),

@@ -16,7 +16,7 @@ use std::process::ExitCode;
 use std::sync::atomic::AtomicBool;
 use upright_drivers::dynamixel::device::EmulatedBus;
 use upright_drivers::dynamixel::PtyServer;
-use upright_drivers::odrive::{serve_until_stopped, EmulatorOptions};
+use upright_drivers::odrive::{serve_device_until_stopped, EmulatorOptions};
 
 /// What the emulated servos are coupled to.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
@@ -56,6 +56,11 @@ pub struct EmulateOdriveArgs {
     /// Symbolic links to the terminals, in the order printed (boards, then the MoCap stream).
     #[arg(long, value_name = "PATH")]
     pub link: Vec<PathBuf>,
+    /// A plain board: axis N's encoder is mounted the other way round, so that a positive
+    /// command turns it negative (what `upright odrive probe` is for); repeat for more axes.
+    /// Each axis of a plain board drives an unloaded motor that turns in closed loop.
+    #[arg(long = "flip-axis", value_name = "N")]
+    pub flip_axis: Vec<usize>,
 }
 
 /// Runs `upright emulate odrive` until `stop` is raised.
@@ -77,6 +82,12 @@ pub fn emulate_odrive_command(args: &EmulateOdriveArgs, stop: &AtomicBool) -> Ex
 }
 
 fn emulate_doggo_boards(args: &EmulateOdriveArgs, stop: &AtomicBool) -> Result<String, String> {
+    if let Some(axis) = args.flip_axis.first() {
+        return Err(format!(
+            "--flip-axis {axis} is for a plain board; with --physics doggo, give the emulator a \
+             config whose encoder_direction differs from the one the host runs with"
+        ));
+    }
     for (name, v) in [
         ("mocap-latency", args.mocap_latency),
         ("mocap-loss", args.mocap_loss),
@@ -118,8 +129,21 @@ fn emulate_plain_odrive(args: &EmulateOdriveArgs, stop: &AtomicBool) -> Result<S
     if !(1..=upright_drivers::odrive::emulate::MAX_AXES).contains(&options.axes) {
         return Err(format!("--axes: {} is not in 1..=16", options.axes));
     }
-    let stats =
-        serve_until_stopped(&options, stop, &mut std::io::stdout()).map_err(|e| e.to_string())?;
+    if let Some(axis) = args.flip_axis.iter().find(|&&axis| axis >= options.axes) {
+        return Err(format!(
+            "--flip-axis {axis}: the board has axes 0 to {}",
+            options.axes - 1
+        ));
+    }
+    let mut device = options.device().map_err(|e| e.to_string())?;
+    for axis in 0..options.axes {
+        device
+            .attach_free_rotor(axis, args.flip_axis.contains(&axis))
+            .map_err(|e| format!("axis {axis}: {e}"))?;
+    }
+    let link = options.link.as_deref();
+    let stats = serve_device_until_stopped(device, link, stop, &mut std::io::stdout())
+        .map_err(|e| e.to_string())?;
     Ok(stats.to_string())
 }
 
