@@ -3,14 +3,15 @@
 # The machine is shared and noisy: read medians and ratios, and compare figures from one run.
 #
 #   scripts/bench.sh            # all of them
-#   scripts/bench.sh core sim   # a subset: core, python, sim, dynamixel, odrive, sysid,
-#                               # transport, realtime (three 60 s runs at 1 kHz)
+#   scripts/bench.sh core sim   # a subset: core, python, sim, mujoco (sim beside MuJoCo),
+#                               # dynamixel, odrive, sysid, transport, realtime (three 60 s
+#                               # runs at 1 kHz)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 logs=target/bench-logs
 mkdir -p "$logs"
 which=("$@")
-[ ${#which[@]} -eq 0 ] && which=(core python sim dynamixel odrive sysid transport realtime)
+[ ${#which[@]} -eq 0 ] && which=(core python sim mujoco dynamixel odrive sysid transport realtime)
 
 run() { # name, command...
     local name=$1; shift
@@ -25,6 +26,7 @@ for w in "${which[@]}"; do
             crates/pybind/test.sh -q >/dev/null # builds and installs the release wheel
             run python target/pybind-venv/bin/python crates/pybind/bench_dlqr.py ;;
         sim) run sim cargo bench -p upright-sim --bench physics ;;
+        mujoco) run mujoco scripts/bench_sim_vs_mujoco.sh ;;
         dynamixel)
             UPRIGHT_DXL_PYTHON="$(UPRIGHT_DXL_VENV=$PWD/target/venv-dxl crates/drivers/tests/python/run.sh)" \
                 run dynamixel cargo bench -p upright-drivers --bench dynamixel_cycle ;;
