@@ -7,40 +7,24 @@
 //! column for that channel is zero). Gating compares each channel's normalized innovation
 //! `ν_i² / S_ii` (its Mahalanobis distance, chi-square with 1 degree of freedom) or the whole
 //! vector's `νᵀ S⁻¹ ν` (chi-square with `m` degrees) with a threshold, so a spike like Doggo's
-//! encoder velocities is rejected and counted instead of kicking the estimate.
+//! encoder velocities is rejected and counted instead of kicking the estimate; an outlier that
+//! persists, or that several channels see at once, is the truth and is re-admitted with the
+//! covariance inflated ([`crate::gate`]).
+
+pub use crate::gate::{
+    Gate, CHI2_1DOF_999, CHI2_999, DEFAULT_JUMP_CHANNELS, DEFAULT_RESYNC_AFTER, MAX_INFLATION,
+};
 
 use crate::dims::{expect_finite, expect_shape, Alloc, NonFiniteError, ShapeError, SquareDim};
+use crate::gate::{GateState, Innovation, Verdict};
 use crate::kalman_gain::kalman_gain;
 use crate::riccati::LqrError;
 use crate::stein::symmetric_part;
 use nalgebra::allocator::Allocator;
 use nalgebra::{Cholesky, DefaultAllocator, Dim, OMatrix, OVector};
 
-/// 99.9 % quantile of chi-square with 1 degree of freedom (|ν| > 3.29 σ).
-pub const CHI2_1DOF_999: f64 = 10.827_566_170_662_733;
-
-/// Consecutive rejections after which a channel's next sample is accepted anyway: a "spike" that
-/// persists is the estimate that has drifted, and refusing it forever would let it diverge.
-pub const DEFAULT_RESYNC_AFTER: u32 = 10;
-
 /// Most output channels a filter can have (the mask is a fixed-size array).
 pub const MAX_OUTPUTS: usize = 64;
-
-/// 99.9 % quantiles of chi-square with 1 to 12 degrees of freedom, for joint gating.
-pub const CHI2_999: [f64; 12] = [
-    10.828, 13.816, 16.266, 18.467, 20.515, 22.458, 24.322, 26.124, 27.877, 29.588, 31.264, 32.909,
-];
-
-/// How innovations are screened before they update the estimate.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub enum Gate {
-    /// Every fresh, finite measurement is used.
-    Off,
-    /// Reject channel `i` when `ν_i² / S_ii` exceeds the threshold (e.g. [`CHI2_1DOF_999`]).
-    PerChannel(f64),
-    /// Reject the whole update when `νᵀ S⁻¹ ν` exceeds the threshold (see [`CHI2_999`]).
-    Joint(f64),
-}
 
 /// Why the filter could not be built or updated.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -96,6 +80,10 @@ pub struct UpdateReport {
     pub rejected: u32,
     /// Channels missing (not fresh, or not finite).
     pub missing: u32,
+    /// Fresh channels outside the gate that were used anyway, with the covariance inflated:
+    /// rejected `resync_after` times in a row, part of a jump several channels saw at once,
+    /// or not yet back within the gate since (counted among `used`).
+    pub readmitted: u32,
 }
 
 /// Allocations of an `NX`-state, `NU`-input, `NY`-output filter.
@@ -137,9 +125,11 @@ where
     p: OMatrix<f64, NX, NX>,
     mode: Mode<NX, NY>,
     gate: Gate,
-    resync_after: u32,
+    screen: GateState,
+    /// Per channel, the first channel with a parallel row of `C` (see [`Innovation`]).
+    directions: [usize; MAX_OUTPUTS],
     rejections: OVector<u32, NY>,
-    consecutive: OVector<u32, NY>,
+    readmissions: OVector<u32, NY>,
 }
 
 impl<NX: SquareDim, NU: Dim, NY: Dim> Kalman<NX, NU, NY>
@@ -184,6 +174,7 @@ where
             return Err(KalmanError::InnovationNotPositiveDefinite);
         }
         let rejections = OVector::<u32, NY>::zeros_generic(c.shape_generic().0, nalgebra::U1);
+        let directions = directions(&c);
         Ok(Self {
             a,
             b,
@@ -194,8 +185,9 @@ where
             p: p0,
             mode: Mode::Full,
             gate: Gate::Off,
-            resync_after: DEFAULT_RESYNC_AFTER,
-            consecutive: rejections.clone(),
+            screen: GateState::default(),
+            directions,
+            readmissions: rejections.clone(),
             rejections,
         })
     }
@@ -227,10 +219,20 @@ where
         self
     }
 
-    /// Accept a channel again after `n` consecutive rejections (default [`DEFAULT_RESYNC_AFTER`];
-    /// `u32::MAX` never).
+    /// Re-admit a channel's outlier after `n` consecutive rejections of that channel (the whole
+    /// update's, under [`Gate::Joint`]); default [`DEFAULT_RESYNC_AFTER`], `u32::MAX` never.
     pub fn with_resync_after(mut self, n: u32) -> Self {
-        self.resync_after = n;
+        self.screen.resync_after = n;
+        self
+    }
+
+    /// Under [`Gate::PerChannel`], take an update with outliers on channels measuring at least
+    /// `n` different directions of the state (channels with parallel rows of `C` count once)
+    /// for a jump in the truth, and re-admit them all at once; default
+    /// [`DEFAULT_JUMP_CHANNELS`], values below 2 mean 2 (one channel alone is a spike),
+    /// `u32::MAX` never.
+    pub fn with_jump_channels(mut self, n: u32) -> Self {
+        self.screen.jump_channels = n;
         self
     }
 
@@ -252,6 +254,11 @@ where
     /// Per-channel count of measurements rejected by the gate since start.
     pub fn rejections(&self) -> &OVector<u32, NY> {
         &self.rejections
+    }
+
+    /// Per-channel count of outliers the gate re-admitted since start.
+    pub fn readmissions(&self) -> &OVector<u32, NY> {
+        &self.readmissions
     }
 
     /// Time update with the input that was actually applied over the last period.
@@ -289,80 +296,159 @@ where
             }
             Mode::Steady { innovation_cov, .. } => (None, innovation_cov.clone()),
         };
-        let mut report = UpdateReport::default();
-        let mut keep = [false; MAX_OUTPUTS];
-        for i in 0..ny.min(keep.len()) {
-            let present = fresh[i] && innovation[i].is_finite();
-            let spike = present
-                && self.consecutive[i] < self.resync_after
-                && self.rejected_by_channel_gate(innovation[i], s[(i, i)]);
-            if spike {
-                self.rejections[i] = self.rejections[i].saturating_add(1);
-                self.consecutive[i] = self.consecutive[i].saturating_add(1);
-                report.rejected += 1;
-            } else if present {
-                self.consecutive[i] = 0;
-            } else {
-                report.missing += 1;
-            }
-            keep[i] = present && !spike;
+        let mut channels = [Innovation::default(); MAX_OUTPUTS];
+        for (i, c) in channels.iter_mut().enumerate().take(ny) {
+            *c = Innovation {
+                present: fresh[i] && innovation[i].is_finite(),
+                value: innovation[i],
+                variance: s[(i, i)],
+                noise: self.r[(i, i)],
+                direction: self.directions[i],
+            };
         }
-        mask(&mut innovation, &mut s, &keep);
-        // The factor of S is needed by the full update and by joint gating only; the
-        // steady-state path stays a handful of multiply-adds.
-        let needs_factor = matches!(self.mode, Mode::Full) || matches!(self.gate, Gate::Joint(_));
-        let chol = if needs_factor {
-            Some(Cholesky::new(s).ok_or(KalmanError::InnovationNotPositiveDefinite)?)
-        } else {
-            None
-        };
-        if let (Gate::Joint(threshold), Some(chol)) = (self.gate, &chol) {
-            let d = innovation.dot(&chol.solve(&innovation));
-            if d > threshold {
-                for (count, kept) in self.rejections.iter_mut().zip(keep.iter()) {
-                    if *kept {
-                        *count = count.saturating_add(1);
-                        report.rejected += 1;
-                    }
-                }
-                return Ok(report);
-            }
-        }
-        report.used = keep.iter().take(ny).filter(|k| **k).count() as u32;
+        let channels = &channels[..ny.min(MAX_OUTPUTS)];
+        let verdicts = self.screen(channels, &innovation, &s)?;
+        let report = self.count(&verdicts, ny);
         if report.used == 0 {
             return Ok(report);
         }
-        match (&self.mode, chol, cp.as_mut()) {
-            // Masked innovations are zero, so M ν ignores the masked columns by itself.
-            (Mode::Steady { gain, .. }, _, _) => self.x += gain * &innovation,
-            (Mode::Full, Some(chol), Some(cp)) => self.apply_full(&innovation, &chol, &keep, cp),
-            (Mode::Full, _, _) => {}
+        if report.readmitted > 0 {
+            if let Some(p) = self.inflated(channels, &verdicts) {
+                // The re-admitted update runs on the inflated P: kept by a full filter, used
+                // for this one update by a steady-state one (whose P stays the steady prior).
+                let cp_inflated = &self.c * &p;
+                s = symmetric_part(&(&cp_inflated * self.c.transpose() + &self.r));
+                if matches!(self.mode, Mode::Full) {
+                    self.p = p;
+                }
+                cp = Some(cp_inflated);
+            }
+        }
+        mask(&mut innovation, &mut s, &verdicts);
+        match (&self.mode, cp.as_mut()) {
+            // Masked innovations are zero, so M ν ignores the masked columns by itself; the
+            // steady-state path stays a handful of multiply-adds.
+            (Mode::Steady { gain, .. }, None) => self.x += gain * &innovation,
+            (mode, Some(cp)) => {
+                let chol = Cholesky::new(s).ok_or(KalmanError::InnovationNotPositiveDefinite)?;
+                let update_p = matches!(mode, Mode::Full);
+                self.apply_gain(&innovation, &chol, &verdicts, cp, update_p);
+            }
+            (Mode::Full, None) => {}
         }
         Ok(report)
     }
 
-    fn rejected_by_channel_gate(&self, innovation: f64, variance: f64) -> bool {
-        match self.gate {
-            Gate::PerChannel(threshold) => innovation * innovation > threshold * variance,
-            Gate::Off | Gate::Joint(_) => false,
+    /// The gate's verdict on every channel of one update (`s` is the innovation covariance).
+    fn screen(
+        &mut self,
+        channels: &[Innovation],
+        innovation: &OVector<f64, NY>,
+        s: &OMatrix<f64, NY, NY>,
+    ) -> Result<[Verdict; MAX_OUTPUTS], KalmanError> {
+        let mut verdicts = [Verdict::Missing; MAX_OUTPUTS];
+        for (v, c) in verdicts.iter_mut().zip(channels) {
+            *v = if c.present {
+                Verdict::Used
+            } else {
+                Verdict::Missing
+            };
         }
+        match self.gate {
+            Gate::Off => {}
+            Gate::PerChannel(threshold) => {
+                self.screen
+                    .screen_channels(threshold, channels, &mut verdicts)
+            }
+            Gate::Joint(threshold) => {
+                // νᵀ S⁻¹ ν over the present channels (a factor of its own: the update's S may
+                // yet be inflated).
+                let (mut nu, mut s) = (innovation.clone(), s.clone());
+                mask(&mut nu, &mut s, &verdicts);
+                let chol = Cholesky::new(s).ok_or(KalmanError::InnovationNotPositiveDefinite)?;
+                let verdict = self
+                    .screen
+                    .screen_joint(nu.dot(&chol.solve(&nu)) > threshold);
+                for v in verdicts.iter_mut().filter(|v| v.kept()) {
+                    *v = verdict;
+                }
+            }
+        }
+        Ok(verdicts)
     }
 
-    /// `x += K ν` and the Joseph-form covariance update, with masked channels' gain columns zero.
-    fn apply_full(
+    /// P with each re-admitted channel's missing variance added along its row `c_i` of `C`
+    /// (`P += δ_i c_iᵀ c_i / |c_i|⁴`, so `c_i P c_iᵀ` grows by `δ_i`), one channel after the
+    /// other so that two channels seeing one state share the increase; `None` when nothing
+    /// needed adding.
+    fn inflated(
+        &self,
+        channels: &[Innovation],
+        verdicts: &[Verdict; MAX_OUTPUTS],
+    ) -> Option<OMatrix<f64, NX, NX>> {
+        let threshold = match self.gate {
+            Gate::PerChannel(t) | Gate::Joint(t) => t,
+            Gate::Off => return None,
+        };
+        let mut p = self.p.clone();
+        let mut changed = false;
+        for (i, c) in channels.iter().enumerate() {
+            let norm2 = self.c.row(i).norm_squared();
+            if verdicts[i] != Verdict::Readmitted || norm2 <= 0.0 {
+                continue;
+            }
+            let variance = quadratic_form(&p, &self.c, i) + self.r[(i, i)];
+            let delta = Innovation { variance, ..*c }.missing_variance(threshold);
+            if delta > 0.0 {
+                add_outer(&mut p, &self.c, i, delta / (norm2 * norm2));
+                changed = true;
+            }
+        }
+        changed.then_some(p)
+    }
+
+    /// Tallies the verdicts into the report and the per-channel counters.
+    fn count(&mut self, verdicts: &[Verdict; MAX_OUTPUTS], ny: usize) -> UpdateReport {
+        let mut report = UpdateReport::default();
+        for (i, v) in verdicts.iter().enumerate().take(ny) {
+            match v {
+                Verdict::Missing => report.missing += 1,
+                Verdict::Used => report.used += 1,
+                Verdict::Readmitted => {
+                    report.used += 1;
+                    report.readmitted += 1;
+                    self.readmissions[i] = self.readmissions[i].saturating_add(1);
+                }
+                Verdict::Rejected => {
+                    report.rejected += 1;
+                    self.rejections[i] = self.rejections[i].saturating_add(1);
+                }
+            }
+        }
+        report
+    }
+
+    /// `x += K ν` with masked channels' gain columns zero, and (`update_p`) the Joseph-form
+    /// covariance update; without it (a steady-state filter's inflated update) P stays the
+    /// steady prior.
+    fn apply_gain(
         &mut self,
         innovation: &OVector<f64, NY>,
         chol: &Cholesky<f64, NY>,
-        keep: &[bool; MAX_OUTPUTS],
+        verdicts: &[Verdict; MAX_OUTPUTS],
         cp: &mut OMatrix<f64, NY, NX>,
+        update_p: bool,
     ) {
         for (i, mut row) in cp.row_iter_mut().enumerate() {
-            if !keep.get(i).copied().unwrap_or(false) {
+            if !verdicts.get(i).is_some_and(|v| v.kept()) {
                 row.fill(0.0);
             }
         }
         let gain = chol.solve(cp).transpose();
         self.x += &gain * innovation;
+        if !update_p {
+            return;
+        }
         let (n, _) = self.a.shape_generic();
         let i_kc = OMatrix::<f64, NX, NX>::identity_generic(n, n) - &gain * &self.c;
         let joseph = &i_kc * &self.p * i_kc.transpose() + &gain * &self.r * gain.transpose();
@@ -370,16 +456,73 @@ where
     }
 }
 
-/// Takes masked channels out of the update: zero innovation, identity block in `S`.
+/// `c_i P c_iᵀ` for row `i` of `c` (element by element: no temporary matrices).
+fn quadratic_form<NX: Dim, NY: Dim>(
+    p: &OMatrix<f64, NX, NX>,
+    c: &OMatrix<f64, NY, NX>,
+    i: usize,
+) -> f64
+where
+    DefaultAllocator: Allocator<NX, NX> + Allocator<NY, NX>,
+{
+    let n = p.nrows();
+    let mut sum = 0.0;
+    for j in 0..n {
+        for k in 0..n {
+            sum += c[(i, j)] * p[(j, k)] * c[(i, k)];
+        }
+    }
+    sum
+}
+
+/// `P += scale · c_iᵀ c_i` for row `i` of `c`.
+fn add_outer<NX: Dim, NY: Dim>(
+    p: &mut OMatrix<f64, NX, NX>,
+    c: &OMatrix<f64, NY, NX>,
+    i: usize,
+    scale: f64,
+) where
+    DefaultAllocator: Allocator<NX, NX> + Allocator<NY, NX>,
+{
+    let n = p.nrows();
+    for j in 0..n {
+        for k in 0..n {
+            p[(j, k)] += scale * c[(i, j)] * c[(i, k)];
+        }
+    }
+}
+
+/// For each row of `c`, the first row parallel to it (itself if none; a zero row is its own).
+fn directions<NY: Dim, NX: Dim>(c: &OMatrix<f64, NY, NX>) -> [usize; MAX_OUTPUTS]
+where
+    DefaultAllocator: Allocator<NY, NX>,
+{
+    let mut out = [0; MAX_OUTPUTS];
+    for (i, slot) in out.iter_mut().enumerate().take(c.nrows()) {
+        let row = c.row(i);
+        *slot = (0..i)
+            .find(|&j| {
+                let other = c.row(j);
+                let dot = row.dot(&other);
+                let norms = row.norm_squared() * other.norm_squared();
+                norms > 0.0 && dot * dot >= norms * (1.0 - 1e-12)
+            })
+            .unwrap_or(i);
+    }
+    out
+}
+
+/// Takes masked channels (missing or rejected) out of the update: zero innovation, identity
+/// block in `S`.
 fn mask<NY: Dim>(
     innovation: &mut OVector<f64, NY>,
     s: &mut OMatrix<f64, NY, NY>,
-    keep: &[bool; MAX_OUTPUTS],
+    verdicts: &[Verdict; MAX_OUTPUTS],
 ) where
     DefaultAllocator: Allocator<NY, NY> + Allocator<NY>,
 {
     for i in 0..innovation.nrows() {
-        if keep.get(i).copied().unwrap_or(false) {
+        if verdicts.get(i).is_some_and(|v| v.kept()) {
             continue;
         }
         innovation[i] = 0.0;

@@ -26,6 +26,7 @@ pub mod dims;
 pub mod eig;
 pub mod expm;
 pub mod gain_check;
+pub mod gate;
 pub mod kalman;
 pub mod kalman_gain;
 pub mod model;
