@@ -262,3 +262,38 @@ fn losing_the_servos_replies_trips_the_stale_sensor_watchdog_and_disables_the_wh
         );
     }
 }
+
+/// The emulated servos coupled to the simulation keep sim time: a host silent for three times
+/// the default Bus Watchdog (100 ms) by the wall clock, as a host descheduled on a loaded
+/// machine is, has missed no period in sim time, so the watchdog must not trip and the next
+/// command must still drive the wheels. (It tripped: the servos' clocks ran on the wall clock,
+/// and a loaded CI machine made `upright run --backend dynamixel` on the emulator fall.)
+#[test]
+fn the_emulated_servos_bus_watchdog_runs_in_sim_time() {
+    use upright_core::{CommandFrame, Hardware, SensorFrame};
+    use upright_drivers::dynamixel::control_table::item;
+    let (config, _, bot) = robot();
+    let bus = BbotBusConfig::from_robot(&config).unwrap(); // the default 100 ms watchdog
+    let emulator = Emulator::start(&bus, BbotBusPhysics::new(bot, &bus));
+    let mut hardware: BbotDynamixel<_, 5> =
+        BbotDynamixel::connect_bus(emulator.master(MARGIN), &config, bus.clone()).unwrap();
+    let watchdog = item("bus watchdog").unwrap();
+    let command = CommandFrame {
+        values: [100.0, 100.0],
+        enable: true,
+    };
+    let mut sensors = SensorFrame::<5>::default();
+    for _ in 0..5 {
+        hardware.read(&mut sensors).unwrap();
+        hardware.write(&command).unwrap();
+    }
+    std::thread::sleep(Duration::from_millis(300));
+    let setting = hardware.master_mut().read_item(bus.wheel_ids[0], watchdog);
+    assert_eq!(
+        setting.ok(),
+        Some(5),
+        "the bus watchdog tripped in wall-clock time"
+    );
+    drop(hardware);
+    emulator.stop();
+}

@@ -5,9 +5,14 @@ use super::settings::{Backend, PaceKind, RunSettings};
 use std::path::PathBuf;
 use std::time::Duration;
 
-/// How long `--backend odrive` waits for a board's reply unless `--reply-timeout-ms` says
-/// otherwise: the ODrive client's own default, 20 loop periods at 200 Hz.
+/// How long `--backend odrive` waits for a board's reply in real time unless
+/// `--reply-timeout-ms` says otherwise: the ODrive client's own default, 20 loop periods at
+/// 200 Hz.
 pub const DEFAULT_REPLY_TIMEOUT_MS: u64 = 100;
+/// The same in lockstep, where nothing is timed: an emulated board steps its simulation on
+/// each command, so a reply may come as late as the OS schedules the emulator on a loaded
+/// machine without changing the run.
+pub const LOCKSTEP_REPLY_TIMEOUT_MS: u64 = 2_000;
 
 /// How the controller and the hardware talk.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default, clap::ValueEnum)]
@@ -80,7 +85,7 @@ pub struct RunCommon {
     #[arg(long, value_name = "PATH")]
     pub mocap_port: Option<PathBuf>,
     /// Milliseconds to wait for an ODrive board's reply (`--backend odrive`) before that
-    /// cycle's readings count as stale (default 100).
+    /// cycle's readings count as stale (default 100 in real time, 2000 in lockstep).
     ///
     /// Example: --reply-timeout-ms 500
     #[arg(long, value_name = "MS")]
@@ -160,9 +165,12 @@ impl RunCommon {
             BackendKind::Odrive => Ok(Backend::Odrive {
                 ports: self.port.clone(),
                 mocap_port: self.mocap_port.clone(),
-                reply_timeout: Duration::from_millis(
-                    self.reply_timeout_ms.unwrap_or(DEFAULT_REPLY_TIMEOUT_MS),
-                ),
+                reply_timeout: Duration::from_millis(self.reply_timeout_ms.unwrap_or(
+                    match self.pace {
+                        PaceKind::Lockstep => LOCKSTEP_REPLY_TIMEOUT_MS,
+                        PaceKind::Realtime => DEFAULT_REPLY_TIMEOUT_MS,
+                    },
+                )),
             }),
         }
     }

@@ -8,7 +8,7 @@ use super::balance_run::run_balancing;
 use super::bbot_setup::start_bbot_log_with_effects;
 use super::error::AppError;
 use super::inproc::InprocSummary;
-use super::settings::{LoadedRobot, RunSettings};
+use super::settings::{LoadedRobot, PaceKind, RunSettings};
 use crate::backend::BbotDynamixel;
 use crate::robot::bbot_sim::bbot_sim;
 use crate::robot::build_controller;
@@ -20,8 +20,13 @@ use upright_drivers::dynamixel::{Master, SerialTransport};
 /// Baud rate when the config names none (the XM430's factory default is 57,600; Bbot's bus
 /// runs at 1 Mbps).
 pub const DEFAULT_BAUD: u32 = 1_000_000;
-/// Margin on every reply deadline beyond the wire-time model (scheduling on the host).
+/// Margin on every reply deadline beyond the wire-time model (scheduling on the host), in real
+/// time.
 pub const REPLY_MARGIN: Duration = Duration::from_millis(5);
+/// The same margin in lockstep, where nothing is timed: the emulated bus steps its simulation
+/// on each command, so a reply may come as late as the OS schedules the emulator on a loaded
+/// machine without changing the run. Only a reply really lost costs this much wall time.
+pub const LOCKSTEP_REPLY_MARGIN: Duration = Duration::from_secs(2);
 
 /// Runs `robot` on its Dynamixel bus at `port` (`None`: the config's `backend.port`).
 pub fn run_inproc_dynamixel(
@@ -33,7 +38,11 @@ pub fn run_inproc_dynamixel(
     let port = resolve_port(robot, port)?;
     let (_, a, b) = bbot_sim(&robot.config)?;
     let (mut controller, design) = build_controller::<nalgebra::U5, 2, 5>(&robot.config, &a, &b)?;
-    let mut hardware = connect(robot, &port)?;
+    let margin = match settings.pace {
+        PaceKind::Lockstep => LOCKSTEP_REPLY_MARGIN,
+        PaceKind::Realtime => REPLY_MARGIN,
+    };
+    let mut hardware = connect(robot, &port, margin)?;
     let (log, _) = start_bbot_log_with_effects(robot, "[]", &settings.log_dir)?;
     let run = run_balancing(robot, settings, &mut hardware, &mut controller, log, stop);
     let shutdown = hardware.shutdown();
@@ -64,6 +73,7 @@ fn resolve_port(robot: &LoadedRobot, port: Option<&Path>) -> Result<PathBuf, App
 fn connect(
     robot: &LoadedRobot,
     port: &Path,
+    margin: Duration,
 ) -> Result<BbotDynamixel<SerialTransport, 5>, AppError> {
     let baud = robot.config.backend.baud.unwrap_or(DEFAULT_BAUD);
     let transport = SerialTransport::open(&port.to_string_lossy(), baud)
@@ -72,7 +82,7 @@ fn connect(
         eprintln!("warning: {warning}");
     }
     let link = transport.link(Duration::ZERO);
-    let master = Master::new(transport, link).with_margin(REPLY_MARGIN);
+    let master = Master::new(transport, link).with_margin(margin);
     BbotDynamixel::connect(master, &robot.config).map_err(|e| backend_error(port, &e))
 }
 

@@ -4,7 +4,9 @@
 //! back the wheels' Present PWM, Current, Velocity and Position and the IMU's state block. A
 //! host that runs read → compute → write over the bus (a [`PtyServer`] serving
 //! [`bbot_bus`] with this hook) therefore balances the simulated robot through the protocol,
-//! in lockstep with sim time whatever the wall-clock speed of either side.
+//! in lockstep with sim time whatever the wall-clock speed of either side. The servos' own
+//! clocks (Realtime Tick, the bus watchdog) run in that sim time too, so a host descheduled on
+//! a loaded machine does not trip a bus watchdog it never missed in sim time.
 //!
 //! Directions: the simulation counts forward as positive; a wheel with direction -1 in the
 //! config is mounted mirrored, so its servo sees the negated command and reports the negated
@@ -14,6 +16,7 @@
 
 use super::bbot_bus_config::BbotBusConfig;
 use std::f64::consts::TAU;
+use std::time::Duration;
 use upright_core::CommandFrame;
 use upright_drivers::dynamixel::control_table::address;
 use upright_drivers::dynamixel::device::{BusHook, EmulatedBus, EmulatedImu, EmulatedServo};
@@ -118,6 +121,8 @@ impl BbotBusPhysics {
         }
         self.steps += 1;
         let dt = self.bot.timing().control_period;
+        // The servos live in sim time too: one control period has passed for them.
+        emulated.advance(Duration::from_secs_f64(dt));
         self.write_back(emulated, dt);
         self.run_events(emulated);
     }
@@ -198,5 +203,11 @@ impl BusHook for BbotBusPhysics {
         {
             self.step(emulated);
         }
+    }
+
+    /// The servos' clocks (Realtime Tick, bus watchdog) run in sim time, one control period per
+    /// step: the host is in lockstep with the simulation, whatever the wall clock says.
+    fn keeps_time(&self) -> bool {
+        true
     }
 }

@@ -52,6 +52,15 @@ pub trait ServoPlant {
 pub trait BusHook {
     /// `packet` was just executed on `bus`.
     fn after_packet(&mut self, bus: &mut EmulatedBus, packet: &InstructionPacket<'_>);
+
+    /// Whether the hook keeps the bus's time itself ([`EmulatedBus::advance`] by its
+    /// simulation's step, in lockstep with the client), so a server must not also let wall-clock
+    /// time pass on it. A simulation stepped by the client's commands lives in sim time: judged
+    /// by the wall clock, a client descheduled on a loaded machine would trip the servos' bus
+    /// watchdogs although, in sim time, it never missed a period.
+    fn keeps_time(&self) -> bool {
+        false
+    }
 }
 
 /// No hook.

@@ -190,7 +190,9 @@ impl PtyServer {
             };
             let wait = self.wait(PollFlags::POLLIN, wait_ms)?;
             let now = Instant::now();
-            self.bus.advance(now.saturating_duration_since(last));
+            if !hook.keeps_time() {
+                self.bus.advance(now.saturating_duration_since(last));
+            }
             last = now;
             match wait {
                 Wait::Interrupted => continue,
