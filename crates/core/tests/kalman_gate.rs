@@ -237,7 +237,7 @@ proptest! {
         for (spiked, size, sign) in pattern {
             let mut y = [0.0; 2];
             if spiked {
-                // At least 4 σ of the measurement noise alone, so beyond the 3.29 σ gate.
+                // At least 8 σ of the measurement noise alone, so well beyond the 3.29 σ gate.
                 y[channel] = if sign { size } else { -size } * sigma * 2.0;
             }
             let report = step(&mut f, y);
