@@ -174,12 +174,18 @@ fn run_with_losses(
         .unwrap()
         .with_watchdog(WATCHDOG)
         .unwrap();
+    let (short_from, short_to) = (lost.start.saturating_sub(2), lost.end + 1);
     let physics = lost.fold(BbotBusPhysics::new(bot, &bus), |p, step| {
         p.at_step(step, BusEvent::DropReply)
     });
     let emulator = Emulator::start(&bus, physics);
+    // Setup and every cycle outside the losses wait the generous margin, so a host or an
+    // emulator descheduled on a loaded machine loses nothing there; only around the injected
+    // losses is the margin `margin`, to keep them quick (a spurious timeout there is one more
+    // loss inside the window, which changes nothing).
     let mut hardware: BbotDynamixel<_, 5> =
-        BbotDynamixel::connect_bus(emulator.master(margin), &config, bus.clone()).unwrap();
+        BbotDynamixel::connect_bus(emulator.master(MARGIN), &config, bus.clone()).unwrap();
+
     let mut first_disabled = None;
     let outcome = run_loop(
         &mut hardware,
@@ -187,9 +193,14 @@ fn run_with_losses(
         &lockstep(&config, cycles),
         &AtomicBool::new(false),
         None,
-        |cycle, _, _, command| {
+        |cycle, hw: &mut BbotDynamixel<_, 5>, _, command| {
             if !command.enable && first_disabled.is_none() {
                 first_disabled = Some(cycle);
+            }
+            if cycle == short_from {
+                hw.master_mut().set_margin(margin);
+            } else if cycle == short_to {
+                hw.master_mut().set_margin(MARGIN);
             }
         },
     )
@@ -235,8 +246,7 @@ fn losing_the_servos_replies_trips_the_stale_sensor_watchdog_and_disables_the_wh
         .min()
         .unwrap();
     let (from, to) = (200, 200 + u64::from(max_stale) + 10);
-    // A short reply margin keeps the lost cycles quick; a spurious timeout under load is only
-    // one more stale sample now, so it cannot fail the test.
+    // A short reply margin around the losses keeps the lost cycles quick.
     let (outcome, first_disabled, lost, emulated, physics, bus) =
         run_with_losses(from..to, 400, Duration::from_millis(20));
     assert!(lost >= to - from, "{lost} lost replies seen");

@@ -108,10 +108,15 @@ fn run_config(
     let transports = (0..boards.boards())
         .map(|board| open(emulator.board_path(board).unwrap()))
         .collect();
+    // Setup and every cycle outside the losses wait patiently, so a host or an emulator
+    // descheduled on a loaded machine loses nothing there; only around the injected losses is
+    // the timeout `timeout`, to keep them quick (a spurious timeout there is one more loss
+    // inside the window, which changes nothing).
     let client = ClientConfig {
-        response_timeout: timeout,
+        response_timeout: PATIENT,
         ..ClientConfig::new(Framing::Stream)
     };
+    let (short_from, short_to) = (lose.start.saturating_sub(2), lose.end + 1);
     let mut hardware: DoggoOdrive<_, _, 5> = DoggoOdrive::connect_boards(
         transports,
         open(emulator.mocap_path()),
@@ -140,9 +145,19 @@ fn run_config(
         &options,
         &AtomicBool::new(false),
         None,
-        |cycle, _, _, command| {
+        |cycle, hw: &mut DoggoOdrive<_, _, 5>, _, command| {
             if !command.enable && first_disabled.is_none() {
                 first_disabled = Some(cycle);
+            }
+            let wait = match cycle {
+                c if c == short_from && !lose.is_empty() => Some(timeout),
+                c if c == short_to && !lose.is_empty() => Some(PATIENT),
+                _ => None,
+            };
+            for board in 0..boards.boards() {
+                if let (Some(w), Some(client)) = (wait, hw.client_mut(board)) {
+                    client.set_response_timeout(w);
+                }
             }
             if lose.contains(&cycle) {
                 lock_device(&devices[1]).lose_responses(1);
@@ -289,8 +304,7 @@ fn losing_a_boards_replies_trips_the_stale_sensor_watchdog_and_disables_the_moto
         .min()
         .unwrap();
     let (from, to) = (200, 200 + u64::from(max_stale) + 10);
-    // A short timeout keeps the lost cycles quick; a spurious timeout under load is only one
-    // more stale sample, so it cannot fail the test.
+    // A short timeout around the losses keeps the lost cycles quick.
     let run = run(300, Duration::from_millis(20), from..to, None);
     assert!(
         run.lost_replies >= to - from,

@@ -116,6 +116,11 @@ impl<T: Transport> Master<T> {
         self
     }
 
+    /// Changes the margin added to every reply deadline.
+    pub fn set_margin(&mut self, margin: Duration) {
+        self.margin = margin;
+    }
+
     /// The link timing the deadlines are derived from.
     pub fn link(&self) -> LinkTiming {
         self.link

@@ -92,6 +92,12 @@ pub struct Client<T> {
 }
 
 impl<T: Transport> Client<T> {
+    /// Changes how long each exchange waits for its response (e.g. patient during setup,
+    /// short while a loop runs).
+    pub fn set_response_timeout(&mut self, timeout: Duration) {
+        self.config.response_timeout = timeout;
+    }
+
     /// A client that has not yet loaded an endpoint table.
     pub fn new(transport: T, config: ClientConfig) -> Self {
         Self {
