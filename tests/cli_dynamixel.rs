@@ -51,7 +51,8 @@ fn upright(args: &[&str]) -> (bool, String, String) {
 #[test]
 fn scan_read_write_find_and_address_the_servos() {
     let (child, pty) = emulator(&["--ids", "1,2,7"]);
-    // A generous margin so that a loaded machine cannot hide a servo; IDs 0..=10 keep it short.
+    // A generous margin so that a loaded machine cannot hide a servo (200 ms once did, under
+    // stress-ng on both cores); IDs 0..=7 keep the five unanswered pings short enough.
     let (ok, out, err) = upright(&[
         "dynamixel",
         "scan",
@@ -60,9 +61,9 @@ fn scan_read_write_find_and_address_the_servos() {
         "--baud",
         "1000000",
         "--max-id",
-        "10",
+        "7",
         "--timeout-ms",
-        "200",
+        "1000",
     ]);
     assert!(ok, "{err}");
     for id in [1, 2, 7] {
