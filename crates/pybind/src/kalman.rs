@@ -171,12 +171,14 @@ fn read_gate(gate: Option<&Bound<'_, PyAny>>, outputs: usize) -> PyResult<Gate> 
 
 /// A discrete Kalman filter `x[k+1] = A x + B u + w`, `y = C x + v`, stepped from Python.
 ///
-/// `Kalman(A, B, C, Q, R, x0, P0, gate=None, resync_after=10)` propagates the covariance
+/// `Kalman(A, B, C, Q, R, x0, P0, gate=None, resync_after=3)` propagates the covariance
 /// (Joseph-form update); `Kalman.steady_state(A, B, C, Q, R, x0, ...)` uses the fixed gain `M`.
 /// `gate`: `None`/`"off"`; `"channel"` (per-channel normalized innovation squared above
 /// `CHI2_1DOF_999` is rejected); `"joint"` (whole update rejected when `νᵀS⁻¹ν` exceeds the
 /// 99.9 % chi-square quantile, up to 12 outputs); or `("channel" | "joint", threshold)`. A channel
-/// rejected `resync_after` times in a row is accepted again.
+/// rejected `resync_after` times in a row is accepted again (a real jump, not a spike) and the
+/// covariance inflated along it; outliers on channels that see two different directions of the
+/// state at once are accepted at once.
 ///
 /// >>> kf = upright.Kalman([[1.0]], [[0.0]], [[1.0]], [[1e-4]], [[1e-2]], [0.0], [[1.0]], gate="channel")
 /// >>> kf.predict([0.0])

@@ -252,7 +252,7 @@ class Kalman:
         x0: _ArrayLike,
         P0: _ArrayLike,
         gate: _Gate = None,
-        resync_after: int = 10,
+        resync_after: int = 3,
     ) -> None:
         """A full-covariance filter (Joseph-form update) starting at ``x0`` with covariance ``P0``."""
     @staticmethod
@@ -264,7 +264,7 @@ class Kalman:
         R: _ArrayLike,
         x0: _ArrayLike,
         gate: _Gate = None,
-        resync_after: int = 10,
+        resync_after: int = 3,
     ) -> "Kalman":
         """A filter on the fixed steady-state gain ``kalman_gain(A, C, Q, R).filter_gain``."""
     def predict(self, u: Optional[_ArrayLike] = None) -> None:
