@@ -28,20 +28,25 @@ fn hw_options(cycles: u64) -> HardwareNodeOptions {
     }
 }
 
-#[test]
-fn shm_lockstep_matches_inproc_trajectory() {
-    // In process.
+/// The cart's trajectory under its controller in one process, in lockstep: the reference a
+/// split run must follow exactly.
+fn inproc_trajectory(cycles: u64) -> Vec<f64> {
     let mut cart = Cart::new(1.0);
     let mut ctl = cart_controller();
-    let stop = AtomicBool::new(false);
     let opts = RunOptions {
         pace: Pace::Lockstep,
         period: Duration::from_millis(10),
-        cycles: 300,
+        cycles,
         realtime: RealtimeOptions::default(),
     };
+    let stop = AtomicBool::new(false);
     run_loop(&mut cart, &mut ctl, &opts, &stop, None, |_, _, _, _| {}).unwrap();
-    let inproc = cart.trajectory.clone();
+    cart.trajectory
+}
+
+#[test]
+fn shm_lockstep_matches_inproc_trajectory() {
+    let inproc = inproc_trajectory(300);
 
     // Split over shared memory.
     let name = session("same");
@@ -282,17 +287,7 @@ impl<C: upright::runner::LoopController<1, 1>> upright::runner::LoopController<1
 
 #[test]
 fn lockstep_waits_for_a_slow_controller_and_keeps_the_inproc_trajectory() {
-    let mut cart = Cart::new(1.0);
-    let mut ctl = cart_controller();
-    let stop = AtomicBool::new(false);
-    let opts = RunOptions {
-        pace: Pace::Lockstep,
-        period: Duration::from_millis(10),
-        cycles: 40,
-        realtime: RealtimeOptions::default(),
-    };
-    run_loop(&mut cart, &mut ctl, &opts, &stop, None, |_, _, _, _| {}).unwrap();
-    let inproc = cart.trajectory.clone();
+    let inproc = inproc_trajectory(40);
 
     let name = session("slow");
     let stop = Arc::new(AtomicBool::new(false));
