@@ -171,7 +171,12 @@ pub(crate) fn check_backend(c: &Checker<'_>, config: &RobotConfig) -> Result<(),
         if us > 508 || us % 2 != 0 {
             let at = [Key("backend"), Key("return_delay_us")];
             let allowed = "an even number of µs in [0, 508] (the servo counts in 2 µs units)";
-            return Err(c.out_of_range(&at, "backend.return_delay_us", us.to_string(), allowed.into()));
+            return Err(c.out_of_range(
+                &at,
+                "backend.return_delay_us",
+                us.to_string(),
+                allowed.into(),
+            ));
         }
     }
     let motors = backend.odrive.as_ref().map_or(&[][..], |o| &o.motors[..]);
