@@ -139,6 +139,17 @@ pub enum ActuatorKind {
     Torque,
 }
 
+impl std::fmt::Display for ActuatorKind {
+    /// The kind as the TOML writes it (`pwm`, `current`, `torque`).
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            Self::Pwm => "pwm",
+            Self::Current => "current",
+            Self::Torque => "torque",
+        })
+    }
+}
+
 /// One actuator.
 #[derive(Clone, Debug, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]

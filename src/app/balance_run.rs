@@ -36,6 +36,7 @@ pub fn run_balancing<H, C, const NY: usize, const NU: usize>(
 ) -> Result<BalanceRunOutcome, AppError>
 where
     H: Hardware<NY, NU>,
+    H::Error: std::fmt::Display,
     C: LoopController<NY, NU>,
 {
     let tilt = tilt_index(robot)?;

@@ -58,7 +58,7 @@ impl BbotBusConfig {
                 return Err(config_error(
                     "actuators.kind",
                     format!(
-                        "{}: {:?}, the wheels are driven by PWM",
+                        "{}: kind = \"{}\", the wheels are driven by PWM",
                         actuator.name, actuator.kind
                     ),
                 ));
@@ -86,7 +86,11 @@ impl BbotBusConfig {
         if watchdog > MAX_WATCHDOG {
             return Err(config_error(
                 "watchdog",
-                format!("{watchdog:?}, at most {MAX_WATCHDOG:?}"),
+                format!(
+                    "{} ms, at most {} ms",
+                    watchdog.as_millis(),
+                    MAX_WATCHDOG.as_millis()
+                ),
             ));
         }
         self.watchdog = watchdog;

@@ -302,7 +302,7 @@ fn path(firmware: FirmwareVersion, axis: usize, signal: AxisSignal) -> Result<St
     firmware
         .axis_path(axis, signal)
         .ok_or_else(|| OdriveError::WrongEndpointKind {
-            name: format!("axis{axis} {signal:?}"),
+            name: format!("axis{axis} {signal}"),
             actual: "signal this firmware lacks",
             expected: "property",
         })

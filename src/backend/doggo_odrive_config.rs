@@ -155,7 +155,7 @@ fn actuators(
             return Err(config_error(
                 "actuators.kind",
                 format!(
-                    "{}: {:?}, the ODrives take currents",
+                    "{}: kind = \"{}\", the ODrives take currents",
                     actuator.name, actuator.kind
                 ),
             ));

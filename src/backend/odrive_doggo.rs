@@ -503,7 +503,7 @@ fn axis_name(
     firmware
         .axis_path(axis, signal)
         .ok_or(OdriveError::WrongEndpointKind {
-            name: format!("axis{axis} {signal:?}"),
+            name: format!("axis{axis} {signal}"),
             actual: "signal this firmware lacks",
             expected: "property",
         })

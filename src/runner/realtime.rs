@@ -89,7 +89,7 @@ pub fn apply(options: RealtimeOptions) -> (RealtimeReport, RealtimeHold) {
         match max.map(|p| p.set_for_current()) {
             Ok(Ok(())) => report.priority = true,
             Ok(Err(e)) => report.warnings.push(format!(
-                "real-time priority refused ({e:?}): run as root, or grant it with `setcap cap_sys_nice+ep <binary>` or an rtprio limit in /etc/security/limits.conf; the loop runs at normal priority"
+                "real-time priority refused ({e}): run as root, or grant it with `setcap cap_sys_nice+ep <binary>` or an rtprio limit in /etc/security/limits.conf; the loop runs at normal priority"
             )),
             Err(e) => report.warnings.push(format!("real-time priority: {e}")),
         }

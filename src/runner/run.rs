@@ -25,9 +25,9 @@ pub struct RunOptions {
 
 /// Why a run ended early.
 #[derive(Debug, thiserror::Error)]
-pub enum RunError<E: std::fmt::Debug> {
+pub enum RunError<E: std::fmt::Debug + std::fmt::Display> {
     /// The hardware failed to read or write; the safe command was sent if possible.
-    #[error("hardware error at cycle {cycle}: {error:?}")]
+    #[error("hardware error at cycle {cycle}: {error}")]
     Hardware {
         /// The cycle.
         cycle: u64,
@@ -71,6 +71,7 @@ pub fn run_loop<H, C, const NY: usize, const NU: usize>(
 ) -> Result<RunOutcome, RunError<H::Error>>
 where
     H: Hardware<NY, NU>,
+    H::Error: std::fmt::Display,
     C: LoopController<NY, NU>,
 {
     let (granted, _hold) = realtime::apply(options.realtime);

@@ -116,6 +116,27 @@ pub enum AxisSignal {
     WatchdogFeed,
 }
 
+impl core::fmt::Display for AxisSignal {
+    /// The signal as an error message names it (`current_state`, `the torque command`).
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        f.write_str(match self {
+            Self::Error => "error",
+            Self::CurrentState => "current_state",
+            Self::RequestedState => "requested_state",
+            Self::TorqueCommand => "the torque command",
+            Self::ControlMode => "control_mode",
+            Self::PosEstimate => "pos_estimate",
+            Self::VelEstimate => "vel_estimate",
+            Self::EncoderCpr => "encoder cpr",
+            Self::IqSetpoint => "Iq_setpoint",
+            Self::TorqueConstant => "torque_constant",
+            Self::EnableWatchdog => "enable_watchdog",
+            Self::WatchdogTimeout => "watchdog_timeout",
+            Self::WatchdogFeed => "watchdog_feed()",
+        })
+    }
+}
+
 impl FirmwareVersion {
     /// The family of a `fw_version_major.fw_version_minor` pair, if it is one of the two.
     pub const fn from_version(major: u8, minor: u8) -> Option<Self> {
