@@ -1,15 +1,19 @@
-//! Robot configs (`robots/*.toml`): what the loop needs to run a robot, read with serde and
-//! rejected loudly when wrong: unknown keys are errors, and every error names the file, the
-//! line and the key.
+//! upright-robot: a robot described by files. A robot TOML (`robots/*.toml`) says what the loop
+//! needs to run a robot; it is read with serde and rejected loudly when wrong: unknown keys are
+//! errors, and every error names the file, the line and the key.
 //!
 //! Motor directions are explicit per actuator (`direction = 1` or `-1`): Doggo's team lost
 //! a week to conventions that differed between motors and encoders.
+
+#![forbid(unsafe_code)]
+#![warn(missing_docs)]
 
 mod channels;
 mod checker;
 mod range;
 mod sections;
 mod spans;
+pub mod toml_span;
 
 use crate::toml_span::line_of;
 use serde::Deserialize;
