@@ -82,17 +82,43 @@ impl ArxOrders {
     }
 }
 
-/// One regression row at time k, from the output history `y` (measured or simulated).
-fn regressor_row(orders: ArxOrders, terms: ArxTerms, u: &[f64], y: &[f64], k: usize) -> Vec<f64> {
-    let at = |s: &[f64], lag: usize| k.checked_sub(lag).and_then(|i| s.get(i)).copied();
-    let mut row: Vec<f64> = (1..=orders.na).map(|i| at(y, i).unwrap_or(0.0)).collect();
-    row.extend((0..orders.nb).map(|j| at(u, orders.nk + j).unwrap_or(0.0)));
+/// One regression row at time k, from the output history `y` (measured or simulated), written
+/// into `row` (of length `parameter_count`): no allocation, as it runs once per sample per fit.
+fn fill_row(orders: ArxOrders, terms: ArxTerms, u: &[f64], y: &[f64], k: usize, row: &mut [f64]) {
+    let at = |s: &[f64], lag: usize| {
+        k.checked_sub(lag)
+            .and_then(|i| s.get(i))
+            .copied()
+            .unwrap_or(0.0)
+    };
+    let mut c = 0;
+    for i in 1..=orders.na {
+        row[c] = at(y, i);
+        c += 1;
+    }
+    for j in 0..orders.nb {
+        row[c] = at(u, orders.nk + j);
+        c += 1;
+    }
     if terms.intercept {
-        row.push(1.0);
+        row[c] = 1.0;
+        c += 1;
     }
     if terms.coulomb {
-        row.push(-signum0(at(y, 1).unwrap_or(0.0)));
+        row[c] = -signum0(at(y, 1));
     }
+}
+
+/// [`fill_row`] into a new vector.
+pub(crate) fn regressor_row(
+    orders: ArxOrders,
+    terms: ArxTerms,
+    u: &[f64],
+    y: &[f64],
+    k: usize,
+) -> Vec<f64> {
+    let mut row = vec![0.0; orders.parameter_count(terms)];
+    fill_row(orders, terms, u, y, k, &mut row);
     row
 }
 
@@ -137,8 +163,9 @@ impl ArxModel {
         let p = orders.parameter_count(terms);
         let mut phi = DMatrix::zeros(rows.len(), p);
         let mut target = DVector::zeros(rows.len());
+        let mut row = vec![0.0; p];
         for (r, &k) in rows.iter().enumerate() {
-            let row = regressor_row(orders, terms, u, y, k);
+            fill_row(orders, terms, u, y, k, &mut row);
             for (c, v) in row.iter().enumerate() {
                 phi[(r, c)] = *v;
             }
@@ -169,17 +196,25 @@ impl ArxModel {
         }
     }
 
-    fn theta(&self) -> Vec<f64> {
-        let mut t = self.a.clone();
-        t.extend(&self.b);
-        t.extend(self.intercept);
-        t.extend(self.coulomb);
-        t
-    }
-
+    /// The model's output at k from the history `y`, without allocating.
     fn step(&self, u: &[f64], y: &[f64], k: usize) -> f64 {
-        let row = regressor_row(self.orders, self.terms(), u, y, k);
-        row.iter().zip(self.theta()).map(|(r, t)| r * t).sum()
+        let at = |s: &[f64], lag: usize| {
+            k.checked_sub(lag)
+                .and_then(|i| s.get(i))
+                .copied()
+                .unwrap_or(0.0)
+        };
+        let mut out = self.intercept.unwrap_or(0.0);
+        for (i, a) in self.a.iter().enumerate() {
+            out += a * at(y, i + 1);
+        }
+        for (j, b) in self.b.iter().enumerate() {
+            out += b * at(u, self.orders.nk + j);
+        }
+        if let Some(c) = self.coulomb {
+            out -= c * signum0(at(y, 1));
+        }
+        out
     }
 
     /// One-step-ahead prediction from measured outputs; the first samples (no full history)

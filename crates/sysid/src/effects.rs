@@ -129,7 +129,13 @@ pub fn propose(
                     parameter: d as f64,
                 })
         }
-        EffectKind::CoulombFriction => Some(linear(with(&|s| s.coulomb = true))),
+        // Dry friction on an ARX velocity output comes with its constant part: levels that
+        // differ by direction are a symmetric level plus an intercept, and without the
+        // intercept the symmetric term alone can lose to the linear model.
+        EffectKind::CoulombFriction => Some(linear(with(&|s| {
+            s.coulomb = true;
+            s.offset |= matches!(prepared, Prepared::Arx { .. });
+        }))),
         EffectKind::AsymmetricFriction => Some(linear(with(&|s| s.asymmetric = true))),
         EffectKind::OutputOffset => Some(linear(with(&|s| s.offset = true))),
         EffectKind::Outliers => Some(linear(with(&|s| s.outliers = true))),

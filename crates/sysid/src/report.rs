@@ -9,6 +9,7 @@ use crate::kind::EffectKind;
 use crate::metrics::relative_error_percent;
 use crate::residual::{summarize, ResidualSummary};
 use crate::structure::{Evaluation, FittedModel, Prepared};
+use crate::tails::TailVerdict;
 use crate::trace::{Trace, TraceStep, BIC_MARGIN};
 use serde::Serialize;
 use serde_json::{json, Map, Value};
@@ -85,6 +86,9 @@ pub struct Report {
     pub residual: ResidualPair,
     /// Data quality: timing and warnings (e.g. resampling of irregular timestamps).
     pub data: Map<String, Value>,
+    /// The measurement noise as the final model's residual shows it: `gaussian` or
+    /// `heavy_tailed` with its kurtosis, and whether large residuals are friction switching.
+    pub noise: TailVerdict,
     /// Series for the HTML report.
     #[serde(skip)]
     pub plots: PlotData,
@@ -154,6 +158,7 @@ impl Report {
             effects,
             residual: ResidualPair { before, after },
             data: data_quality,
+            noise: trace.noise.clone(),
             plots: plot_data(data, prepared, trace),
         }
     }
@@ -207,7 +212,7 @@ fn effect_report(step: &TraceStep, last: &Evaluation, dt: f64) -> EffectReport {
     evidence.insert(
         "criterion".into(),
         json!(format!(
-            "BIC of the held-out one-step residual drops by more than {BIC_MARGIN}"
+            "BIC of the held-out innovation (free-run error whitened by an AR noise model) drops by more than {BIC_MARGIN}"
         )),
     );
     if let Some(p) = &step.probe {
@@ -229,6 +234,12 @@ fn effect_report(step: &TraceStep, last: &Evaluation, dt: f64) -> EffectReport {
     evidence.insert("candidates".into(), Value::Array(round));
     evidence.insert("model_after".into(), parameters(&step.after, dt));
     let mut parameters = BTreeMap::from([(step.kind.parameter_name().to_string(), value)]);
+    if let (EffectKind::CoulombFriction, FittedModel::Arx(m)) = (step.kind, &last.model) {
+        // The friction's constant part: half the difference of the two directions' levels.
+        if let Some(c) = m.intercept {
+            parameters.insert("intercept".into(), c);
+        }
+    }
     if let (EffectKind::AsymmetricFriction, FittedModel::Idim(m)) = (step.kind, &last.model) {
         parameters.insert("viscous_positive".into(), m.viscous);
         parameters.insert("level".into(), m.coulomb.unwrap_or(f64::NAN));

@@ -256,6 +256,30 @@ pub fn distinct_events(indices: &[usize], echo: usize) -> usize {
         .count()
 }
 
+/// Number of spikes among the flagged (sorted) indices of a residual that went through the FIR
+/// `filter` ([1, d_1, ..]): a spike s at sample i also shows as d_j s at i + j, so each flagged
+/// sample has the echoes of the spikes before it subtracted, and is a spike of its own only if
+/// what is left is still beyond [`OUTLIER_Z`] robust σ. Two spikes closer than the filter's
+/// length stay two; a large spike's small echoes stay one event.
+pub fn spike_events(e: &[f64], flagged: &[usize], filter: &[f64]) -> usize {
+    let scale = robust_scale(e);
+    let centre = crate::data::median(e).unwrap_or(0.0);
+    let mut spikes: Vec<(usize, f64)> = Vec::new();
+    for &j in flagged {
+        let echo: f64 = spikes
+            .iter()
+            .rev()
+            .take_while(|(i, _)| j - i < filter.len())
+            .map(|(i, size)| filter[j - i] * size)
+            .sum();
+        let rest = e[j] - echo;
+        if ((rest - centre) / scale).abs() > OUTLIER_Z {
+            spikes.push((j, rest));
+        }
+    }
+    spikes.len()
+}
+
 /// Quantiles of |u| at the given fractions, the probe grids for thresholds in input space.
 pub fn abs_quantiles(u: &[f64], fractions: impl Iterator<Item = f64>) -> Vec<f64> {
     let mut a: Vec<f64> = u.iter().map(|v| v.abs()).collect();
@@ -506,5 +530,15 @@ mod tests {
         assert_eq!(outlier_indices(&e), vec![8]);
         assert_eq!(distinct_events(&[3, 4, 9, 20, 21, 22], 1), 3);
         assert_eq!(distinct_events(&[3, 4, 9], 0), 3);
+        // A spike of 100 at 10 through [1, -0.8, 0.06]: echoes -80 and 6 are one event; a
+        // second spike two samples later is an event of its own.
+        let mut e: Vec<f64> = (0..40).map(|k| ((k * 7 % 5) as f64 - 2.0) * 0.5).collect();
+        e[10] += 100.0;
+        e[11] -= 80.0;
+        e[12] += 6.0 + 50.0;
+        let flagged = outlier_indices(&e);
+        assert_eq!(flagged, vec![10, 11, 12]);
+        assert_eq!(spike_events(&e, &flagged, &[1.0, -0.8, 0.06]), 2);
+        assert_eq!(spike_events(&e, &flagged[..2], &[1.0, -0.8, 0.06]), 1);
     }
 }

@@ -5,7 +5,9 @@ use crate::arx::{ArxModel, ArxOrders, ArxTerms};
 use crate::error::SysidError;
 use crate::inverse_model::{FrictionTerm, IdimModel, IdimSignals};
 use crate::metrics::{fit_percent, rmse};
-use crate::residual::{distinct_events, outlier_indices, ProbeContext};
+use crate::predictor::{noise_order, Whitened};
+use crate::residual::{distinct_events, outlier_indices, spike_events, ProbeContext};
+use crate::tails::{classify, TailVerdict};
 use crate::terms;
 
 /// Input and output of an input-output data segment.
@@ -114,11 +116,12 @@ pub struct Evaluation {
     pub model: FittedModel,
     /// Parameters counted by the information criterion (LS, searched, outlier dummies).
     pub parameters: usize,
-    /// Sum of squared one-step residuals on the estimation data (the search criterion).
+    /// Sum of squared innovations on the estimation data.
     pub est_sse: f64,
     /// Validation samples scored.
     pub val_samples: usize,
-    /// One-step (for the inverse model: static) residual on validation data.
+    /// Innovation (whitened free-run error; for the inverse model the static residual) on
+    /// validation data.
     pub val_residual: Vec<f64>,
     /// Validation samples flagged as outliers (scored as dummies, out of the SSE).
     pub val_outliers: Vec<usize>,
@@ -136,10 +139,18 @@ pub struct Evaluation {
     pub fit_percent: f64,
     /// Free-run RMSE on validation data.
     pub rmse: f64,
+    /// The tails of the estimation residual: spikes, heavy-tailed noise or friction switching.
+    pub tails: TailVerdict,
+    /// How the deterministic part was estimated: `least_squares` or `instrumental_variable`.
+    pub estimator: &'static str,
+    /// The prediction-error filter of the noise model, [1, d_1, ..] ([1] for inverse models,
+    /// whose residual is static).
+    pub noise_filter: Vec<f64>,
 }
 
 impl Evaluation {
-    /// BIC of the validation residual: n ln(SSE/n) + k ln n, outliers scored as dummies.
+    /// BIC of the validation innovation: n ln(SSE/n) + k ln n, outliers scored as dummies (the
+    /// noise model's order is the same for every structure, so it is left out of k).
     pub fn bic(&self) -> f64 {
         let kept: f64 = self
             .val_residual
@@ -178,8 +189,8 @@ pub fn evaluate(prepared: &Prepared, structure: &Structure) -> Result<Evaluation
 /// Only the estimation cost (one-step SSE), for parameter searches.
 pub fn estimation_cost(prepared: &Prepared, structure: &Structure) -> f64 {
     let cost = match prepared {
-        Prepared::Arx { orders, est, .. } => fit_arx(*orders, est, structure).map(|(_, c, _)| c),
-        Prepared::Idim { est, .. } => fit_idim(est, structure).map(|(_, c, _)| c),
+        Prepared::Arx { orders, est, .. } => fit_arx(*orders, est, structure).map(|f| f.cost),
+        Prepared::Idim { est, .. } => fit_idim(est, structure).map(|f| f.1),
     };
     cost.unwrap_or(f64::INFINITY)
 }
@@ -197,43 +208,94 @@ fn arx_layout(orders: ArxOrders, s: &Structure) -> (ArxOrders, ArxTerms) {
     )
 }
 
-/// Fit, then (with outlier rejection) flag |z| > 5 one-step residuals and refit without them.
-fn fit_arx(
-    orders: ArxOrders,
-    est: &IoData,
-    s: &Structure,
-) -> Result<(ArxModel, f64, usize), SysidError> {
-    let (orders, terms) = arx_layout(orders, s);
-    let u = s.transform_input(&est.u);
-    let mut excluded = vec![false; est.y.len()];
-    let mut model = ArxModel::fit(orders, terms, &u, &est.y, &excluded)?;
-    let start = orders.first_index(terms).min(est.y.len());
-    let residual = |m: &ArxModel| -> Vec<f64> {
-        let p = m.predict(&u, &est.y);
-        est.y[start..]
-            .iter()
-            .zip(&p[start..])
-            .map(|(a, b)| a - b)
-            .collect()
-    };
-    let mut flagged = 0;
-    if s.outliers {
-        let idx = outlier_indices(&residual(&model));
-        flagged = distinct_events(&idx, orders.na);
-        for i in idx {
+/// Flag, refit and repeat until the flagged set stops changing (at most
+/// [`crate::tails::MAX_PASSES`] passes): the flags of a fit the outliers pulled away from the
+/// plant mark samples the clean model predicts well (after input steps, say), so only the final
+/// model's residual decides. `fit` fits with the excluded samples and returns the residual of
+/// every row (rows start at sample `start`). Returns the model, its residual and the flagged
+/// residual indices.
+pub(crate) fn fit_without_outliers<M>(
+    samples: usize,
+    start: usize,
+    mut fit: impl FnMut(&[bool]) -> Result<(M, Vec<f64>), SysidError>,
+) -> Result<(M, Vec<f64>, Vec<usize>), SysidError> {
+    let mut excluded = vec![false; samples];
+    let (mut model, mut residual) = fit(&excluded)?;
+    let mut flagged: Vec<usize> = Vec::new();
+    for _ in 0..crate::tails::MAX_PASSES {
+        let now = outlier_indices(&residual);
+        if now == flagged {
+            break;
+        }
+        flagged = now;
+        excluded.iter_mut().for_each(|x| *x = false);
+        for &i in &flagged {
             if let Some(x) = excluded.get_mut(i + start) {
                 *x = true;
             }
         }
-        model = ArxModel::fit(orders, terms, &u, &est.y, &excluded)?;
+        (model, residual) = fit(&excluded)?;
     }
-    let cost = residual(&model)
+    Ok((model, residual, flagged))
+}
+
+/// The one-step residual of `m` on rows `start..` of the estimation data.
+fn arx_residual(m: &ArxModel, u: &[f64], y: &[f64], start: usize) -> Vec<f64> {
+    let p = m.predict(u, y);
+    y[start..]
         .iter()
-        .zip(&excluded[start..])
+        .zip(&p[start..])
+        .map(|(a, b)| a - b)
+        .collect()
+}
+
+/// An ARX fit on estimation data (with outlier rejection: flagged to convergence).
+struct ArxFit {
+    model: ArxModel,
+    /// One-step SSE over the rows kept.
+    cost: f64,
+    /// Distinct outlier events.
+    events: usize,
+    /// Flagged residual indices.
+    flagged: Vec<usize>,
+}
+
+fn fit_arx(orders: ArxOrders, est: &IoData, s: &Structure) -> Result<ArxFit, SysidError> {
+    let (orders, terms) = arx_layout(orders, s);
+    let u = s.transform_input(&est.u);
+    let start = orders.first_index(terms).min(est.y.len());
+    let fit = |excluded: &[bool]| {
+        let m = ArxModel::fit(orders, terms, &u, &est.y, excluded)?;
+        let r = arx_residual(&m, &u, &est.y, start);
+        Ok((m, r))
+    };
+    let (model, residual, flagged) = if s.outliers {
+        fit_without_outliers(est.y.len(), start, fit)?
+    } else {
+        let (m, r) = fit(&[])?;
+        (m, r, Vec::new())
+    };
+    // Rows whose output or past outputs were flagged are out of the fit and of the cost.
+    let mut excluded = vec![false; residual.len()];
+    for &i in &flagged {
+        for lag in 0..=orders.na {
+            if let Some(x) = excluded.get_mut(i + lag) {
+                *x = true;
+            }
+        }
+    }
+    let cost = residual
+        .iter()
+        .zip(&excluded)
         .filter(|(_, x)| !**x)
         .map(|(e, _)| e * e)
         .sum();
-    Ok((model, cost, flagged))
+    Ok(ArxFit {
+        model,
+        cost,
+        events: distinct_events(&flagged, orders.na),
+        flagged,
+    })
 }
 
 fn evaluate_arx(
@@ -244,8 +306,9 @@ fn evaluate_arx(
     s: &Structure,
 ) -> Result<Evaluation, SysidError> {
     // Estimation outliers are left out of the fit; only validation ones are scored as dummies.
-    let (model, est_sse, est_outliers) = fit_arx(orders, est, s)?;
+    let fit = fit_arx(orders, est, s)?;
     let (full, terms) = arx_layout(orders, s);
+    let u_est = s.transform_input(&est.u);
     let u = if contiguous {
         let joined: Vec<f64> = est.u.iter().chain(&val.u).copied().collect();
         let mut transformed = s.transform_input(&joined);
@@ -254,27 +317,43 @@ fn evaluate_arx(
         s.transform_input(&val.u)
     };
     let start = full.first_index(terms);
-    if val.y.len() < start + 10 {
-        return Err(crate::data::too_few(val.y.len(), start + 10, "validation"));
+    let order = noise_order(orders.na);
+    let first = start + order;
+    if val.y.len() < first + 10 {
+        return Err(crate::data::too_few(val.y.len(), first + 10, "validation"));
     }
-    let predicted = model.predict(&u, &val.y);
-    let simulated = model.simulate(&u, &val.y);
-    let measured = val.y[start..].to_vec();
-    let val_residual: Vec<f64> = measured
-        .iter()
-        .zip(&predicted[start..])
-        .map(|(a, b)| a - b)
-        .collect();
+    let mut flagged = vec![false; est.y.len()];
+    for &i in &fit.flagged {
+        if let Some(x) = flagged.get_mut(i + start) {
+            *x = true;
+        }
+    }
+    // The deterministic part from least squares or from instrumental variables, whichever
+    // leaves the smaller whitened error on the estimation data: LS where the noise is equation
+    // error (it is then the efficient estimate), IV where it is on the output (LS is biased).
+    let iv = crate::instrumental::refine(&fit.model, &u_est, &est.y, &flagged);
+    let (whitened, estimator) = [
+        (Some(fit.model.clone()), "least_squares"),
+        (iv, "instrumental_variable"),
+    ]
+    .into_iter()
+    .filter_map(|(m, name)| {
+        Whitened::fit(m?, &u_est, &est.y, start, &flagged, order).map(|w| (w, name))
+    })
+    .min_by(|a, b| a.0.cost.total_cmp(&b.0.cost))
+    .ok_or_else(|| SysidError::NotPersistentlyExciting {
+        regressor: "(the fitted model's simulation diverges)".into(),
+    })?;
+    let val_residual = whitened.innovation_on(&u, &val.y, start);
+    let simulated = whitened.model.simulate(&u, &val.y)[first..].to_vec();
+    let measured = val.y[first..].to_vec();
     let val_outliers = if s.outliers {
         outlier_indices(&val_residual)
     } else {
         Vec::new()
     };
-    let simulated = simulated[start..].to_vec();
-    let lag = full.nk;
-    let echo = full.na;
     let lagged = |x: &[f64], lag: usize| -> Vec<f64> {
-        (start..val.y.len())
+        (first..val.y.len())
             .map(|k| {
                 k.checked_sub(lag)
                     .and_then(|i| x.get(i))
@@ -283,23 +362,40 @@ fn evaluate_arx(
             })
             .collect()
     };
-    let aligned_input = lagged(&u, lag);
+    let aligned_input = lagged(&u, full.nk);
     let velocity = lagged(&val.y, 1);
+    // The tails are judged on the innovation, where a spike stands alone (or with its echo
+    // through D), against the velocity of the same samples.
+    let val_events = spike_events(&val_residual, &val_outliers, &whitened.filter);
+    let est_velocity: Vec<f64> = (first..est.y.len()).map(|k| est.y[k - 1]).collect();
+    // Estimation and validation together: friction switching at a few reversals per segment
+    // only shows in the sum.
+    let both: Vec<f64> = whitened
+        .innovation
+        .iter()
+        .chain(&val_residual)
+        .copied()
+        .collect();
+    let both_velocity: Vec<f64> = est_velocity.iter().chain(&velocity).copied().collect();
+    let tails = classify(&both, Some(&both_velocity), order);
     Ok(Evaluation {
         structure: *s,
         parameters: full.parameter_count(terms) + s.searched_parameters() + val_outliers.len(),
-        model: FittedModel::Arx(model),
-        est_sse,
+        est_sse: whitened.cost,
         val_samples: measured.len(),
         fit_percent: fit_percent(&measured, &simulated),
         rmse: rmse(&measured, &simulated),
         val_residual,
-        outlier_events: est_outliers + distinct_events(&val_outliers, echo),
+        outlier_events: fit.events + val_events,
         val_outliers,
         val_input: Some(aligned_input),
         val_velocity: velocity,
         val_measured: measured,
         val_simulated: simulated,
+        tails,
+        estimator,
+        noise_filter: whitened.filter.clone(),
+        model: FittedModel::Arx(whitened.model),
     })
 }
 
@@ -313,35 +409,36 @@ fn friction_of(s: &Structure) -> FrictionTerm {
     }
 }
 
-fn fit_idim(est: &IdimSignals, s: &Structure) -> Result<(IdimModel, f64, usize), SysidError> {
+/// The inverse model fitted on estimation data (outliers flagged to convergence): the model,
+/// the SSE over the samples kept, the distinct outlier events and the final residual.
+fn fit_idim(
+    est: &IdimSignals,
+    s: &Structure,
+) -> Result<(IdimModel, f64, usize, Vec<f64>), SysidError> {
     let friction = friction_of(s);
-    let mut excluded = vec![false; est.len()];
-    let mut model = IdimModel::fit(est, friction, &excluded)?;
-    let residual = |m: &IdimModel| -> Vec<f64> {
-        est.force
+    let fit = |excluded: &[bool]| {
+        let m = IdimModel::fit(est, friction, excluded)?;
+        let r: Vec<f64> = est
+            .force
             .iter()
             .zip(m.predict(est))
             .map(|(a, b)| a - b)
-            .collect()
+            .collect();
+        Ok((m, r))
     };
-    let mut flagged = 0;
-    if s.outliers {
-        let idx = outlier_indices(&residual(&model));
-        flagged = idx.len();
-        for i in idx {
-            if let Some(x) = excluded.get_mut(i) {
-                *x = true;
-            }
-        }
-        model = IdimModel::fit(est, friction, &excluded)?;
-    }
-    let cost = residual(&model)
+    let (model, residual, flagged) = if s.outliers {
+        fit_without_outliers(est.len(), 0, fit)?
+    } else {
+        let (m, r) = fit(&[])?;
+        (m, r, Vec::new())
+    };
+    let cost = residual
         .iter()
-        .zip(&excluded)
-        .filter(|(_, x)| !**x)
-        .map(|(e, _)| e * e)
+        .enumerate()
+        .filter(|(i, _)| flagged.binary_search(i).is_err())
+        .map(|(_, e)| e * e)
         .sum();
-    Ok((model, cost, flagged))
+    Ok((model, cost, flagged.len(), residual))
 }
 
 fn evaluate_idim(
@@ -349,7 +446,7 @@ fn evaluate_idim(
     val: &IdimSignals,
     s: &Structure,
 ) -> Result<Evaluation, SysidError> {
-    let (model, est_sse, est_outliers) = fit_idim(est, s)?;
+    let (model, est_sse, est_outliers, est_residual) = fit_idim(est, s)?;
     let predicted = model.predict(val);
     let val_residual: Vec<f64> = val
         .force
@@ -362,6 +459,9 @@ fn evaluate_idim(
     } else {
         Vec::new()
     };
+    let both: Vec<f64> = est_residual.iter().chain(&val_residual).copied().collect();
+    let both_velocity: Vec<f64> = est.velocity.iter().chain(&val.velocity).copied().collect();
+    let tails = classify(&both, Some(&both_velocity), 0);
     let echo = 0;
     Ok(Evaluation {
         structure: *s,
@@ -378,5 +478,8 @@ fn evaluate_idim(
         val_velocity: val.velocity.clone(),
         val_measured: val.force.clone(),
         val_simulated: predicted,
+        tails,
+        estimator: "least_squares",
+        noise_filter: vec![1.0],
     })
 }

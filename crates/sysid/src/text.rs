@@ -113,6 +113,24 @@ impl Report {
                 parameters.join(", ")
             );
         }
+        let noise = &self.noise;
+        if noise.distribution == "heavy_tailed" {
+            let _ = writeln!(
+                out,
+                "noise: heavy-tailed (kurtosis {:.1}; {} samples between 3.5 and 5 σ where a \
+                 Gaussian puts {:.1}), so samples beyond 5 σ are not reported as outliers",
+                noise.kurtosis, noise.shoulder, noise.shoulder_expected
+            );
+        }
+        if noise.friction_switching {
+            let _ = writeln!(
+                out,
+                "noise: {} of the {} residuals beyond 5 σ sit at near-zero velocity (friction \
+                 switching on a noisy velocity sign), not reported as outliers",
+                noise.at_low_velocity.unwrap_or(0),
+                noise.beyond
+            );
+        }
         if let Some(warnings) = self.data.get("warnings").and_then(|w| w.as_array()) {
             for w in warnings.iter().filter_map(|w| w.as_str()) {
                 let _ = writeln!(out, "warning: {w}");

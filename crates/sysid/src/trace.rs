@@ -1,21 +1,24 @@
 //! The tracer: add the candidate effect that explains the validation residual best, if the
 //! improvement is significant, and repeat until nothing significant is left.
 //!
-//! Criterion: the BIC of the one-step validation residual, n ln(SSE/n) + k ln n, with k the
-//! number of parameters (LS coefficients, searched nonlinear parameters, one dummy per
-//! outlier). An effect is accepted when it lowers the BIC by more than [`BIC_MARGIN`].
-//! Why BIC on held-out one-step residuals: under the right structure these residuals are
-//! close to white, which the likelihood behind the BIC assumes (free-run errors are strongly
-//! coloured and would overstate the evidence); scoring held-out data penalises a term that only
-//! fits the estimation noise; and the ln n penalty, unlike AIC's 2, keeps false detections rare
-//! as n grows. A margin of 10 is "very strong" evidence on the Kass-Raftery scale (a likelihood
-//! ratio above e⁵ ≈ 150), which keeps clean data clean.
+//! Criterion: the BIC of the held-out innovation, n ln(SSE/n) + k ln n, with k the number of
+//! parameters (model coefficients, searched nonlinear parameters, one dummy per outlier). The
+//! innovation is the free-run error of the deterministic part (least squares or instrumental
+//! variables, whichever whitens better on the estimation data) whitened by an AR noise model
+//! identified on the estimation data (`predictor.rs` says why: the one-step ARX residual is
+//! white only under equation error). An effect is accepted when it lowers the BIC by more
+//! than [`BIC_MARGIN`]. Scoring held-out data penalises a term that only fits the estimation
+//! noise; the ln n penalty, unlike AIC's 2, keeps false detections rare as n grows. A margin
+//! of 10 is "very strong" evidence on the Kass-Raftery scale (a likelihood ratio above
+//! e⁵ ≈ 150). Outliers are a candidate only when the large residuals are isolated spikes
+//! (`tails.rs`), not heavy-tailed noise or friction switching.
 
 use crate::effects::{applies, propose, Candidate};
 use crate::error::SysidError;
 use crate::kind::EffectKind;
 use crate::residual::{quantization_step, run_probes, Probe};
 use crate::structure::{evaluate, Evaluation, Prepared, Structure};
+use crate::tails::TailVerdict;
 
 /// Minimum BIC decrease for an effect to be accepted.
 pub const BIC_MARGIN: f64 = 10.0;
@@ -86,6 +89,9 @@ pub struct Trace {
     pub quantization: Option<QuantizationFinding>,
     /// The candidates of the last round, none of which was significant.
     pub rejected: Vec<CandidateScore>,
+    /// The tails of the final structure's residual, fitted with outliers flagged to
+    /// convergence (so spikes cannot pull the model that judges them).
+    pub noise: TailVerdict,
 }
 
 /// Which effects the tracer may try, and how many it may accept.
@@ -178,6 +184,17 @@ pub fn trace_with(
         });
         current = after;
     }
+    let noise = if current.structure.outliers {
+        current.tails.clone()
+    } else {
+        let robust = Structure {
+            outliers: true,
+            ..current.structure
+        };
+        evaluate(prepared, &robust)
+            .map(|e| e.tails)
+            .unwrap_or_else(|_| current.tails.clone())
+    };
     progress(1.0, "done");
     let quantization = quantization_finding(&current);
     Ok(Trace {
@@ -186,6 +203,7 @@ pub fn trace_with(
         last: current,
         quantization,
         rejected,
+        noise,
     })
 }
 
@@ -207,6 +225,11 @@ fn score(
     let after = evaluate(prepared, &structure).ok()?;
     let delta_bic = after.bic() - current.bic();
     let simulates = after.fit_percent >= current.fit_percent - MAX_FIT_LOSS;
+    // Dummies for samples beyond 5 σ always win the BIC; they are an effect only when those
+    // samples are isolated gross errors, not the tail of the noise or friction switching.
+    if kind == EffectKind::Outliers && !after.tails.isolated_spikes() {
+        return None;
+    }
     let score = CandidateScore {
         kind,
         parameter,

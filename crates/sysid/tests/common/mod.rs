@@ -118,3 +118,187 @@ pub fn kinds(report: &Report) -> Vec<EffectKind> {
 pub fn within(value: f64, expected: f64, tolerance: f64) -> bool {
     ((value - expected) / expected).abs() <= tolerance
 }
+
+/// A linear plant y[k] = Σ aᵢ y[k-i] + Σ bⱼ u[k-nk-j+1] (the ARX convention of the crate).
+#[derive(Debug, Clone)]
+pub struct Plant {
+    pub a: Vec<f64>,
+    pub b: Vec<f64>,
+    pub nk: usize,
+}
+
+impl Plant {
+    /// The noise-free response to `u`, from rest.
+    pub fn response(&self, u: &[f64]) -> Vec<f64> {
+        let mut x = vec![0.0; u.len()];
+        for k in 0..u.len() {
+            let past = |s: &[f64], lag: usize| k.checked_sub(lag).map_or(0.0, |i| s[i]);
+            let ar: f64 = self
+                .a
+                .iter()
+                .enumerate()
+                .map(|(i, a)| a * past(&x, i + 1))
+                .sum();
+            let ma: f64 = self
+                .b
+                .iter()
+                .enumerate()
+                .map(|(j, b)| b * past(u, self.nk + j))
+                .sum();
+            x[k] = ar + ma;
+        }
+        x
+    }
+
+    /// The response with equation-error noise e[k] entering the difference equation.
+    pub fn response_equation_error(&self, u: &[f64], e: &[f64]) -> Vec<f64> {
+        let mut x = vec![0.0; u.len()];
+        for k in 0..u.len() {
+            let past = |s: &[f64], lag: usize| k.checked_sub(lag).map_or(0.0, |i| s[i]);
+            let ar: f64 = self
+                .a
+                .iter()
+                .enumerate()
+                .map(|(i, a)| a * past(&x, i + 1))
+                .sum();
+            let ma: f64 = self
+                .b
+                .iter()
+                .enumerate()
+                .map(|(j, b)| b * past(u, self.nk + j))
+                .sum();
+            x[k] = ar + ma + e[k];
+        }
+        x
+    }
+}
+
+/// A random stable plant of `order` poles (real, or a complex pair, radius 0.3..0.93) with
+/// nb = order and nk = 1, scaled to unit static gain.
+pub fn random_plant(rng: &mut Rng, order: usize) -> Plant {
+    // Polynomial 1 - Σ aᵢ z^-i as the product of its factors.
+    let mut poly = vec![1.0];
+    let mut left = order;
+    let times = |p: &[f64], f: &[f64]| -> Vec<f64> {
+        let mut out = vec![0.0; p.len() + f.len() - 1];
+        for (i, x) in p.iter().enumerate() {
+            for (j, y) in f.iter().enumerate() {
+                out[i + j] += x * y;
+            }
+        }
+        out
+    };
+    while left > 0 {
+        let r = 0.3 + 0.63 * rng.uniform();
+        if left >= 2 && rng.uniform() < 0.5 {
+            let angle = 0.1 + 0.9 * rng.uniform();
+            poly = times(&poly, &[1.0, -2.0 * r * angle.cos(), r * r]);
+            left -= 2;
+        } else {
+            poly = times(&poly, &[1.0, -r]);
+            left -= 1;
+        }
+    }
+    let a: Vec<f64> = poly[1..].iter().map(|c| -c).collect();
+    let mut b: Vec<f64> = (0..order)
+        .map(|j| {
+            if j == 0 {
+                1.0
+            } else {
+                0.6 * rng.uniform() - 0.2
+            }
+        })
+        .collect();
+    let gain = b.iter().sum::<f64>() / (1.0 - a.iter().sum::<f64>());
+    b.iter_mut().for_each(|v| *v /= gain);
+    Plant { a, b, nk: 1 }
+}
+
+/// The kinds of measurement noise of the battery.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum NoiseKind {
+    /// Equation error: white Gaussian noise entering the difference equation.
+    Equation,
+    /// White Gaussian noise on the measured output.
+    White,
+    /// Output noise through a first-order low-pass (pole 0.8).
+    Coloured,
+    /// Laplace output noise.
+    Laplace,
+    /// Student-t output noise with 3 degrees of freedom.
+    StudentT3,
+}
+
+impl Rng {
+    /// Laplace of unit variance.
+    pub fn laplace(&mut self) -> f64 {
+        let u = self.uniform() - 0.5;
+        let scale = 1.0 / 2f64.sqrt();
+        -scale * u.signum() * (1.0 - 2.0 * u.abs()).max(1e-300).ln()
+    }
+    /// Student-t with 3 degrees of freedom, scaled to unit variance (its variance is 3).
+    pub fn student_t3(&mut self) -> f64 {
+        let z = self.normal();
+        let chi: f64 = (0..3).map(|_| self.normal().powi(2)).sum();
+        z / (chi / 3.0).sqrt() / 3f64.sqrt()
+    }
+}
+
+/// Root mean square.
+pub fn rms(x: &[f64]) -> f64 {
+    (x.iter().map(|v| v * v).sum::<f64>() / x.len() as f64).sqrt()
+}
+
+/// `clean` (the noise-free response to u) measured with noise of kind `kind` at `snr_db`
+/// (signal RMS over noise RMS); equation error needs the plant and input.
+pub fn add_noise(
+    plant: &Plant,
+    u: &[f64],
+    kind: NoiseKind,
+    snr_db: f64,
+    rng: &mut Rng,
+) -> Vec<f64> {
+    let clean = plant.response(u);
+    let sigma = rms(&clean) / 10f64.powf(snr_db / 20.0);
+    match kind {
+        NoiseKind::Equation => {
+            let e: Vec<f64> = (0..u.len()).map(|_| sigma * rng.normal()).collect();
+            // Scale so the output noise (e through 1/A) has the requested RMS.
+            let through = Plant {
+                a: plant.a.clone(),
+                b: vec![1.0],
+                nk: 0,
+            }
+            .response(&e);
+            let scale = sigma / rms(&through).max(1e-300);
+            let e: Vec<f64> = e.iter().map(|v| v * scale).collect();
+            plant.response_equation_error(u, &e)
+        }
+        NoiseKind::White => clean.iter().map(|v| v + sigma * rng.normal()).collect(),
+        NoiseKind::Coloured => {
+            let mut state = 0.0;
+            let gain = (1.0f64 - 0.64).sqrt();
+            clean
+                .iter()
+                .map(|v| {
+                    state = 0.8 * state + gain * rng.normal();
+                    v + sigma * state
+                })
+                .collect()
+        }
+        NoiseKind::Laplace => clean.iter().map(|v| v + sigma * rng.laplace()).collect(),
+        NoiseKind::StudentT3 => clean.iter().map(|v| v + sigma * rng.student_t3()).collect(),
+    }
+}
+
+/// The declared ARX spec of a plant.
+pub fn spec_of(plant: &Plant) -> upright_sysid::ModelSpec {
+    format!(
+        "arx:na={},nb={},nk={}",
+        plant.a.len(),
+        plant.b.len(),
+        plant.nk
+    )
+    .parse()
+    .expect("valid spec")
+}

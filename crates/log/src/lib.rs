@@ -1,4 +1,8 @@
-//! MCAP logs of every cycle.
+//! upright's MCAP logs of every cycle: the writer a control loop hands records to, the reader
+//! that reads them back (damaged files included), and logs as identification data sets.
+//!
+//! The crate knows no robot and no runtime: what a log holds is named by plain data, a
+//! [`LogLayout`] of sensor, state and actuator names that become the JSON field names.
 //!
 //! The loop hands a fixed-size [`CycleRecord`] to a bounded lock-free SPSC queue and never waits;
 //! a writer thread turns records into JSON messages (with JSON schemas, which any MCAP reader and
@@ -11,24 +15,29 @@
 //! `kill -9` the file is readable up to its last closed chunk: at most that interval of data
 //! (plus what was still queued) is lost. [`reader`] reads such a file without its footer, and
 //! tells it apart from a corrupted one (which is an error naming the byte offset);
-//! [`completeness`] holds the messages against the writer's counts and says what is missing.
+//! [`warnings`] holds the messages against the writer's counts and says what is missing.
+//! [`log_dataset`] turns a log's `channel.field` columns into an [`upright_sysid::Dataset`].
+#![forbid(unsafe_code)]
+#![warn(missing_docs)]
 
-pub mod completeness;
+mod completeness;
 mod crc32;
-pub mod damage;
+mod damage;
+mod dataset;
 mod decode;
 mod fields;
 mod file_end;
-pub mod layout;
+mod layout;
 pub mod reader;
 pub mod record;
 pub mod summary;
 mod walk;
-pub mod writer;
+mod writer;
 
 pub use completeness::{warnings, LogWarning};
 pub use damage::{Cut, Damage, Truncation};
-pub use layout::LogLayout;
+pub use dataset::{channel_list, is_mcap, log_dataset, DatasetError};
+pub use layout::{LayoutError, LogLayout};
 pub use reader::{parse_log, read_log, LogContents, LogReadError};
 pub use record::{CycleRecord, MAX_ACTUATORS, MAX_CHANNELS};
 pub use writer::{LogHandle, LogSummary, LogWriterError};

@@ -15,7 +15,7 @@ use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
 /// Records the queue holds: 4 s at 1 kHz.
-pub const QUEUE_CAPACITY: usize = 4096;
+pub(crate) const QUEUE_CAPACITY: usize = 4096;
 
 /// The topics, in channel-id order.
 const TOPICS: [&str; 5] = ["/sensors", "/estimate", "/command", "/timing", "/safety"];

@@ -7,7 +7,7 @@ use super::damage::Damage;
 use super::walk::Stop;
 
 /// The first and last bytes of every MCAP file.
-pub const MAGIC: &[u8; 8] = b"\x89MCAP0\r\n";
+pub(crate) const MAGIC: &[u8; 8] = b"\x89MCAP0\r\n";
 
 /// Footer record: opcode, length 20, summary start, summary offset start, summary CRC.
 const FOOTER_LEN: usize = 9 + 20;

@@ -105,7 +105,7 @@ fn cycle_gaps(log: &LogContents) -> Option<LogWarning> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::log::reader::ChannelData;
+    use crate::reader::ChannelData;
     use serde_json::json;
 
     fn channel(n: u64, skip: u64) -> ChannelData {

@@ -67,7 +67,7 @@ pub fn fill<T: Copy>(dst: &mut [T], src: &[T]) {
 }
 
 /// A short stable name for a trip reason, for logs and summaries.
-pub fn trip_name(trip: &TripReason) -> String {
+pub(crate) fn trip_name(trip: &TripReason) -> String {
     match trip {
         TripReason::EStop => "estop".into(),
         TripReason::NonFiniteSensor { channel } => format!("non_finite_sensor[{channel}]"),

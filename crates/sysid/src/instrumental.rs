@@ -1,0 +1,137 @@
+//! Instrumental-variable refinement of an ARX fit, consistent when the noise is on the measured
+//! output rather than in the difference equation.
+//!
+//! Under output-error noise the past measured outputs in the ARX regressor carry the noise of
+//! the target, so least squares is biased (the poles shrink towards zero) and any extra term
+//! that soaks up the bias looks significant. The instruments here are the regressors built from
+//! the model's own free-run simulation: correlated with the true regressors through the input,
+//! uncorrelated with noise independent of the input. θ = (Σ ζ φᵀ)⁻¹ Σ ζ y, with ζ the simulated
+//! regressor, repeated a few times with the refined model's simulation.
+
+use crate::arx::{regressor_row, ArxModel};
+use nalgebra::{DMatrix, DVector};
+
+/// Refinement passes: the second pass already uses instruments from a nearly unbiased model.
+const PASSES: usize = 3;
+/// A simulation whose output exceeds the measured range by this factor has diverged.
+const DIVERGED: f64 = 1e3;
+
+/// The IV estimate started from `model` (a least-squares fit on the same data), or None when a
+/// simulation diverges or the instrument matrix is singular. Rows whose output or past outputs
+/// are flagged in `excluded` are left out, as in the least-squares fit.
+pub fn refine(model: &ArxModel, u: &[f64], y: &[f64], excluded: &[bool]) -> Option<ArxModel> {
+    let orders = model.orders;
+    let terms = model.terms();
+    let n = u.len().min(y.len());
+    let start = orders.first_index(terms);
+    let p = orders.parameter_count(terms);
+    let range = y.iter().fold(0.0f64, |m, v| m.max(v.abs())).max(1e-300);
+    let is_excluded = |k: usize| {
+        (0..=orders.na).any(|i| {
+            k.checked_sub(i)
+                .and_then(|j| excluded.get(j))
+                .copied()
+                .unwrap_or(false)
+        })
+    };
+    let mut current = model.clone();
+    for _ in 0..PASSES {
+        let x = current.simulate(u, y);
+        if x.iter()
+            .any(|v| !v.is_finite() || v.abs() > DIVERGED * range)
+        {
+            return None;
+        }
+        let mut m = DMatrix::<f64>::zeros(p, p);
+        let mut v = DVector::<f64>::zeros(p);
+        for k in (start..n).filter(|&k| !is_excluded(k)) {
+            let phi = regressor_row(orders, terms, u, y, k);
+            let zeta = regressor_row(orders, terms, u, &x, k);
+            for (i, zi) in zeta.iter().enumerate() {
+                v[i] += zi * y[k];
+                for (j, pj) in phi.iter().enumerate() {
+                    m[(i, j)] += zi * pj;
+                }
+            }
+        }
+        // Column scaling keeps the solve independent of units.
+        let scales: Vec<f64> = (0..p)
+            .map(|j| m.column(j).norm().max(f64::MIN_POSITIVE))
+            .collect();
+        for (j, s) in scales.iter().enumerate() {
+            m.column_mut(j).scale_mut(1.0 / s);
+        }
+        let theta = m.full_piv_lu().solve(&v)?;
+        let theta: Vec<f64> = theta.iter().zip(&scales).map(|(t, s)| t / s).collect();
+        if theta.iter().any(|t| !t.is_finite()) {
+            return None;
+        }
+        current = from_theta(model, &theta);
+    }
+    let x = current.simulate(u, y);
+    x.iter()
+        .all(|v| v.is_finite() && v.abs() <= DIVERGED * range)
+        .then_some(current)
+}
+
+/// A model with `template`'s layout and the parameter vector `theta` (a, b, intercept, level).
+fn from_theta(template: &ArxModel, theta: &[f64]) -> ArxModel {
+    let (na, nb) = (template.orders.na, template.orders.nb);
+    let mut next = na + nb;
+    let mut take = |on: bool| {
+        on.then(|| {
+            next += 1;
+            theta[next - 1]
+        })
+    };
+    let intercept = take(template.intercept.is_some());
+    let coulomb = take(template.coulomb.is_some());
+    ArxModel {
+        orders: template.orders,
+        a: theta[..na].to_vec(),
+        b: theta[na..na + nb].to_vec(),
+        intercept,
+        coulomb,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::arx::{ArxOrders, ArxTerms};
+
+    #[test]
+    fn output_noise_biases_least_squares_but_not_the_instruments() {
+        let mut s = 0x2545_f491_4f6c_dd1d_u64;
+        let mut uniform = || {
+            s ^= s << 13;
+            s ^= s >> 7;
+            s ^= s << 17;
+            (s >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        };
+        let n = 6000;
+        let u: Vec<f64> = (0..n / 10)
+            .flat_map(|_| vec![2.0 * uniform(); 10])
+            .collect();
+        let mut x = vec![0.0; n];
+        for k in 2..n {
+            x[k] = 1.8 * x[k - 1] - 0.82 * x[k - 2] + 0.01 * u[k - 1] + 0.01 * u[k - 2];
+        }
+        let y: Vec<f64> = x.iter().map(|v| v + 0.05 * uniform()).collect();
+        let orders = ArxOrders {
+            na: 2,
+            nb: 2,
+            nk: 1,
+        };
+        let ls = ArxModel::fit(orders, ArxTerms::default(), &u, &y, &[]).unwrap();
+        let iv = refine(&ls, &u, &y, &[]).unwrap();
+        let gain = |m: &ArxModel| m.dc_gain();
+        assert!((gain(&ls) - 1.0).abs() > 0.1, "LS gain {}", gain(&ls));
+        assert!((gain(&iv) - 1.0).abs() < 0.05, "IV gain {}", gain(&iv));
+        assert!(
+            (iv.a[0] - 1.8).abs() < 0.02 && (iv.a[1] + 0.82).abs() < 0.02,
+            "{:?}",
+            iv.a
+        );
+    }
+}
