@@ -18,6 +18,22 @@ cargo fmt --all -- --check
 step "cargo clippy (all targets, warnings are errors)"
 cargo clippy --workspace --all-targets -- -D warnings
 
+step "the wheel's dependencies: never the runtime (upright), iceoryx2, clap or serialport"
+# crates/pybind links core, sim, sysid and log only; the runtime would bring its transport, CLI
+# and serial ports into every `pip install` (issue #16).
+forbidden="$(cargo tree -p upright-pybind -e normal --prefix none --format '{p}' |
+    awk '$1 == "upright" || $1 == "clap" || $1 == "serialport" || $1 ~ /^iceoryx2/ { print $1 }' |
+    sort -u)"
+if [ -n "$forbidden" ]; then
+    echo "upright-pybind must not depend on:" $forbidden >&2
+    for crate in upright clap serialport iceoryx2; do
+        if grep -qx "$crate" <<<"$forbidden"; then
+            cargo tree -p upright-pybind -e normal --invert "$crate" >&2 || true
+        fi
+    done
+    exit 1
+fi
+
 step "Python peers: the official DynamixelSDK, odrive==0.4.12 and MuJoCo (venvs under target/)"
 # The driver tests run these independent clients against the emulated devices; with
 # UPRIGHT_REQUIRE_PEERS set, a peer that cannot run fails the test instead of skipping it.

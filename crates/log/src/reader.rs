@@ -1,6 +1,6 @@
 //! Reading upright's MCAP logs back, including files cut short by a crash (no footer).
 //!
-//! The reader walks the file's records itself ([`super::walk`]), checking every length against
+//! The reader walks the file's records itself (the `walk` module), checking every length against
 //! the bytes that are there and every CRC the file stores, so no byte sequence makes it panic,
 //! allocate beyond the file's size, or loop. A file the writer finished (footer and magic at its
 //! end) must be intact: anything wrong is [`LogReadError::Corrupt`], with the byte offset. A

@@ -1,8 +1,8 @@
 //! MCAP logs: every record comes back, drops are counted, a crash-truncated file still reads.
 
 use std::path::PathBuf;
-use upright::log::{read_log, CycleRecord, LogHandle, LogLayout};
 use upright_core::TripReason;
+use upright_log::{read_log, CycleRecord, LogHandle, LogLayout};
 
 fn layout() -> LogLayout {
     LogLayout {

@@ -266,8 +266,8 @@ pub(crate) fn sysid_error(py: Python<'_>, e: SysidError) -> PyErr {
 /// Converts a log-reading error: a missing or unreadable file is `FileNotFoundError` /
 /// `OSError`; a file that is not MCAP, is empty or is corrupted (the message names the file and
 /// the byte offset) is `ValueError`.
-pub(crate) fn log_error(e: upright::log::reader::LogReadError) -> PyErr {
-    use upright::log::reader::LogReadError;
+pub(crate) fn log_error(e: upright_log::LogReadError) -> PyErr {
+    use upright_log::LogReadError;
     match e {
         LogReadError::Io { ref source, .. } => io_error(source.kind(), e.to_string()),
         _ => PyValueError::new_err(e.to_string()),

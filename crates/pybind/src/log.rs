@@ -1,5 +1,5 @@
-//! `upright.log`: upright's MCAP logs as numpy arrays, through the root package's reader
-//! (`upright::log::read_log`), and a tiny writer for tests (`_write_test_log`).
+//! `upright.log`: upright's MCAP logs as numpy arrays, through the log crate's reader
+//! (`upright_log::read_log`), and a tiny writer for tests (`_write_test_log`).
 
 use std::path::PathBuf;
 
@@ -8,8 +8,8 @@ use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
 use serde_json::Value;
-use upright::log::reader::ChannelData;
-use upright::log::{read_log, warnings, CycleRecord, LogHandle, LogLayout, LogWriterError};
+use upright_log::reader::ChannelData;
+use upright_log::{read_log, warnings, CycleRecord, LogHandle, LogLayout, LogWriterError};
 
 use crate::errors::{compute, io_error, log_error, UprightError};
 
@@ -138,7 +138,7 @@ fn writer_error(e: LogWriterError) -> PyErr {
     }
 }
 
-/// Writes a small synthetic log of `cycles` cycles at 200 Hz with the root package's own
+/// Writes a small synthetic log of `cycles` cycles at 200 Hz with the log crate's own
 /// writer (`LogHandle`), for tests and examples; returns the records written.
 ///
 /// Sensors `pitch` (= 0.001·k) and `rate`, estimate `pitch`, `rate`, actuator `u`
