@@ -149,6 +149,21 @@ pub struct Evaluation {
 }
 
 impl Evaluation {
+    /// [`Evaluation::bic`] with each innovation clipped at ±`clip` (a Huber-type robust
+    /// likelihood): under heavy-tailed noise the sum of squares is ruled by a few huge
+    /// samples, and a term that happens to shrink them would pass for an effect.
+    pub fn bic_clipped(&self, clip: f64) -> f64 {
+        let kept: f64 = self
+            .val_residual
+            .iter()
+            .enumerate()
+            .filter(|(i, _)| !self.val_outliers.contains(i))
+            .map(|(_, e)| e.clamp(-clip, clip).powi(2))
+            .sum();
+        let n = self.val_samples as f64;
+        n * (kept.max(f64::MIN_POSITIVE) / n).ln() + self.parameters as f64 * n.ln()
+    }
+
     /// BIC of the validation innovation: n ln(SSE/n) + k ln n, outliers scored as dummies (the
     /// noise model's order is the same for every structure, so it is left out of k).
     pub fn bic(&self) -> f64 {
@@ -332,18 +347,16 @@ fn evaluate_arx(
     // leaves the smaller whitened error on the estimation data: LS where the noise is equation
     // error (it is then the efficient estimate), IV where it is on the output (LS is biased).
     let iv = crate::instrumental::refine(&fit.model, &u_est, &est.y, &flagged);
-    let (whitened, estimator) = [
-        (Some(fit.model.clone()), "least_squares"),
-        (iv, "instrumental_variable"),
-    ]
-    .into_iter()
-    .filter_map(|(m, name)| {
-        Whitened::fit(m?, &u_est, &est.y, start, &flagged, order).map(|w| (w, name))
-    })
-    .min_by(|a, b| a.0.cost.total_cmp(&b.0.cost))
-    .ok_or_else(|| SysidError::NotPersistentlyExciting {
-        regressor: "(the fitted model's simulation diverges)".into(),
-    })?;
+    let fits = std::iter::once((fit.model.clone(), "least_squares"))
+        .chain(iv.map(|m| (m, "instrumental_variable")));
+    let (whitened, estimator) = fits
+        .filter_map(|(m, name)| {
+            Whitened::fit(m, &u_est, &est.y, start, &flagged, order).map(|w| (w, name))
+        })
+        .min_by(|a, b| a.0.cost.total_cmp(&b.0.cost))
+        .ok_or_else(|| SysidError::NotPersistentlyExciting {
+            regressor: "(the fitted model's simulation diverges)".into(),
+        })?;
     let val_residual = whitened.innovation_on(&u, &val.y, start);
     let simulated = whitened.model.simulate(&u, &val.y)[first..].to_vec();
     let measured = val.y[first..].to_vec();

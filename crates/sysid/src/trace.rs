@@ -26,6 +26,8 @@ pub const BIC_MARGIN: f64 = 10.0;
 /// accepted: the one-step criterion alone can reward a model that predicts one step well but
 /// simulates badly (an unstable pole, say), and the simulation is what control relies on.
 pub const MAX_FIT_LOSS: f64 = 1.0;
+/// Under heavy-tailed noise innovations are clipped at this many robust σ before scoring.
+pub const HUBER_CLIP: f64 = 2.5;
 /// Quantization is reported when its variance q²/12 is at least this share of the residual's.
 const QUANTIZATION_SHARE: f64 = 0.01;
 /// Share of output steps that must be whole multiples of the smallest one.
@@ -223,7 +225,13 @@ fn score(
         return None;
     }
     let after = evaluate(prepared, &structure).ok()?;
-    let delta_bic = after.bic() - current.bic();
+    let clip = HUBER_CLIP * crate::stats::robust_scale(&current.val_residual);
+    let delta_bic = if current.tails.distribution == "heavy_tailed" && clip > 0.0 {
+        after.bic_clipped(clip) - current.bic_clipped(clip)
+    } else {
+        after.bic() - current.bic()
+    };
+
     let simulates = after.fit_percent >= current.fit_percent - MAX_FIT_LOSS;
     // Dummies for samples beyond 5 σ always win the BIC; they are an effect only when those
     // samples are isolated gross errors, not the tail of the noise or friction switching.
