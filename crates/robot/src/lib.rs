@@ -13,7 +13,9 @@ mod checker;
 mod range;
 mod sections;
 mod spans;
+mod states;
 pub mod toml_span;
+mod urdf_check;
 
 use crate::toml_span::line_of;
 use serde::Deserialize;
@@ -21,6 +23,7 @@ use std::path::{Path, PathBuf};
 use toml::Spanned;
 
 pub use sections::{MAX_PUSH_IMPULSE, MAX_TILT_RAD};
+pub use states::{Base, MotorModel, Quantity, StateConfig, StateRef};
 
 /// Highest loop rate (Hz): beyond it no backend keeps up, and the simulation's settling alone
 /// would take millions of physics steps.
@@ -63,6 +66,18 @@ pub struct RobotConfig {
     /// Simulation scenario (used by the `sim` backend).
     #[serde(default)]
     pub sim: SimScenario,
+    /// The robot's URDF, relative to this file. Given, the simulation builds the robot from it
+    /// (with [`Self::states`] and each actuator's `joint` and `motor`).
+    pub urdf: Option<String>,
+    /// How the URDF's root link is held (`fixed` to the world, or `floating`).
+    #[serde(default)]
+    pub base: Base,
+    /// The model's state vector by name, in order (`[[states]]`); empty: states by index only.
+    #[serde(default)]
+    pub states: Vec<StateConfig>,
+    /// The folder of the file this config was read from (URDF paths are relative to it).
+    #[serde(skip)]
+    pub dir: PathBuf,
 }
 
 /// Loop timing.
@@ -122,7 +137,12 @@ pub struct SensorConfig {
     /// Channel name (log field name).
     pub name: String,
     /// Index of the model state this channel measures; absent: not used by the estimator.
+    /// Resolved from `state` as written (an index, or a name from `[[states]]`).
+    #[serde(skip)]
     pub state: Option<usize>,
+    /// The state as the file writes it: an index, or a name from `[[states]]`.
+    #[serde(rename = "state")]
+    pub state_ref: Option<StateRef>,
     /// Measurement noise variance.
     pub noise_variance: f64,
     /// Allowed range `[min, max]`; leaving it trips the safety layer.
@@ -175,6 +195,14 @@ pub struct ActuatorConfig {
     /// Deadband to compensate, in actuator units (Doggo: 0.0241 A); absent or 0: none.
     #[serde(default)]
     pub deadband_compensation: f64,
+    /// The URDF joint it drives (robots simulated from their URDF).
+    pub joint: Option<String>,
+    /// The motor behind the command, as the simulation models it.
+    pub motor: Option<MotorModel>,
+    /// Pulley radius (m) of a belt or rack turning motor torque into force on a prismatic joint.
+    pub pulley_radius: Option<f64>,
+    /// Torque per ampere (N·m/A) of a current-controlled motor; absent: the motor model's own.
+    pub torque_constant: Option<f64>,
 }
 
 /// Safety limits not tied to one channel.
@@ -355,29 +383,43 @@ impl RobotConfig {
 
     /// Parses and validates `text`, naming `path` in errors.
     pub fn from_str_at(text: &str, path: &Path) -> Result<Self, ConfigError> {
-        let config: RobotConfig = toml::from_str(text).map_err(|e| ConfigError::Parse {
+        let mut config: RobotConfig = toml::from_str(text).map_err(|e| ConfigError::Parse {
             path: path.to_path_buf(),
             line: e.span().map_or(1, |s| line_of(text, s.start)),
             message: e.to_string().trim_end().to_string(),
         })?;
-        config.validate(text, path)?;
+        config.dir = path.parent().map(Path::to_path_buf).unwrap_or_default();
+        let c = checker::Checker::new(text, path);
+        states::resolve_sensor_states(&c, &mut config)?;
+        config.validate(&c)?;
+        urdf_check::check_urdf(&c, &config)?;
         Ok(config)
     }
 
     /// Checks what serde cannot, table by table in file order: every number in its range,
     /// ±1 directions, consistent sizes, known names. The first fault is returned.
-    fn validate(&self, text: &str, path: &Path) -> Result<(), ConfigError> {
-        let c = checker::Checker::new(text, path);
+    fn validate(&self, c: &checker::Checker<'_>) -> Result<(), ConfigError> {
         let states = self.lqr.q_diag.get_ref().len();
         let inputs = self.lqr.r_diag.get_ref().len();
-        sections::check_loop(&c, &self.loop_)?;
-        sections::check_lqr(&c, &self.lqr)?;
-        sections::check_model(&c, self)?;
-        sections::check_estimator(&c, &self.estimator, states)?;
-        channels::check_sensors(&c, &self.sensors, states)?;
-        channels::check_actuators(&c, &self.actuators, inputs)?;
-        sections::check_safety(&c, self)?;
-        sections::check_backend(&c, self)?;
-        sections::check_sim(&c, &self.sim)
+        sections::check_loop(c, &self.loop_)?;
+        sections::check_lqr(c, &self.lqr)?;
+        sections::check_model(c, self)?;
+        sections::check_estimator(c, &self.estimator, states)?;
+        channels::check_sensors(c, &self.sensors, states)?;
+        channels::check_actuators(c, &self.actuators, inputs)?;
+        sections::check_safety(c, self)?;
+        sections::check_backend(c, self)?;
+        sections::check_sim(c, &self.sim)?;
+        states::check_states(c, self)
+    }
+
+    /// The URDF file this config names, resolved against the config's folder.
+    pub fn urdf_path(&self) -> Option<PathBuf> {
+        self.urdf.as_ref().map(|u| self.dir.join(u))
+    }
+
+    /// Index of the state called `name` in `[[states]]`.
+    pub fn state_index(&self, name: &str) -> Option<usize> {
+        self.states.iter().position(|s| s.name == name)
     }
 }

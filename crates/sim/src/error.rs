@@ -107,6 +107,24 @@ pub enum SimError {
         /// Why it is rejected.
         reason: &'static str,
     },
+    /// A robot file the simulation cannot build (a floating base, a joint it cannot drive).
+    #[error("{file}: {message}")]
+    RobotFile {
+        /// The robot's file.
+        file: PathBuf,
+        /// What is wrong, with the key.
+        message: String,
+    },
+    /// A frame whose size is not the robot's (a command per actuator, a value per sensor).
+    #[error("{what} has {actual} entries, the robot has {expected}")]
+    FrameSize {
+        /// Which frame.
+        what: &'static str,
+        /// The robot's count.
+        expected: usize,
+        /// The frame's.
+        actual: usize,
+    },
     /// Building the simulation was given up because the caller asked to stop (SIGINT/SIGTERM).
     #[error("stopped while {during}")]
     Stopped {

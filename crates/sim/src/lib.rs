@@ -45,5 +45,7 @@ pub use doggo::{Doggo, DoggoConfig, DoggoPlant, DoggoState, Mount};
 pub mod doggo_model;
 pub use doggo_model::{doggo_linearization, DoggoComparison};
 pub mod current_sweep;
+pub mod generic;
+pub use generic::{FilePlant, RobotSim};
 pub mod doggo_kinematics;
 pub use current_sweep::{current_sweep, SweepConfig, SweepRecord};

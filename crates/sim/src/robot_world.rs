@@ -232,6 +232,25 @@ impl RobotWorld {
         })
     }
 
+    /// The revolute, continuous or prismatic joint called `name` (for a prismatic joint the
+    /// frames' x axis is the direction of travel).
+    pub fn movable_joint(&self, name: &str) -> Result<RotaryJoint> {
+        self.description.require_one_dof(name)?;
+        let unknown = || SimError::UnknownJoint {
+            file: self.file.clone(),
+            joint: name.to_string(),
+        };
+        let j = self.joints.get(name).ok_or_else(unknown)?;
+        Ok(RotaryJoint {
+            handle: j.handle.ok_or_else(unknown)?,
+            frame1: j.frame1,
+            frame2: j.frame2,
+            parent: j.parent,
+            child: j.child,
+            limits: self.description.joint_limits(name)?,
+        })
+    }
+
     /// Removes a joint from the world (e.g. to unpin a foot).
     pub fn remove_joint(&mut self, joint: &RotaryJoint) {
         match joint.handle {
@@ -285,6 +304,15 @@ impl RobotWorld {
         let t = self.joint_axis(joint) * torque as Real;
         self.body_mut(joint.child).add_torque(t, true);
         self.body_mut(joint.parent).add_torque(-t, true);
+    }
+
+    /// Adds `force` along a prismatic joint's axis to the child and its reaction to the parent,
+    /// clamped to the URDF effort limit when one is given. Forces are cleared by [`Self::step`].
+    pub fn apply_joint_force(&mut self, joint: &RotaryJoint, force: f64) {
+        let force = clamp_effort(force, joint.limits.effort);
+        let f = self.joint_axis(joint) * force as Real;
+        self.body_mut(joint.child).add_force(f, true);
+        self.body_mut(joint.parent).add_force(-f, true);
     }
 
     /// Drives a joint with a DC motor: torque = damping·(free_speed − ω), at most `max_torque`.

@@ -102,6 +102,20 @@ impl RobotDescription {
         }
     }
 
+    /// Requires the joint called `name` to have one degree of freedom (revolute, continuous or
+    /// prismatic).
+    pub fn require_one_dof(&self, name: &str) -> Result<()> {
+        let joint = self.find_joint(name)?;
+        match joint.joint_type {
+            JointType::Revolute | JointType::Continuous | JointType::Prismatic => Ok(()),
+            _ => Err(SimError::WrongJointType {
+                file: self.file.clone(),
+                joint: name.to_string(),
+                expected: "revolute, continuous or prismatic",
+            }),
+        }
+    }
+
     fn validate(&self) -> Result<()> {
         let names: HashMap<&str, ()> = self
             .robot

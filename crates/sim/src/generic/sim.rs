@@ -1,0 +1,252 @@
+//! A robot file run in lockstep with a controller: the same contract as [`crate::Lockstep`]
+//! (`write` latches a command and advances the physics to the next control instant, `read`
+//! returns what the sensors delivered at that instant), with the channel counts taken from the
+//! file at run time instead of from the type.
+
+use upright_core::{CommandFrame, Hardware, SensorFrame};
+use upright_robot::RobotConfig;
+
+use super::plant::FilePlant;
+use crate::input_chain::{InputChain, InputEffects};
+use crate::linearize::{linearize_discrete, DiscreteLinearModel};
+use crate::sensor_channel::{ChannelSpec, SensorChannel, SensorEffects};
+use crate::timing::Timing;
+use crate::{Result, SimError};
+
+/// Largest physics step (s): the control period is cut into steps no longer than this.
+const MAX_PHYSICS_DT: f64 = 1e-3;
+
+/// A simulated robot built from its robot file.
+pub struct RobotSim {
+    plant: FilePlant,
+    timing: Timing,
+    inputs: Vec<InputChain>,
+    channels: Vec<SensorChannel>,
+    /// The state each sensor measures.
+    measured: Vec<usize>,
+    /// Per actuator: (model input, direction × scale), the controller's map from model inputs.
+    input_map: Vec<(usize, f64)>,
+    inputs_count: usize,
+    time: f64,
+    instant: u64,
+    push: Option<(u64, usize, f64)>,
+    applied: Vec<f64>,
+}
+
+impl RobotSim {
+    /// The robot `config` describes, at its loop rate, tilted by `sim.initial_pitch` on the
+    /// state the tilt channel measures, with the push of `[sim]` scheduled.
+    pub fn new(config: &RobotConfig) -> Result<Self> {
+        let rate = *config.loop_.rate_hz.get_ref();
+        let timing = Timing::new(rate, MAX_PHYSICS_DT)?;
+        let mut plant = FilePlant::new(config, timing.physics_dt)?;
+        let measured = config
+            .sensors
+            .iter()
+            .map(|s| {
+                s.state.ok_or_else(|| SimError::RobotFile {
+                    file: config.dir.clone(),
+                    message: format!(
+                        "sensor `{}` measures no state: the simulation of a robot file needs one",
+                        s.name
+                    ),
+                })
+            })
+            .collect::<Result<Vec<_>>>()?;
+        let spec = ChannelSpec {
+            period: timing.control_period,
+            effects: SensorEffects::default(),
+        };
+        let channels = (0..measured.len())
+            .map(|i| SensorChannel::new(spec, config.sim.seed, i as u64))
+            .collect::<Result<Vec<_>>>()?;
+        let mut deadband = InputEffects::default();
+        if let Some(width) = config.sim.undeclared_deadband {
+            let params = crate::effects::Deadband { width };
+            deadband.deadband = Some(crate::effects::Effect::undeclared(params));
+        }
+        let inputs = config
+            .actuators
+            .iter()
+            .map(|_| InputChain::new(&deadband, timing.control_period))
+            .collect::<Result<Vec<_>>>()?;
+        let input_map = config
+            .actuators
+            .iter()
+            .map(|a| (a.model_input, f64::from(*a.direction.get_ref()) * a.scale))
+            .collect();
+        let tilt = tilt_state(config);
+        let mut x = plant.state();
+        if let Some(t) = tilt {
+            x[t] = config.sim.initial_pitch;
+        }
+        plant.set_state(&x);
+        let push = match (tilt, config.sim.push_at_s, config.sim.push_impulse) {
+            (Some(t), Some(at), Some(impulse)) => Some(((at * rate).round() as u64, t, impulse)),
+            _ => None,
+        };
+        let mut sim = Self {
+            plant,
+            timing,
+            inputs,
+            channels,
+            measured,
+            input_map,
+            inputs_count: config.lqr.r_diag.get_ref().len(),
+            time: 0.0,
+            instant: 0,
+            push,
+            applied: vec![0.0; config.actuators.len()],
+        };
+        sim.sample_sensors();
+        Ok(sim)
+    }
+
+    /// The plant.
+    pub fn plant(&self) -> &FilePlant {
+        &self.plant
+    }
+
+    /// The plant, mutably (to set a state).
+    pub fn plant_mut(&mut self) -> &mut FilePlant {
+        &mut self.plant
+    }
+
+    /// Sim time of the current control instant (s).
+    pub fn time(&self) -> f64 {
+        self.time
+    }
+
+    /// The rates in use.
+    pub fn timing(&self) -> &Timing {
+        &self.timing
+    }
+
+    /// Number of sensor channels.
+    pub fn sensors(&self) -> usize {
+        self.channels.len()
+    }
+
+    /// Number of actuators.
+    pub fn actuators(&self) -> usize {
+        self.inputs.len()
+    }
+
+    /// The commands that reached the motors in the last period, after input effects.
+    pub fn applied(&self) -> &[f64] {
+        &self.applied
+    }
+
+    /// Applies `command` (one value per actuator; `enable = false`: motors off) for one control
+    /// period and advances to the next control instant.
+    pub fn advance(&mut self, command: &[f64], enable: bool) -> Result<()> {
+        if command.len() != self.inputs.len() {
+            return Err(frame_size("command", self.inputs.len(), command.len()));
+        }
+        for (i, chain) in self.inputs.iter_mut().enumerate() {
+            self.applied[i] = chain.apply(if enable { command[i] } else { 0.0 });
+        }
+        self.plant.latch(enable.then_some(&self.applied[..]));
+        if let Some((at, state, impulse)) = self.push {
+            if self.instant == at {
+                self.plant.push(state, impulse);
+            }
+        }
+        for _ in 0..self.timing.substeps {
+            self.plant.substep();
+            self.time += self.timing.physics_dt;
+            self.sample_sensors();
+        }
+        self.instant += 1;
+        // From the instant count, so rounding does not accumulate over long runs.
+        self.time = self.instant as f64 * self.timing.control_period;
+        if self.plant.diverged() {
+            return Err(SimError::Diverged { time_s: self.time });
+        }
+        Ok(())
+    }
+
+    /// What the sensors have delivered by now into `values` and `fresh` (one entry per sensor);
+    /// returns the instant's stamp (ns).
+    pub fn read_into(&mut self, values: &mut [f64], fresh: &mut [bool]) -> Result<u64> {
+        let n = self.channels.len();
+        if values.len() != n || fresh.len() != n {
+            return Err(frame_size("sensor frame", n, values.len().min(fresh.len())));
+        }
+        for (i, channel) in self.channels.iter_mut().enumerate() {
+            (values[i], fresh[i]) = channel.read(self.time);
+        }
+        Ok(self.timing.stamp_ns(self.instant))
+    }
+
+    /// The sampled linear model over one control period about the zero state with zero input:
+    /// x⁺ = Ad x + Bd u with x in `[[states]]` order and u the model inputs (`model_input`,
+    /// mapped to each actuator by its scale and direction, as the controller does). The plant is
+    /// left at rest in the zero state.
+    pub fn linearize(&mut self) -> DiscreteLinearModel {
+        let n = self.plant.state().len();
+        let hx = vec![1e-3; n];
+        let dt = self.timing.control_period;
+        let substeps = self.timing.substeps;
+        let map = self.input_map.clone();
+        let plant = &mut self.plant;
+        let model = linearize_discrete(
+            &vec![0.0; n],
+            &vec![0.0; self.inputs_count],
+            &hx,
+            1e-2,
+            dt,
+            |x, u| {
+                plant.set_state(x);
+                let command: Vec<f64> = map.iter().map(|&(j, k)| k * u[j]).collect();
+                plant.latch(Some(&command));
+                for _ in 0..substeps {
+                    plant.substep();
+                }
+                plant.state()
+            },
+        );
+        self.plant.set_state(&vec![0.0; n]);
+        self.plant.latch(None);
+        model
+    }
+
+    fn sample_sensors(&mut self) {
+        if !self.channels.iter().any(|c| c.due(self.time)) {
+            return;
+        }
+        let truth = self.plant.state();
+        for (channel, &state) in self.channels.iter_mut().zip(&self.measured) {
+            if channel.due(self.time) {
+                channel.sample(self.time, truth[state]);
+            }
+        }
+    }
+}
+
+/// The state the config's tilt channel measures.
+pub(crate) fn tilt_state(config: &RobotConfig) -> Option<usize> {
+    let name = config.safety.tilt_channel.as_ref()?;
+    config.sensors.iter().find(|s| &s.name == name)?.state
+}
+
+fn frame_size(what: &'static str, expected: usize, actual: usize) -> SimError {
+    SimError::FrameSize {
+        what,
+        expected,
+        actual,
+    }
+}
+
+impl<const NY: usize, const NU: usize> Hardware<NY, NU> for RobotSim {
+    type Error = SimError;
+
+    fn read(&mut self, sensors: &mut SensorFrame<NY>) -> Result<()> {
+        sensors.stamp_ns = self.read_into(&mut sensors.values, &mut sensors.fresh)?;
+        Ok(())
+    }
+
+    fn write(&mut self, command: &CommandFrame<NU>) -> Result<()> {
+        self.advance(&command.values, command.enable)
+    }
+}

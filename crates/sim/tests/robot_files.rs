@@ -1,0 +1,120 @@
+//! Robots that exist only as files: each is built from its TOML and URDF, its LQR designed on the
+//! simulation's own sampled linearization, and run in lockstep for 10 s with the file's push.
+
+use std::path::{Path, PathBuf};
+
+use nalgebra::{DMatrix, DVector};
+use upright_core::dlqr;
+use upright_robot::RobotConfig;
+use upright_sim::RobotSim;
+
+fn robot(file: &str) -> RobotConfig {
+    let path: PathBuf = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../robots")
+        .join(file);
+    RobotConfig::from_path(&path).unwrap_or_else(|e| panic!("{e}"))
+}
+
+fn diag(v: &[f64]) -> DMatrix<f64> {
+    DMatrix::from_diagonal(&DVector::from_column_slice(v))
+}
+
+/// The LQR gain on the simulation's own sampled model.
+fn gain(config: &RobotConfig, sim: &mut RobotSim) -> DMatrix<f64> {
+    let model = sim.linearize();
+    let q = diag(config.lqr.q_diag.get_ref());
+    let r = diag(config.lqr.r_diag.get_ref());
+    dlqr(&model.ad, &model.bd, &q, &r)
+        .unwrap_or_else(|e| panic!("{e:?}"))
+        .k
+}
+
+/// Largest |tilt| after the push and |tilt| at the end of a 10 s run under full-state LQR
+/// (every state is measured by one sensor in these files).
+fn run(config: &RobotConfig) -> (f64, f64) {
+    let mut sim = RobotSim::new(config).unwrap();
+    let k = gain(config, &mut sim);
+    let n = config.states.len();
+    let tilt = config
+        .sensors
+        .iter()
+        .position(|s| Some(&s.name) == config.safety.tilt_channel.as_ref())
+        .unwrap();
+    let (mut values, mut fresh) = (vec![0.0; sim.sensors()], vec![false; sim.sensors()]);
+    let rate = *config.loop_.rate_hz.get_ref();
+    let push = (config.sim.push_at_s.unwrap() * rate) as usize;
+    let mut peak = 0.0_f64;
+    for cycle in 0..(10.0 * rate) as usize {
+        sim.read_into(&mut values, &mut fresh).unwrap();
+        if cycle >= push {
+            peak = peak.max(values[tilt].abs());
+        }
+        let mut x = DVector::zeros(n);
+        for (s, v) in config.sensors.iter().zip(&values) {
+            x[s.state.unwrap()] = *v;
+        }
+        let u = -&k * x;
+        let command: Vec<f64> = config
+            .actuators
+            .iter()
+            .map(|a| (u[a.model_input] * a.scale).clamp(-a.limit, a.limit))
+            .collect();
+        sim.advance(&command, true).unwrap();
+    }
+    sim.read_into(&mut values, &mut fresh).unwrap();
+    (peak, values[tilt].abs())
+}
+
+#[test]
+fn the_reaction_wheel_balances_through_a_push() {
+    let (peak, end) = run(&robot("reaction_wheel.toml"));
+    println!("reaction wheel: peak {peak:.4} rad after the push, {end:.5} rad at 10 s");
+    assert!(peak > 0.005 && peak < 0.3, "{peak}");
+    assert!(end < 0.005, "{end}");
+}
+
+#[test]
+fn the_cartpole_balances_through_a_push() {
+    let (peak, end) = run(&robot("cartpole.toml"));
+    println!("cart-pole: peak {peak:.4} rad after the push, {end:.5} rad at 10 s");
+    assert!(peak > 0.005 && peak < 0.3, "{peak}");
+    assert!(end < 0.005, "{end}");
+}
+
+/// The growth rate (1/s) of the sampled model's unstable mode: ln|λ| / dt.
+fn growth_rate(config: &RobotConfig) -> f64 {
+    let mut sim = RobotSim::new(config).unwrap();
+    let model = sim.linearize();
+    let largest = model
+        .ad
+        .complex_eigenvalues()
+        .iter()
+        .map(|l| l.norm())
+        .fold(0.0, f64::max);
+    largest.ln() / model.dt
+}
+
+#[test]
+fn the_reaction_wheel_falls_as_its_rigid_body_mechanics_say() {
+    // Pendulum 0.40 kg with its centre of mass 0.172 m up (I_c = 0.00141 kg·m²), wheel 0.20 kg
+    // at 0.20 m spinning freely (its own spin inertia does not resist the fall):
+    // λ² = (m_p l_p + m_w l_w) g / (I_c + m_p l_p² + m_w l_w²).
+    let torque = (0.40 * 0.172 + 0.20 * 0.20) * 9.81;
+    let inertia = 0.00141 + 0.40 * 0.172_f64.powi(2) + 0.20 * 0.20_f64.powi(2);
+    let analytic = (torque / inertia).sqrt();
+    let sim = growth_rate(&robot("reaction_wheel.toml"));
+    println!("reaction wheel: sim {sim:.4} 1/s, analytic {analytic:.4} 1/s");
+    assert!((sim / analytic - 1.0).abs() < 0.005, "{sim} vs {analytic}");
+}
+
+#[test]
+fn the_cartpole_falls_as_its_rigid_body_mechanics_say() {
+    // Cart M = 0.60 kg free on its rail, pole m = 0.15 kg with its centre of mass l = 0.25 m up
+    // (I_c = 0.003125 kg·m²): λ² = m l g (M + m) / ((M + m)(I_c + m l²) − m² l²).
+    let (cart, m, l, ic): (f64, f64, f64, f64) = (0.60, 0.15, 0.25, 0.003125);
+    let analytic =
+        (m * l * 9.81 * (cart + m) / ((cart + m) * (ic + m * l * l) - (m * l).powi(2))).sqrt();
+    let sim = growth_rate(&robot("cartpole.toml"));
+    println!("cart-pole: sim {sim:.4} 1/s, analytic {analytic:.4} 1/s");
+    assert!((sim / analytic - 1.0).abs() < 0.005, "{sim} vs {analytic}");
+}
