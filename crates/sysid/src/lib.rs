@@ -35,6 +35,7 @@ pub mod inverse_model;
 pub mod kind;
 pub mod linalg;
 pub mod metrics;
+pub mod output_error;
 pub mod predictor;
 pub mod report;
 pub mod residual;

@@ -70,11 +70,6 @@ impl Whitened {
             cost,
         })
     }
-
-    /// Innovation on other data (from sample start + p on).
-    pub fn innovation_on(&self, u: &[f64], y: &[f64], start: usize) -> Vec<f64> {
-        filter_fir(&self.filter, &free_run_error(&self.model, u, y, start))
-    }
 }
 
 /// y - simulated output, from sample `start` on.

@@ -141,7 +141,8 @@ pub struct Evaluation {
     pub rmse: f64,
     /// The tails of the estimation residual: spikes, heavy-tailed noise or friction switching.
     pub tails: TailVerdict,
-    /// How the deterministic part was estimated: `least_squares` or `instrumental_variable`.
+    /// How the deterministic part was estimated: `least_squares`, `instrumental_variable` or
+    /// `output_error`.
     pub estimator: &'static str,
     /// The prediction-error filter of the noise model, [1, d_1, ..] ([1] for inverse models,
     /// whose residual is static).
@@ -347,8 +348,20 @@ fn evaluate_arx(
     // leaves the smaller whitened error on the estimation data: LS where the noise is equation
     // error (it is then the efficient estimate), IV where it is on the output (LS is biased).
     let iv = crate::instrumental::refine(&fit.model, &u_est, &est.y, &flagged);
-    let fits = std::iter::once((fit.model.clone(), "least_squares"))
-        .chain(iv.map(|m| (m, "instrumental_variable")));
+    // The output-error fit from the IV estimate (or from LS when IV failed); not with dry
+    // friction, whose sign(output) term has no derivative for Gauss-Newton to follow.
+    let oe = if s.coulomb {
+        None
+    } else {
+        crate::output_error::refine(iv.as_ref().unwrap_or(&fit.model), &u_est, &est.y, &flagged)
+    };
+    let fits = [
+        (Some(fit.model.clone()), "least_squares"),
+        (iv, "instrumental_variable"),
+        (oe, "output_error"),
+    ]
+    .into_iter()
+    .filter_map(|(m, name)| m.map(|m| (m, name)));
     let (whitened, estimator) = fits
         .filter_map(|(m, name)| {
             Whitened::fit(m, &u_est, &est.y, start, &flagged, order).map(|w| (w, name))
@@ -357,8 +370,26 @@ fn evaluate_arx(
         .ok_or_else(|| SysidError::NotPersistentlyExciting {
             regressor: "(the fitted model's simulation diverges)".into(),
         })?;
-    let val_residual = whitened.innovation_on(&u, &val.y, start);
-    let simulated = whitened.model.simulate(&u, &val.y)[first..].to_vec();
+    // On a split of one record the simulation runs on through the estimation segment, so the
+    // validation starts from the model's own state: restarting it from measured (noisy)
+    // outputs would put an initial-condition transient, slow for poles near 1, into the first
+    // validation samples and let any term that happens to shrink it pass for an effect.
+    let free_run: Vec<f64> = if contiguous {
+        let joined_u: Vec<f64> = u_est.iter().chain(&u).copied().collect();
+        let joined_y: Vec<f64> = est.y.iter().chain(&val.y).copied().collect();
+        whitened.model.simulate(&joined_u, &joined_y)[est.y.len()..].to_vec()
+    } else {
+        whitened.model.simulate(&u, &val.y)
+    };
+    let error: Vec<f64> = val
+        .y
+        .iter()
+        .zip(&free_run)
+        .skip(start)
+        .map(|(a, b)| a - b)
+        .collect();
+    let val_residual = crate::residual::filter_fir(&whitened.filter, &error);
+    let simulated = free_run[first..].to_vec();
     let measured = val.y[first..].to_vec();
     let val_outliers = if s.outliers {
         outlier_indices(&val_residual)

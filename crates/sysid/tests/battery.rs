@@ -126,8 +126,8 @@ fn clean_battery_names_no_effect() {
         eprintln!("  {p}");
     }
     assert!(total >= 200);
-    // Measured 5 of 204 (2.5 %): none under equation error, white (10-40 dB) or coloured
-    // output noise; 1 Laplace, 3 Student-t(3), 1 closed loop (BENCHMARKS.md). The issue's
+    // Measured 3 of 204 (1.5 %): none under equation error, white (10-40 dB) or coloured
+    // output noise; 1 Laplace, 1 Student-t(3), 1 closed loop (BENCHMARKS.md). The issue's
     // target is 1 %; this bound keeps the measured rate from getting worse.
-    assert!(rate <= 0.025, "false-positive rate {rate}: {positives:#?}");
+    assert!(rate <= 0.015, "false-positive rate {rate}: {positives:#?}");
 }

@@ -1,0 +1,176 @@
+//! The output-error fit: the model parameters that minimise the free-run (simulation) error
+//! Σ (y - x(θ))², by Levenberg-Marquardt from a starting model (the IV estimate).
+//!
+//! This is the prediction-error estimate when the noise is white and on the output, and the
+//! instrumental-variable estimate it starts from is consistent but noisy at low SNR (a third
+//! order plant at 12 dB: the IV fit stays far from the plant and an extra delay then fits
+//! better). The sensitivity of the simulated output to θ is the simulated regressor filtered by
+//! 1/A(q): ∂x[k]/∂θ = φ_x[k] + Σ aᵢ ∂x[k-i]/∂θ.
+
+use crate::arx::{regressor_row, ArxModel};
+use nalgebra::{DMatrix, DVector};
+
+/// Most Levenberg-Marquardt steps.
+const STEPS: usize = 12;
+/// A simulation whose output exceeds the measured range by this factor has diverged.
+const DIVERGED: f64 = 1e3;
+
+/// The output-error estimate from `start` (same layout), or None when no step improves on it.
+/// Samples flagged in `excluded` do not count in the error.
+pub fn refine(start: &ArxModel, u: &[f64], y: &[f64], excluded: &[bool]) -> Option<ArxModel> {
+    let orders = start.orders;
+    let terms = start.terms();
+    let first = orders.first_index(terms);
+    let p = orders.parameter_count(terms);
+    let n = u.len().min(y.len());
+    let range = y.iter().fold(0.0f64, |m, v| m.max(v.abs())).max(1e-300);
+    let kept = |k: usize| !excluded.get(k).copied().unwrap_or(false);
+    let cost_of = |m: &ArxModel| -> Option<(f64, Vec<f64>)> {
+        let x = m.simulate(u, y);
+        if x.iter()
+            .any(|v| !v.is_finite() || v.abs() > DIVERGED * range)
+        {
+            return None;
+        }
+        let c = (first..n)
+            .filter(|&k| kept(k))
+            .map(|k| (y[k] - x[k]).powi(2))
+            .sum();
+        Some((c, x))
+    };
+    let (mut cost, mut x) = cost_of(start)?;
+    let mut model = start.clone();
+    let mut lambda = 1e-3;
+    let mut improved = false;
+    for _ in 0..STEPS {
+        // Sensitivities, one column per parameter, through 1/A.
+        let mut sens = vec![vec![0.0; p]; n];
+        for k in first..n {
+            let phi = regressor_row(orders, terms, u, &x, k);
+            for j in 0..p {
+                let feedback: f64 = model
+                    .a
+                    .iter()
+                    .enumerate()
+                    .filter_map(|(i, a)| k.checked_sub(i + 1).map(|t| a * sens[t][j]))
+                    .sum();
+                sens[k][j] = phi[j] + feedback;
+            }
+        }
+        let mut jtj = DMatrix::<f64>::zeros(p, p);
+        let mut jtr = DVector::<f64>::zeros(p);
+        for k in (first..n).filter(|&k| kept(k)) {
+            let r = y[k] - x[k];
+            for i in 0..p {
+                jtr[i] += sens[k][i] * r;
+                for j in 0..p {
+                    jtj[(i, j)] += sens[k][i] * sens[k][j];
+                }
+            }
+        }
+        if jtj.iter().any(|v| !v.is_finite()) {
+            break;
+        }
+        let theta = parameters(&model);
+        let mut stepped = false;
+        for _ in 0..8 {
+            let mut damped = jtj.clone();
+            for i in 0..p {
+                damped[(i, i)] += lambda * jtj[(i, i)].max(1e-300);
+            }
+            let Some(delta) = damped.cholesky().map(|c| c.solve(&jtr)) else {
+                lambda *= 10.0;
+                continue;
+            };
+            let next: Vec<f64> = theta.iter().zip(delta.iter()).map(|(t, d)| t + d).collect();
+            let candidate = with_parameters(&model, &next);
+            match cost_of(&candidate) {
+                Some((c, xc)) if c < cost => {
+                    let converged = cost - c < 1e-9 * cost;
+                    (cost, x, model) = (c, xc, candidate);
+                    lambda = (lambda * 0.3).max(1e-9);
+                    stepped = true;
+                    improved = true;
+                    if converged {
+                        return Some(model);
+                    }
+                    break;
+                }
+                _ => lambda *= 10.0,
+            }
+        }
+        if !stepped {
+            break;
+        }
+    }
+    improved.then_some(model)
+}
+
+/// θ = (a, b, intercept, level).
+fn parameters(m: &ArxModel) -> Vec<f64> {
+    let mut t = m.a.clone();
+    t.extend(&m.b);
+    t.extend(m.intercept);
+    t.extend(m.coulomb);
+    t
+}
+
+/// `template` with the parameters `theta` in the order of [`parameters`].
+fn with_parameters(template: &ArxModel, theta: &[f64]) -> ArxModel {
+    let (na, nb) = (template.orders.na, template.orders.nb);
+    let mut next = na + nb;
+    let mut take = |on: bool| {
+        on.then(|| {
+            next += 1;
+            theta[next - 1]
+        })
+    };
+    let intercept = take(template.intercept.is_some());
+    let coulomb = take(template.coulomb.is_some());
+    ArxModel {
+        orders: template.orders,
+        a: theta[..na].to_vec(),
+        b: theta[na..na + nb].to_vec(),
+        intercept,
+        coulomb,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::arx::{ArxOrders, ArxTerms};
+
+    #[test]
+    fn reaches_the_plant_from_a_biased_start() {
+        let mut s = 0x9e37_79b9_7f4a_7c15_u64;
+        let mut uniform = || {
+            s ^= s << 13;
+            s ^= s >> 7;
+            s ^= s << 17;
+            (s >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        };
+        let n = 4000;
+        let u: Vec<f64> = (0..n / 10)
+            .flat_map(|_| vec![2.0 * uniform(); 10])
+            .collect();
+        let mut x = vec![0.0; n];
+        for k in 2..n {
+            x[k] = 1.8 * x[k - 1] - 0.82 * x[k - 2] + 0.01 * u[k - 1] + 0.01 * u[k - 2];
+        }
+        let y: Vec<f64> = x.iter().map(|v| v + 0.1 * uniform()).collect();
+        let orders = ArxOrders {
+            na: 2,
+            nb: 2,
+            nk: 1,
+        };
+        let ls = ArxModel::fit(orders, ArxTerms::default(), &u, &y, &[]).unwrap();
+        let oe = refine(&ls, &u, &y, &[]).unwrap();
+        assert!(
+            (oe.dc_gain() - 1.0).abs() < 0.05,
+            "OE gain {}",
+            oe.dc_gain()
+        );
+        assert!((oe.a[0] - 1.8).abs() < 0.03, "{:?}", oe.a);
+    }
+}
