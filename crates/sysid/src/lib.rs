@@ -36,6 +36,7 @@ pub mod kind;
 pub mod linalg;
 pub mod metrics;
 pub mod output_error;
+pub mod plausibility;
 pub mod predictor;
 pub mod report;
 pub mod residual;

@@ -10,7 +10,7 @@ use crate::metrics::relative_error_percent;
 use crate::residual::{summarize, ResidualSummary};
 use crate::structure::{Evaluation, FittedModel, Prepared};
 use crate::tails::TailVerdict;
-use crate::trace::{Trace, TraceStep, BIC_MARGIN};
+use crate::trace::{Implausible, Trace, TraceStep, BIC_MARGIN};
 use serde::Serialize;
 use serde_json::{json, Map, Value};
 use std::collections::BTreeMap;
@@ -89,6 +89,9 @@ pub struct Report {
     /// The measurement noise as the final model's residual shows it: `gaussian` or
     /// `heavy_tailed` with its kurtosis, and whether large residuals are friction switching.
     pub noise: TailVerdict,
+    /// Candidates left out as unphysical (an offset beyond the output's range, a delay longer
+    /// than the data's correlation time, ...), with the bound each broke.
+    pub implausible: Vec<Implausible>,
     /// Series for the HTML report.
     #[serde(skip)]
     pub plots: PlotData,
@@ -159,6 +162,7 @@ impl Report {
             residual: ResidualPair { before, after },
             data: data_quality,
             noise: trace.noise.clone(),
+            implausible: trace.implausible.clone(),
             plots: plot_data(data, prepared, trace),
         }
     }

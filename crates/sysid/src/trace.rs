@@ -94,6 +94,19 @@ pub struct Trace {
     /// The tails of the final structure's residual, fitted with outliers flagged to
     /// convergence (so spikes cannot pull the model that judges them).
     pub noise: TailVerdict,
+    /// Candidates left out because their parameter is unphysical (`plausibility.rs`).
+    pub implausible: Vec<Implausible>,
+}
+
+/// A candidate whose parameter is outside physical bounds: never a finding.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct Implausible {
+    /// The effect tried.
+    pub kind: EffectKind,
+    /// Its searched parameter (NaN for linear terms).
+    pub parameter: f64,
+    /// Which bound it broke.
+    pub reason: String,
 }
 
 /// Which effects the tracer may try, and how many it may accept.
@@ -143,6 +156,7 @@ pub fn trace_with(
     let mut current = declared.clone();
     let mut steps = Vec::new();
     let mut rejected = Vec::new();
+    let mut implausible = Vec::new();
     let rounds = options.max_effects.max(1);
     for round in 0..options.max_effects {
         let kinds: Vec<EffectKind> = options
@@ -156,7 +170,7 @@ pub fn trace_with(
             stop()?;
             let fraction = (round as f64 + i as f64 / kinds.len().max(1) as f64) / rounds as f64;
             progress(fraction, kind.name());
-            let scored_candidate = score(prepared, &current, *kind, cancel);
+            let scored_candidate = score(prepared, &current, *kind, cancel, &mut implausible);
             // A search cut short by `cancel` scores nothing; it must not pass for a result.
             stop()?;
             if let Some(scored_candidate) = scored_candidate {
@@ -206,6 +220,7 @@ pub fn trace_with(
         quantization,
         rejected,
         noise,
+        implausible,
     })
 }
 
@@ -215,6 +230,7 @@ fn score(
     current: &Evaluation,
     kind: EffectKind,
     cancel: &dyn Fn() -> bool,
+    implausible: &mut Vec<Implausible>,
 ) -> Option<(CandidateScore, Evaluation)> {
     let Candidate {
         structure,
@@ -232,6 +248,14 @@ fn score(
         after.bic() - current.bic()
     };
 
+    if let Some(reason) = crate::plausibility::violation(kind, parameter, &after, prepared) {
+        implausible.push(Implausible {
+            kind,
+            parameter,
+            reason,
+        });
+        return None;
+    }
     let simulates = after.fit_percent >= current.fit_percent - MAX_FIT_LOSS;
     // Dummies for samples beyond 5 σ always win the BIC; they are an effect only when those
     // samples are isolated gross errors, not the tail of the noise or friction switching.

@@ -126,8 +126,8 @@ fn clean_battery_names_no_effect() {
         eprintln!("  {p}");
     }
     assert!(total >= 200);
-    // Measured 3 of 204 (1.5 %): none under equation error, white (10-40 dB) or coloured
-    // output noise; 1 Laplace, 1 Student-t(3), 1 closed loop (BENCHMARKS.md). The issue's
-    // target is 1 %; this bound keeps the measured rate from getting worse.
-    assert!(rate <= 0.015, "false-positive rate {rate}: {positives:#?}");
+    // Measured 2 of 204 (1.0 %, the target): none under equation error, white
+    // (10-40 dB) or coloured output noise or in closed loop; 1 Laplace, 1 Student-t(3)
+    // (BENCHMARKS.md).
+    assert!(rate <= 0.01, "false-positive rate {rate}: {positives:#?}");
 }

@@ -159,3 +159,32 @@ fn friction_switching_near_zero_velocity_is_not_counted_as_outliers() {
         assert!(!k.contains(&EffectKind::Outliers), "seed {seed}: {k:?}");
     }
 }
+
+#[test]
+fn an_offset_larger_than_the_output_range_is_never_a_finding() {
+    // The output sits 20 above a response of range about 2: an intercept can fit it, but no
+    // physical offset of a sensor is ten times what it measures, so it is not reported.
+    let plant = Plant {
+        a: vec![0.8],
+        b: vec![0.2],
+        nk: 1,
+    };
+    let mut rng = Rng::new(700);
+    let u = random_steps(&mut rng, 3000, 1.0, 30);
+    let y: Vec<f64> = add_noise(&plant, &u, NoiseKind::Equation, 30.0, &mut rng)
+        .iter()
+        .map(|v| v + 20.0)
+        .collect();
+    let r = run(u, y, &plant);
+    assert!(
+        !kinds(&r).contains(&EffectKind::OutputOffset),
+        "{:?}",
+        kinds(&r)
+    );
+    let refused = r
+        .implausible
+        .iter()
+        .find(|c| c.kind == EffectKind::OutputOffset)
+        .expect("the offset is listed as implausible");
+    assert!(refused.reason.contains("range"), "{}", refused.reason);
+}
