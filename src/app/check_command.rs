@@ -142,6 +142,19 @@ fn model(robot: &LoadedRobot) -> Result<Model, AppError> {
             let (_, ad, bd) = crate::backend::doggo_sim::doggo_sim(&robot.config)?;
             Ok((ad, bd, names(&DOGGO_STATES), None))
         }
+        RobotKind::FromFiles => {
+            let mut sim = upright_sim::RobotSim::new(&robot.config)?;
+            let model = sim.linearize();
+            let states = robot.config.states.iter().map(|s| s.name.clone()).collect();
+            let push = robot.config.sim.push_impulse.and_then(|impulse| {
+                let x0 = sim.state_after_push(tilt_state(&robot.config)?, impulse);
+                Some(Disturbance {
+                    label: format!("a push of {impulse} N·s"),
+                    x0,
+                })
+            });
+            Ok((model.ad, model.bd, states, push))
+        }
     }
 }
 

@@ -7,6 +7,7 @@ use super::bbot_setup::{bbot_with_controller, start_bbot_log};
 use super::doggo_run::run_inproc_doggo;
 use super::dynamixel_run::run_inproc_dynamixel;
 use super::error::AppError;
+use super::file_robot_run::run_inproc_file_robot;
 use super::settings::{Backend, LoadedRobot, RobotKind, RunSettings};
 use std::sync::atomic::AtomicBool;
 
@@ -20,6 +21,7 @@ pub fn run_inproc(
 ) -> Result<InprocSummary, AppError> {
     match (robot.kind, &settings.backend) {
         (RobotKind::Doggo, _) => run_inproc_doggo(robot, settings, stop),
+        (RobotKind::FromFiles, _) => run_inproc_file_robot(robot, settings, stop),
         (RobotKind::Bbot, Backend::Sim) => run_inproc_bbot_sim(robot, settings, stop),
         (RobotKind::Bbot, Backend::Dynamixel { port }) => {
             run_inproc_dynamixel(robot, settings, port.as_deref(), stop)

@@ -15,6 +15,7 @@ pub mod dynamixel_run;
 pub mod dynamixel_tools;
 pub mod emulate;
 pub mod error;
+pub mod file_robot_run;
 pub mod hardware;
 pub mod inproc;
 pub mod odrive_errors;

@@ -107,6 +107,8 @@ pub enum RobotKind {
     Bbot,
     /// Stanford Doggo (`name = "doggo"`): the simulation or its ODrive boards.
     Doggo,
+    /// Any robot whose file names its `urdf` and `[[states]]`: the simulation built from them.
+    FromFiles,
 }
 
 impl RobotKind {
@@ -115,10 +117,11 @@ impl RobotKind {
         match (config.name.as_str(), &config.model) {
             ("bbot", ModelConfig::Sim) => Ok(Self::Bbot),
             ("doggo", _) => Ok(Self::Doggo),
+            (_, ModelConfig::Sim) if config.urdf.is_some() => Ok(Self::FromFiles),
             (name, _) => Err(AppError::Unsupported {
                 path: path.to_path_buf(),
                 message: format!(
-                    "robot `{name}`: `upright run` runs Bbot (name = \"bbot\", model.source = \"sim\") and Doggo (name = \"doggo\")"
+                    "robot `{name}`: `upright run` runs a robot whose file names its `urdf` with `model.source = \"sim\"` (robots/README.md), Bbot (name = \"bbot\", model.source = \"sim\") and Doggo (name = \"doggo\")"
                 ),
             }),
         }
@@ -129,6 +132,7 @@ impl RobotKind {
         match self {
             Self::Bbot => "Bbot",
             Self::Doggo => "Doggo",
+            Self::FromFiles => "robot",
         }
     }
 }
@@ -183,6 +187,14 @@ impl LoadedRobot {
         })
     }
 
+    /// The robot's name in reports: Bbot, Doggo, or the file's `name`.
+    pub fn title(&self) -> String {
+        match self.kind {
+            RobotKind::FromFiles => self.config.name.clone(),
+            kind => kind.title().to_string(),
+        }
+    }
+
     /// Fails unless the robot is Bbot: `what` (e.g. "--transport shm") runs only Bbot.
     pub fn require_bbot(&self, what: &str) -> Result<(), AppError> {
         if self.kind == RobotKind::Bbot {
@@ -192,7 +204,7 @@ impl LoadedRobot {
             path: self.path.clone(),
             message: format!(
                 "{what} runs Bbot only; run {} with `upright run --transport inproc`",
-                self.kind.title()
+                self.title()
             ),
         })
     }

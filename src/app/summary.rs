@@ -52,7 +52,7 @@ impl InprocSummary {
             log,
         } = run;
         Self {
-            robot: robot.kind.title().into(),
+            robot: robot.title(),
             balance,
             recovered: balance.settled() && outcome.tripped_cycles == 0 && !outcome.stopped,
             timing: outcome.timing,

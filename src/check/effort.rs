@@ -9,6 +9,11 @@ use nalgebra::{DMatrix, DVector};
 /// Most closed-loop steps simulated per disturbance (the response has long decayed by then).
 const MAX_STEPS: usize = 200_000;
 
+/// Beyond this multiple of its limit the robot cannot run as configured: the linear design
+/// then holds for under a tenth of the configured disturbance, and clipping does not rescue it
+/// (Doggo's shipped tilt asks 1.3×, Bbot's push 1.7×, and both recover).
+const FAIL_FACTOR: f64 = 10.0;
+
 /// One actuator as the check sees it.
 #[derive(Clone, Debug, PartialEq)]
 pub struct ActuatorLimit {
@@ -69,8 +74,13 @@ fn effort_finding(a: &ActuatorLimit, d: &Disturbance, peak: f64) -> Finding {
             ),
         );
     }
+    let severity = if peak > FAIL_FACTOR * a.limit {
+        Severity::Fail
+    } else {
+        Severity::Warning
+    };
     Finding::new(
-        Severity::Warning,
+        severity,
         topic,
         format!(
             "after {}: the LQR asks {:.3} {}, {:.1}× its {} {} limit: the command clips and the linear design no longer holds; it holds for {:.0} % of this disturbance",

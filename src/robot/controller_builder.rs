@@ -7,7 +7,7 @@
 //! model's input column between them, so it predicts with what the actuators really received.
 
 use crate::config::{ActuatorKind, RobotConfig};
-use nalgebra::{Const, DMatrix, DVector, DefaultAllocator, DimName, OMatrix, OVector, U1};
+use nalgebra::{Const, DMatrix, DVector, DefaultAllocator, Dim, OMatrix, OVector, U1};
 use upright_core::dims::SquareDim;
 use upright_core::kalman::KalmanAlloc;
 use upright_core::{
@@ -86,10 +86,10 @@ pub fn build_controller<NX, const NU: usize, const NY: usize>(
     b: &DMatrix<f64>,
 ) -> Result<(Controller<NX, NU, NY>, Design), BuildError>
 where
-    NX: SquareDim + DimName,
+    NX: SquareDim,
     DefaultAllocator: KalmanAlloc<NX, Const<NU>, Const<NY>>,
 {
-    let nx = NX::name().value();
+    let nx = state_count::<NX>(a.nrows());
     size("states (model vs type)", a.nrows(), nx)?;
     size("states (lqr.q_diag)", config.lqr.q_diag.get_ref().len(), nx)?;
     size(
@@ -113,10 +113,10 @@ pub fn build_controller_discrete<NX, const NU: usize, const NY: usize>(
     bd: DMatrix<f64>,
 ) -> Result<(Controller<NX, NU, NY>, Design), BuildError>
 where
-    NX: SquareDim + DimName,
+    NX: SquareDim,
     DefaultAllocator: KalmanAlloc<NX, Const<NU>, Const<NY>>,
 {
-    let nx = NX::name().value();
+    let nx = state_count::<NX>(ad.nrows());
     size("states (model vs type)", ad.nrows(), nx)?;
     size("states (lqr.q_diag)", config.lqr.q_diag.get_ref().len(), nx)?;
     size(
@@ -132,19 +132,24 @@ where
 
     // Actuator-space gain and input matrix.
     let shares = input_shares(config, bd.ncols());
-    let k_act = OMatrix::<f64, Const<NU>, NX>::from_fn_generic(Const::<NU>, NX::name(), |i, j| {
+    let n = NX::from_usize(nx);
+    let k_act = OMatrix::<f64, Const<NU>, NX>::from_fn_generic(Const::<NU>, n, |i, j| {
         lqr.k[(config.actuators[i].model_input, j)]
     });
-    let b_act =
-        OMatrix::<f64, NX, Const<NU>>::from_fn_generic(NX::name(), Const::<NU>, |row, i| {
-            let input = config.actuators[i].model_input;
-            bd[(row, input)] * shares[i]
-        });
+    let b_act = OMatrix::<f64, NX, Const<NU>>::from_fn_generic(n, Const::<NU>, |row, i| {
+        let input = config.actuators[i].model_input;
+        bd[(row, input)] * shares[i]
+    });
     let kalman = estimator::<NX, NU, NY>(config, &ad, b_act)?;
     let maps: [ActuatorMap; NU] = core::array::from_fn(|i| actuator_map(config, i));
     let safety = Safety::new(safety_limits::<NY, NU>(config)).map_err(BuildError::Limits)?;
     let controller = Controller::new(kalman, k_act, maps, safety);
     Ok((controller, Design { ad, bd, lqr }))
+}
+
+/// The state count of dimension `NX`: its value for a fixed size, the model's for `Dyn`.
+fn state_count<NX: Dim>(model: usize) -> usize {
+    NX::try_to_usize().unwrap_or(model)
 }
 
 /// For each actuator, the fraction of its model input it provides (1 / number of actuators
@@ -169,10 +174,10 @@ fn estimator<NX, const NU: usize, const NY: usize>(
     b_act: OMatrix<f64, NX, Const<NU>>,
 ) -> Result<Kalman<NX, Const<NU>, Const<NY>>, BuildError>
 where
-    NX: SquareDim + DimName,
+    NX: SquareDim,
     DefaultAllocator: KalmanAlloc<NX, Const<NU>, Const<NY>>,
 {
-    let n = NX::name();
+    let n = NX::from_usize(ad.nrows());
     let a = OMatrix::<f64, NX, NX>::from_fn_generic(n, n, |i, j| ad[(i, j)]);
     let c = OMatrix::<f64, Const<NY>, NX>::from_fn_generic(Const::<NY>, n, |i, j| {
         f64::from(u8::from(config.sensors[i].state == Some(j)))

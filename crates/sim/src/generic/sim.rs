@@ -182,9 +182,10 @@ impl RobotSim {
     /// The sampled linear model over one control period about the zero state with zero input:
     /// x⁺ = Ad x + Bd u with x in `[[states]]` order and u the model inputs (`model_input`,
     /// mapped to each actuator by its scale and direction, as the controller does). The plant is
-    /// left at rest in the zero state.
+    /// left in the state it was in, with the motors off until the next command.
     pub fn linearize(&mut self) -> DiscreteLinearModel {
-        let n = self.plant.state().len();
+        let before = self.plant.state();
+        let n = before.len();
         let hx = vec![1e-3; n];
         let dt = self.timing.control_period;
         let substeps = self.timing.substeps;
@@ -206,9 +207,23 @@ impl RobotSim {
                 plant.state()
             },
         );
-        self.plant.set_state(&vec![0.0; n]);
+        self.plant.set_state(&before);
         self.plant.latch(None);
         model
+    }
+
+    /// The state one physics step after a push of `impulse` N·s on the link of state `state`,
+    /// from rest in the zero state with the motors off (what the controller must then catch).
+    /// The plant is left in the state it was in.
+    pub fn state_after_push(&mut self, state: usize, impulse: f64) -> Vec<f64> {
+        let before = self.plant.state();
+        self.plant.set_state(&vec![0.0; before.len()]);
+        self.plant.latch(None);
+        self.plant.push(state, impulse);
+        self.plant.substep();
+        let after = self.plant.state();
+        self.plant.set_state(&before);
+        after
     }
 
     fn sample_sensors(&mut self) {

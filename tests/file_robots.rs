@@ -1,0 +1,178 @@
+//! Robots that are files only (robots/reaction_wheel.*, robots/cartpole.*, and variants that
+//! exist only in a test's temporary folder): run, checked and refused from their TOML and URDF,
+//! with no Rust written for them.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+use std::sync::atomic::AtomicBool;
+
+use upright::app::{run_inproc, InprocSummary, LoadedRobot, RunSettings};
+
+fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+fn upright(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_upright"))
+        .current_dir(root())
+        .args(args)
+        .output()
+        .expect("run upright")
+}
+
+fn text(bytes: &[u8]) -> String {
+    String::from_utf8_lossy(bytes).into_owned()
+}
+
+/// A fresh scratch folder for `name`.
+fn scratch(name: &str) -> PathBuf {
+    let dir =
+        std::env::temp_dir().join(format!("upright-file-robots-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).expect("scratch dir");
+    dir
+}
+
+/// The robot at `path` run in one process on the simulation, logging under `logs`.
+fn run(path: &Path, logs: &Path) -> InprocSummary {
+    let settings = RunSettings {
+        log_dir: logs.to_path_buf(),
+        ..RunSettings::default()
+    };
+    let robot = LoadedRobot::from_path(path, &settings).unwrap_or_else(|e| panic!("{e}"));
+    run_inproc(&robot, &settings, &AtomicBool::new(false)).unwrap_or_else(|e| panic!("{e}"))
+}
+
+#[test]
+fn each_new_robot_balances_10_s_through_its_push_in_one_process() {
+    let logs = scratch("runs");
+    for (file, tilt_limit) in [
+        ("robots/reaction_wheel.toml", 0.5),
+        ("robots/cartpole.toml", 0.5),
+    ] {
+        let s = run(&root().join(file), &logs);
+        println!(
+            "{file}: peak after the push {:.4} rad, last second {:.5} rad, {} records",
+            s.balance.peak_after_push, s.balance.tail_peak, s.log.records
+        );
+        assert!(s.recovered, "{file}");
+        assert_eq!(s.tripped_cycles, 0, "{file}");
+        assert!(s.balance.after_push > 0, "{file}: the push came");
+        // The push moved the robot, and it came back upright.
+        assert!(s.balance.peak_after_push > 0.01, "{file}");
+        assert!(s.balance.peak_after_push < tilt_limit / 2.0, "{file}");
+        assert!(s.balance.tail_peak < 0.005, "{file}");
+    }
+    std::fs::remove_dir_all(&logs).unwrap();
+}
+
+#[test]
+fn each_new_robot_passes_upright_check_on_the_simulation() {
+    for file in ["robots/reaction_wheel.toml", "robots/cartpole.toml"] {
+        let out = upright(&["check", "--robot", file]);
+        let stdout = text(&out.stdout);
+        assert_eq!(
+            out.status.code(),
+            Some(0),
+            "{file}: {stdout}{}",
+            text(&out.stderr)
+        );
+        assert!(
+            stdout.contains("verdict: can run (0 warning(s))"),
+            "{file}: {stdout}"
+        );
+        assert!(
+            stdout.contains("1 unstable open-loop mode(s)"),
+            "{file}: {stdout}"
+        );
+    }
+}
+
+/// robots/cartpole.urdf with the cart, the pole's mass and its length changed by 40 %, and
+/// the TOML pointed at it, in `dir`; the TOML's path.
+fn cartpole_variant(dir: &Path, toml_edits: &[(&str, &str)]) -> PathBuf {
+    let urdf = std::fs::read_to_string(root().join("robots/cartpole.urdf")).unwrap();
+    let edits = [
+        // Cart 0.60 -> 0.84 kg.
+        ("<mass value=\"0.60\"/>", "<mass value=\"0.84\"/>"),
+        // Pole 0.15 -> 0.21 kg, 0.50 -> 0.70 m: centre of mass 0.35 m up, I = m l² / 12.
+        (
+            "<origin xyz=\"0 0 0.25\" rpy=\"0 0 0\"/>\n      <mass value=\"0.15\"/>",
+            "<origin xyz=\"0 0 0.35\" rpy=\"0 0 0\"/>\n      <mass value=\"0.21\"/>",
+        ),
+        (
+            "ixx=\"0.003125\" ixy=\"0\" ixz=\"0\" iyy=\"0.003125\"",
+            "ixx=\"0.008575\" ixy=\"0\" ixz=\"0\" iyy=\"0.008575\"",
+        ),
+    ];
+    let mut variant = urdf.clone();
+    for (from, to) in edits {
+        assert!(variant.contains(from), "cartpole.urdf has no `{from}`");
+        variant = variant.replacen(from, to, 1);
+    }
+    std::fs::write(dir.join("variant.urdf"), variant).unwrap();
+    let mut toml = std::fs::read_to_string(root().join("robots/cartpole.toml")).unwrap();
+    for (from, to) in [("urdf = \"cartpole.urdf\"", "urdf = \"variant.urdf\"")]
+        .iter()
+        .chain(toml_edits)
+    {
+        assert!(toml.contains(from), "cartpole.toml has no `{from}`");
+        toml = toml.replacen(from, to, 1);
+    }
+    let path = dir.join("variant.toml");
+    std::fs::write(&path, toml).unwrap();
+    path
+}
+
+#[test]
+fn a_robot_that_exists_only_in_a_temporary_folder_runs_on_its_own_linearization() {
+    let dir = scratch("variant");
+    let path = cartpole_variant(&dir, &[]);
+    // Its own mechanics: λ² = m l g (M + m) / ((M + m)(I_c + m l²) − m² l²).
+    let (cart, m, l, ic): (f64, f64, f64, f64) = (0.84, 0.21, 0.35, 0.008575);
+    let growth =
+        (m * l * 9.81 * (cart + m) / ((cart + m) * (ic + m * l * l) - (m * l).powi(2))).sqrt();
+    let out = upright(&["check", "--robot", &path.display().to_string()]);
+    let stdout = text(&out.stdout);
+    assert_eq!(out.status.code(), Some(0), "{stdout}");
+    assert!(
+        stdout.contains(&format!("{growth:.2} rad/s")),
+        "{growth:.2}: {stdout}"
+    );
+    let s = run(&path, &dir.join("runs"));
+    assert!(s.recovered, "the variant recovers");
+    assert_eq!(s.tripped_cycles, 0);
+    assert!(s.balance.peak_after_push > 0.01 && s.balance.tail_peak < 0.005);
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn an_impossible_variant_is_refused_by_check_and_by_run() {
+    let dir = scratch("impossible");
+    // A drive 1000 times too weak: the LQR asks about 0.5 A for the file's own tilt.
+    let path = cartpole_variant(&dir, &[("limit = 2.3 ", "limit = 0.0005 ")]);
+    let arg = path.display().to_string();
+    let out = upright(&["check", "--robot", &arg]);
+    let stdout = text(&out.stdout);
+    assert_eq!(out.status.code(), Some(2), "{stdout}");
+    assert!(
+        stdout.contains("FAIL     actuator belt_current"),
+        "{stdout}"
+    );
+    assert!(stdout.contains("verdict: cannot run"), "{stdout}");
+    let out = upright(&[
+        "run",
+        "--robot",
+        &arg,
+        "--log",
+        &dir.join("runs").display().to_string(),
+    ]);
+    let stderr = text(&out.stderr);
+    assert_ne!(out.status.code(), Some(0), "{stderr}");
+    assert!(stderr.contains("variant.toml"), "{stderr}");
+    assert!(
+        stderr.contains("cannot run as configured: actuator belt_current"),
+        "{stderr}"
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
+}
