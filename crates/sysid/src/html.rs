@@ -110,7 +110,7 @@ fn summary_table(r: &Report) -> String {
 }
 
 fn warnings(r: &Report) -> String {
-    let list: Vec<String> = r
+    let mut list: Vec<String> = r
         .data
         .get("warnings")
         .and_then(|w| w.as_array())
@@ -121,6 +121,12 @@ fn warnings(r: &Report) -> String {
                 .collect()
         })
         .unwrap_or_default();
+    // The unexplained part and the noise's verdict are findings too; they go first.
+    let notes = r
+        .notes()
+        .into_iter()
+        .map(|n| format!("<li>{}</li>", escape(&n)));
+    list.splice(0..0, notes);
     if list.is_empty() {
         String::new()
     } else {

@@ -48,6 +48,7 @@ pub mod tails;
 pub mod terms;
 mod text;
 pub mod trace;
+pub mod unexplained;
 
 pub use data::Dataset;
 pub use error::SysidError;

@@ -11,6 +11,7 @@ use crate::residual::{summarize, ResidualSummary};
 use crate::structure::{Evaluation, FittedModel, Prepared};
 use crate::tails::TailVerdict;
 use crate::trace::{Implausible, Trace, TraceStep, BIC_MARGIN};
+use crate::unexplained::Unexplained;
 use serde::Serialize;
 use serde_json::{json, Map, Value};
 use std::collections::BTreeMap;
@@ -92,6 +93,9 @@ pub struct Report {
     /// Candidates left out as unphysical (an offset beyond the output's range, a delay longer
     /// than the data's correlation time, ...), with the bound each broke.
     pub implausible: Vec<Implausible>,
+    /// When the final residual is still not white or not independent of the input: the test
+    /// statistics and what the residual correlates with (null otherwise).
+    pub unexplained: Option<Unexplained>,
     /// Series for the HTML report.
     #[serde(skip)]
     pub plots: PlotData,
@@ -141,6 +145,7 @@ impl Report {
             &trace.declared.probe_context(),
         );
         let after = summarize(&trace.last.val_residual, &trace.last.probe_context());
+        let unexplained = crate::unexplained::unexplained(&trace.last, &after);
         let mut data_quality = data_report(data, options);
         if before.closed_loop {
             if let Some(Value::Array(w)) = data_quality.get_mut("warnings") {
@@ -163,6 +168,7 @@ impl Report {
             data: data_quality,
             noise: trace.noise.clone(),
             implausible: trace.implausible.clone(),
+            unexplained,
             plots: plot_data(data, prepared, trace),
         }
     }

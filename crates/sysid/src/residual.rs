@@ -74,8 +74,15 @@ pub struct ResidualSummary {
     pub closed_loop: bool,
     /// Ljung-Box p-value above 0.01.
     pub white: bool,
-    /// All CCF lags inside the bound.
+    /// All CCF lags inside the bound (21 separate 99 % bounds: on a white, independent residual
+    /// one lag or more falls outside in about one run in five; see `independence_p`).
     pub independent: bool,
+    /// Portmanteau test of input independence: Q = N Σ r_k² over lags 0..=MAX_LAG of the
+    /// cross-correlation of the residual with the input, both through the input's whitening
+    /// filter (so the chi-square(MAX_LAG + 1) law holds for a slowly varying input).
+    pub independence_q: f64,
+    /// Its p-value (1 without an input).
+    pub independence_p: f64,
     /// One probe per effect that applies.
     pub probes: Vec<Probe>,
 }
@@ -409,6 +416,15 @@ pub fn summarize(e: &[f64], ctx: &ProbeContext<'_>) -> ResidualSummary {
                 .collect()
         })
         .unwrap_or_default();
+    let (independence_q, independence_p) = ctx
+        .input
+        .map(|u| {
+            let whiten = whitening_filter(u, WHITENING_ORDER);
+            let r = cross_correlation(&filter_fir(&whiten, e), &filter_fir(&whiten, u), MAX_LAG);
+            let q = n as f64 * r.iter().map(|v| v * v).sum::<f64>();
+            (q, chi_square_sf(q, r.len().max(1)))
+        })
+        .unwrap_or((0.0, 1.0));
     let feedback_p = if ccf_negative.is_empty() {
         1.0
     } else {
@@ -426,6 +442,8 @@ pub fn summarize(e: &[f64], ctx: &ProbeContext<'_>) -> ResidualSummary {
         ljung_box_p,
         white: ljung_box_p > 0.01,
         independent: ccf.iter().all(|r| r.abs() <= bound),
+        independence_q,
+        independence_p,
         ccf_peak_lag,
         ccf_peak,
         acf,

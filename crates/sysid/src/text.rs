@@ -113,23 +113,8 @@ impl Report {
                 parameters.join(", ")
             );
         }
-        let noise = &self.noise;
-        if noise.distribution == "heavy_tailed" {
-            let _ = writeln!(
-                out,
-                "noise: heavy-tailed (kurtosis {:.1}; {} samples between 3.5 and 5 σ where a \
-                 Gaussian puts {:.1}), so samples beyond 5 σ are not reported as outliers",
-                noise.kurtosis, noise.shoulder, noise.shoulder_expected
-            );
-        }
-        if noise.friction_switching {
-            let _ = writeln!(
-                out,
-                "noise: {} of the {} residuals beyond 5 σ sit at near-zero velocity (friction \
-                 switching on a noisy velocity sign), not reported as outliers",
-                noise.at_low_velocity.unwrap_or(0),
-                noise.beyond
-            );
+        for note in self.notes() {
+            let _ = writeln!(out, "{note}");
         }
         if let Some(warnings) = self.data.get("warnings").and_then(|w| w.as_array()) {
             for w in warnings.iter().filter_map(|w| w.as_str()) {
@@ -137,6 +122,60 @@ impl Report {
             }
         }
         out
+    }
+}
+
+impl Report {
+    /// What the findings leave open, one sentence each: the unexplained part of the final
+    /// model's error, heavy-tailed noise, friction switching. The text and the HTML show them.
+    pub fn notes(&self) -> Vec<String> {
+        let mut notes = Vec::new();
+        if let Some(u) = &self.unexplained {
+            let mut what = Vec::new();
+            if !u.white {
+                what.push(format!(
+                    "not white (Ljung-Box Q = {:.1}, p = {:.1e})",
+                    u.ljung_box_q, u.ljung_box_p
+                ));
+            }
+            if !u.independent {
+                what.push(format!(
+                    "correlated with the input (portmanteau p = {:.1e}; CCF peak {:.3} at lag {})",
+                    u.independence_p, u.ccf_peak, u.ccf_peak_lag
+                ));
+            }
+            let with: Vec<String> = u
+                .correlates_with
+                .iter()
+                .filter(|c| c.significant)
+                .map(|c| format!("{} (r = {:.3})", c.signal, c.correlation))
+                .collect();
+            if !with.is_empty() {
+                what.push(format!("following {}", with.join(", ")));
+            }
+            notes.push(format!(
+                "Unexplained: the final model's error is still {}; no catalogue effect \
+                 explains it.",
+                what.join(" and ")
+            ));
+        }
+        let noise = &self.noise;
+        if noise.distribution == "heavy_tailed" {
+            notes.push(format!(
+                "noise: heavy-tailed (kurtosis {:.1}; {} samples between 3.5 and 5 σ where a \
+                 Gaussian puts {:.1}), so samples beyond 5 σ are not reported as outliers",
+                noise.kurtosis, noise.shoulder, noise.shoulder_expected
+            ));
+        }
+        if noise.friction_switching {
+            notes.push(format!(
+                "noise: {} of the {} residuals beyond 5 σ sit at near-zero velocity (friction \
+                 switching on a noisy velocity sign), not reported as outliers",
+                noise.at_low_velocity.unwrap_or(0),
+                noise.beyond
+            ));
+        }
+        notes
     }
 }
 

@@ -94,14 +94,17 @@ fn clean_battery_names_no_effect() {
     ];
     let mut total = 0;
     let mut positives = Vec::new();
-    eprintln!("| noise | data sets | with an effect named | rate |");
-    eprintln!("|---|---:|---:|---:|");
+    let mut unexplained_total = 0;
+    eprintln!("| noise | data sets | with an effect named | rate | with `unexplained` |");
+    eprintln!("|---|---:|---:|---:|---:|");
     for (c, case) in cases.iter().enumerate() {
         let mut named = 0;
+        let mut unexplained = 0;
         for i in 0..CLEAN_PER_KIND {
             let seed = 10_000 + 1000 * c as u64 + i;
             let (plant, r) = clean_case(*case, seed);
             total += 1;
+            unexplained += usize::from(r.unexplained.is_some());
             if !r.effects.is_empty() {
                 named += 1;
                 positives.push(format!(
@@ -112,13 +115,14 @@ fn clean_battery_names_no_effect() {
             }
         }
         eprintln!(
-            "| {case:?} | {CLEAN_PER_KIND} | {named} | {:.1} % |",
+            "| {case:?} | {CLEAN_PER_KIND} | {named} | {:.1} % | {unexplained} |",
             100.0 * named as f64 / CLEAN_PER_KIND as f64
         );
+        unexplained_total += unexplained;
     }
     let rate = positives.len() as f64 / total as f64;
     eprintln!(
-        "| all | {total} | {} | {:.1} % |",
+        "| all | {total} | {} | {:.1} % | {unexplained_total} |",
         positives.len(),
         100.0 * rate
     );
@@ -126,6 +130,12 @@ fn clean_battery_names_no_effect() {
         eprintln!("  {p}");
     }
     assert!(total >= 200);
+    // Measured 6 of 204: two slow order-3 models that do not explain their data (free-run fit
+    // negative in closed loop), four single tests at the 0.1 % level.
+    assert!(
+        unexplained_total <= 8,
+        "unexplained on {unexplained_total} clean data sets"
+    );
     // Measured 2 of 204 (1.0 %, the target): none under equation error, white
     // (10-40 dB) or coloured output noise or in closed loop; 1 Laplace, 1 Student-t(3)
     // (BENCHMARKS.md).

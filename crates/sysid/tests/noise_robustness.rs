@@ -188,3 +188,43 @@ fn an_offset_larger_than_the_output_range_is_never_a_finding() {
         .expect("the offset is listed as implausible");
     assert!(refused.reason.contains("range"), "{}", refused.reason);
 }
+
+#[test]
+fn a_shape_outside_the_catalogue_is_reported_as_unexplained() {
+    // An even static gain curve, drive = u + 0.8 u², that no catalogue effect has: the
+    // residual keeps a part that follows |u|, and the report says so.
+    let plant = Plant {
+        a: vec![0.8],
+        b: vec![1.0],
+        nk: 1,
+    };
+    let mut rng = Rng::new(800);
+    let u = random_steps(&mut rng, 3000, 1.0, 30);
+    let drive: Vec<f64> = u.iter().map(|v| v + 0.8 * v * v).collect();
+    let e: Vec<f64> = (0..u.len()).map(|_| 0.02 * rng.normal()).collect();
+    let y = plant.response_equation_error(&drive, &e);
+    let r = run(u, y, &plant);
+    let un = r.unexplained.as_ref().expect("unexplained reported");
+    let abs_input = un
+        .correlates_with
+        .iter()
+        .find(|c| c.signal == "abs_input")
+        .expect("|u| probed");
+    assert!(abs_input.significant, "{un:?}");
+    let v: serde_json::Value = serde_json::from_str(&r.to_json()).expect("JSON");
+    assert!(v["unexplained"]["ljung_box_p"].is_number());
+    assert!(r.to_text().contains("Unexplained"), "{}", r.to_text());
+    assert!(r.to_html().contains("Unexplained"));
+    eprintln!("{:?}\n{}", kinds(&r), r.to_text());
+}
+
+#[test]
+fn clean_data_leave_nothing_unexplained() {
+    let plant = second_order();
+    let mut rng = Rng::new(801);
+    let u = random_steps(&mut rng, 3000, 1.0, 30);
+    let y = add_noise(&plant, &u, NoiseKind::White, 30.0, &mut rng);
+    let r = run(u, y, &plant);
+    assert!(r.unexplained.is_none(), "{:?}", r.unexplained);
+    assert_eq!(r.to_json().matches("\"unexplained\": null").count(), 1);
+}
