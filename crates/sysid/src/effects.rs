@@ -94,7 +94,7 @@ pub fn propose(
             })
         }
         EffectKind::Saturation => {
-            let grid = abs_quantiles(u, (30..=99).step_by(2).map(|i| 0.01 * i as f64));
+            let grid = abs_quantiles(u, (2..=99).step_by(2).map(|i| 0.01 * i as f64));
             let build = |l: f64| with(&|s| s.saturation = Some(l));
             search(&grid, |l| cost(build(l))).map(|l| Candidate {
                 kind,

@@ -6,7 +6,7 @@
 mod common;
 
 use common::*;
-use upright_sysid::{identify, IdentifyOptions, Report};
+use upright_sysid::{identify, EffectKind, IdentifyOptions, Report};
 
 /// Samples per data set.
 const N: usize = 1500;
@@ -140,4 +140,193 @@ fn clean_battery_names_no_effect() {
     // (10-40 dB) or coloured output noise or in closed loop; 1 Laplace, 1 Student-t(3)
     // (BENCHMARKS.md).
     assert!(rate <= 0.01, "false-positive rate {rate}: {positives:#?}");
+}
+
+/// Data sets per effect kind in the injected battery.
+const INJECTED_PER_KIND: u64 = 15;
+
+/// One effect injected into a random plant, its parameter drawn log-uniformly over a decade.
+fn injected_case(kind: EffectKind, seed: u64) -> (f64, Report) {
+    let mut rng = Rng::new(seed);
+    let order = 1 + (seed % 3) as usize;
+    let plant = random_plant(&mut rng, order);
+    let decade = |rng: &mut Rng, lo: f64| lo * 10f64.powf(rng.uniform());
+    let u = random_steps(&mut rng, N, 1.0, 30);
+    let output_noise = seed % 2 == 0;
+    let mut drive = u.clone();
+    let mut delay = 0;
+    let mut friction = 0.0;
+    let truth = match kind {
+        EffectKind::Deadband => {
+            let w = decade(&mut rng, 0.05);
+            drive = u
+                .iter()
+                .map(|v| {
+                    if v.abs() <= w {
+                        0.0
+                    } else {
+                        v - w * v.signum()
+                    }
+                })
+                .collect();
+            w
+        }
+        EffectKind::Saturation => {
+            let l = decade(&mut rng, 0.09);
+            drive = u.iter().map(|v| v.clamp(-l, l)).collect();
+            l
+        }
+        EffectKind::Backlash => {
+            let w = decade(&mut rng, 0.05);
+            let mut state = 0.0f64;
+            drive = u
+                .iter()
+                .map(|v| {
+                    state = state.max(v - w / 2.0).min(v + w / 2.0);
+                    state
+                })
+                .collect();
+            w
+        }
+        EffectKind::InputDelay => {
+            delay = 1 + (rng.uniform() * 10.0) as usize;
+            delay as f64
+        }
+        EffectKind::CoulombFriction => {
+            // As an input-side level: the equation's term is level · Σb.
+            friction = decade(&mut rng, 0.02) * plant.b.iter().sum::<f64>();
+            friction
+        }
+        _ => decade(&mut rng, 0.05),
+    };
+    let drive: Vec<f64> = (0..N)
+        .map(|k| k.checked_sub(delay).map_or(0.0, |i| drive[i]))
+        .collect();
+    // The plant with the effect, noise-free, then the measurement.
+    let mut x = vec![0.0; N];
+    let sigma_e = 0.005;
+    for k in 0..N {
+        let past = |s: &[f64], lag: usize| k.checked_sub(lag).map_or(0.0, |i| s[i]);
+        let ar: f64 = plant
+            .a
+            .iter()
+            .enumerate()
+            .map(|(i, a)| a * past(&x, i + 1))
+            .sum();
+        let ma: f64 = plant
+            .b
+            .iter()
+            .enumerate()
+            .map(|(j, b)| b * past(&drive, plant.nk + j))
+            .sum();
+        let dry = friction * past(&x, 1).signum() * f64::from(past(&x, 1) != 0.0);
+        let e = if output_noise {
+            0.0
+        } else {
+            sigma_e * rng.normal()
+        };
+        x[k] = ar + ma - dry + e;
+    }
+    let sigma = 0.01;
+    let mut y: Vec<f64> = x
+        .iter()
+        .map(|v| {
+            if output_noise {
+                v + sigma * rng.normal()
+            } else {
+                *v
+            }
+        })
+        .collect();
+    let truth = match kind {
+        EffectKind::OutputOffset => {
+            y.iter_mut().for_each(|v| *v += truth);
+            truth
+        }
+        EffectKind::Outliers => {
+            let count = (5.0 * 10f64.powf(rng.uniform())).round() as usize;
+            let mut at: Vec<usize> = Vec::new();
+            while at.len() < count {
+                let k = 20 + (rng.uniform() * (N - 40) as f64) as usize;
+                if at.iter().all(|j| j.abs_diff(k) >= 5) {
+                    at.push(k);
+                }
+            }
+            for k in at {
+                let size = 0.2 + 0.8 * rng.uniform();
+                y[k] += if rng.uniform() < 0.5 { size } else { -size };
+            }
+            count as f64
+        }
+        _ => truth,
+    };
+    (truth, identify_plant(&plant, u, y))
+}
+
+#[test]
+fn injected_battery_names_the_effect_first() {
+    let cases = [
+        EffectKind::Deadband,
+        EffectKind::Saturation,
+        EffectKind::InputDelay,
+        EffectKind::CoulombFriction,
+        EffectKind::Backlash,
+        EffectKind::OutputOffset,
+        EffectKind::Outliers,
+    ];
+    eprintln!("| effect | data sets | named first | within 10 % | median parameter error |");
+    eprintln!("|---|---:|---:|---:|---:|");
+    let mut all_first = 0;
+    let mut all_within = 0;
+    let mut total = 0;
+    // Measured (BENCHMARKS.md): named first, within 10 %, per kind, in the order of `cases`.
+    let floors = [
+        (15, 15),
+        (14, 13),
+        (15, 15),
+        (14, 11),
+        (15, 14),
+        (15, 15),
+        (15, 14),
+    ];
+    for (c, kind) in cases.iter().enumerate() {
+        let (mut first, mut within_10) = (0, 0);
+        let mut errors = Vec::new();
+        for i in 0..INJECTED_PER_KIND {
+            let seed = 50_000 + 1000 * c as u64 + i;
+            let (truth, r) = injected_case(*kind, seed);
+            total += 1;
+            if r.effects.first().map(|e| e.kind) != Some(*kind) {
+                if std::env::var("SHOW").is_ok() {
+                    eprintln!("    {kind:?} {seed} truth {truth:.4}: {:?}", kinds(&r));
+                }
+                continue;
+            }
+            first += 1;
+            let got = parameter(&r, *kind).unwrap_or(f64::NAN);
+            let err = ((got - truth) / truth).abs();
+            errors.push(err);
+            within_10 += usize::from(err <= 0.10);
+            if err > 0.1 && std::env::var("SHOW").is_ok() {
+                eprintln!("    {kind:?} {seed} truth {truth:.4} got {got:.4}");
+            }
+        }
+        errors.sort_by(f64::total_cmp);
+        let median = errors.get(errors.len() / 2).copied().unwrap_or(f64::NAN);
+        eprintln!(
+            "| {} | {INJECTED_PER_KIND} | {first} | {within_10} | {:.1} % |",
+            kind.name(),
+            100.0 * median
+        );
+        all_first += first;
+        all_within += within_10;
+        let (first_floor, within_floor) = floors[c];
+        assert!(
+            first >= first_floor && within_10 >= within_floor,
+            "{kind:?}: named first {first}, within 10 % {within_10}"
+        );
+    }
+    eprintln!("| all | {total} | {all_first} | {all_within} | |");
+    // The target: at least 95 % named first (measured 103 of 105).
+    assert!(all_first as f64 >= 0.95 * total as f64);
 }
