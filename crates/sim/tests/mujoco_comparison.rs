@@ -1,5 +1,6 @@
 //! The simulation against an independent engine: MuJoCo (PyPI `mujoco`) loads the same URDF
-//! files (`tests/mujoco/compare.py`), and for each robot with the motors off its open-loop
+//! files (`tests/mujoco/compare.py`), and for each robot (Bbot, Doggo, and the reaction wheel
+//! and the cart-pole that are files only) with the motors off its open-loop
 //! unstable eigenvalue about upright and its fall time from 0.05 to 0.5 rad must agree with
 //! upright's within 2 %. Bbot's eigenvalue is also compared with the servos' back-EMF damping on
 //! the wheels (torque on, zero PWM). Doggo's fall is its leg's tilt at the foot, which reaches
@@ -21,7 +22,7 @@ use upright_sim::{
 };
 
 mod falls;
-use falls::{bbot_fall_time, doggo_fall_time, DoggoAngle, END, START};
+use falls::{bbot_fall_time, doggo_fall_time, file_robot_figures, DoggoAngle, END, START};
 
 /// The agreement the issue asks of every figure.
 const TOLERANCE: f64 = 0.02;
@@ -117,7 +118,13 @@ fn upright_figures() -> Vec<(&'static str, f64)> {
     let damped = unstable_eigenvalue(&bbot_linear_model(bbot.plant_mut()));
     let mut doggo = Doggo::doggo(&DoggoConfig::default()).expect("default Doggo builds");
     let doggo_free = unstable_eigenvalue(&doggo_linearization(doggo.plant_mut()));
+    let (wheel_growth, wheel_fall) = file_robot_figures("reaction_wheel.toml");
+    let (cart_growth, cart_fall) = file_robot_figures("cartpole.toml");
     vec![
+        ("reaction_wheel.eigenvalue_free", wheel_growth),
+        ("reaction_wheel.fall_time", wheel_fall),
+        ("cartpole.eigenvalue_free", cart_growth),
+        ("cartpole.fall_time", cart_fall),
         ("bbot.eigenvalue_free", free),
         ("bbot.eigenvalue_back_emf", damped),
         ("bbot.fall_time", bbot_fall_time()),

@@ -86,3 +86,40 @@ pub fn doggo_fall_time(angle: DoggoAngle) -> f64 {
         start,
     )
 }
+
+/// A robot that is files only (`robots/<file>`): its growth rate (1/s) from the sampled
+/// linearization at the file's loop rate, and its fall time with every motor off from `START`
+/// at rest on the tilt channel's state to `END` (s).
+pub fn file_robot_figures(file: &str) -> (f64, f64) {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../robots")
+        .join(file);
+    let config = upright_robot::RobotConfig::from_path(&path).expect("the robot file reads");
+    let tilt = config
+        .sensors
+        .iter()
+        .find(|s| Some(&s.name) == config.safety.tilt_channel.as_ref())
+        .and_then(|s| s.state)
+        .expect("a tilt channel on a state");
+    let mut sim = upright_sim::RobotSim::new(&config).expect("the robot builds");
+    let model = sim.linearize();
+    let growth = model
+        .ad
+        .complex_eigenvalues()
+        .iter()
+        .map(|z| z.norm().ln() / model.dt)
+        .fold(f64::NEG_INFINITY, f64::max);
+    let mut x = vec![0.0; config.states.len()];
+    x[tilt] = START;
+    sim.plant_mut().set_state(&x);
+    let off = vec![0.0; sim.actuators()];
+    let start = (0.0, START);
+    let fall = crossing(
+        || {
+            sim.advance(&off, false).expect("stays finite");
+            (sim.time(), sim.plant().state()[tilt])
+        },
+        start,
+    );
+    (growth, fall)
+}

@@ -1,6 +1,6 @@
 """MuJoCo's figures for upright's robots, from the same URDF files: an independent engine.
 
-For Bbot and Doggo with the motors off (free joints, no drive, no damping) it prints, one
+For Bbot, Doggo and the two robots that are files only with the motors off (free joints, no drive, no damping) it prints, one
 `name value` pair a line on stdout (read by crates/sim/tests/mujoco_comparison.rs):
 
 - the open-loop unstable eigenvalue about upright (1/s): the largest real part of log(z)/dt over
@@ -143,6 +143,23 @@ def doggo_figures(urdf, dt):
     return {"eigenvalue_free": eig, "fall_time": leg, "body_fall_time": phi}
 
 
+def file_robot_figures(urdf, tilt_joint, dt):
+    """A fixed-base robot that is files only (robots/reaction_wheel.*, robots/cartpole.*), as its
+    URDF has it (the root link welded to the world), every joint free: the growth rate about the
+    zero configuration and the fall of `tilt_joint` from START to END."""
+    spec = mujoco.MjSpec.from_file(str(urdf))
+    spec.option.timestep = dt
+    model = spec.compile()
+    data = mujoco.MjData(model)
+    mujoco.mj_forward(model, data)
+    eig = unstable_eigenvalue(model, data)
+    tilt = model.joint(tilt_joint).qposadr[0]
+    data.qpos[tilt] = START
+    mujoco.mj_forward(model, data)
+    fall = fall_time(model, data, lambda d: d.qpos[tilt])
+    return {"eigenvalue_free": eig, "fall_time": fall}
+
+
 def main(argv):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("robots", type=pathlib.Path, help="the directory of bbot.urdf, doggo.urdf")
@@ -155,6 +172,8 @@ def main(argv):
     robots = {
         "bbot": bbot_figures(args.robots / "bbot.urdf", args.dt, args.wheel_damping),
         "doggo": doggo_figures(args.robots / "doggo.urdf", args.dt),
+        "reaction_wheel": file_robot_figures(args.robots / "reaction_wheel.urdf", "pivot", args.dt),
+        "cartpole": file_robot_figures(args.robots / "cartpole.urdf", "pole", args.dt),
     }
     for robot, figures in robots.items():
         for name, value in figures.items():
