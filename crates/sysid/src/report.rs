@@ -330,9 +330,12 @@ fn model_report(
     m.insert(
         "validation".into(),
         json!(if options.validation.is_some() {
-            "separate data set"
+            "separate data set".to_string()
         } else {
-            "last 30 % of the samples"
+            format!(
+                "last {} % of the samples",
+                fmt_percent(100.0 * (1.0 - options.estimation_fraction))
+            )
         }),
     );
     if let Prepared::Idim { est, val } = prepared {
@@ -365,6 +368,12 @@ fn data_report(data: &Dataset, options: &IdentifyOptions) -> Map<String, Value> 
     }
     m.insert("warnings".into(), json!(warnings));
     m
+}
+
+/// A share in percent without trailing zeros (30, 12.5).
+fn fmt_percent(p: f64) -> String {
+    let text = format!("{:.2}", p);
+    text.trim_end_matches('0').trim_end_matches('.').to_string()
 }
 
 /// Keeps the last `n` samples of each series so they line up at the end.

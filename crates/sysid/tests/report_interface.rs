@@ -64,3 +64,22 @@ fn progress_reaches_one() {
     assert!(seen.windows(2).all(|w| w[0] <= w[1]), "{seen:?}");
     assert_eq!(seen.last().copied(), Some(1.0));
 }
+
+#[test]
+fn the_validation_wording_uses_the_real_fraction() {
+    let mut rng = Rng::new(9);
+    let u = random_steps(&mut rng, 1000, 1.0, 30);
+    let y = first_order_plant(&u, 0.8, 1.0, 0.02, Injected::default(), &mut rng);
+    let data = dataset(u, y, 0.01);
+    let options = IdentifyOptions {
+        estimation_fraction: 0.6,
+        ..IdentifyOptions::default()
+    };
+    let report = identify(&data, &options).expect("identify");
+    assert_eq!(report.model["validation"], "last 40 % of the samples");
+    assert!(report
+        .to_text()
+        .contains("validated on the last 40 % of the samples"));
+    let report = identify(&data, &IdentifyOptions::default()).expect("identify");
+    assert_eq!(report.model["validation"], "last 30 % of the samples");
+}

@@ -121,10 +121,12 @@ fn two_effects_are_both_found_in_order() {
         },
         16,
     );
-    let k = kinds(&r);
-    assert!(
-        k.contains(&EffectKind::Deadband) && k.contains(&EffectKind::InputDelay),
-        "{k:?}"
+    // The 2-sample delay ruins the fit more than the deadband dents it: it comes first.
+    assert_eq!(
+        kinds(&r),
+        vec![EffectKind::InputDelay, EffectKind::Deadband],
+        "{:?}",
+        kinds(&r)
     );
     assert!(within(
         parameter(&r, EffectKind::Deadband).unwrap_or(0.0),
