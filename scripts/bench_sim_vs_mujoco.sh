@@ -23,7 +23,7 @@ mujoco_figure() { awk -v k="$1" '$1 == k {print $2}' <<<"$mujoco"; }
 printf '\n%s\n\n' "$(head -1 <<<"$mujoco")"
 echo "| robot | upright (criterion median) | MuJoCo mj_step, nstep batches | MuJoCo mj_step, one call per step from Python |"
 echo "|---|---:|---:|---:|"
-for robot in bbot doggo; do
+for robot in bbot doggo reaction_wheel cartpole; do
     printf '| %s | %s µs | %s µs | %s µs |\n' "$robot" "$(upright_median "${robot}_step_1ms")" \
         "$(mujoco_figure "$robot.mj_step_nstep")" "$(mujoco_figure "$robot.mj_step_python")"
 done

@@ -142,7 +142,7 @@ fn doggo_refuses_the_shared_memory_transport() {
     assert_eq!(out.status.code(), Some(1), "{stderr}");
     assert!(stderr.contains("robots/doggo.toml"), "{stderr}");
     assert!(
-        stderr.contains("--transport shm runs Bbot only"),
+        stderr.contains("--transport shm runs Bbot and robots that are files only"),
         "{stderr}"
     );
 }

@@ -176,3 +176,33 @@ fn an_impossible_variant_is_refused_by_check_and_by_run() {
     );
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+#[test]
+fn each_new_robot_balances_over_shared_memory_exactly_as_in_one_process() {
+    let logs = scratch("shm");
+    for file in ["robots/reaction_wheel.toml", "robots/cartpole.toml"] {
+        let inproc = run(&root().join(file), &logs);
+        let log = logs.display().to_string();
+        let out = upright(&["run", "--robot", file, "--transport", "shm", "--log", &log]);
+        let stdout = text(&out.stdout);
+        assert_eq!(
+            out.status.code(),
+            Some(0),
+            "{file}: {stdout}{}",
+            text(&out.stderr)
+        );
+        assert!(
+            stdout.contains("0 commands ignored, 0 tripped cycles"),
+            "{stdout}"
+        );
+        assert!(stdout.contains("watchdog: not tripped"), "{stdout}");
+        // Lockstep over iceoryx2 is the same loop on the same simulation: the same figures.
+        let peak = inproc.balance.peak_after_push;
+        let line = format!("peak after the push  {peak:.4} rad");
+        assert!(
+            stdout.contains(&line),
+            "{file}: expected `{line}` in\n{stdout}"
+        );
+    }
+    std::fs::remove_dir_all(&logs).unwrap();
+}

@@ -3,7 +3,9 @@
 
 use super::bbot_setup::bbot_with_controller;
 use super::error::AppError;
-use super::settings::LoadedRobot;
+use super::robot_size::with_robot_size;
+use super::settings::{LoadedRobot, RobotKind};
+use crate::robot::build_controller_discrete;
 use crate::runner::{realtime, RealtimeOptions, RealtimeReport};
 use crate::transport::services::Session;
 use crate::transport::{run_controller_node, ControllerNodeOutcome};
@@ -31,7 +33,35 @@ pub fn run_controller(
     settings: &ControllerSettings,
     stop: &AtomicBool,
 ) -> Result<(ControllerNodeOutcome, RealtimeReport), AppError> {
+    if robot.kind == RobotKind::FromFiles {
+        return with_robot_size!(robot, run_file_robot_controller(robot, settings, stop));
+    }
     let (_, mut controller, _) = bbot_with_controller(robot)?;
+    serve::<_, 5, 2>(&mut controller, settings, stop)
+}
+
+/// The controller of a robot that is files only, designed on its simulation's sampled model as
+/// in one process.
+fn run_file_robot_controller<const NY: usize, const NU: usize>(
+    robot: &LoadedRobot,
+    settings: &ControllerSettings,
+    stop: &AtomicBool,
+) -> Result<(ControllerNodeOutcome, RealtimeReport), AppError> {
+    let model = upright_sim::RobotSim::new(&robot.config)?.linearize();
+    let (mut controller, _) =
+        build_controller_discrete::<nalgebra::Dyn, NU, NY>(&robot.config, model.ad, model.bd)?;
+    serve::<_, NY, NU>(&mut controller, settings, stop)
+}
+
+/// Waits for the hardware node, then answers its states with `controller` until done.
+fn serve<C, const NY: usize, const NU: usize>(
+    controller: &mut C,
+    settings: &ControllerSettings,
+    stop: &AtomicBool,
+) -> Result<(ControllerNodeOutcome, RealtimeReport), AppError>
+where
+    C: crate::runner::LoopController<NY, NU>,
+{
     if !wait_for_hardware(&settings.session, settings.connect_timeout, stop)? {
         return Err(AppError::HardwareNode(format!(
             "no hardware node in session `{}` within {:.1} s",
@@ -42,8 +72,8 @@ pub fn run_controller(
     let id = u64::from(std::process::id());
     // On this thread, which runs the node's loop; held until the loop is done.
     let (granted, _hold) = realtime::apply(settings.realtime);
-    let outcome = run_controller_node::<_, 5, 2>(
-        &mut controller,
+    let outcome = run_controller_node::<_, NY, NU>(
+        controller,
         &settings.session,
         id,
         settings.silence_timeout,

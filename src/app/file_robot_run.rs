@@ -6,6 +6,7 @@
 use super::balance_run::run_balancing;
 use super::check_command::check_input;
 use super::error::AppError;
+use super::robot_size::with_robot_size;
 use super::run_log::start_run_log;
 use super::settings::{Backend, LoadedRobot, RunSettings};
 use super::summary::InprocSummary;
@@ -13,11 +14,6 @@ use crate::check::check;
 use crate::robot::build_controller_discrete;
 use std::sync::atomic::AtomicBool;
 use upright_sim::RobotSim;
-
-/// Most sensors of a robot run from its files.
-pub const MAX_FILE_SENSORS: usize = 8;
-/// Most actuators of a robot run from its files.
-pub const MAX_FILE_ACTUATORS: usize = 2;
 
 /// Runs the robot of a robot file in one process with `settings` until done or `stop` is raised.
 pub fn run_inproc_file_robot(
@@ -36,40 +32,13 @@ pub fn run_inproc_file_robot(
         });
     }
     refuse_what_check_fails(robot)?;
-    let (ny, nu) = (robot.config.sensors.len(), robot.config.actuators.len());
-    // The loop's frames are fixed-size arrays (they cross shared memory as they are): one
-    // instantiation per size a robot file may have.
-    match (ny, nu) {
-        (1, 1) => run_sized::<1, 1>(robot, settings, stop),
-        (1, 2) => run_sized::<1, 2>(robot, settings, stop),
-        (2, 1) => run_sized::<2, 1>(robot, settings, stop),
-        (2, 2) => run_sized::<2, 2>(robot, settings, stop),
-        (3, 1) => run_sized::<3, 1>(robot, settings, stop),
-        (3, 2) => run_sized::<3, 2>(robot, settings, stop),
-        (4, 1) => run_sized::<4, 1>(robot, settings, stop),
-        (4, 2) => run_sized::<4, 2>(robot, settings, stop),
-        (5, 1) => run_sized::<5, 1>(robot, settings, stop),
-        (5, 2) => run_sized::<5, 2>(robot, settings, stop),
-        (6, 1) => run_sized::<6, 1>(robot, settings, stop),
-        (6, 2) => run_sized::<6, 2>(robot, settings, stop),
-        (7, 1) => run_sized::<7, 1>(robot, settings, stop),
-        (7, 2) => run_sized::<7, 2>(robot, settings, stop),
-        (8, 1) => run_sized::<8, 1>(robot, settings, stop),
-        (8, 2) => run_sized::<8, 2>(robot, settings, stop),
-        _ => Err(AppError::Unsupported {
-            path: robot.path.clone(),
-            message: format!(
-                "{ny} sensor(s) and {nu} actuator(s): a robot run from its files has at most \
-                 {MAX_FILE_SENSORS} sensors and {MAX_FILE_ACTUATORS} actuators"
-            ),
-        }),
-    }
+    with_robot_size!(robot, run_sized(robot, settings, stop))
 }
 
 /// A robot file whose bring-up check fails (an unstabilizable or unobservable model, an
 /// actuator far too weak for the file's own tilt or push) is refused before it runs, with the
 /// check's reasons: such a file describes a robot that cannot balance.
-fn refuse_what_check_fails(robot: &LoadedRobot) -> Result<(), AppError> {
+pub(crate) fn refuse_what_check_fails(robot: &LoadedRobot) -> Result<(), AppError> {
     let report = check(&check_input(robot)?);
     if report.can_run() {
         return Ok(());

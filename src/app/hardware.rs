@@ -1,16 +1,23 @@
-//! The hardware node of a two-process run: owns the simulated Bbot, runs the safety layer last,
+//! The hardware node of a two-process run: owns the simulated robot (Bbot, or a robot that is
+//! files only), runs the safety layer last,
 //! logs every cycle, and serves states to the controller node over iceoryx2.
 
 use super::bbot_setup::{bbot_safety, bbot_scenario, start_bbot_log};
 use super::error::AppError;
+use super::file_robot_run::refuse_what_check_fails;
 use super::progress::RunProgress;
-use super::settings::{LoadedRobot, RunSettings};
-use crate::log::LogSummary;
-use crate::robot::BalanceStats;
+use super::robot_size::with_robot_size;
+use super::run_log::start_run_log;
+use super::settings::{LoadedRobot, RobotKind, RunSettings};
+use crate::log::{LogHandle, LogSummary};
+use crate::robot::{safety_limits, BalanceStats, Watched};
 use crate::runner::{realtime, RealtimeReport};
 use crate::transport::{run_hardware_node, HardwareNodeOptions, HardwareNodeOutcome};
 use std::sync::atomic::AtomicBool;
+use std::sync::atomic::AtomicU64;
+use std::sync::Arc;
 use std::time::Duration;
+use upright_core::{Hardware, Safety};
 
 /// The hardware node's settings beyond the run's.
 #[derive(Clone, Debug, PartialEq)]
@@ -40,15 +47,76 @@ pub struct HardwareSummary {
     pub realtime: RealtimeReport,
 }
 
-/// Runs the hardware node of `settings.session` for `robot`.
+/// Runs the hardware node of `settings.session` for `robot` (Bbot, or a robot that is files
+/// only).
 pub fn run_hardware(
     robot: &LoadedRobot,
     settings: &HardwareSettings,
     stop: &AtomicBool,
 ) -> Result<HardwareSummary, AppError> {
+    if robot.kind == RobotKind::FromFiles {
+        return with_robot_size!(robot, run_file_robot_hardware(robot, settings, stop));
+    }
     let mut bot = bbot_scenario(robot)?;
     let mut safety = bbot_safety(robot)?;
-    let (mut log, _) = start_bbot_log(robot, &bot, &settings.run.log_dir)?;
+    let (log, _) = start_bbot_log(robot, &bot, &settings.run.log_dir)?;
+    let counter = bot.counter();
+    let (outcome, log, realtime) =
+        run_node(robot, settings, stop, &mut bot, &mut safety, log, counter)?;
+    Ok(HardwareSummary {
+        outcome,
+        balance: bot.stats(),
+        log,
+        realtime,
+    })
+}
+
+/// The hardware node of a robot that is files only: its simulation, the safety layer from its
+/// file, and a log named after its states.
+fn run_file_robot_hardware<const NY: usize, const NU: usize>(
+    robot: &LoadedRobot,
+    settings: &HardwareSettings,
+    stop: &AtomicBool,
+) -> Result<HardwareSummary, AppError> {
+    refuse_what_check_fails(robot)?;
+    let config = &robot.config;
+    let tilt = config
+        .sensors
+        .iter()
+        .position(|s| Some(&s.name) == config.safety.tilt_channel.as_ref())
+        .unwrap_or(0);
+    let sim = upright_sim::RobotSim::new(config)?;
+    let mut bot = Watched::new(sim, config, tilt, robot.cycles());
+    let mut safety = Safety::new(safety_limits::<NY, NU>(config))
+        .map_err(|e| AppError::Build(crate::robot::BuildError::Limits(e)))?;
+    let states: Vec<&str> = config.states.iter().map(|s| s.name.as_str()).collect();
+    let (log, _) = start_run_log(robot, &states, "[]", &settings.run.log_dir)?;
+    let counter = bot.counter();
+    let (outcome, log, realtime) =
+        run_node(robot, settings, stop, &mut bot, &mut safety, log, counter)?;
+    Ok(HardwareSummary {
+        outcome,
+        balance: bot.stats(),
+        log,
+        realtime,
+    })
+}
+
+/// The node's loop over `bot` with `safety` last, logging to `log` (finished here), with the
+/// progress bar on `counter`.
+fn run_node<H, const NY: usize, const NU: usize>(
+    robot: &LoadedRobot,
+    settings: &HardwareSettings,
+    stop: &AtomicBool,
+    bot: &mut H,
+    safety: &mut Safety<NY, NU>,
+    mut log: LogHandle,
+    counter: Arc<AtomicU64>,
+) -> Result<(HardwareNodeOutcome, LogSummary, RealtimeReport), AppError>
+where
+    H: Hardware<NY, NU>,
+    H::Error: std::fmt::Display,
+{
     let options = HardwareNodeOptions {
         pace: robot.pace(settings.run.pace),
         period: robot.period(),
@@ -59,10 +127,10 @@ pub fn run_hardware(
     };
     // On this thread, which runs the node's loop; held until the loop is done.
     let (realtime, _hold) = realtime::apply(settings.run.realtime);
-    let progress = RunProgress::watch(robot.config.name.clone(), options.cycles, bot.counter());
+    let progress = RunProgress::watch(robot.config.name.clone(), options.cycles, counter);
     let outcome = run_hardware_node(
-        &mut bot,
-        &mut safety,
+        bot,
+        safety,
         &settings.session,
         &options,
         stop,
@@ -71,12 +139,7 @@ pub fn run_hardware(
     progress.finish();
     let log = log.finish()?;
     let outcome = outcome.map_err(|e| AppError::HardwareNode(e.to_string()))?;
-    Ok(HardwareSummary {
-        outcome,
-        balance: bot.stats(),
-        log,
-        realtime,
-    })
+    Ok((outcome, log, realtime))
 }
 
 impl std::fmt::Display for HardwareSummary {

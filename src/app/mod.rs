@@ -26,6 +26,7 @@ pub mod odrive_tool_error;
 pub mod odrive_tools;
 pub mod odrive_values;
 pub mod progress;
+pub mod robot_size;
 pub mod run_log;
 pub mod settings;
 pub mod spawn;

@@ -195,15 +195,16 @@ impl LoadedRobot {
         }
     }
 
-    /// Fails unless the robot is Bbot: `what` (e.g. "--transport shm") runs only Bbot.
-    pub fn require_bbot(&self, what: &str) -> Result<(), AppError> {
-        if self.kind == RobotKind::Bbot {
+    /// Fails unless the robot runs in two processes (Bbot, or a robot that is files only):
+    /// `what` (e.g. "--transport shm") does not run Doggo.
+    pub fn require_two_process(&self, what: &str) -> Result<(), AppError> {
+        if self.kind != RobotKind::Doggo {
             return Ok(());
         }
         Err(AppError::Unsupported {
             path: self.path.clone(),
             message: format!(
-                "{what} runs Bbot only; run {} with `upright run --transport inproc`",
+                "{what} runs Bbot and robots that are files only; run {} with `upright run --transport inproc`",
                 self.title()
             ),
         })
@@ -286,16 +287,16 @@ mod tests {
     }
 
     #[test]
-    fn only_bbot_passes_require_bbot() {
+    fn doggo_does_not_pass_require_two_process() {
         let (bbot, doggo) = (load(BBOT), load(DOGGO));
-        assert!(bbot.is_ok_and(|r| r.require_bbot("x").is_ok()));
+        assert!(bbot.is_ok_and(|r| r.require_two_process("x").is_ok()));
         let message = doggo
             .ok()
-            .and_then(|r| r.require_bbot("--transport shm").err())
+            .and_then(|r| r.require_two_process("--transport shm").err())
             .map(|e| e.to_string())
             .unwrap_or_default();
         assert!(
-            message.contains("--transport shm runs Bbot only"),
+            message.contains("--transport shm runs Bbot and robots that are files only"),
             "{message}"
         );
     }

@@ -6,6 +6,7 @@ pub mod bbot_scenario;
 pub mod bbot_sim;
 pub mod controller_builder;
 pub mod setup_stop;
+pub mod watched;
 
 pub use balance_stats::BalanceStats;
 pub use bbot_scenario::BbotScenario;
@@ -13,3 +14,4 @@ pub use controller_builder::{
     build_controller, build_controller_discrete, safety_limits, BuildError, Design,
 };
 pub use setup_stop::stop_setup_on;
+pub use watched::Watched;

@@ -413,6 +413,13 @@ impl RobotConfig {
         states::check_states(c, self)
     }
 
+    /// Overrides `loop.rate_hz` (benchmarks and tools that step a robot at another rate). The
+    /// caller owns the range: (0, [`MAX_RATE_HZ`]] as in a file.
+    pub fn set_rate_hz(&mut self, hz: f64) {
+        let span = self.loop_.rate_hz.span();
+        self.loop_.rate_hz = Spanned::new(span, hz);
+    }
+
     /// The URDF file this config names, resolved against the config's folder.
     pub fn urdf_path(&self) -> Option<PathBuf> {
         self.urdf.as_ref().map(|u| self.dir.join(u))

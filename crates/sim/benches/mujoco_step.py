@@ -6,7 +6,11 @@ steps (crates/sim/benches/physics.rs), for scripts/bench_sim_vs_mujoco.sh to pri
 - Doggo: the URDF (feet pinned by its `foot` hinge) with gravity off, as `Mount::Stand` lies it
   on its side so that it does not fall during a long run.
 
-Both at MuJoCo's defaults otherwise (Euler, Newton solver, pyramidal cones). Two figures each:
+- The reaction wheel and the cart-pole (robots that are files only): their URDF as it is, from
+  the zero configuration (upright, at rest), motors at zero: they stay up a while, then fall and
+  swing, as upright's copy of the scene does.
+
+All at MuJoCo's defaults otherwise (Euler, Newton solver, pyramidal cones). Two figures each:
 `mj_step(m, d, nstep)` in batches (MuJoCo's C loop alone), and one `mj_step` call per step from
 Python (what a Python control loop pays). Prints `name median_us` lines.
 
@@ -50,6 +54,16 @@ def doggo(robots):
     return model, mujoco.MjData(model)
 
 
+def file_robot(name):
+    def build(robots):
+        spec = mujoco.MjSpec.from_file(str(robots / f"{name}.urdf"))
+        spec.option.timestep = DT
+        model = spec.compile()
+        return model, mujoco.MjData(model)
+
+    return build
+
+
 def median_us(step, batches, batch):
     """Median over `batches` of the time per step (µs) of `step(batch)`."""
     step(batch)  # warm up
@@ -68,7 +82,13 @@ def main(argv):
     parser.add_argument("--batch", type=int, default=1000)
     args = parser.parse_args(argv)
     print(f"mujoco {mujoco.__version__}")
-    for name, build in (("bbot", bbot), ("doggo", doggo)):
+    scenes = (
+        ("bbot", bbot),
+        ("doggo", doggo),
+        ("reaction_wheel", file_robot("reaction_wheel")),
+        ("cartpole", file_robot("cartpole")),
+    )
+    for name, build in scenes:
         model, data = build(args.robots)
 
         def c_loop(n, model=model, data=data):

@@ -75,6 +75,11 @@ impl Dofs {
         self.list.iter().find(|(n, _)| n == name).map(|(_, d)| d)
     }
 
+    /// Joint `i`, in the order given to [`Self::new`].
+    pub fn at(&self, i: usize) -> &Dof {
+        &self.list[i].1
+    }
+
     /// Every joint, in the order given to [`Self::new`].
     pub fn iter(&self) -> impl Iterator<Item = &Dof> {
         self.list.iter().map(|(_, d)| d)

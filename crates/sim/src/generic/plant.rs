@@ -104,12 +104,11 @@ impl FilePlant {
 
     /// The true state, in the order of the file's `[[states]]`.
     pub fn state(&self) -> Vec<f64> {
-        let dofs: Vec<_> = self.dofs.iter().collect();
         self.slots
             .iter()
             .map(|slot| match *slot {
-                Slot::Position(j) => self.dofs.position(&self.world, dofs[j]),
-                Slot::Velocity(j) => self.dofs.velocity(&self.world, dofs[j]),
+                Slot::Position(j) => self.dofs.position(&self.world, self.dofs.at(j)),
+                Slot::Velocity(j) => self.dofs.velocity(&self.world, self.dofs.at(j)),
                 Slot::Voltage(a) => self.motors[a].1.voltage(),
             })
             .collect()
@@ -162,10 +161,9 @@ impl FilePlant {
     /// Applies every motor's effort (and a pending push) and advances the physics by its step.
     pub fn substep(&mut self) {
         let dt = self.world.dt();
-        let dofs: Vec<_> = self.dofs.iter().copied().collect();
         for (i, (j, motor)) in self.motors.iter_mut().enumerate() {
-            let dof = &dofs[*j];
-            let rate = self.dofs.velocity(&self.world, dof);
+            let dof = *self.dofs.at(*j);
+            let rate = self.dofs.velocity(&self.world, &dof);
             let command = self.command.as_ref().map(|c| c[i]);
             let effort = motor.effort(command, rate, dt);
             if dof.prismatic {
