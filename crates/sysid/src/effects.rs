@@ -3,6 +3,7 @@
 //! of the nonlinear parameter the rest of the model is a linear LS problem).
 
 use crate::kind::EffectKind;
+use crate::rails::Rails;
 use crate::residual::abs_quantiles;
 use crate::structure::{estimation_cost, Prepared, Structure};
 
@@ -45,6 +46,10 @@ pub fn applies(kind: EffectKind, prepared: &Prepared, current: &Structure) -> bo
         EffectKind::InputDelay => arx && current.extra_delay == 0,
         EffectKind::Backlash => arx && current.backlash.is_none(),
         EffectKind::OutputOffset => arx && !current.offset,
+        EffectKind::OutputSaturation => {
+            current.output_rails.is_none()
+                && matches!(prepared, Prepared::Arx { est, .. } if Rails::find(&est.y).is_some())
+        }
         EffectKind::CoulombFriction => !current.coulomb && velocity_reverses(prepared),
         EffectKind::AsymmetricFriction => !arx && current.coulomb && !current.asymmetric,
         EffectKind::Outliers => !current.outliers,
@@ -139,6 +144,17 @@ pub fn propose(
         EffectKind::AsymmetricFriction => Some(linear(with(&|s| s.asymmetric = true))),
         EffectKind::OutputOffset => Some(linear(with(&|s| s.offset = true))),
         EffectKind::Outliers => Some(linear(with(&|s| s.outliers = true))),
+        EffectKind::OutputSaturation => {
+            let Prepared::Arx { est, .. } = prepared else {
+                return None;
+            };
+            let rails = Rails::find(&est.y)?;
+            Some(Candidate {
+                kind,
+                structure: with(&|s| s.output_rails = Some(rails)),
+                parameter: rails.high.or(rails.low).unwrap_or(f64::NAN),
+            })
+        }
         EffectKind::Quantization => None,
     }
 }

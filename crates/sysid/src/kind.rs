@@ -21,6 +21,8 @@ pub enum EffectKind {
     Backlash,
     /// A constant added to the output.
     OutputOffset,
+    /// The measured output clipped at a rail (`low` and/or `high`).
+    OutputSaturation,
     /// Output rounded to a step.
     Quantization,
     /// Isolated residual spikes.
@@ -29,7 +31,7 @@ pub enum EffectKind {
 
 impl EffectKind {
     /// Every kind, in the order candidates are tried (ties keep this order).
-    pub const ALL: [EffectKind; 9] = [
+    pub const ALL: [EffectKind; 10] = [
         EffectKind::Deadband,
         EffectKind::Saturation,
         EffectKind::InputDelay,
@@ -37,6 +39,7 @@ impl EffectKind {
         EffectKind::AsymmetricFriction,
         EffectKind::Backlash,
         EffectKind::OutputOffset,
+        EffectKind::OutputSaturation,
         EffectKind::Quantization,
         EffectKind::Outliers,
     ];
@@ -51,13 +54,14 @@ impl EffectKind {
             EffectKind::AsymmetricFriction => "asymmetric_friction",
             EffectKind::Backlash => "backlash",
             EffectKind::OutputOffset => "output_offset",
+            EffectKind::OutputSaturation => "output_saturation",
             EffectKind::Quantization => "quantization",
             EffectKind::Outliers => "outliers",
         }
     }
 
     /// The name of the kind's main parameter in the report (asymmetric friction also reports
-    /// `viscous_positive` and `level`).
+    /// `viscous_positive` and `level`; output saturation reports `high` and/or `low`).
     pub fn parameter_name(self) -> &'static str {
         match self {
             EffectKind::Deadband | EffectKind::Backlash => "width",
@@ -66,6 +70,7 @@ impl EffectKind {
             EffectKind::CoulombFriction => "level",
             EffectKind::AsymmetricFriction => "viscous_negative",
             EffectKind::OutputOffset => "value",
+            EffectKind::OutputSaturation => "high",
             EffectKind::Quantization => "step",
             EffectKind::Outliers => "count",
         }

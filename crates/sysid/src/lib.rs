@@ -38,6 +38,7 @@ pub mod metrics;
 pub mod output_error;
 pub mod plausibility;
 pub mod predictor;
+pub mod rails;
 pub mod report;
 pub mod residual;
 pub mod spec;

@@ -12,6 +12,7 @@
 //! D = A, so nothing is lost where ARX was right.
 
 use crate::arx::ArxModel;
+use crate::rails::Rails;
 use crate::residual::{filter_fir, whitening_filter};
 
 /// The order of the AR noise model for a declared ARX model: the declared na (D = A recovers
@@ -35,7 +36,8 @@ pub struct Whitened {
 
 impl Whitened {
     /// Identifies D on the free-run error of `model` from sample `start` on. Samples flagged as
-    /// outliers count as zero error, so spikes do not shape the noise model.
+    /// outliers are bridged by straight lines between their neighbours, so spikes do not shape
+    /// the noise model (a zero in a slowly varying error would, as much as the spike).
     pub fn fit(
         model: ArxModel,
         u: &[f64],
@@ -43,22 +45,13 @@ impl Whitened {
         start: usize,
         flagged: &[bool],
         order: usize,
+        rails: Option<Rails>,
     ) -> Option<Self> {
-        let w = free_run_error(&model, u, y, start);
+        let w = free_run_error(&model, u, y, start, rails);
         if w.iter().any(|v| !v.is_finite()) || w.len() <= 2 * order {
             return None;
         }
-        let masked: Vec<f64> = w
-            .iter()
-            .enumerate()
-            .map(|(i, v)| {
-                if flagged.get(i + start).copied().unwrap_or(false) {
-                    0.0
-                } else {
-                    *v
-                }
-            })
-            .collect();
+        let masked = bridge(&w, |i| flagged.get(i + start).copied().unwrap_or(false));
         let mut filter = whitening_filter(&masked, order);
         filter.resize(order + 1, 0.0);
         let cost = filter_fir(&filter, &masked).iter().map(|e| e * e).sum();
@@ -72,8 +65,46 @@ impl Whitened {
     }
 }
 
-/// y - simulated output, from sample `start` on.
-pub fn free_run_error(model: &ArxModel, u: &[f64], y: &[f64], start: usize) -> Vec<f64> {
+/// `w` with the samples `masked(i)` replaced by the straight line between the nearest kept
+/// neighbours (held flat at the ends).
+fn bridge(w: &[f64], masked: impl Fn(usize) -> bool) -> Vec<f64> {
+    let kept: Vec<usize> = (0..w.len()).filter(|&i| !masked(i)).collect();
+    if kept.is_empty() {
+        return vec![0.0; w.len()];
+    }
+    let mut out = w.to_vec();
+    let mut next = 0;
+    for (i, v) in out.iter_mut().enumerate() {
+        if !masked(i) {
+            continue;
+        }
+        while next < kept.len() && kept[next] < i {
+            next += 1;
+        }
+        let after = kept.get(next).copied();
+        let before = next.checked_sub(1).map(|j| kept[j]);
+        *v = match (before, after) {
+            (Some(b), Some(a)) => w[b] + (w[a] - w[b]) * (i - b) as f64 / (a - b) as f64,
+            (Some(b), None) => w[b],
+            (None, Some(a)) => w[a],
+            (None, None) => 0.0,
+        };
+    }
+    out
+}
+
+/// y - simulated output (clipped at the output's rails), from sample `start` on.
+pub fn free_run_error(
+    model: &ArxModel,
+    u: &[f64],
+    y: &[f64],
+    start: usize,
+    rails: Option<Rails>,
+) -> Vec<f64> {
     let sim = model.simulate(u, y);
-    y.iter().zip(&sim).skip(start).map(|(a, b)| a - b).collect()
+    y.iter()
+        .zip(&sim)
+        .skip(start)
+        .map(|(a, b)| a - rails.map_or(*b, |r| r.clip(*b)))
+        .collect()
 }

@@ -244,6 +244,18 @@ fn effect_report(step: &TraceStep, last: &Evaluation, dt: f64) -> EffectReport {
     evidence.insert("candidates".into(), Value::Array(round));
     evidence.insert("model_after".into(), parameters(&step.after, dt));
     let mut parameters = BTreeMap::from([(step.kind.parameter_name().to_string(), value)]);
+    if step.kind == EffectKind::OutputSaturation {
+        parameters.clear();
+        let rails = last.structure.output_rails.unwrap_or_default();
+        evidence.insert(
+            "criterion".into(),
+            json!("read from the data: many samples sit at exactly the output's extreme, more than twice as many as in the 2 % of its range inside it (a continuous measurement never ties at its maximum); samples at the rail are left out of the fits and the simulated output is clipped there"),
+        );
+        evidence.insert("samples_at_high".into(), json!(rails.at_high));
+        evidence.insert("samples_at_low".into(), json!(rails.at_low));
+        parameters.extend(rails.high.map(|h| ("high".to_string(), h)));
+        parameters.extend(rails.low.map(|l| ("low".to_string(), l)));
+    }
     if let (EffectKind::CoulombFriction, FittedModel::Arx(m)) = (step.kind, &last.model) {
         // The friction's constant part: half the difference of the two directions' levels.
         if let Some(c) = m.intercept {

@@ -6,6 +6,7 @@ use crate::error::SysidError;
 use crate::inverse_model::{FrictionTerm, IdimModel, IdimSignals};
 use crate::metrics::{fit_percent, rmse};
 use crate::predictor::{noise_order, Whitened};
+use crate::rails::Rails;
 use crate::residual::{distinct_events, outlier_indices, spike_events, ProbeContext};
 use crate::tails::{classify, TailVerdict};
 use crate::terms;
@@ -62,6 +63,8 @@ pub struct Structure {
     pub offset: bool,
     /// Outlier rejection by robust z-score.
     pub outliers: bool,
+    /// Rails at which the measured output is clipped (ARX only).
+    pub output_rails: Option<Rails>,
 }
 
 impl Structure {
@@ -79,6 +82,14 @@ impl Structure {
             + usize::from(self.saturation.is_some())
             + usize::from(self.deadband.is_some())
             + usize::from(self.backlash.is_some())
+            + self.output_rails.map_or(0, |r| r.count())
+    }
+
+    /// Which estimation samples sit at a rail of the output (all false without rails).
+    fn at_rails(&self, y: &[f64]) -> Vec<bool> {
+        y.iter()
+            .map(|v| self.output_rails.is_some_and(|r| r.at_rail(*v)))
+            .collect()
     }
 
     /// The input after the structure's input effects, in the order a command meets them:
@@ -227,15 +238,15 @@ fn arx_layout(orders: ArxOrders, s: &Structure) -> (ArxOrders, ArxTerms) {
 /// Flag, refit and repeat until the flagged set stops changing (at most
 /// [`crate::tails::MAX_PASSES`] passes): the flags of a fit the outliers pulled away from the
 /// plant mark samples the clean model predicts well (after input steps, say), so only the final
-/// model's residual decides. `fit` fits with the excluded samples and returns the residual of
-/// every row (rows start at sample `start`). Returns the model, its residual and the flagged
-/// residual indices.
+/// model's residual decides. `fit` fits with the excluded samples (those of `base`, one per
+/// sample, plus the flagged ones) and returns the residual of every row (rows start at sample
+/// `start`). Returns the model, its residual and the flagged residual indices.
 pub(crate) fn fit_without_outliers<M>(
-    samples: usize,
+    base: &[bool],
     start: usize,
     mut fit: impl FnMut(&[bool]) -> Result<(M, Vec<f64>), SysidError>,
 ) -> Result<(M, Vec<f64>, Vec<usize>), SysidError> {
-    let mut excluded = vec![false; samples];
+    let mut excluded = base.to_vec();
     let (mut model, mut residual) = fit(&excluded)?;
     let mut flagged: Vec<usize> = Vec::new();
     for _ in 0..crate::tails::MAX_PASSES {
@@ -244,7 +255,7 @@ pub(crate) fn fit_without_outliers<M>(
             break;
         }
         flagged = now;
-        excluded.iter_mut().for_each(|x| *x = false);
+        excluded.copy_from_slice(base);
         for &i in &flagged {
             if let Some(x) = excluded.get_mut(i + start) {
                 *x = true;
@@ -285,15 +296,23 @@ fn fit_arx(orders: ArxOrders, est: &IoData, s: &Structure) -> Result<ArxFit, Sys
         let r = arx_residual(&m, &u, &est.y, start);
         Ok((m, r))
     };
+    // Samples at a rail of the output say only "at least this much": out of every fit.
+    let rails = s.at_rails(&est.y);
     let (model, residual, flagged) = if s.outliers {
-        fit_without_outliers(est.y.len(), start, fit)?
+        fit_without_outliers(&rails, start, fit)?
     } else {
-        let (m, r) = fit(&[])?;
+        let (m, r) = fit(&rails)?;
         (m, r, Vec::new())
     };
-    // Rows whose output or past outputs were flagged are out of the fit and of the cost.
+    // Rows whose output or past outputs were flagged or at a rail are out of the fit and of
+    // the cost.
     let mut excluded = vec![false; residual.len()];
-    for &i in &flagged {
+    let bad = flagged.iter().copied().chain(
+        (0..rails.len())
+            .filter(|&k| rails[k] && k >= start)
+            .map(|k| k - start),
+    );
+    for i in bad {
         for lag in 0..=orders.na {
             if let Some(x) = excluded.get_mut(i + lag) {
                 *x = true;
@@ -338,12 +357,19 @@ fn evaluate_arx(
     if val.y.len() < first + 10 {
         return Err(crate::data::too_few(val.y.len(), first + 10, "validation"));
     }
-    let mut flagged = vec![false; est.y.len()];
+    // Spikes are out of the fits and of the noise model; samples at a rail only out of the
+    // fits (the clipped simulation models them, so their error is a real one).
+    let mut spikes = vec![false; est.y.len()];
     for &i in &fit.flagged {
-        if let Some(x) = flagged.get_mut(i + start) {
+        if let Some(x) = spikes.get_mut(i + start) {
             *x = true;
         }
     }
+    let flagged: Vec<bool> = spikes
+        .iter()
+        .zip(s.at_rails(&est.y))
+        .map(|(a, b)| *a || b)
+        .collect();
     // The deterministic part from least squares or from instrumental variables, whichever
     // leaves the smaller whitened error on the estimation data: LS where the noise is equation
     // error (it is then the efficient estimate), IV where it is on the output (LS is biased).
@@ -364,7 +390,8 @@ fn evaluate_arx(
     .filter_map(|(m, name)| m.map(|m| (m, name)));
     let (whitened, estimator) = fits
         .filter_map(|(m, name)| {
-            Whitened::fit(m, &u_est, &est.y, start, &flagged, order).map(|w| (w, name))
+            Whitened::fit(m, &u_est, &est.y, start, &spikes, order, s.output_rails)
+                .map(|w| (w, name))
         })
         .min_by(|a, b| a.0.cost.total_cmp(&b.0.cost))
         .ok_or_else(|| SysidError::NotPersistentlyExciting {
@@ -374,13 +401,16 @@ fn evaluate_arx(
     // validation starts from the model's own state: restarting it from measured (noisy)
     // outputs would put an initial-condition transient, slow for poles near 1, into the first
     // validation samples and let any term that happens to shrink it pass for an effect.
-    let free_run: Vec<f64> = if contiguous {
+    let mut free_run: Vec<f64> = if contiguous {
         let joined_u: Vec<f64> = u_est.iter().chain(&u).copied().collect();
         let joined_y: Vec<f64> = est.y.iter().chain(&val.y).copied().collect();
         whitened.model.simulate(&joined_u, &joined_y)[est.y.len()..].to_vec()
     } else {
         whitened.model.simulate(&u, &val.y)
     };
+    if let Some(r) = s.output_rails {
+        free_run.iter_mut().for_each(|v| *v = r.clip(*v));
+    }
     let error: Vec<f64> = val
         .y
         .iter()
@@ -471,7 +501,7 @@ fn fit_idim(
         Ok((m, r))
     };
     let (model, residual, flagged) = if s.outliers {
-        fit_without_outliers(est.len(), 0, fit)?
+        fit_without_outliers(&vec![false; est.len()], 0, fit)?
     } else {
         let (m, r) = fit(&[])?;
         (m, r, Vec::new())

@@ -158,7 +158,11 @@ pub fn trace_with(
     let mut rejected = Vec::new();
     let mut implausible = Vec::new();
     let rounds = options.max_effects.max(1);
-    for round in 0..options.max_effects {
+    if let Some(step) = rails_step(prepared, options, &current, cancel) {
+        current = step.after.clone();
+        steps.push(step);
+    }
+    for round in steps.len()..options.max_effects {
         let kinds: Vec<EffectKind> = options
             .candidates
             .iter()
@@ -221,6 +225,42 @@ pub fn trace_with(
         rejected,
         noise,
         implausible,
+    })
+}
+
+/// Output saturation is read from the data, not from a criterion: a continuous measurement
+/// never puts many samples at exactly its extreme, a clipped one does (`rails.rs`). Its rails
+/// go into the structure before the first round, so that no other effect stands in for them
+/// (the outliers at the rail's edges, an offset for the level where the output sticks).
+fn rails_step(
+    prepared: &Prepared,
+    options: &TraceOptions,
+    declared: &Evaluation,
+    cancel: &dyn Fn() -> bool,
+) -> Option<TraceStep> {
+    let kind = EffectKind::OutputSaturation;
+    if options.max_effects == 0
+        || !options.candidates.contains(&kind)
+        || !applies(kind, prepared, &declared.structure)
+    {
+        return None;
+    }
+    let candidate = propose(kind, prepared, &declared.structure, cancel)?;
+    let after = evaluate(prepared, &candidate.structure).ok()?;
+    let delta_bic = after.bic() - declared.bic();
+    Some(TraceStep {
+        kind,
+        parameter: candidate.parameter,
+        delta_bic,
+        probe: None,
+        round: vec![CandidateScore {
+            kind,
+            parameter: candidate.parameter,
+            delta_bic,
+            fit_percent: after.fit_percent,
+        }],
+        before: declared.clone(),
+        after,
     })
 }
 

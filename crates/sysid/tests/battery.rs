@@ -258,6 +258,13 @@ fn injected_case(kind: EffectKind, seed: u64) -> (f64, Report) {
             }
             count as f64
         }
+        EffectKind::OutputSaturation => {
+            // A sensor's full scale between half and 95 % of the largest output.
+            let top = y.iter().fold(f64::NEG_INFINITY, |m, v| m.max(*v));
+            let rail = top * (0.5 + 0.45 * rng.uniform());
+            y.iter_mut().for_each(|v| *v = v.min(rail));
+            rail
+        }
         _ => truth,
     };
     (truth, identify_plant(&plant, u, y))
@@ -273,6 +280,7 @@ fn injected_battery_names_the_effect_first() {
         EffectKind::Backlash,
         EffectKind::OutputOffset,
         EffectKind::Outliers,
+        EffectKind::OutputSaturation,
     ];
     eprintln!("| effect | data sets | named first | within 10 % | median parameter error |");
     eprintln!("|---|---:|---:|---:|---:|");
@@ -288,6 +296,7 @@ fn injected_battery_names_the_effect_first() {
         (15, 14),
         (15, 15),
         (15, 14),
+        (15, 15),
     ];
     for (c, kind) in cases.iter().enumerate() {
         let (mut first, mut within_10) = (0, 0);
@@ -297,9 +306,10 @@ fn injected_battery_names_the_effect_first() {
             let (truth, r) = injected_case(*kind, seed);
             total += 1;
             if r.effects.first().map(|e| e.kind) != Some(*kind) {
-                if std::env::var("SHOW").is_ok() {
-                    eprintln!("    {kind:?} {seed} truth {truth:.4}: {:?}", kinds(&r));
-                }
+                eprintln!(
+                    "    miss: {kind:?} seed {seed} truth {truth:.4}: {:?}",
+                    kinds(&r)
+                );
                 continue;
             }
             first += 1;
@@ -307,8 +317,8 @@ fn injected_battery_names_the_effect_first() {
             let err = ((got - truth) / truth).abs();
             errors.push(err);
             within_10 += usize::from(err <= 0.10);
-            if err > 0.1 && std::env::var("SHOW").is_ok() {
-                eprintln!("    {kind:?} {seed} truth {truth:.4} got {got:.4}");
+            if err > 0.1 {
+                eprintln!("    off: {kind:?} seed {seed} truth {truth:.4} got {got:.4}");
             }
         }
         errors.sort_by(f64::total_cmp);
@@ -327,6 +337,6 @@ fn injected_battery_names_the_effect_first() {
         );
     }
     eprintln!("| all | {total} | {all_first} | {all_within} | |");
-    // The target: at least 95 % named first (measured 103 of 105).
+    // The target: at least 95 % named first (measured 118 of 120).
     assert!(all_first as f64 >= 0.95 * total as f64);
 }
