@@ -1,6 +1,10 @@
 """upright.sim: the simulated robots (``upright-sim``: rapier3d physics built from the URDFs,
 actuator models, sensor streams and unmodeled effects), stepped or rolled out from Python.
 
+``Robot(path)`` builds any fixed-base robot from its files (a robot TOML naming its URDF, e.g.
+``upright.sim.Robot("robots/cartpole.toml")``), with the sensors, actuators and states the file
+declares; commands are its model inputs, ``linearize(discrete=True)`` the sampled model its
+controller is designed on.
 ``Bbot(**effects)`` and ``Doggo(**effects)`` take the effects as keyword arguments
 (``deadband=``, ``backlash=``, ``sensor_noise=``, ``seed=``, ``control_hz=``,
 ``initial_pitch=``, ...); ``step(command)`` returns the sensors at the next control instant,

@@ -1,5 +1,9 @@
 """Type stubs of ``upright.sim``: the simulated robots.
 
+``Robot(path, *, seed=None, initial_pitch=None, push_at_s=None, push_impulse=None)`` builds a
+fixed-base robot from its files (robots/README.md); the keywords override the file's ``[sim]``
+scenario (``push_impulse=0``: no push).
+
 Keyword arguments of ``Bbot`` / ``Doggo`` (all optional; every effect is off unless named). A
 number applies to every channel of its kind; a sequence gives one value per channel, ``None``
 turning the effect off there.
@@ -17,7 +21,8 @@ turning the effect off there.
   0.0241 A deadband).
 """
 
-from typing import Any, Callable, Dict, List, Tuple, TypedDict, Union
+import os
+from typing import Any, Callable, Dict, List, Optional, Tuple, TypedDict, Union
 
 import numpy as np
 import numpy.typing as npt
@@ -36,26 +41,53 @@ class Rollout(TypedDict):
     t: _F64
     """(N,) sim time of each control instant (s)."""
     sensors: _F64
-    """(N, 5) the sensor frame at each instant."""
+    """(N, sensors) the sensor frame at each instant (5 for Bbot and Doggo)."""
     fresh: _Bool
-    """(N, 5) which channels were fresh."""
+    """(N, sensors) which channels were fresh."""
     command: _F64
-    """(N, 2) the command applied from instant k to k + 1."""
+    """(N, actuators) what the actuators were sent from instant k to k + 1."""
     state: _F64
     """(N, n) the true state at each instant."""
 
 class Robot:
-    """A simulated robot run (base class of ``Bbot`` and ``Doggo``).
+    """A simulated robot run: a robot from its files, and the base class of ``Bbot`` and
+    ``Doggo``.
+
+    ``Robot(path)`` reads a robot TOML that names its URDF (fixed base) and runs its ``[sim]``
+    scenario: the tilt ``initial_pitch`` on the tilt channel's state, and the push
+    ``push_impulse`` at ``push_at_s``, which comes by itself during ``step``/``rollout``.
+    Sensors, actuators and ``state_names`` are the file's. Commands are model inputs (one per
+    ``lqr.r_diag`` entry), sent to each actuator as ``direction * scale * u[model_input]``
+    clipped to its ``limit``. From the repository's root::
+
+        rw = upright.sim.Robot("robots/reaction_wheel.toml")
+        Ad, Bd = rw.linearize(discrete=True)       # (4, 4), (4, 1): the wheel current in A
+        K, S, E = upright.dlqr(Ad, Bd, np.diag([100, 1e-4, 1, 1e-3]), [[0.01]])
+        run = rw.rollout(K, 10.0)                  # balances through the push at 3 s
+
+    A file that cannot be read raises ``OSError`` (``FileNotFoundError``); a wrong one
+    ``ValueError`` naming the file, line and key.
 
     >>> bot = upright.sim.Bbot()
     >>> isinstance(bot, upright.sim.Robot)
     True
     """
 
+    def __init__(
+        self,
+        path: Union[str, "os.PathLike[str]"],
+        *,
+        seed: Optional[int] = None,
+        initial_pitch: Optional[float] = None,
+        push_at_s: Optional[float] = None,
+        push_impulse: Optional[float] = None,
+    ) -> None: ...
+
     def step(self, command: npt.ArrayLike, enable: bool = True) -> _F64:
         """Applies ``command`` for one control period; returns the sensors at the next instant.
 
-        Bbot takes one PWM for both wheels or ``[left, right]``; Doggo ``[knee, hip]`` in A.
+        Bbot takes one PWM for both wheels or ``[left, right]``; Doggo ``[knee, hip]`` in A;
+        a robot file one value per model input.
 
         >>> bot = upright.sim.Bbot()
         >>> bot.step([0, 0]).shape, bot.time
@@ -63,7 +95,8 @@ class Robot:
         """
     def rollout(self, controller: _Controller, seconds: float) -> Rollout:
         """Closed loop for ``seconds`` from the current state: ``controller(sensors) -> command``
-        or a gain ``K`` for ``u = -K x`` on ``state`` (Bbot 1×5 or 2×5, Doggo 2×6).
+        or a gain ``K`` for ``u = -K x`` on ``state`` (Bbot 1×5 or 2×5, Doggo 2×6, a robot
+        file model inputs × states).
 
         >>> bot = upright.sim.Bbot(initial_pitch=0.05)
         >>> run = bot.rollout(lambda sensors: [0.0, 0.0], 0.5)
@@ -73,12 +106,16 @@ class Robot:
     def linearize(self, discrete: bool = False) -> Tuple[_F64, _F64]:
         """``(A, B)`` about upright at rest; ``discrete=True`` for the model sampled at ``dt``.
 
+        A robot file's continuous model is the matrix logarithm of its sampled one
+        (``c2d(A, B, dt)`` gives ``(Ad, Bd)`` back); ``ValueError`` if there is none.
+
         >>> A, B = upright.sim.Doggo().linearize()
         >>> A.shape, B.shape
         ((6, 6), (6, 2))
         """
     def push(self, impulse: float) -> None:
-        """A horizontal impulse (N·s, +x = forward) on the body, felt by the next step.
+        """A horizontal impulse (N·s, +x = forward) on the body, felt by the next step (a robot
+        file: on the link of the tilt channel's joint).
 
         >>> bot = upright.sim.Bbot()
         >>> bot.push(0.1); _ = bot.step([0, 0])

@@ -1,7 +1,8 @@
-//! The two simulated robots behind one interface: state vector, linear model, push.
+//! The simulated robots behind one interface: frames, state vector, linear model, push.
 //!
-//! Both are `upright_sim::Lockstep` runs with five sensor channels and two actuators; they differ
-//! in the state a gain acts on and in how they are linearized.
+//! Bbot and Doggo are `upright_sim::Lockstep` runs with five sensor channels and two actuators;
+//! a robot file ([`FileRobot`]) has the counts its TOML gives. Frames are therefore sized at run
+//! time ([`Frame`], commands as slices), from the machine.
 
 use nalgebra::DMatrix;
 use upright_core::{CommandFrame, SensorFrame};
@@ -12,10 +13,31 @@ use upright_sim::effects::EffectRecord;
 use upright_sim::rapier3d::math::{Real, Vector};
 use upright_sim::{bbot_linear_model, Bbot, BbotPlanarState, Doggo, SimError};
 
-/// Sensor channels of either robot.
-pub(crate) const NY: usize = 5;
-/// Actuators of either robot.
-pub(crate) const NU: usize = 2;
+use super::continuous;
+use super::file_robot::FileRobot;
+
+/// Sensor channels of the two built-in robots.
+const NY: usize = 5;
+/// Actuators of the two built-in robots.
+const NU: usize = 2;
+
+/// A sensor frame of any robot: one value and one fresh flag per channel.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub(crate) struct Frame {
+    /// The channels' latest values.
+    pub(crate) values: Vec<f64>,
+    /// Which of them were delivered since the last read.
+    pub(crate) fresh: Vec<bool>,
+}
+
+impl From<SensorFrame<NY>> for Frame {
+    fn from(f: SensorFrame<NY>) -> Self {
+        Self {
+            values: f.values.to_vec(),
+            fresh: f.fresh.to_vec(),
+        }
+    }
+}
 
 /// Bbot's model state, in [`bbot_linear_model`]'s order.
 pub(crate) const BBOT_STATES: [&str; 5] = [
@@ -46,23 +68,37 @@ pub(crate) enum Machine {
         /// Current per N·m of the drives, to express torque models in amps.
         amps_per_nm: f64,
     },
+    /// A robot file: model inputs as its `lqr.r_diag`, actuators as its `[[actuators]]`.
+    File(Box<FileRobot>),
 }
 
 impl Machine {
-    /// Applies `command` for one control period; the sensor frame at the next instant.
-    pub(crate) fn step(&mut self, command: &CommandFrame<NU>) -> Result<SensorFrame<NY>, SimError> {
-        match self {
-            Machine::Bbot(b) => b.step(command),
-            Machine::Doggo { sim, .. } => sim.step(command),
+    /// Applies actuator commands (one per actuator, as [`Self::command`] makes them) for one
+    /// control period; the sensor frame at the next instant.
+    pub(crate) fn step(&mut self, command: &[f64], enable: bool) -> Result<Frame, SimError> {
+        if let Machine::File(f) = self {
+            return f.step(command, enable);
         }
+        let values: [f64; NU] = command.try_into().map_err(|_| SimError::FrameSize {
+            what: "command",
+            expected: NU,
+            actual: command.len(),
+        })?;
+        let frame = CommandFrame { values, enable };
+        Ok(match self {
+            Machine::Bbot(b) => b.step(&frame)?.into(),
+            Machine::Doggo { sim, .. } => sim.step(&frame)?.into(),
+            Machine::File(_) => unreachable!("handled above"),
+        })
     }
 
     /// What the sensors have delivered at the current instant (clears the fresh flags).
-    pub(crate) fn frame(&mut self) -> SensorFrame<NY> {
-        match self {
-            Machine::Bbot(b) => b.frame(),
-            Machine::Doggo { sim, .. } => sim.frame(),
-        }
+    pub(crate) fn frame(&mut self) -> Result<Frame, SimError> {
+        Ok(match self {
+            Machine::Bbot(b) => b.frame().into(),
+            Machine::Doggo { sim, .. } => sim.frame().into(),
+            Machine::File(f) => f.frame()?,
+        })
     }
 
     /// Sim time of the current control instant (s).
@@ -70,6 +106,7 @@ impl Machine {
         match self {
             Machine::Bbot(b) => b.time(),
             Machine::Doggo { sim, .. } => sim.time(),
+            Machine::File(f) => f.sim().time(),
         }
     }
 
@@ -78,6 +115,7 @@ impl Machine {
         match self {
             Machine::Bbot(b) => b.timing().control_period,
             Machine::Doggo { sim, .. } => sim.timing().control_period,
+            Machine::File(f) => f.sim().timing().control_period,
         }
     }
 
@@ -86,30 +124,50 @@ impl Machine {
         match self {
             Machine::Bbot(b) => b.records(),
             Machine::Doggo { sim, .. } => sim.records(),
+            Machine::File(f) => f.records(),
         }
     }
 
     /// Names of the state vector's entries.
-    pub(crate) fn state_names(&self) -> &'static [&'static str] {
+    pub(crate) fn state_names(&self) -> Vec<String> {
         match self {
-            Machine::Bbot(_) => &BBOT_STATES,
-            Machine::Doggo { .. } => &DOGGO_STATES,
+            Machine::Bbot(_) => owned(&BBOT_STATES),
+            Machine::Doggo { .. } => owned(&DOGGO_STATES),
+            Machine::File(f) => f.state_names().to_vec(),
         }
     }
 
-    /// Sensor channel names.
-    pub(crate) fn sensor_names(&self) -> &'static [&'static str; NY] {
+    /// Sensor channel names, in frame order.
+    pub(crate) fn sensor_names(&self) -> Vec<String> {
         match self {
-            Machine::Bbot(_) => &BBOT_SENSORS,
-            Machine::Doggo { .. } => &DOGGO_SENSORS,
+            Machine::Bbot(_) => owned(&BBOT_SENSORS),
+            Machine::Doggo { .. } => owned(&DOGGO_SENSORS),
+            Machine::File(f) => f.sensor_names().to_vec(),
         }
     }
 
-    /// Actuator names.
-    pub(crate) fn actuator_names(&self) -> &'static [&'static str; NU] {
+    /// Actuator names, in command order.
+    pub(crate) fn actuator_names(&self) -> Vec<String> {
         match self {
-            Machine::Bbot(_) => &BBOT_ACTUATORS,
-            Machine::Doggo { .. } => &DOGGO_ACTUATORS,
+            Machine::Bbot(_) => owned(&BBOT_ACTUATORS),
+            Machine::Doggo { .. } => owned(&DOGGO_ACTUATORS),
+            Machine::File(f) => f.actuator_names().to_vec(),
+        }
+    }
+
+    /// Sensor channels per frame.
+    pub(crate) fn sensor_count(&self) -> usize {
+        match self {
+            Machine::File(f) => f.sensor_names().len(),
+            _ => NY,
+        }
+    }
+
+    /// Actuators per command.
+    pub(crate) fn actuator_count(&self) -> usize {
+        match self {
+            Machine::File(f) => f.actuator_names().len(),
+            _ => NU,
         }
     }
 
@@ -118,6 +176,26 @@ impl Machine {
         match self {
             Machine::Bbot(_) => 1,
             Machine::Doggo { .. } => 2,
+            Machine::File(f) => f.inputs(),
+        }
+    }
+
+    /// How many entries a command may have, for error messages.
+    pub(crate) fn command_lengths(&self) -> String {
+        match self {
+            Machine::Bbot(_) => "1 (both wheels) or 2 (left, right) entries".into(),
+            Machine::Doggo { .. } => "2 entries".into(),
+            Machine::File(f) => format!("{} entries, one per model input", f.inputs()),
+        }
+    }
+
+    /// The rows a gain `K` must have: `rows` if they are accepted (Bbot: the common-mode PWM
+    /// or one row per wheel; the others: one row per model input), else the count to ask for.
+    pub(crate) fn gain_rows(&self, rows: usize) -> usize {
+        match self {
+            Machine::Bbot(_) if rows == 1 || rows == 2 => rows,
+            Machine::Bbot(_) => NU,
+            _ => self.model_inputs(),
         }
     }
 
@@ -141,21 +219,47 @@ impl Machine {
                     s.phi_rate,
                 ]
             }
+            Machine::File(f) => f.sim().plant().state(),
         }
     }
 
-    /// The actuator commands for model input `u` (Bbot: one PWM for both wheels, or one each).
-    pub(crate) fn command(&self, u: &[f64]) -> Option<[f64; NU]> {
+    /// The actuator commands for `u` (Bbot: one PWM for both wheels, or one each; Doggo: the
+    /// two currents; a robot file: its model inputs, mapped and clipped as its TOML says).
+    pub(crate) fn command(&self, u: &[f64]) -> Option<Vec<f64>> {
         match (self, u) {
-            (Machine::Bbot(_), [pwm]) => Some([*pwm, *pwm]),
-            (_, [a, b]) => Some([*a, *b]),
+            (Machine::File(f), _) => f.command(u),
+            (Machine::Bbot(_), [pwm]) => Some(vec![*pwm, *pwm]),
+            (_, [a, b]) => Some(vec![*a, *b]),
             _ => None,
         }
     }
 
-    /// Continuous-time `(A, B)` about upright at rest, by finite differences on the physics; the
-    /// run's state is put back afterwards.
-    pub(crate) fn continuous_model(&mut self) -> (DMatrix<f64>, DMatrix<f64>) {
+    /// `(A, B)` about upright at rest: continuous-time, or sampled over one control period
+    /// (`discrete`). The run's state is put back afterwards.
+    pub(crate) fn model(&mut self, discrete: bool) -> Result<continuous::Pair, String> {
+        let dt = self.control_period();
+        if let Machine::File(f) = self {
+            // The file's model is the sampled one (what its controller designs on); the
+            // continuous one is its exact counterpart under the zero-order hold.
+            let sampled = f.sim_mut().linearize();
+            if discrete {
+                return Ok((sampled.ad, sampled.bd));
+            }
+            return continuous::from_sampled(&sampled.ad, &sampled.bd, sampled.dt);
+        }
+        if discrete {
+            if let Some(sampled) = self.sampled_model() {
+                return Ok(sampled);
+            }
+            let (a, b) = self.continuous_model();
+            return upright_core::zoh(&a, &b, dt).map_err(|e| e.to_string());
+        }
+        Ok(self.continuous_model())
+    }
+
+    /// Continuous-time `(A, B)` of Bbot or Doggo about upright at rest, by finite differences on
+    /// the physics; the run's state is put back afterwards.
+    fn continuous_model(&mut self) -> (DMatrix<f64>, DMatrix<f64>) {
         match self {
             Machine::Bbot(b) => {
                 let saved = b.plant().planar_state();
@@ -170,14 +274,15 @@ impl Machine {
                 sim.plant_mut().set_state(&saved);
                 (model.a, model.b)
             }
+            Machine::File(_) => unreachable!("robot files are linearized by Machine::model"),
         }
     }
 
     /// The sampled model over one control period measured on the physics itself, where the
     /// robot has one (Doggo); `None` means "discretize the continuous model" (Bbot).
-    pub(crate) fn sampled_model(&mut self) -> Option<(DMatrix<f64>, DMatrix<f64>)> {
+    fn sampled_model(&mut self) -> Option<(DMatrix<f64>, DMatrix<f64>)> {
         match self {
-            Machine::Bbot(_) => None,
+            Machine::Bbot(_) | Machine::File(_) => None,
             Machine::Doggo { sim, amps_per_nm } => {
                 let saved = sim.plant().state();
                 let dt = sim.timing().control_period;
@@ -188,8 +293,18 @@ impl Machine {
         }
     }
 
-    /// A horizontal impulse (N·s) along +x at the body's centre of mass, felt over the next
-    /// physics step.
+    /// Why `push` cannot act on this robot, if it cannot.
+    pub(crate) fn cannot_push(&self) -> Option<&'static str> {
+        match self {
+            Machine::File(f) if f.tilt().is_none() => Some(
+                "push acts on the link of the tilt channel's state, and the robot file names                  no [safety] tilt_channel measuring a joint",
+            ),
+            _ => None,
+        }
+    }
+
+    /// A horizontal impulse (N·s) along +x at the body's centre of mass (a robot file: at the
+    /// link its tilt channel's joint carries), felt over the next physics step.
     pub(crate) fn push(&mut self, impulse: f64) -> Result<(), SimError> {
         match self {
             Machine::Bbot(b) => {
@@ -206,8 +321,18 @@ impl Machine {
                     .add_force(Vector::new(force as Real, 0.0, 0.0), true);
                 Ok(())
             }
+            Machine::File(f) => {
+                if let Some(state) = f.tilt() {
+                    f.sim_mut().plant_mut().push(state, impulse);
+                }
+                Ok(())
+            }
         }
     }
+}
+
+fn owned(names: &[&str]) -> Vec<String> {
+    names.iter().map(|n| (*n).to_string()).collect()
 }
 
 fn restore_bbot(b: &mut Bbot, saved: &BbotPlanarState, volts: [f64; 2]) {

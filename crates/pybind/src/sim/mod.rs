@@ -1,24 +1,30 @@
 //! `upright.sim`: the simulated robots (`upright-sim`), stepped or rolled out from Python.
 //!
 //! Files: [`kwargs`] (reading keyword arguments), [`config`] (keywords to `BbotConfig` /
-//! `DoggoConfig`), [`machine`] (the two robots behind one interface), [`rollout`] (closed
-//! loops); this file holds the Python classes and the submodule.
+//! `DoggoConfig`), [`file_robot`] (a robot from its TOML and URDF), [`machine`] (every robot
+//! behind one interface, frames sized at run time), [`continuous`] (a sampled model's
+//! continuous-time counterpart), [`rollout`] (closed loops); this file holds the Python classes
+//! and the submodule.
 
 pub(crate) mod config;
+pub(crate) mod continuous;
+pub(crate) mod file_robot;
 pub(crate) mod kwargs;
 pub(crate) mod machine;
 pub(crate) mod rollout;
+
+use std::path::PathBuf;
 
 use numpy::PyArray1;
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
-use upright_core::{CommandFrame, SensorFrame};
 use upright_sim::{Bbot, Doggo};
 
 use crate::convert::{expect_shape, matrix, to_py_matrix, vector, Finite};
-use crate::errors::{compute, model_error, sim_error};
-use machine::{Machine, NU, NY};
+use crate::errors::{compute, sim_error};
+use file_robot::{FileRobot, Scenario};
+use machine::{Frame, Machine};
 use rollout::RolloutError;
 
 /// `(A, B)` as numpy arrays.
@@ -27,47 +33,79 @@ type Model<'py> = (
     Bound<'py, numpy::PyArray2<f64>>,
 );
 
-/// A simulated robot run (base class of `Bbot` and `Doggo`; not constructed directly).
+/// A simulated robot run: `Robot(path)` builds a robot from its file (`robots/x.toml` naming a
+/// URDF); `Bbot` and `Doggo` are the two built-in robots, subclasses of it.
 ///
 /// `step(command)` applies a command for one control period and returns the sensors at the
 /// next control instant; `state` is the true state in the linear model's coordinates;
 /// `linearize()` the model about upright; `rollout(controller, seconds)` a closed loop.
+///
+/// A robot file runs its `[sim]` scenario: the tilt `initial_pitch` on the tilt channel's
+/// state and the push `push_impulse` at `push_at_s` (keyword arguments override them;
+/// `push_impulse=0` removes the push). Its commands are model inputs (one per entry of
+/// `lqr.r_diag`, the columns of `linearize()`'s B), sent to each actuator as
+/// `direction × scale × u[model_input]` clipped to its `limit`, as the runtime's controller does.
+///
+/// From the repository's root: `upright.sim.Robot("robots/reaction_wheel.toml")` has
+/// `state_names` `['pendulum_angle', 'wheel_angle', 'pendulum_rate', 'wheel_rate']` and
+/// `linearize(discrete=True)` gives `Ad` 4×4 and `Bd` 4×1 (the wheel current, A).
 #[pyclass(name = "Robot", module = "upright.sim", subclass)]
 pub(crate) struct PyRobot {
     pub(super) machine: Machine,
     /// The sensor frame at the current control instant.
-    pub(super) last: SensorFrame<NY>,
+    pub(super) last: Frame,
 }
 
 impl PyRobot {
-    fn new(mut machine: Machine) -> Self {
-        let last = machine.frame();
-        Self { machine, last }
+    fn new(py: Python<'_>, mut machine: Machine) -> PyResult<Self> {
+        let last = machine.frame().map_err(|e| sim_error(py, e))?;
+        Ok(Self { machine, last })
     }
 
-    /// Reads a command: Bbot takes one PWM for both wheels or one per wheel; Doggo two currents.
-    fn read_command(&self, name: &str, ob: &Bound<'_, PyAny>) -> PyResult<[f64; NU]> {
+    /// Reads a command as [`Machine::command`] takes it and returns the actuator commands.
+    fn read_command(&self, name: &str, ob: &Bound<'_, PyAny>) -> PyResult<Vec<f64>> {
         let u = vector(name, ob, Finite::Required)?;
         self.machine.command(u.as_slice()).ok_or_else(|| {
-            let want = match self.machine.model_inputs() {
-                1 => "1 (both wheels) or 2 (left, right) entries",
-                _ => "2 entries",
-            };
             PyValueError::new_err(format!(
-                "{name} has shape ({},), expected {want} ({})",
+                "{name} has shape ({},), expected {} ({})",
                 u.len(),
+                self.machine.command_lengths(),
                 self.machine.actuator_names().join(", ")
             ))
         })
     }
 }
 
-fn frame_values<'py>(py: Python<'py>, frame: &SensorFrame<NY>) -> Bound<'py, PyArray1<f64>> {
+fn frame_values<'py>(py: Python<'py>, frame: &Frame) -> Bound<'py, PyArray1<f64>> {
     PyArray1::from_slice(py, &frame.values)
 }
 
 #[pymethods]
 impl PyRobot {
+    /// The robot of the file `path` (a robot TOML naming its URDF, fixed base), with its
+    /// `[sim]` scenario overridden where given. Raises `OSError` (`FileNotFoundError`) for a
+    /// file that cannot be read and `ValueError` for one that is wrong, with the file, line and
+    /// key.
+    #[new]
+    #[pyo3(signature = (path, *, seed = None, initial_pitch = None, push_at_s = None, push_impulse = None))]
+    fn from_file(
+        py: Python<'_>,
+        path: PathBuf,
+        seed: Option<u64>,
+        initial_pitch: Option<f64>,
+        push_at_s: Option<f64>,
+        push_impulse: Option<f64>,
+    ) -> PyResult<Self> {
+        let scenario = Scenario {
+            seed,
+            initial_pitch,
+            push_at_s,
+            push_impulse,
+        };
+        let robot = compute(py, move || FileRobot::open(&path, scenario))??;
+        Self::new(py, Machine::File(Box::new(robot)))
+    }
+
     /// Applies `command` for one control period and returns the sensor frame at the next
     /// control instant (float64, one entry per channel of `sensor_names`). `enable=False`
     /// puts the actuators in their safe state (torque off) for the period.
@@ -82,9 +120,9 @@ impl PyRobot {
         enable: bool,
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
         let values = self.read_command("command", command)?;
-        let frame = CommandFrame { values, enable };
         let machine = &mut self.machine;
-        let next = compute(py, move || machine.step(&frame))?.map_err(|e| sim_error(py, e))?;
+        let next =
+            compute(py, move || machine.step(&values, enable))?.map_err(|e| sim_error(py, e))?;
         self.last = next;
         Ok(frame_values(py, &self.last))
     }
@@ -92,10 +130,11 @@ impl PyRobot {
     /// Closed loop for `seconds` of sim time from the current state.
     ///
     /// `controller` is either a callable `controller(sensors) -> command` (sensors as `step`
-    /// returns them) or a gain matrix `K` for `u = -K x` on the true `state` (Bbot: 1×5, the
-    /// same PWM on both wheels, or 2×5; Doggo: 2×6). Returns a dict of arrays, row k at control
-    /// instant k: `t` (N,), `sensors` (N, 5), `fresh` (N, 5) bool, `command` (N, 2) (applied
-    /// from instant k to k+1), `state` (N, n). A callable may read `state` or call `push`; if
+    /// returns them, a command as `step` takes it) or a gain matrix `K` for `u = -K x` on the
+    /// true `state` (Bbot: 1×5, the same PWM on both wheels, or 2×5; Doggo: 2×6; a robot file:
+    /// model inputs × states). Returns a dict of arrays, row k at control instant k: `t` (N,),
+    /// `sensors` (N, sensors), `fresh` (N, sensors) bool, `command` (N, actuators) (what was
+    /// sent to the actuators from instant k to k+1), `state` (N, n). A callable may read `state` or call `push`; if
     /// it raises, the exception propagates and the robot stays where the loop stopped.
     fn rollout<'py>(
         slf: &Bound<'py, Self>,
@@ -121,10 +160,9 @@ impl PyRobot {
             let mut me = slf.try_borrow_mut()?;
             let n = me.machine.state_names().len();
             let rows = k.nrows();
-            let allowed = rows == 2 || (rows == 1 && me.machine.model_inputs() == 1);
-            let want_rows = if allowed { rows } else { NU };
+            let want_rows = me.machine.gain_rows(rows);
             expect_shape("K", &k, want_rows, n, "inputs × states of linearize()")?;
-            let mut policy = rollout::gain_policy(&me.machine, k);
+            let mut policy = rollout::gain_policy(k);
             let PyRobot { machine, last } = &mut *me;
             compute(py, move || rollout::run(machine, last, steps, &mut policy))?
         };
@@ -136,37 +174,34 @@ impl PyRobot {
     }
 
     /// The linear model `(A, B)` about upright at rest, state as `state_names`, inputs as the
-    /// model's (Bbot: one common-mode PWM; Doggo: knee and hip current in A).
+    /// model's (Bbot: one common-mode PWM; Doggo: knee and hip current in A; a robot file: its
+    /// model inputs).
     ///
-    /// `discrete=False`: continuous-time, by finite differences on the physics.
-    /// `discrete=True`: the sampled model over one control period (Doggo: measured on the
-    /// physics itself, solver substeps included, what its controllers are designed on; Bbot:
-    /// the exact ZOH of the continuous model). The run's state is restored afterwards.
+    /// `discrete=False`: continuous-time (Bbot, Doggo: by finite differences on the physics; a
+    /// robot file: the matrix logarithm of its sampled model, the continuous model whose ZOH it
+    /// is; `ValueError` if it has none). `discrete=True`: the sampled model over one control
+    /// period (Doggo and robot files: measured on the physics itself, solver substeps included,
+    /// what their controllers are designed on; Bbot: the exact ZOH of the continuous model).
+    /// The run's state is restored afterwards.
     #[pyo3(signature = (discrete = false))]
     fn linearize<'py>(&mut self, py: Python<'py>, discrete: bool) -> PyResult<Model<'py>> {
-        let dt = self.machine.control_period();
         let machine = &mut self.machine;
-        let (a, b) = compute(py, move || -> Result<_, upright_core::model::ModelError> {
-            if discrete {
-                if let Some(sampled) = machine.sampled_model() {
-                    return Ok(sampled);
-                }
-                let (a, b) = machine.continuous_model();
-                return upright_core::zoh(&a, &b, dt);
-            }
-            Ok(machine.continuous_model())
-        })?
-        .map_err(model_error)?;
+        let (a, b) =
+            compute(py, move || machine.model(discrete))?.map_err(PyValueError::new_err)?;
         Ok((to_py_matrix(py, &a), to_py_matrix(py, &b)))
     }
 
     /// Pushes the body with a horizontal impulse (N·s, along +x: forward) at its centre of
-    /// mass; the next `step` feels it.
+    /// mass (a robot file: the link carried by the joint its tilt channel measures); the next
+    /// `step` feels it.
     fn push(&mut self, py: Python<'_>, impulse: f64) -> PyResult<()> {
         if !impulse.is_finite() {
             return Err(PyValueError::new_err(format!(
                 "impulse is not finite ({impulse})"
             )));
+        }
+        if let Some(why) = self.machine.cannot_push() {
+            return Err(PyValueError::new_err(why));
         }
         let machine = &mut self.machine;
         compute(py, move || machine.push(impulse))?.map_err(|e| sim_error(py, e))
@@ -204,20 +239,20 @@ impl PyRobot {
 
     /// Names of `state`'s entries.
     #[getter]
-    fn state_names(&self) -> Vec<&'static str> {
-        self.machine.state_names().to_vec()
+    fn state_names(&self) -> Vec<String> {
+        self.machine.state_names()
     }
 
     /// Names of the sensor channels, in frame order.
     #[getter]
-    fn sensor_names(&self) -> Vec<&'static str> {
-        self.machine.sensor_names().to_vec()
+    fn sensor_names(&self) -> Vec<String> {
+        self.machine.sensor_names()
     }
 
     /// Names of the actuators, in command order.
     #[getter]
-    fn actuator_names(&self) -> Vec<&'static str> {
-        self.machine.actuator_names().to_vec()
+    fn actuator_names(&self) -> Vec<String> {
+        self.machine.actuator_names()
     }
 
     /// The effects that are on in this run (identification ground truth): a list of dicts
@@ -282,7 +317,8 @@ impl PyBbot {
     ) -> PyResult<PyClassInitializer<Self>> {
         let config = config::bbot_config(effects)?;
         let bot = compute(py, move || Bbot::bbot(&config))?.map_err(|e| sim_error(py, e))?;
-        Ok(PyClassInitializer::from(PyRobot::new(Machine::Bbot(Box::new(bot)))).add_subclass(Self))
+        let robot = PyRobot::new(py, Machine::Bbot(Box::new(bot)))?;
+        Ok(PyClassInitializer::from(robot).add_subclass(Self))
     }
 }
 
@@ -320,7 +356,7 @@ impl PyDoggo {
             sim: Box::new(dog),
             amps_per_nm,
         };
-        Ok(PyClassInitializer::from(PyRobot::new(machine)).add_subclass(Self))
+        Ok(PyClassInitializer::from(PyRobot::new(py, machine)?).add_subclass(Self))
     }
 }
 

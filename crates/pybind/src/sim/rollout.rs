@@ -7,10 +7,9 @@ use numpy::{IntoPyArray, PyArray1};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
-use upright_core::{CommandFrame, SensorFrame};
 use upright_sim::SimError;
 
-use super::machine::{Machine, NU, NY};
+use super::machine::{Frame, Machine};
 
 /// Longest rollout, in control periods (bounds the memory a typo in `seconds` can ask for).
 pub(crate) const MAX_STEPS: usize = 2_000_000;
@@ -23,11 +22,13 @@ pub(crate) struct Trace {
     fresh: Vec<bool>,
     command: Vec<f64>,
     state: Vec<f64>,
+    sensor_count: usize,
+    actuator_count: usize,
     states: usize,
 }
 
-/// A controller inside the loop: `(sensors, state) -> command`.
-pub(crate) type Policy<'a> = dyn FnMut(&SensorFrame<NY>, &[f64]) -> Result<[f64; NU], PyErr> + 'a;
+/// A controller inside the loop: `state -> u`, in the model's inputs (see [`Machine::command`]).
+pub(crate) type Policy<'a> = dyn FnMut(&[f64]) -> Vec<f64> + 'a;
 
 /// Why a rollout stopped early.
 pub(crate) enum RolloutError {
@@ -38,19 +39,33 @@ pub(crate) enum RolloutError {
 }
 
 impl Trace {
-    fn with_capacity(steps: usize, states: usize) -> Self {
+    /// An empty record sized for `steps` instants of `machine`.
+    fn for_machine(machine: &Machine, steps: usize) -> Self {
+        let (ny, nu) = (machine.sensor_count(), machine.actuator_count());
+        let states = machine.state_names().len();
         Self {
             t: Vec::with_capacity(steps),
-            sensors: Vec::with_capacity(steps * NY),
-            fresh: Vec::with_capacity(steps * NY),
-            command: Vec::with_capacity(steps * NU),
+            sensors: Vec::with_capacity(steps * ny),
+            fresh: Vec::with_capacity(steps * ny),
+            command: Vec::with_capacity(steps * nu),
             state: Vec::with_capacity(steps * states),
+            sensor_count: ny,
+            actuator_count: nu,
             states,
         }
     }
 
-    /// The record as a dict of numpy arrays: `t` (N,), `sensors` (N, 5), `fresh` (N, 5) bool,
-    /// `command` (N, 2), `state` (N, n).
+    /// Records one instant: its time, sensors, true state and the command applied after it.
+    fn push(&mut self, t: f64, frame: &Frame, x: &[f64], command: &[f64]) {
+        self.t.push(t);
+        self.sensors.extend_from_slice(&frame.values);
+        self.fresh.extend_from_slice(&frame.fresh);
+        self.command.extend_from_slice(command);
+        self.state.extend_from_slice(x);
+    }
+
+    /// The record as a dict of numpy arrays: `t` (N,), `sensors` (N, sensors), `fresh`
+    /// (N, sensors) bool, `command` (N, actuators), `state` (N, n).
     pub(crate) fn into_dict(self, py: Python<'_>) -> PyResult<Bound<'_, PyDict>> {
         let n = self.t.len();
         let d = PyDict::new(py);
@@ -58,11 +73,13 @@ impl Trace {
             crate::errors::UprightError::new_err(format!("internal error in upright: {e}"))
         };
         d.set_item("t", PyArray1::from_vec(py, self.t))?;
-        let sensors = Array2::from_shape_vec((n, NY), self.sensors).map_err(shaped)?;
+        let ny = self.sensor_count;
+        let sensors = Array2::from_shape_vec((n, ny), self.sensors).map_err(shaped)?;
         d.set_item("sensors", sensors.into_pyarray(py))?;
-        let fresh = Array2::from_shape_vec((n, NY), self.fresh).map_err(shaped)?;
+        let fresh = Array2::from_shape_vec((n, ny), self.fresh).map_err(shaped)?;
         d.set_item("fresh", fresh.into_pyarray(py))?;
-        let command = Array2::from_shape_vec((n, NU), self.command).map_err(shaped)?;
+        let nu = self.actuator_count;
+        let command = Array2::from_shape_vec((n, nu), self.command).map_err(shaped)?;
         d.set_item("command", command.into_pyarray(py))?;
         let state = Array2::from_shape_vec((n, self.states), self.state).map_err(shaped)?;
         d.set_item("state", state.into_pyarray(py))?;
@@ -71,53 +88,41 @@ impl Trace {
 }
 
 /// Runs `steps` control periods from the frame `last` (the sensors at the current instant),
-/// asking `policy(sensors, state)` for each command; leaves `last` at the final frame.
+/// asking `policy(state)` for each command; leaves `last` at the final frame.
 pub(crate) fn run(
     machine: &mut Machine,
-    last: &mut SensorFrame<NY>,
+    last: &mut Frame,
     steps: usize,
     policy: &mut Policy<'_>,
 ) -> Result<Trace, RolloutError> {
-    let mut trace = Trace::with_capacity(steps, machine.state_names().len());
+    let mut trace = Trace::for_machine(machine, steps);
     for _ in 0..steps {
         let x = machine.state();
-        let u = policy(last, &x).map_err(RolloutError::Py)?;
-        trace.t.push(machine.time());
-        trace.sensors.extend_from_slice(&last.values);
-        trace.fresh.extend_from_slice(&last.fresh);
-        trace.command.extend_from_slice(&u);
-        trace.state.extend_from_slice(&x);
-        *last = machine
-            .step(&CommandFrame {
-                values: u,
-                enable: true,
-            })
-            .map_err(RolloutError::Sim)?;
+        let u = machine.command(&policy(&x)).ok_or_else(|| {
+            RolloutError::Py(PyValueError::new_err(
+                "internal error in upright: the gain's rows do not match the robot's inputs",
+            ))
+        })?;
+        trace.push(machine.time(), last, &x, &u);
+        *last = machine.step(&u, true).map_err(RolloutError::Sim)?;
     }
     Ok(trace)
 }
 
-/// [`run`] for a Python controller: the robot is borrowed only around each physics step, so
-/// the controller may read `state` (or push the robot) while the loop runs.
+/// [`run`] for a Python controller `controller(sensors) -> command` (a command as `step` takes
+/// it): the robot is borrowed only around each physics step, so the controller may read
+/// `state` (or push the robot) while the loop runs.
 pub(crate) fn run_callable(
     robot: &Bound<'_, super::PyRobot>,
     steps: usize,
     controller: &Bound<'_, PyAny>,
 ) -> PyResult<Result<Trace, RolloutError>> {
     let py = robot.py();
-    let (states, inputs, names) = {
-        let me = robot.try_borrow()?;
-        (
-            me.machine.state_names().len(),
-            me.machine.model_inputs(),
-            me.machine.actuator_names(),
-        )
-    };
-    let mut trace = Trace::with_capacity(steps, states);
+    let mut trace = Trace::for_machine(&robot.try_borrow()?.machine, steps);
     for _ in 0..steps {
         let (frame, x, t) = {
             let me = robot.try_borrow()?;
-            (me.last, me.machine.state(), me.machine.time())
+            (me.last.clone(), me.machine.state(), me.machine.time())
         };
         let out = match controller.call1((PyArray1::from_slice(py, &frame.values),)) {
             Ok(out) => out,
@@ -128,30 +133,17 @@ pub(crate) fn run_callable(
             &out,
             crate::convert::Finite::Required,
         )?;
-        let u = match (inputs, u.as_slice()) {
-            (1, [pwm]) => [*pwm, *pwm],
-            (_, [a, b]) => [*a, *b],
-            _ => {
-                return Err(PyValueError::new_err(format!(
-                    "the controller returned {} values, expected {} ({})",
-                    u.len(),
-                    if inputs == 1 { "1 or 2" } else { "2" },
-                    names.join(", ")
-                )))
-            }
-        };
-        trace.t.push(t);
-        trace.sensors.extend_from_slice(&frame.values);
-        trace.fresh.extend_from_slice(&frame.fresh);
-        trace.command.extend_from_slice(&u);
-        trace.state.extend_from_slice(&x);
         let mut me = robot.try_borrow_mut()?;
-        let next = crate::errors::guard(|| {
-            Ok(me.machine.step(&CommandFrame {
-                values: u,
-                enable: true,
-            }))
-        })?;
+        let Some(u) = me.machine.command(u.as_slice()) else {
+            return Err(PyValueError::new_err(format!(
+                "the controller returned {} values, expected {} ({})",
+                u.len(),
+                me.machine.command_lengths(),
+                me.machine.actuator_names().join(", ")
+            )));
+        };
+        trace.push(t, &frame, &x, &u);
+        let next = crate::errors::guard(|| Ok(me.machine.step(&u, true)))?;
         match next {
             Ok(frame) => me.last = frame,
             Err(e) => return Ok(Err(RolloutError::Sim(e))),
@@ -176,18 +168,8 @@ pub(crate) fn steps(seconds: f64, period: f64) -> PyResult<usize> {
     Ok(n as usize)
 }
 
-/// The state-feedback policy `u = -K x` for a checked gain `K` (model inputs × states).
-pub(crate) fn gain_policy(
-    machine: &Machine,
-    k: DMatrix<f64>,
-) -> impl FnMut(&SensorFrame<NY>, &[f64]) -> Result<[f64; NU], PyErr> {
-    let bbot_single = machine.model_inputs() == 1 && k.nrows() == 1;
-    move |_, x| {
-        let u = -(&k * DVector::from_column_slice(x));
-        Ok(if bbot_single {
-            [u[0], u[0]]
-        } else {
-            [u[0], u[1]]
-        })
-    }
+/// The state-feedback policy `u = -K x` for a checked gain `K` (rows as
+/// [`Machine::gain_rows_ok`] accepts).
+pub(crate) fn gain_policy(k: DMatrix<f64>) -> impl FnMut(&[f64]) -> Vec<f64> {
+    move |x| (-(&k * DVector::from_column_slice(x))).as_slice().to_vec()
 }
