@@ -431,3 +431,45 @@ fn a_signal_stops_a_long_identification_at_once() {
     }
     let _ = std::fs::remove_file(path);
 }
+
+#[test]
+fn the_cascaded_tanks_overflow_is_named_output_saturation() {
+    // Real data: the level sensor reads exactly 10.0 V while the lower tank overflows.
+    let data = PathBuf::from(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../shared/data/cascaded_tanks/dataBenchmark.csv"
+    ));
+    assert!(
+        data.exists(),
+        "Cascaded Tanks data absent: expected {} (see shared/data/SOURCES.md)",
+        data.display()
+    );
+    let json = temp("tanks.json");
+    let out = sysid(&[
+        data.as_os_str(),
+        "--dt".as_ref(),
+        "4".as_ref(),
+        "--input".as_ref(),
+        "uEst".as_ref(),
+        "--output".as_ref(),
+        "yEst".as_ref(),
+        "--model".as_ref(),
+        "arx:na=2,nb=2,nk=1".as_ref(),
+        "--json".as_ref(),
+        json.as_os_str(),
+    ]);
+    let stdout = text(&out.stdout);
+    assert!(out.status.success(), "{}\n{stdout}", text(&out.stderr));
+    assert!(
+        stdout.contains("1. output_saturation high = 10"),
+        "{stdout}"
+    );
+    let v = read_json(&json);
+    assert_eq!(v["effects"][0]["kind"], "output_saturation");
+    assert_eq!(number(&v["effects"][0]["parameters"]["high"]), 10.0);
+    assert!(number(&v["after"]["rmse"]) < number(&v["before"]["rmse"]));
+    // The report always carries the noise verdict and the unexplained part (null or not).
+    assert!(v["noise"]["distribution"].is_string());
+    assert!(v.get("unexplained").is_some());
+    let _ = std::fs::remove_file(json);
+}
