@@ -129,7 +129,7 @@ def test_step_names_and_frames_come_from_the_file():
     # Torque off for a period is accepted too.
     robot.step([0.0], enable=False)
     assert isinstance(robot, upright.sim.Robot)
-    assert "Robot(t=" in repr(robot)
+    assert "Robot('cartpole', t=" in repr(robot)
 
 
 def test_commands_are_clipped_to_the_actuators_limit():
@@ -201,5 +201,5 @@ def test_a_copied_file_runs_and_bad_files_raise_with_file_and_key(tmp_path):
     assert "cartpole.toml:" in str(e.value)   # with its line
     with pytest.raises(FileNotFoundError, match="nothing.toml"):
         upright.sim.Robot(tmp_path / "nothing.toml")
-    with pytest.raises(ValueError, match="urdf"):
+    with pytest.raises(ValueError, match=r"bbot\.toml: robot `bbot` names no `urdf`"):
         upright.sim.Robot(ROBOTS / "bbot.toml")

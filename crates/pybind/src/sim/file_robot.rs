@@ -43,6 +43,7 @@ pub(crate) struct Scenario {
 /// A robot file's simulation and the names and maps its TOML gives.
 pub(crate) struct FileRobot {
     sim: RobotSim,
+    name: String,
     states: Vec<String>,
     sensors: Vec<String>,
     actuators: Vec<String>,
@@ -59,8 +60,18 @@ impl FileRobot {
     /// be read, `ValueError` for one that is wrong.
     pub(crate) fn open(path: &Path, scenario: Scenario) -> PyResult<Self> {
         let mut config = RobotConfig::from_path(path).map_err(config_error)?;
+        if config.urdf.is_none() {
+            // RobotSim would name only the folder; the file is what the user passed.
+            return Err(PyValueError::new_err(format!(
+                "{}: robot `{}` names no `urdf`: a robot is simulated from its files only \
+                 with one (Bbot and Doggo have their own classes, upright.sim.Bbot() and \
+                 upright.sim.Doggo())",
+                path.display(),
+                config.name
+            )));
+        }
         apply(&mut config, scenario)?;
-        let sim = RobotSim::new(&config).map_err(|e| build_error(&config, e))?;
+        let sim = RobotSim::new(&config).map_err(build_error)?;
         Ok(Self::with_sim(&config, sim))
     }
 
@@ -83,6 +94,7 @@ impl FileRobot {
             .collect();
         Self {
             sim,
+            name: config.name.clone(),
             states,
             sensors: config.sensors.iter().map(|s| s.name.clone()).collect(),
             actuators: config.actuators.iter().map(|a| a.name.clone()).collect(),
@@ -91,6 +103,11 @@ impl FileRobot {
             tilt: tilt_state(config),
             records: records(config),
         }
+    }
+
+    /// The robot's `name`.
+    pub(crate) fn name(&self) -> &str {
+        &self.name
     }
 
     /// The simulation.
@@ -235,15 +252,9 @@ fn config_error(e: ConfigError) -> PyErr {
 }
 
 /// A robot file the simulation cannot build (its URDF unreadable or not what the file says).
-fn build_error(config: &RobotConfig, e: SimError) -> PyErr {
-    let hint = if config.urdf.is_none() {
-        " (a robot file without a `urdf` is not simulated from files; Bbot and Doggo have their \
-         own classes, upright.sim.Bbot() and upright.sim.Doggo())"
-    } else {
-        ""
-    };
+fn build_error(e: SimError) -> PyErr {
     match e {
-        SimError::Io { ref source, .. } => io_error(source.kind(), format!("{e}{hint}")),
-        other => PyValueError::new_err(format!("{other}{hint}")),
+        SimError::Io { ref source, .. } => io_error(source.kind(), e.to_string()),
+        other => PyValueError::new_err(other.to_string()),
     }
 }

@@ -278,8 +278,12 @@ impl PyRobot {
     fn __repr__(slf: &Bound<'_, Self>) -> PyResult<String> {
         let name = slf.get_type().name()?.to_string();
         let me = slf.borrow();
+        let name = match &me.machine {
+            Machine::File(f) => format!("{name}('{}', ", f.name()),
+            _ => format!("{name}("),
+        };
         Ok(format!(
-            "upright.sim.{name}(t={:.4} s, dt={} s, {} effects)",
+            "upright.sim.{name}t={:.4} s, dt={} s, {} effects)",
             me.machine.time(),
             me.machine.control_period(),
             me.machine.records().len()
