@@ -102,9 +102,17 @@ enum Command {
     },
     /// Serve an emulated device on a pseudo-terminal (its path is the first line of stdout)
     /// until SIGINT or SIGTERM.
+    ///
+    /// Example: upright emulate --robot robots/cartpole.toml
+    ///          then: upright run --robot robots/cartpole.toml --backend dynamixel --port PTY
+    #[command(args_conflicts_with_subcommands = true)]
     Emulate {
+        /// A robot that is files only: every bus its file declares, coupled to its simulation
+        /// (one terminal per bus, paths one per line).
+        #[arg(long, value_name = "FILE")]
+        robot: Option<std::path::PathBuf>,
         #[command(subcommand)]
-        device: EmulateDevice,
+        device: Option<EmulateDevice>,
     },
     /// Inspect or export an upright MCAP log.
     Log {
@@ -196,11 +204,24 @@ fn main() -> ExitCode {
             upright::app::odrive_tools::odrive_command(&tool, &stop)
         }
         Some(Command::Emulate {
-            device: EmulateDevice::Dynamixel(args),
+            device: Some(EmulateDevice::Dynamixel(args)),
+            ..
         }) => upright::app::emulate::emulate_dynamixel_command(&args, &stop_on_signal()),
         Some(Command::Emulate {
-            device: EmulateDevice::Odrive(args),
+            device: Some(EmulateDevice::Odrive(args)),
+            ..
         }) => upright::app::emulate::emulate_odrive_command(&args, &stop_on_signal()),
+        Some(Command::Emulate {
+            robot: Some(robot),
+            device: None,
+        }) => upright::app::emulate_robot::emulate_robot_command(&robot, &stop_on_signal()),
+        Some(Command::Emulate {
+            robot: None,
+            device: None,
+        }) => {
+            eprintln!("upright emulate: --robot FILE, or a device: dynamixel, odrive");
+            ExitCode::from(2)
+        }
         Some(Command::Check(args)) => upright::app::check_command::check_command(&args),
         Some(Command::Run(args)) => upright::app::commands::run_command(&args, &stop_on_signal()),
         Some(Command::Node {

@@ -8,6 +8,9 @@ use std::sync::atomic::AtomicBool;
 
 use upright::app::{run_inproc, InprocSummary, LoadedRobot, RunSettings};
 
+#[cfg(unix)]
+mod common_emulator;
+
 fn root() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
 }
@@ -204,5 +207,48 @@ fn each_new_robot_balances_over_shared_memory_exactly_as_in_one_process() {
             "{file}: expected `{line}` in\n{stdout}"
         );
     }
+    std::fs::remove_dir_all(&logs).unwrap();
+}
+
+#[cfg(unix)]
+#[test]
+fn the_cartpole_balances_through_its_emulated_dynamixel_bus() {
+    let logs = scratch("dynamixel");
+    let (emulator, pty) = common_emulator::start(&["--robot", "robots/cartpole.toml"]);
+    let log = logs.display().to_string();
+    let file = "robots/cartpole.toml";
+    let out = upright(&[
+        "run",
+        "--robot",
+        file,
+        "--backend",
+        "dynamixel",
+        "--port",
+        &pty,
+        "--log",
+        &log,
+    ]);
+    let emulated = common_emulator::stop(emulator);
+    let stdout = text(&out.stdout);
+    assert_eq!(out.status.code(), Some(0), "{stdout}{}", text(&out.stderr));
+    assert!(stdout.contains("on the Dynamixel bus at"), "{stdout}");
+    assert!(stdout.contains("recovered            yes"), "{stdout}");
+    assert!(stdout.contains("0 tripped cycles"), "{stdout}");
+    // The emulator stepped the simulation once per command: 10 s at 200 Hz, and the setup's.
+    let said = text(&emulated.stderr);
+    assert!(emulated.status.success(), "{said}");
+    assert!(said.contains("control periods simulated"), "{said}");
+    // Through 4096-count encoders the push's peak is the simulated run's within 2 mrad.
+    let sim = run(&root().join(file), &logs).balance.peak_after_push;
+    let line = stdout
+        .lines()
+        .find(|l| l.contains("peak after the push"))
+        .expect("a peak line");
+    let bus: f64 = line
+        .split_whitespace()
+        .nth(4)
+        .and_then(|v| v.parse().ok())
+        .expect("a number");
+    assert!((bus - sim).abs() < 2e-3, "bus {bus} vs simulation {sim}");
     std::fs::remove_dir_all(&logs).unwrap();
 }

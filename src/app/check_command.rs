@@ -189,7 +189,19 @@ fn dynamixel_bus(config: &RobotConfig) -> Option<DynamixelBus> {
     if b.odrive.is_some() {
         return None;
     }
-    let driven = b.ids.clone()?;
+    // A robot file binds its servos per actuator and encoder; Bbot's lists them in `ids`.
+    let bound: Vec<u8> = config
+        .actuators
+        .iter()
+        .filter_map(|a| a.dynamixel_id)
+        .collect();
+    let driven = if bound.is_empty() {
+        b.ids.clone()?
+    } else {
+        bound
+    };
+    let mut read_only = b.leg_ids.clone();
+    read_only.extend(b.encoders.iter().filter_map(|e| e.dynamixel_id));
     Some(DynamixelBus {
         link: LinkTiming {
             baud: b.baud.unwrap_or(1_000_000),
@@ -197,7 +209,7 @@ fn dynamixel_bus(config: &RobotConfig) -> Option<DynamixelBus> {
             return_delay: Duration::from_micros(u64::from(b.return_delay_us.unwrap_or(500))),
         },
         driven,
-        read_only: b.leg_ids.clone(),
+        read_only,
         imu: b.imu_id,
     })
 }

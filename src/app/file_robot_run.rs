@@ -5,14 +5,20 @@
 
 use super::balance_run::run_balancing;
 use super::check_command::check_input;
+use super::dynamixel_run::{DEFAULT_BAUD, LOCKSTEP_REPLY_MARGIN, REPLY_MARGIN};
 use super::error::AppError;
 use super::robot_size::with_robot_size;
 use super::run_log::start_run_log;
+use super::settings::PaceKind;
 use super::settings::{Backend, LoadedRobot, RunSettings};
 use super::summary::InprocSummary;
+use crate::backend::{FileBus, FileDynamixel};
 use crate::check::check;
 use crate::robot::build_controller_discrete;
+use std::path::{Path, PathBuf};
 use std::sync::atomic::AtomicBool;
+use std::time::Duration;
+use upright_drivers::dynamixel::{Master, SerialTransport};
 use upright_sim::RobotSim;
 
 /// Runs the robot of a robot file in one process with `settings` until done or `stop` is raised.
@@ -21,18 +27,25 @@ pub fn run_inproc_file_robot(
     settings: &RunSettings,
     stop: &AtomicBool,
 ) -> Result<InprocSummary, AppError> {
-    if settings.backend != Backend::Sim {
-        return Err(AppError::Unsupported {
+    refuse_what_check_fails(robot)?;
+    match &settings.backend {
+        Backend::Sim => with_robot_size!(robot, run_sized(robot, settings, stop)),
+        Backend::Dynamixel { port } => {
+            let port = port.clone();
+            with_robot_size!(
+                robot,
+                run_on_dynamixel(robot, settings, port.as_deref(), stop)
+            )
+        }
+        Backend::Odrive { .. } => Err(AppError::Unsupported {
             path: robot.path.clone(),
             message: format!(
-                "robot `{}` runs from its files in the simulation (--backend sim); its buses are \
-                 not yet configured from the file",
+                "robot `{}`: ODrive boards are not yet configured from a robot file; run it on \
+                 the simulation or its Dynamixel bus",
                 robot.config.name
             ),
-        });
+        }),
     }
-    refuse_what_check_fails(robot)?;
-    with_robot_size!(robot, run_sized(robot, settings, stop))
 }
 
 /// A robot file whose bring-up check fails (an unstabilizable or unobservable model, an
@@ -80,5 +93,65 @@ fn run_sized<const NY: usize, const NU: usize>(
         run,
         design.lqr.stability,
         "simulated".to_string(),
+    ))
+}
+
+/// The run of a robot file on its Dynamixel bus at `port` (`None`: the file's `backend.port`),
+/// the controller designed on its simulation's sampled model as on the simulation.
+fn run_on_dynamixel<const NY: usize, const NU: usize>(
+    robot: &LoadedRobot,
+    settings: &RunSettings,
+    port: Option<&Path>,
+    stop: &AtomicBool,
+) -> Result<InprocSummary, AppError> {
+    let port = port
+        .map(Path::to_path_buf)
+        .or_else(|| robot.config.backend.port.as_ref().map(PathBuf::from))
+        .ok_or_else(|| AppError::Unsupported {
+            path: robot.path.clone(),
+            message: "the dynamixel backend needs a serial port: --port PATH or backend.port"
+                .into(),
+        })?;
+    let error = |e: &dyn std::fmt::Display| AppError::Backend {
+        backend: "dynamixel",
+        port: port.clone(),
+        message: e.to_string(),
+    };
+    let bus = FileBus::from_robot(&robot.config).map_err(|m| AppError::Unsupported {
+        path: robot.path.clone(),
+        message: m,
+    })?;
+    let model = RobotSim::new(&robot.config)?.linearize();
+    let (mut controller, design) =
+        build_controller_discrete::<nalgebra::Dyn, NU, NY>(&robot.config, model.ad, model.bd)?;
+    let baud = robot.config.backend.baud.unwrap_or(DEFAULT_BAUD);
+    let transport = SerialTransport::open(&port.to_string_lossy(), baud).map_err(|e| error(&e))?;
+    if let Some(warning) = transport.latency_timer().warning() {
+        eprintln!("warning: {warning}");
+    }
+    let link = transport.link(Duration::ZERO);
+    let margin = match settings.pace {
+        PaceKind::Lockstep => LOCKSTEP_REPLY_MARGIN,
+        PaceKind::Realtime => REPLY_MARGIN,
+    };
+    let master = Master::new(transport, link).with_margin(margin);
+    let mut hardware = FileDynamixel::connect(master, bus).map_err(|e| error(&e))?;
+    let states: Vec<&str> = robot
+        .config
+        .states
+        .iter()
+        .map(|s| s.name.as_str())
+        .collect();
+    let (log, _) = start_run_log(robot, &states, "[]", &settings.log_dir)?;
+    let run = run_balancing(robot, settings, &mut hardware, &mut controller, log, stop);
+    let shutdown = hardware.shutdown();
+    let run = run?;
+    shutdown.map_err(|e| error(&e))?;
+    Ok(InprocSummary::new(
+        robot,
+        settings,
+        run,
+        design.lqr.stability,
+        format!("on the Dynamixel bus at {}", port.display()),
     ))
 }

@@ -14,6 +14,7 @@ pub mod doggo_setup;
 pub mod dynamixel_run;
 pub mod dynamixel_tools;
 pub mod emulate;
+pub mod emulate_robot;
 pub mod error;
 pub mod file_robot_run;
 pub mod hardware;

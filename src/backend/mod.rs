@@ -18,6 +18,9 @@ pub mod bbot_emulated_bus;
 pub mod dynamixel_bbot;
 pub mod emulate_bbot;
 pub mod error;
+pub mod file_bus;
+pub mod file_dynamixel;
+pub mod file_emulated_bus;
 pub mod lost_replies;
 
 pub use bbot_bus_config::BbotBusConfig;
@@ -25,6 +28,9 @@ pub use bbot_emulated_bus::{bbot_bus, BbotBusPhysics, BusEvent};
 pub use dynamixel_bbot::BbotDynamixel;
 pub use emulate_bbot::{emulate_bbot, EmulateBbotError, EmulateBbotReport};
 pub use error::BbotBusError;
+pub use file_bus::FileBus;
+pub use file_dynamixel::{FileBusError, FileDynamixel};
+pub use file_emulated_bus::{file_bus_devices, FileBusPhysics};
 
 pub mod doggo_channels;
 #[cfg(unix)]

@@ -8,6 +8,7 @@
 #![forbid(unsafe_code)]
 #![warn(missing_docs)]
 
+mod bus;
 mod channels;
 mod checker;
 mod range;
@@ -23,6 +24,7 @@ use std::path::{Path, PathBuf};
 use toml::Spanned;
 
 pub use sections::{MAX_PUSH_IMPULSE, MAX_TILT_RAD};
+pub use bus::EncoderConfig;
 pub use states::{Base, MotorModel, Quantity, StateConfig, StateRef};
 
 /// Highest loop rate (Hz): beyond it no backend keeps up, and the simulation's settling alone
@@ -203,6 +205,8 @@ pub struct ActuatorConfig {
     pub pulley_radius: Option<f64>,
     /// Torque per ampere (N·m/A) of a current-controlled motor; absent: the motor model's own.
     pub torque_constant: Option<f64>,
+    /// The Dynamixel ID of its servo, on the robot's Dynamixel bus.
+    pub dynamixel_id: Option<u8>,
 }
 
 /// Safety limits not tied to one channel.
@@ -240,6 +244,9 @@ pub struct BackendConfig {
     pub imu_id: Option<u8>,
     /// ODrive: the boards, the motor on each axis, and the MoCap stream (Doggo).
     pub odrive: Option<OdriveBackendConfig>,
+    /// Encoders on joints nothing drives (`[[backend.encoders]]`).
+    #[serde(default)]
+    pub encoders: Vec<EncoderConfig>,
 }
 
 /// ODrive boards and the MoCap radio (`[backend.odrive]`).
@@ -410,7 +417,8 @@ impl RobotConfig {
         sections::check_safety(c, self)?;
         sections::check_backend(c, self)?;
         sections::check_sim(c, &self.sim)?;
-        states::check_states(c, self)
+        states::check_states(c, self)?;
+        bus::check_bus(c, self)
     }
 
     /// Overrides `loop.rate_hz` (benchmarks and tools that step a robot at another rate). The

@@ -84,6 +84,13 @@ fn a_bad_robot_file_names_the_file_the_line_and_the_key() {
             "actuators.belt_current.pulley_radius",
             "is prismatic",
         ),
+        // Two devices on one Dynamixel ID.
+        (
+            "dynamixel_id = 2",
+            "dynamixel_id = 1",
+            "backend.encoders.pole_servo.dynamixel_id",
+            "Dynamixel ID 1 is also the servo of actuator `belt_current`",
+        ),
         // A URDF that is not there.
         (
             "urdf = \"cartpole.urdf\"",

@@ -1,0 +1,106 @@
+//! Where a robot file's joints meet a bus: the Dynamixel ID of each actuator's servo, and
+//! encoders that drive nothing (a Dynamixel servo with its torque off read as an encoder), each
+//! ID used once on the bus.
+
+use super::checker::Checker;
+use super::spans::Step::{Item, Key};
+use super::{ConfigError, RobotConfig};
+use serde::Deserialize;
+
+/// An encoder on a joint that nothing drives (`[[backend.encoders]]`).
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct EncoderConfig {
+    /// Name, for errors and logs (`pole_servo`).
+    pub name: String,
+    /// The URDF joint it reads.
+    pub joint: String,
+    /// A Dynamixel servo with its torque off, read as an encoder: its ID.
+    pub dynamixel_id: Option<u8>,
+    /// `1` or `-1`: the encoder's positive count against the joint's positive angle.
+    #[serde(default = "plus_one")]
+    pub direction: i8,
+}
+
+fn plus_one() -> i8 {
+    1
+}
+
+/// Every Dynamixel ID appears once: actuators' `dynamixel_id`, encoders', `backend.ids`,
+/// `backend.leg_ids` and `backend.imu_id`; encoder directions are ±1; an encoder names a joint
+/// the states know.
+pub(crate) fn check_bus(c: &Checker<'_>, config: &RobotConfig) -> Result<(), ConfigError> {
+    let mut seen: Vec<(u8, String)> = Vec::new();
+    let mut claim = |id: u8, owner: String, at: &[super::spans::Step<'_>], key: &str| {
+        if let Some((_, first)) = seen.iter().find(|(i, _)| *i == id) {
+            let message = format!("Dynamixel ID {id} is also {first}: one device per ID on a bus");
+            return Err(c.invalid(at, key, message));
+        }
+        seen.push((id, owner));
+        Ok(())
+    };
+    let b = &config.backend;
+    for (i, &id) in b.ids.iter().flatten().enumerate() {
+        let at = [Key("backend"), Key("ids"), Item(i)];
+        claim(
+            id,
+            format!("backend.ids[{i}]"),
+            &at,
+            &format!("backend.ids[{i}]"),
+        )?;
+    }
+    for (i, &id) in b.leg_ids.iter().enumerate() {
+        let at = [Key("backend"), Key("leg_ids"), Item(i)];
+        claim(
+            id,
+            format!("backend.leg_ids[{i}]"),
+            &at,
+            &format!("backend.leg_ids[{i}]"),
+        )?;
+    }
+    if let Some(id) = b.imu_id {
+        claim(
+            id,
+            "the IMU (backend.imu_id)".into(),
+            &[Key("backend"), Key("imu_id")],
+            "backend.imu_id",
+        )?;
+    }
+    for (i, a) in config.actuators.iter().enumerate() {
+        if let Some(id) = a.dynamixel_id {
+            let at = [Key("actuators"), Item(i), Key("dynamixel_id")];
+            let key = format!("actuators.{}.dynamixel_id", a.name);
+            claim(id, format!("the servo of actuator `{}`", a.name), &at, &key)?;
+        }
+    }
+    for (i, e) in b.encoders.iter().enumerate() {
+        let at = |f| [Key("backend"), Key("encoders"), Item(i), Key(f)];
+        let key = |f: &str| format!("backend.encoders.{}.{f}", e.name);
+        if e.direction != 1 && e.direction != -1 {
+            let allowed = "1 or -1".to_string();
+            return Err(c.out_of_range(
+                &at("direction"),
+                &key("direction"),
+                e.direction.to_string(),
+                allowed,
+            ));
+        }
+        if !config
+            .states
+            .iter()
+            .any(|s| s.joint.as_deref() == Some(e.joint.as_str()))
+        {
+            let message = format!("`{}` is not the joint of any state", e.joint);
+            return Err(c.invalid(&at("joint"), &key("joint"), message));
+        }
+        if let Some(id) = e.dynamixel_id {
+            claim(
+                id,
+                format!("encoder `{}`", e.name),
+                &at("dynamixel_id"),
+                &key("dynamixel_id"),
+            )?;
+        }
+    }
+    Ok(())
+}
