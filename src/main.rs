@@ -111,9 +111,19 @@ enum Command {
         /// (one terminal per bus, paths one per line).
         #[arg(long, value_name = "FILE")]
         robot: Option<std::path::PathBuf>,
+        /// With --robot: servo ID N is mounted the other way round from what the file says (a
+        /// positive goal turns its joint negative; what `upright probe` is for); repeatable.
+        #[arg(long = "flip-id", value_name = "N")]
+        flip_id: Vec<u8>,
         #[command(subcommand)]
         device: Option<EmulateDevice>,
     },
+    /// Move each actuator of a robot a small, limited step on its bus, watch every sensor, and
+    /// say whether the file's directions agree with the URDF's joint axes, with the fix.
+    ///
+    /// Example: upright emulate --robot robots/cartpole.toml --flip-id 2
+    ///          then: upright probe --robot robots/cartpole.toml --port PTY
+    Probe(upright::app::probe_robot::ProbeArgs),
     /// Inspect or export an upright MCAP log.
     Log {
         #[command(subcommand)]
@@ -213,11 +223,16 @@ fn main() -> ExitCode {
         }) => upright::app::emulate::emulate_odrive_command(&args, &stop_on_signal()),
         Some(Command::Emulate {
             robot: Some(robot),
+            flip_id,
             device: None,
-        }) => upright::app::emulate_robot::emulate_robot_command(&robot, &stop_on_signal()),
+        }) => {
+            upright::app::emulate_robot::emulate_robot_command(&robot, &flip_id, &stop_on_signal())
+        }
+        Some(Command::Probe(args)) => upright::app::probe_robot::probe_command(&args),
         Some(Command::Emulate {
             robot: None,
             device: None,
+            ..
         }) => {
             eprintln!("upright emulate: --robot FILE, or a device: dynamixel, odrive");
             ExitCode::from(2)

@@ -252,3 +252,58 @@ fn the_cartpole_balances_through_its_emulated_dynamixel_bus() {
     assert!((bus - sim).abs() < 2e-3, "bus {bus} vs simulation {sim}");
     std::fs::remove_dir_all(&logs).unwrap();
 }
+
+/// `upright probe` of `toml` against the cart-pole's emulated bus with `flip` servo IDs mounted
+/// the other way round: its exit code and report.
+#[cfg(unix)]
+fn probe_against(toml: &str, flip: &[&str]) -> (Option<i32>, String) {
+    let mut args = vec!["--robot", "robots/cartpole.toml"];
+    for id in flip {
+        args.extend(["--flip-id", id]);
+    }
+    let (emulator, pty) = common_emulator::start(&args);
+    let out = upright(&["probe", "--robot", toml, "--port", &pty]);
+    common_emulator::stop(emulator);
+    (
+        out.status.code(),
+        format!("{}{}", text(&out.stdout), text(&out.stderr)),
+    )
+}
+
+#[cfg(unix)]
+#[test]
+fn probe_finds_a_flipped_encoder_and_its_fix_makes_it_agree() {
+    let (code, report) = probe_against("robots/cartpole.toml", &[]);
+    assert_eq!(code, Some(0), "{report}");
+    assert!(report.contains("pole_angle moved -0.0"), "{report}");
+    assert!(
+        report.contains("verdict: every direction agrees"),
+        "{report}"
+    );
+    // The pole's servo mounted the other way round: its readings oppose the model's.
+    let (code, report) = probe_against("robots/cartpole.toml", &["2"]);
+    assert_eq!(code, Some(3), "{report}");
+    assert!(report.contains("pole_angle moved +0.0"), "{report}");
+    assert!(report.contains("cart_position moved +0.0"), "{report}");
+    let fix = "backend.encoders.pole_servo.direction = -1";
+    assert!(report.contains(fix), "{report}");
+    // Writing the fix into a copy of the file makes the same robot agree.
+    let dir = scratch("probe-fix");
+    std::fs::copy(
+        root().join("robots/cartpole.urdf"),
+        dir.join("cartpole.urdf"),
+    )
+    .unwrap();
+    let toml = std::fs::read_to_string(root().join("robots/cartpole.toml")).unwrap();
+    let fixed = toml.replacen(
+        "dynamixel_id = 2\n",
+        "dynamixel_id = 2\ndirection = -1\n",
+        1,
+    );
+    assert_ne!(fixed, toml);
+    let path = dir.join("cartpole.toml");
+    std::fs::write(&path, fixed).unwrap();
+    let (code, report) = probe_against(&path.display().to_string(), &["2"]);
+    assert_eq!(code, Some(0), "{report}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}

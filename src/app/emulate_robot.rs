@@ -12,8 +12,9 @@ use std::sync::atomic::AtomicBool;
 use upright_drivers::dynamixel::PtyServer;
 
 /// Runs `upright emulate --robot FILE` until `stop` is raised.
-pub fn emulate_robot_command(path: &Path, stop: &AtomicBool) -> ExitCode {
-    match emulate_robot(path, stop) {
+/// `flip`: servo IDs mounted the other way round from what the file says.
+pub fn emulate_robot_command(path: &Path, flip: &[u8], stop: &AtomicBool) -> ExitCode {
+    match emulate_robot(path, flip, stop) {
         Ok(summary) => {
             eprintln!("upright emulate: {summary}");
             ExitCode::SUCCESS
@@ -25,7 +26,7 @@ pub fn emulate_robot_command(path: &Path, stop: &AtomicBool) -> ExitCode {
     }
 }
 
-fn emulate_robot(path: &Path, stop: &AtomicBool) -> Result<String, String> {
+fn emulate_robot(path: &Path, flip: &[u8], stop: &AtomicBool) -> Result<String, String> {
     let robot = LoadedRobot::from_path(path, &RunSettings::default()).map_err(|e| e.to_string())?;
     if robot.kind != RobotKind::FromFiles {
         return Err(
@@ -42,6 +43,11 @@ fn emulate_robot(path: &Path, stop: &AtomicBool) -> Result<String, String> {
     let bus = FileBus::from_robot(&robot.config)?;
     let sim = upright_sim::RobotSim::new(&robot.config).map_err(|e| e.to_string())?;
     let mut physics = FileBusPhysics::new(sim, &bus, &robot.config)?;
+    if let Some(id) = physics.flip(flip).first() {
+        return Err(format!(
+            "--flip-id {id}: no servo with that ID on the file's bus"
+        ));
+    }
     let mut server = PtyServer::open(file_bus_devices(&bus), None).map_err(|e| e.to_string())?;
     physics.publish(server.bus_mut());
     let mut out = std::io::stdout();

@@ -112,11 +112,7 @@ fn run_on_dynamixel<const NY: usize, const NU: usize>(
             message: "the dynamixel backend needs a serial port: --port PATH or backend.port"
                 .into(),
         })?;
-    let error = |e: &dyn std::fmt::Display| AppError::Backend {
-        backend: "dynamixel",
-        port: port.clone(),
-        message: e.to_string(),
-    };
+    let error = |e: &dyn std::fmt::Display| bus_error(&port, e);
     let bus = FileBus::from_robot(&robot.config).map_err(|m| AppError::Unsupported {
         path: robot.path.clone(),
         message: m,
@@ -124,18 +120,7 @@ fn run_on_dynamixel<const NY: usize, const NU: usize>(
     let model = RobotSim::new(&robot.config)?.linearize();
     let (mut controller, design) =
         build_controller_discrete::<nalgebra::Dyn, NU, NY>(&robot.config, model.ad, model.bd)?;
-    let baud = robot.config.backend.baud.unwrap_or(DEFAULT_BAUD);
-    let transport = SerialTransport::open(&port.to_string_lossy(), baud).map_err(|e| error(&e))?;
-    if let Some(warning) = transport.latency_timer().warning() {
-        eprintln!("warning: {warning}");
-    }
-    let link = transport.link(Duration::ZERO);
-    let margin = match settings.pace {
-        PaceKind::Lockstep => LOCKSTEP_REPLY_MARGIN,
-        PaceKind::Realtime => REPLY_MARGIN,
-    };
-    let master = Master::new(transport, link).with_margin(margin);
-    let mut hardware = FileDynamixel::connect(master, bus).map_err(|e| error(&e))?;
+    let mut hardware = open_file_bus(robot, &port, bus, settings.pace)?;
     let states: Vec<&str> = robot
         .config
         .states
@@ -154,4 +139,35 @@ fn run_on_dynamixel<const NY: usize, const NU: usize>(
         design.lqr.stability,
         format!("on the Dynamixel bus at {}", port.display()),
     ))
+}
+
+/// Opens `port` at the file's baud (warning about a slow USB latency timer) and sets up `bus`
+/// on it, with the reply margin `pace` needs.
+pub(crate) fn open_file_bus(
+    robot: &LoadedRobot,
+    port: &Path,
+    bus: FileBus,
+    pace: PaceKind,
+) -> Result<FileDynamixel<SerialTransport>, AppError> {
+    let baud = robot.config.backend.baud.unwrap_or(DEFAULT_BAUD);
+    let transport =
+        SerialTransport::open(&port.to_string_lossy(), baud).map_err(|e| bus_error(port, &e))?;
+    if let Some(warning) = transport.latency_timer().warning() {
+        eprintln!("warning: {warning}");
+    }
+    let link = transport.link(Duration::ZERO);
+    let margin = match pace {
+        PaceKind::Lockstep => LOCKSTEP_REPLY_MARGIN,
+        PaceKind::Realtime => REPLY_MARGIN,
+    };
+    let master = Master::new(transport, link).with_margin(margin);
+    FileDynamixel::connect(master, bus).map_err(|e| bus_error(port, &e))
+}
+
+fn bus_error(port: &Path, e: &dyn std::fmt::Display) -> AppError {
+    AppError::Backend {
+        backend: "dynamixel",
+        port: port.to_path_buf(),
+        message: e.to_string(),
+    }
 }

@@ -26,6 +26,7 @@ pub mod odrive_scan;
 pub mod odrive_tool_error;
 pub mod odrive_tools;
 pub mod odrive_values;
+pub mod probe_robot;
 pub mod progress;
 pub mod robot_size;
 pub mod run_log;

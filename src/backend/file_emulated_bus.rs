@@ -32,6 +32,8 @@ pub struct FileBusPhysics {
     joint_states: Vec<(usize, usize)>,
     steps: u64,
     failure: Option<SimError>,
+    /// Per servo: -1 where it is mounted the other way round from what the file says.
+    mounting: Vec<f64>,
 }
 
 impl FileBusPhysics {
@@ -57,10 +59,25 @@ impl FileBusPhysics {
         Ok(Self {
             sim,
             bus: bus.clone(),
+            mounting: vec![1.0; bus.servos.len()],
             joint_states,
             steps: 0,
             failure: None,
         })
+    }
+
+    /// Mounts the servos of `ids` the other way round from what the file says (a positive goal
+    /// turns the joint negative, a positive joint motion reads negative): what `upright probe`
+    /// is for. Returns the IDs that are not on the bus.
+    pub fn flip(&mut self, ids: &[u8]) -> Vec<u8> {
+        let mut unknown = Vec::new();
+        for &id in ids {
+            match self.bus.servos.iter().position(|s| s.id == id) {
+                Some(i) => self.mounting[i] = -1.0,
+                None => unknown.push(id),
+            }
+        }
+        unknown
     }
 
     /// The simulation.
@@ -103,13 +120,17 @@ impl FileBusPhysics {
     fn command(&self, emulated: &EmulatedBus) -> (Vec<f64>, bool) {
         let mut enable = true;
         let mut command = Vec::new();
-        for servo in self.bus.servos.iter().filter(|s| s.actuator.is_some()) {
+        let driving = self.bus.servos.iter().zip(&self.mounting);
+        for (servo, mounting) in driving.filter(|(s, _)| s.actuator.is_some()) {
             match emulated.servo(servo.id).map(EmulatedServo::command) {
                 Some(d) if d.torque_enabled && d.operating_mode == self.bus.goal.mode() => {
-                    command.push(match self.bus.goal {
+                    let goal = match self.bus.goal {
                         Goal::Pwm => f64::from(d.goal_pwm),
                         Goal::Current => current_to_amps(d.goal_current),
-                    });
+                    };
+                    // The simulation mounts the motor as the file says; a flipped servo
+                    // turns the other way.
+                    command.push(mounting * goal);
                 }
                 _ => {
                     enable = false;
@@ -122,9 +143,10 @@ impl FileBusPhysics {
 
     fn write_back(&mut self, emulated: &mut EmulatedBus) {
         let x = self.sim.plant().state();
-        for (servo, &(p, v)) in self.bus.servos.iter().zip(&self.joint_states) {
-            // The servo's own frame: its direction, and shaft radians through the pulley.
-            let scale = servo.direction / servo.travel_per_rad;
+        let servos = self.bus.servos.iter().zip(&self.mounting);
+        for ((servo, mounting), &(p, v)) in servos.zip(&self.joint_states) {
+            // The servo's own frame: its direction as mounted, shaft radians through the pulley.
+            let scale = mounting * servo.direction / servo.travel_per_rad;
             let present = PresentState {
                 pwm: 0,
                 current: 0,
