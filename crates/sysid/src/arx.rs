@@ -84,7 +84,14 @@ impl ArxOrders {
 
 /// One regression row at time k, from the output history `y` (measured or simulated), written
 /// into `row` (of length `parameter_count`): no allocation, as it runs once per sample per fit.
-fn fill_row(orders: ArxOrders, terms: ArxTerms, u: &[f64], y: &[f64], k: usize, row: &mut [f64]) {
+pub(crate) fn fill_row(
+    orders: ArxOrders,
+    terms: ArxTerms,
+    u: &[f64],
+    y: &[f64],
+    k: usize,
+    row: &mut [f64],
+) {
     let at = |s: &[f64], lag: usize| {
         k.checked_sub(lag)
             .and_then(|i| s.get(i))
@@ -107,19 +114,6 @@ fn fill_row(orders: ArxOrders, terms: ArxTerms, u: &[f64], y: &[f64], k: usize, 
     if terms.coulomb {
         row[c] = -signum0(at(y, 1));
     }
-}
-
-/// [`fill_row`] into a new vector.
-pub(crate) fn regressor_row(
-    orders: ArxOrders,
-    terms: ArxTerms,
-    u: &[f64],
-    y: &[f64],
-    k: usize,
-) -> Vec<f64> {
-    let mut row = vec![0.0; orders.parameter_count(terms)];
-    fill_row(orders, terms, u, y, k, &mut row);
-    row
 }
 
 /// sign with sign(0) = 0, so a resting output carries no friction.

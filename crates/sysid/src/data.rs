@@ -466,13 +466,17 @@ pub(crate) fn median(values: &[f64]) -> Option<f64> {
     if values.is_empty() {
         return None;
     }
+    // Selection, not a sort: linear time, as the residual tests take medians of a million
+    // samples several times per candidate.
     let mut v = values.to_vec();
-    v.sort_by(f64::total_cmp);
     let mid = v.len() / 2;
-    Some(if v.len() % 2 == 0 {
-        0.5 * (v[mid - 1] + v[mid])
+    let (below, upper, _) = v.select_nth_unstable_by(mid, f64::total_cmp);
+    let upper = *upper;
+    Some(if values.len() % 2 == 0 {
+        let lower = below.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+        0.5 * (lower + upper)
     } else {
-        v[mid]
+        upper
     })
 }
 

@@ -9,8 +9,9 @@ use crate::structure::{estimation_cost, Prepared, Structure};
 
 /// Largest extra input delay searched, in samples.
 pub const MAX_EXTRA_DELAY: usize = 20;
-/// Golden-section iterations after the grid: shrinks the bracket by 0.618^40 (~1e-8).
-const GOLDEN_ITERATIONS: usize = 40;
+/// Golden-section iterations after the grid: shrinks the bracket (two grid steps) by
+/// 0.618^25 (~6e-6), far below the noise on any identified parameter.
+const GOLDEN_ITERATIONS: usize = 25;
 
 /// A structure with one more effect, and the effect's searched parameter.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -76,11 +77,13 @@ pub fn propose(
         s
     };
     // A cancelled search sees every cost as infinite: it ends at once, with no candidate.
+    let block = search_block(prepared);
+    let searched = block.as_ref().unwrap_or(prepared);
     let cost = |s: Structure| {
         if cancel() {
             f64::INFINITY
         } else {
-            estimation_cost(prepared, &s)
+            estimation_cost(searched, &s)
         }
     };
     let linear = |structure: Structure| Candidate {
@@ -159,6 +162,35 @@ pub fn propose(
     }
 }
 
+/// Estimation samples the parameter searches use at most: each search point is a fit, and a
+/// block this long pins a threshold or a delay far more finely than the noise allows; the
+/// candidate found is then fitted and scored on all the data.
+pub const SEARCH_SAMPLES: usize = 100_000;
+
+/// The first [`SEARCH_SAMPLES`] estimation samples of a longer ARX data set (None otherwise).
+fn search_block(prepared: &Prepared) -> Option<Prepared> {
+    match prepared {
+        Prepared::Arx {
+            orders,
+            est,
+            contiguous,
+            ..
+        } if est.y.len() > SEARCH_SAMPLES => Some(Prepared::Arx {
+            orders: *orders,
+            est: crate::structure::IoData {
+                u: est.u[..SEARCH_SAMPLES].to_vec(),
+                y: est.y[..SEARCH_SAMPLES].to_vec(),
+            },
+            val: crate::structure::IoData {
+                u: Vec::new(),
+                y: Vec::new(),
+            },
+            contiguous: *contiguous,
+        }),
+        _ => None,
+    }
+}
+
 /// Minimises `cost` over `grid`, then refines by golden section between the best point's
 /// neighbours. None when every cost is infinite (every fit failed).
 fn search(grid: &[f64], cost: impl Fn(f64) -> f64) -> Option<f64> {
@@ -210,7 +242,8 @@ mod tests {
     fn grid_then_golden_finds_a_minimum_between_grid_points() {
         let grid: Vec<f64> = (0..10).map(|i| i as f64).collect();
         let best = search(&grid, |x| (x - 3.3).powi(2)).unwrap();
-        assert!((best - 3.3).abs() < 1e-6, "{best}");
+        // 25 golden-section steps shrink the two-step bracket to about 1e-5.
+        assert!((best - 3.3).abs() < 1e-4, "{best}");
         assert!(search(&grid, |_| f64::INFINITY).is_none());
     }
 }

@@ -8,7 +8,7 @@
 //! uncorrelated with noise independent of the input. θ = (Σ ζ φᵀ)⁻¹ Σ ζ y, with ζ the simulated
 //! regressor, repeated a few times with the refined model's simulation.
 
-use crate::arx::{regressor_row, ArxModel};
+use crate::arx::{fill_row, ArxModel};
 use nalgebra::{DMatrix, DVector};
 
 /// Refinement passes: the second pass already uses instruments from a nearly unbiased model.
@@ -42,18 +42,22 @@ pub fn refine(model: &ArxModel, u: &[f64], y: &[f64], excluded: &[bool]) -> Opti
         {
             return None;
         }
-        let mut m = DMatrix::<f64>::zeros(p, p);
-        let mut v = DVector::<f64>::zeros(p);
+        // Plain arrays in the loop: it runs once per sample per pass.
+        let mut sums = vec![0.0; p * p];
+        let mut rhs = vec![0.0; p];
+        let (mut phi, mut zeta) = (vec![0.0; p], vec![0.0; p]);
         for k in (start..n).filter(|&k| !is_excluded(k)) {
-            let phi = regressor_row(orders, terms, u, y, k);
-            let zeta = regressor_row(orders, terms, u, &x, k);
+            fill_row(orders, terms, u, y, k, &mut phi);
+            fill_row(orders, terms, u, &x, k, &mut zeta);
             for (i, zi) in zeta.iter().enumerate() {
-                v[i] += zi * y[k];
+                rhs[i] += zi * y[k];
                 for (j, pj) in phi.iter().enumerate() {
-                    m[(i, j)] += zi * pj;
+                    sums[i * p + j] += zi * pj;
                 }
             }
         }
+        let mut m = DMatrix::<f64>::from_row_slice(p, p, &sums);
+        let v = DVector::<f64>::from_vec(rhs);
         // Column scaling keeps the solve independent of units.
         let scales: Vec<f64> = (0..p)
             .map(|j| m.column(j).norm().max(f64::MIN_POSITIVE))

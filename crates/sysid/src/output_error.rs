@@ -7,7 +7,7 @@
 //! better). The sensitivity of the simulated output to θ is the simulated regressor filtered by
 //! 1/A(q): ∂x[k]/∂θ = φ_x[k] + Σ aᵢ ∂x[k-i]/∂θ.
 
-use crate::arx::{regressor_row, ArxModel};
+use crate::arx::{fill_row, ArxModel};
 use nalgebra::{DMatrix, DVector};
 
 /// Most Levenberg-Marquardt steps.
@@ -43,31 +43,36 @@ pub fn refine(start: &ArxModel, u: &[f64], y: &[f64], excluded: &[bool]) -> Opti
     let mut lambda = 1e-3;
     let mut improved = false;
     for _ in 0..STEPS {
-        // Sensitivities, one column per parameter, through 1/A.
-        let mut sens = vec![vec![0.0; p]; n];
+        // Sensitivities through 1/A, row k at sens[k p..(k + 1) p]: one flat buffer, as the
+        // loop runs once per sample per step.
+        let mut sens = vec![0.0; n * p];
+        let mut phi = vec![0.0; p];
+        let mut jtj_sums = vec![0.0; p * p];
+        let mut jtr_sums = vec![0.0; p];
         for k in first..n {
-            let phi = regressor_row(orders, terms, u, &x, k);
+            fill_row(orders, terms, u, &x, k, &mut phi);
             for j in 0..p {
-                let feedback: f64 = model
-                    .a
-                    .iter()
-                    .enumerate()
-                    .filter_map(|(i, a)| k.checked_sub(i + 1).map(|t| a * sens[t][j]))
-                    .sum();
-                sens[k][j] = phi[j] + feedback;
+                let mut s = phi[j];
+                for (i, a) in model.a.iter().enumerate() {
+                    if let Some(t) = k.checked_sub(i + 1) {
+                        s += a * sens[t * p + j];
+                    }
+                }
+                sens[k * p + j] = s;
             }
-        }
-        let mut jtj = DMatrix::<f64>::zeros(p, p);
-        let mut jtr = DVector::<f64>::zeros(p);
-        for k in (first..n).filter(|&k| kept(k)) {
-            let r = y[k] - x[k];
-            for i in 0..p {
-                jtr[i] += sens[k][i] * r;
-                for j in 0..p {
-                    jtj[(i, j)] += sens[k][i] * sens[k][j];
+            if kept(k) {
+                let r = y[k] - x[k];
+                let row = &sens[k * p..(k + 1) * p];
+                for i in 0..p {
+                    jtr_sums[i] += row[i] * r;
+                    for j in 0..p {
+                        jtj_sums[i * p + j] += row[i] * row[j];
+                    }
                 }
             }
         }
+        let jtj = DMatrix::<f64>::from_row_slice(p, p, &jtj_sums);
+        let jtr = DVector::<f64>::from_vec(jtr_sums);
         if jtj.iter().any(|v| !v.is_finite()) {
             break;
         }

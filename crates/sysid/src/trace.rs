@@ -157,6 +157,7 @@ pub fn trace_with(
     let mut steps = Vec::new();
     let mut rejected = Vec::new();
     let mut implausible = Vec::new();
+    let mut robust: Option<(Structure, TailVerdict)> = None;
     let rounds = options.max_effects.max(1);
     if let Some(step) = rails_step(prepared, options, &current, cancel) {
         current = step.after.clone();
@@ -174,7 +175,14 @@ pub fn trace_with(
             stop()?;
             let fraction = (round as f64 + i as f64 / kinds.len().max(1) as f64) / rounds as f64;
             progress(fraction, kind.name());
-            let scored_candidate = score(prepared, &current, *kind, cancel, &mut implausible);
+            let scored_candidate = score(
+                prepared,
+                &current,
+                *kind,
+                cancel,
+                &mut implausible,
+                &mut robust,
+            );
             // A search cut short by `cancel` scores nothing; it must not pass for a result.
             stop()?;
             if let Some(scored_candidate) = scored_candidate {
@@ -207,13 +215,16 @@ pub fn trace_with(
     let noise = if current.structure.outliers {
         current.tails.clone()
     } else {
-        let robust = Structure {
+        let structure = Structure {
             outliers: true,
             ..current.structure
         };
-        evaluate(prepared, &robust)
-            .map(|e| e.tails)
-            .unwrap_or_else(|_| current.tails.clone())
+        match robust {
+            Some((s, tails)) if s == structure => tails,
+            _ => evaluate(prepared, &structure)
+                .map(|e| e.tails)
+                .unwrap_or_else(|_| current.tails.clone()),
+        }
     };
     progress(1.0, "done");
     let quantization = quantization_finding(&current);
@@ -271,6 +282,7 @@ fn score(
     kind: EffectKind,
     cancel: &dyn Fn() -> bool,
     implausible: &mut Vec<Implausible>,
+    robust: &mut Option<(Structure, TailVerdict)>,
 ) -> Option<(CandidateScore, Evaluation)> {
     let Candidate {
         structure,
@@ -281,6 +293,10 @@ fn score(
         return None;
     }
     let after = evaluate(prepared, &structure).ok()?;
+    if kind == EffectKind::Outliers {
+        // The final report's noise verdict needs this very fit when no effect follows.
+        *robust = Some((structure, after.tails.clone()));
+    }
     let clip = HUBER_CLIP * crate::stats::robust_scale(&current.val_residual);
     let delta_bic = if current.tails.distribution == "heavy_tailed" && clip > 0.0 {
         after.bic_clipped(clip) - current.bic_clipped(clip)
