@@ -307,3 +307,44 @@ fn probe_finds_a_flipped_encoder_and_its_fix_makes_it_agree() {
     assert_eq!(code, Some(0), "{report}");
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+#[cfg(unix)]
+#[test]
+fn the_reaction_wheel_balances_through_its_emulated_odrive() {
+    let logs = scratch("odrive");
+    let file = "robots/reaction_wheel.toml";
+    let (emulator, board) = common_emulator::start(&["--robot", file]);
+    let log = logs.display().to_string();
+    let out = upright(&[
+        "run",
+        "--robot",
+        file,
+        "--backend",
+        "odrive",
+        "--port",
+        &board,
+        "--log",
+        &log,
+    ]);
+    let emulated = common_emulator::stop(emulator);
+    let stdout = text(&out.stdout);
+    assert_eq!(out.status.code(), Some(0), "{stdout}{}", text(&out.stderr));
+    assert!(stdout.contains("on the ODrive boards at"), "{stdout}");
+    assert!(stdout.contains("recovered            yes"), "{stdout}");
+    assert!(stdout.contains("0 tripped cycles"), "{stdout}");
+    let said = text(&emulated.stderr);
+    assert!(emulated.status.success(), "{said}");
+    // The encoders carry f32 turns: the push's peak is the simulation's to 1e-4 rad.
+    let sim = run(&root().join(file), &logs).balance.peak_after_push;
+    let line = stdout
+        .lines()
+        .find(|l| l.contains("peak after the push"))
+        .expect("a peak line");
+    let bus: f64 = line
+        .split_whitespace()
+        .nth(4)
+        .and_then(|v| v.parse().ok())
+        .expect("a number");
+    assert!((bus - sim).abs() < 1e-4, "bus {bus} vs simulation {sim}");
+    std::fs::remove_dir_all(&logs).unwrap();
+}

@@ -36,9 +36,10 @@ fn emulate_robot(path: &Path, flip: &[u8], stop: &AtomicBool) -> Result<String, 
         );
     }
     if robot.config.backend.odrive.is_some() {
-        return Err(
-            "ODrive boards of a robot file are not emulated yet: only its Dynamixel bus".into(),
-        );
+        if !flip.is_empty() {
+            return Err("--flip-id: the file's bus is ODrive boards, not Dynamixel servos".into());
+        }
+        return emulate_odrive_boards(&robot, stop);
     }
     let bus = FileBus::from_robot(&robot.config)?;
     let sim = upright_sim::RobotSim::new(&robot.config).map_err(|e| e.to_string())?;
@@ -64,4 +65,37 @@ fn emulate_robot(path: &Path, flip: &[u8], stop: &AtomicBool) -> Result<String, 
         "{} control periods simulated; {stats}{failure}",
         physics.steps()
     ))
+}
+
+/// The file's ODrive boards, one terminal each (paths one per line, in board order), until
+/// `stop` is raised.
+#[cfg(unix)]
+fn emulate_odrive_boards(robot: &LoadedRobot, stop: &AtomicBool) -> Result<String, String> {
+    use crate::backend::{FileOdriveBus, FileOdriveEmulator};
+    use std::sync::atomic::Ordering;
+    let bus = FileOdriveBus::from_robot(&robot.config)?;
+    let sim = upright_sim::RobotSim::new(&robot.config).map_err(|e| e.to_string())?;
+    let emulator = FileOdriveEmulator::start(sim, &bus, &robot.config)?;
+    let mut lines = String::new();
+    for board in 0..bus.ports.len() {
+        let path = emulator
+            .board_path(board)
+            .ok_or("a board has no terminal")?;
+        lines.push_str(&format!("{}\n", path.display()));
+    }
+    let mut out = std::io::stdout();
+    out.write_all(lines.as_bytes())
+        .and_then(|()| out.flush())
+        .map_err(|e| format!("print the terminals' paths: {e}"))?;
+    while !stop.load(Ordering::Relaxed) && emulator.is_running() {
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    let (steps, failure) = emulator.stop()?;
+    let failure = failure.map_or(String::new(), |f| format!("; the simulation stopped: {f}"));
+    Ok(format!("{steps} control periods simulated{failure}"))
+}
+
+#[cfg(not(unix))]
+fn emulate_odrive_boards(_: &LoadedRobot, _: &AtomicBool) -> Result<String, String> {
+    Err("emulated ODrive boards need pseudo-terminals (Unix)".into())
 }

@@ -37,14 +37,14 @@ pub fn run_inproc_file_robot(
                 run_on_dynamixel(robot, settings, port.as_deref(), stop)
             )
         }
-        Backend::Odrive { .. } => Err(AppError::Unsupported {
-            path: robot.path.clone(),
-            message: format!(
-                "robot `{}`: ODrive boards are not yet configured from a robot file; run it on \
-                 the simulation or its Dynamixel bus",
-                robot.config.name
-            ),
-        }),
+        Backend::Odrive {
+            ports,
+            reply_timeout,
+            ..
+        } => {
+            let (ports, timeout) = (ports.clone(), *reply_timeout);
+            with_robot_size!(robot, run_on_odrive(robot, settings, &ports, timeout, stop))
+        }
     }
 }
 
@@ -170,4 +170,68 @@ fn bus_error(port: &Path, e: &dyn std::fmt::Display) -> AppError {
         port: port.to_path_buf(),
         message: e.to_string(),
     }
+}
+
+/// The run of a robot file on its ODrive boards at `ports` (empty: the file's
+/// `backend.odrive.ports`), each reply awaited `timeout`.
+fn run_on_odrive<const NY: usize, const NU: usize>(
+    robot: &LoadedRobot,
+    settings: &RunSettings,
+    ports: &[PathBuf],
+    timeout: Duration,
+    stop: &AtomicBool,
+) -> Result<InprocSummary, AppError> {
+    use upright_drivers::odrive::serial_transport::DEFAULT_BAUD_RATE;
+    use upright_drivers::odrive::{ClientConfig, Framing};
+    let unsupported = |message| AppError::Unsupported {
+        path: robot.path.clone(),
+        message,
+    };
+    let bus = crate::backend::FileOdriveBus::from_robot(&robot.config).map_err(unsupported)?;
+    let ports: Vec<PathBuf> = if ports.is_empty() {
+        bus.ports.iter().map(PathBuf::from).collect()
+    } else {
+        ports.to_vec()
+    };
+    let first = ports.first().cloned().unwrap_or_default();
+    let error = |port: &Path, e: &dyn std::fmt::Display| AppError::Backend {
+        backend: "odrive",
+        port: port.to_path_buf(),
+        message: e.to_string(),
+    };
+    let transports = ports
+        .iter()
+        .map(|p| {
+            upright_drivers::odrive::SerialTransport::open(&p.to_string_lossy(), DEFAULT_BAUD_RATE)
+                .map_err(|e| error(p, &e))
+        })
+        .collect::<Result<Vec<_>, _>>()?;
+    let client = ClientConfig {
+        response_timeout: timeout,
+        ..ClientConfig::new(Framing::Stream)
+    };
+    let model = RobotSim::new(&robot.config)?.linearize();
+    let (mut controller, design) =
+        build_controller_discrete::<nalgebra::Dyn, NU, NY>(&robot.config, model.ad, model.bd)?;
+    let mut hardware = crate::backend::FileOdrive::connect(transports, bus, &client)
+        .map_err(|e| error(&first, &e))?;
+    let states: Vec<&str> = robot
+        .config
+        .states
+        .iter()
+        .map(|s| s.name.as_str())
+        .collect();
+    let (log, _) = start_run_log(robot, &states, "[]", &settings.log_dir)?;
+    let run = run_balancing(robot, settings, &mut hardware, &mut controller, log, stop);
+    let shutdown = hardware.shutdown();
+    let run = run?;
+    shutdown.map_err(|e| error(&first, &e))?;
+    let list: Vec<String> = ports.iter().map(|p| p.display().to_string()).collect();
+    Ok(InprocSummary::new(
+        robot,
+        settings,
+        run,
+        design.lqr.stability,
+        format!("on the ODrive boards at {}", list.join(", ")),
+    ))
 }

@@ -21,6 +21,9 @@ pub mod error;
 pub mod file_bus;
 pub mod file_dynamixel;
 pub mod file_emulated_bus;
+#[cfg(unix)]
+pub mod file_emulated_odrive;
+pub mod file_odrive;
 pub mod lost_replies;
 
 pub use bbot_bus_config::BbotBusConfig;
@@ -31,6 +34,9 @@ pub use error::BbotBusError;
 pub use file_bus::FileBus;
 pub use file_dynamixel::{FileBusError, FileDynamixel};
 pub use file_emulated_bus::{file_bus_devices, FileBusPhysics};
+#[cfg(unix)]
+pub use file_emulated_odrive::FileOdriveEmulator;
+pub use file_odrive::{FileOdrive, FileOdriveBus, FileOdriveError};
 
 pub mod doggo_channels;
 #[cfg(unix)]
@@ -42,6 +48,7 @@ pub mod doggo_odrive_error;
 pub mod doggo_sim;
 #[cfg(unix)]
 pub mod emulate_doggo;
+pub mod odrive_axes;
 pub mod odrive_doggo;
 
 #[cfg(unix)]

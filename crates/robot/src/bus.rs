@@ -17,6 +17,11 @@ pub struct EncoderConfig {
     pub joint: String,
     /// A Dynamixel servo with its torque off, read as an encoder: its ID.
     pub dynamixel_id: Option<u8>,
+    /// An ODrive's encoder input: the board (index in `backend.odrive.ports`).
+    pub board: Option<usize>,
+    /// An ODrive's encoder input: the axis (0 or 1) whose encoder it is; the axis drives
+    /// nothing.
+    pub axis: Option<usize>,
     /// `1` or `-1`: the encoder's positive count against the joint's positive angle.
     #[serde(default = "plus_one")]
     pub direction: i8,
@@ -101,6 +106,46 @@ pub(crate) fn check_bus(c: &Checker<'_>, config: &RobotConfig) -> Result<(), Con
                 &key("dynamixel_id"),
             )?;
         }
+        check_encoder_axis(c, config, i)?;
+    }
+    Ok(())
+}
+
+/// An ODrive encoder names a board of `backend.odrive.ports` and an axis (0 or 1) that no motor
+/// and no other encoder uses.
+fn check_encoder_axis(c: &Checker<'_>, config: &RobotConfig, i: usize) -> Result<(), ConfigError> {
+    let e = &config.backend.encoders[i];
+    let at = |f| [Key("backend"), Key("encoders"), Item(i), Key(f)];
+    let key = |f: &str| format!("backend.encoders.{}.{f}", e.name);
+    let (board, axis) = match (e.board, e.axis) {
+        (None, None) => return Ok(()),
+        (Some(b), Some(a)) => (b, a),
+        _ => {
+            let message = "an ODrive encoder names both its `board` and its `axis`".into();
+            return Err(c.invalid(&at("name"), &key("board"), message));
+        }
+    };
+    let odrive = config.backend.odrive.as_ref();
+    let boards = odrive.map_or(0, |o| o.ports.len());
+    if board >= boards {
+        let allowed = format!("a board index below {boards} (backend.odrive.ports)");
+        return Err(c.out_of_range(&at("board"), &key("board"), board.to_string(), allowed));
+    }
+    if axis > 1 {
+        return Err(c.out_of_range(&at("axis"), &key("axis"), axis.to_string(), "0 or 1".into()));
+    }
+    let motors = odrive.map_or(&[][..], |o| &o.motors[..]);
+    if let Some(m) = motors.iter().find(|m| m.board == board && m.axis == axis) {
+        let message = format!("board {board} axis {axis} is also motor `{}`", m.name);
+        return Err(c.invalid(&at("axis"), &key("axis"), message));
+    }
+    let others = &config.backend.encoders[..i];
+    if let Some(o) = others
+        .iter()
+        .find(|o| o.board == Some(board) && o.axis == Some(axis))
+    {
+        let message = format!("board {board} axis {axis} is also encoder `{}`", o.name);
+        return Err(c.invalid(&at("axis"), &key("axis"), message));
     }
     Ok(())
 }

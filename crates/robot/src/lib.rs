@@ -259,7 +259,9 @@ pub struct OdriveBackendConfig {
     pub ports: Vec<String>,
     /// Serial port of the MoCap radio (32-byte rigid-body packets).
     pub mocap_port: Option<String>,
-    /// Rigid-body id of the robot's body in the MoCap stream.
+    /// Rigid-body id of the robot's body in the MoCap stream (absent: 0; unused without a
+    /// `mocap_port`).
+    #[serde(default)]
     pub mocap_body_id: u8,
     /// One entry per driven motor.
     pub motors: Vec<OdriveMotorConfig>,

@@ -1,0 +1,288 @@
+//! A robot file's simulation behind its emulated ODrive boards: [`FileOdrivePhysics`] watches
+//! the requests the boards handle (a [`ServeHook`] of the [`PtyServer`]); once every driving
+//! axis has received its command in closed loop it steps the simulation by one control period
+//! under the currents the axes hold, and writes every used axis's encoder (a motor's, or an
+//! encoder input that drives nothing) back from the joint it reads. A host running read →
+//! compute → write over the terminals balances the simulated robot through the protocol, in
+//! lockstep with sim time.
+
+use super::file_odrive::FileOdriveBus;
+use crate::config::{Quantity, RobotConfig};
+use std::f64::consts::TAU;
+use std::path::PathBuf;
+use std::sync::{Arc, Mutex, MutexGuard, PoisonError};
+use upright_drivers::odrive::device::DeviceConfig;
+use upright_drivers::odrive::firmware::AXIS_STATE_CLOSED_LOOP_CONTROL;
+use upright_drivers::odrive::packet::Request;
+use upright_drivers::odrive::pty_server::lock_device;
+use upright_drivers::odrive::{
+    AxisSignal, EmulatedOdrive, FirmwareVersion, OdriveError, PtyServer, ServeHook, SharedOdrive,
+    StreamDecoder, Value,
+};
+use upright_sim::{RobotSim, SimError};
+
+/// Encoder counts per turn of the emulated 0.4.x boards.
+pub const EMULATED_CPR: i32 = 8192;
+
+/// The simulation coupled to the boards.
+pub struct FileOdrivePhysics {
+    sim: RobotSim,
+    bus: FileOdriveBus,
+    /// Per axis of the bus: its joint's position and velocity states.
+    joint_states: Vec<(usize, usize)>,
+    /// Per axis: its command endpoint's id (driving axes) and encoder units per turn.
+    command_ids: Vec<u16>,
+    units_per_turn: Vec<f64>,
+    commanded: Vec<bool>,
+    decoders: Vec<StreamDecoder>,
+    steps: u64,
+    failure: Option<SimError>,
+}
+
+impl FileOdrivePhysics {
+    /// Couples `sim` to `devices` (the boards of `bus`, in order).
+    pub fn new(
+        sim: RobotSim,
+        bus: &FileOdriveBus,
+        config: &RobotConfig,
+        devices: &[EmulatedOdrive],
+    ) -> Result<Self, String> {
+        let state = |joint: &str, q: Quantity| {
+            config
+                .states
+                .iter()
+                .position(|s| s.quantity == q && s.joint.as_deref() == Some(joint))
+                .ok_or(format!("states: joint `{joint}` has no {q:?} state"))
+        };
+        let mut joint_states = Vec::new();
+        let (mut command_ids, mut units_per_turn) = (Vec::new(), Vec::new());
+        for a in &bus.axes {
+            joint_states.push((
+                state(&a.joint, Quantity::Position)?,
+                state(&a.joint, Quantity::Velocity)?,
+            ));
+            let device = devices
+                .get(a.board)
+                .ok_or(format!("board {}: not emulated", a.board))?;
+            let endpoint = |signal| -> Result<String, String> {
+                bus.firmware
+                    .axis_path(a.axis, signal)
+                    .ok_or(format!("axis {}: no {signal}", a.axis))
+            };
+            let command = endpoint(AxisSignal::TorqueCommand)?;
+            command_ids.push(
+                device
+                    .table()
+                    .property(&command)
+                    .map_err(|e| e.to_string())?
+                    .id,
+            );
+            units_per_turn.push(match bus.firmware {
+                FirmwareVersion::V0_5 => 1.0,
+                FirmwareVersion::V0_4 => f64::from(EMULATED_CPR),
+            });
+        }
+        Ok(Self {
+            commanded: vec![false; bus.axes.len()],
+            decoders: devices.iter().map(|_| StreamDecoder::new()).collect(),
+            sim,
+            bus: bus.clone(),
+            joint_states,
+            command_ids,
+            units_per_turn,
+            steps: 0,
+            failure: None,
+        })
+    }
+
+    /// Control periods simulated so far.
+    pub fn steps(&self) -> u64 {
+        self.steps
+    }
+
+    /// Why the simulation stopped stepping, if it did.
+    pub fn failure(&self) -> Option<&SimError> {
+        self.failure.as_ref()
+    }
+
+    /// Writes the initial encoders into the devices (before serving).
+    pub fn publish(&mut self, devices: &mut [EmulatedOdrive]) {
+        for (board, axis, position, velocity) in self.encoders() {
+            if let Some(device) = devices.get_mut(board) {
+                let _ = device.set_encoder(axis, position, velocity);
+            }
+        }
+    }
+
+    /// Every used axis's encoder now: (board, axis, position, velocity) in firmware units.
+    fn encoders(&self) -> Vec<(usize, usize, f32, f32)> {
+        let x = self.sim.plant().state();
+        self.bus
+            .axes
+            .iter()
+            .zip(&self.joint_states)
+            .zip(&self.units_per_turn)
+            .map(|((a, &(p, v)), units)| {
+                let scale = a.encoder_direction * units / TAU;
+                (
+                    a.board,
+                    a.axis,
+                    (scale * x[p]) as f32,
+                    (scale * x[v]) as f32,
+                )
+            })
+            .collect()
+    }
+
+    fn after_input(&mut self, index: usize, input: &[u8], devices: &[SharedOdrive]) {
+        let (Some(decoder), Some(shared)) = (self.decoders.get_mut(index), devices.get(index))
+        else {
+            return;
+        };
+        let mut endpoints = Vec::new();
+        decoder.feed(input, |packet| {
+            if let Ok(request) = Request::decode(packet) {
+                endpoints.push(request.endpoint);
+            }
+        });
+        {
+            let device = lock_device(shared);
+            for ((a, id), commanded) in self
+                .bus
+                .axes
+                .iter()
+                .zip(&self.command_ids)
+                .zip(&mut self.commanded)
+            {
+                if a.actuator.is_some()
+                    && a.board == index
+                    && endpoints.contains(id)
+                    && armed(&device, a.axis)
+                {
+                    *commanded = true;
+                }
+            }
+        }
+        let driving = self.bus.axes.iter().zip(&self.commanded);
+        if driving
+            .filter(|(a, _)| a.actuator.is_some())
+            .all(|(_, &c)| c)
+        {
+            self.commanded.fill(false);
+            self.step(devices);
+        }
+    }
+
+    fn step(&mut self, devices: &[SharedOdrive]) {
+        if self.failure.is_some() {
+            return;
+        }
+        let mut command = vec![0.0; self.bus.actuators.len()];
+        let mut enable = true;
+        for a in &self.bus.axes {
+            let (Some(i), Some(shared)) = (a.actuator, devices.get(a.board)) else {
+                continue;
+            };
+            let device = lock_device(shared);
+            enable &= armed(&device, a.axis);
+            // Undo the motor's direction: the simulation takes the actuator's command.
+            command[i] = a.direction * f64::from(device.commanded_current(a.axis).unwrap_or(0.0));
+        }
+        if let Err(error) = self.sim.advance(&command, enable) {
+            self.failure = Some(error);
+            return;
+        }
+        self.steps += 1;
+        for (board, axis, position, velocity) in self.encoders() {
+            if let Some(shared) = devices.get(board) {
+                let _ = lock_device(shared).set_encoder(axis, position, velocity);
+            }
+        }
+    }
+}
+
+fn armed(device: &EmulatedOdrive, axis: usize) -> bool {
+    device.current_state(axis) == Ok(AXIS_STATE_CLOSED_LOOP_CONTROL)
+}
+
+/// The [`ServeHook`] of shared [`FileOdrivePhysics`].
+struct Hook(Arc<Mutex<FileOdrivePhysics>>);
+
+impl ServeHook for Hook {
+    fn after_input(&mut self, index: usize, input: &[u8], devices: &[SharedOdrive]) {
+        lock(&self.0).after_input(index, input, devices);
+    }
+}
+
+fn lock(physics: &Mutex<FileOdrivePhysics>) -> MutexGuard<'_, FileOdrivePhysics> {
+    physics.lock().unwrap_or_else(PoisonError::into_inner)
+}
+
+/// The boards of a robot file, served on pseudo-terminals in the background, coupled to its
+/// simulation.
+pub struct FileOdriveEmulator {
+    server: PtyServer,
+    physics: Arc<Mutex<FileOdrivePhysics>>,
+}
+
+impl FileOdriveEmulator {
+    /// Starts serving the boards of `bus` for `config`'s simulation `sim`.
+    pub fn start(sim: RobotSim, bus: &FileOdriveBus, config: &RobotConfig) -> Result<Self, String> {
+        let mut devices = boards(bus).map_err(|e| e.to_string())?;
+        let mut physics = FileOdrivePhysics::new(sim, bus, config, &devices)?;
+        physics.publish(&mut devices);
+        let physics = Arc::new(Mutex::new(physics));
+        let hook = Box::new(Hook(Arc::clone(&physics)));
+        let no_links: [PathBuf; 0] = [];
+        let server =
+            PtyServer::spawn_with_hook(devices, &no_links, hook).map_err(|e| e.to_string())?;
+        Ok(Self { server, physics })
+    }
+
+    /// Board `board`'s terminal.
+    pub fn board_path(&self, board: usize) -> Option<&std::path::Path> {
+        self.server.path(board)
+    }
+
+    /// Whether the server still runs.
+    pub fn is_running(&self) -> bool {
+        self.server.is_running()
+    }
+
+    /// Stops serving; the control periods simulated and why the simulation stopped, if it did.
+    pub fn stop(self) -> Result<(u64, Option<String>), String> {
+        self.server.stop().map_err(|e| e.to_string())?;
+        let physics = lock(&self.physics);
+        Ok((physics.steps(), physics.failure().map(ToString::to_string)))
+    }
+}
+
+/// The boards `bus` names, at boot, with their actuators' torque constant and (0.4.x) counts
+/// per turn set on every axis.
+fn boards(bus: &FileOdriveBus) -> Result<Vec<EmulatedOdrive>, OdriveError> {
+    (0..bus.ports.len())
+        .map(|board| {
+            let kt = bus
+                .axes
+                .iter()
+                .find_map(|a| a.actuator.filter(|_| a.board == board))
+                .map_or(1.0 / upright_sim::motor_odrive::AMPS_PER_NM, |i| {
+                    bus.actuators[i].1
+                });
+            let mut device = EmulatedOdrive::new(DeviceConfig {
+                axes: 2,
+                serial_number: 0x0000_3548_375A_4000 + board as u64,
+                torque_constant: kt as f32,
+                ..DeviceConfig::new(bus.firmware)
+            })?;
+            if bus.firmware == FirmwareVersion::V0_4 {
+                for axis in 0..2 {
+                    if let Some(name) = bus.firmware.axis_path(axis, AxisSignal::EncoderCpr) {
+                        device.set_value(&name, Value::I32(EMULATED_CPR))?;
+                    }
+                }
+            }
+            Ok(device)
+        })
+        .collect()
+}
