@@ -136,15 +136,31 @@ fn doggo_balances_on_the_emulated_odrives_and_mocap() {
 }
 
 #[test]
-fn doggo_refuses_the_shared_memory_transport() {
-    let out = run_doggo(&["--transport", "shm", "--duration", "1"], "shm");
-    let stderr = String::from_utf8_lossy(&out.stderr);
-    assert_eq!(out.status.code(), Some(1), "{stderr}");
-    assert!(stderr.contains("robots/doggo.toml"), "{stderr}");
-    assert!(
-        stderr.contains("--transport shm runs Bbot and robots that are files only"),
-        "{stderr}"
+fn doggo_balances_over_shared_memory_exactly_as_in_one_process() {
+    let inproc = run_doggo(&["--duration", "3"], "inproc-3s");
+    let shm = run_doggo(&["--transport", "shm", "--duration", "3"], "shm");
+    let (one, two) = (
+        String::from_utf8_lossy(&inproc.stdout),
+        String::from_utf8_lossy(&shm.stdout),
     );
+    assert_eq!(
+        shm.status.code(),
+        Some(0),
+        "{two}{}",
+        String::from_utf8_lossy(&shm.stderr)
+    );
+    assert!(
+        two.contains("0 commands ignored, 0 tripped cycles"),
+        "{two}"
+    );
+    // Lockstep over iceoryx2 is the same loop on the same simulation: the same figures.
+    for label in ["tilt RMS", "tilt peak"] {
+        assert_eq!(
+            figure(&one, label),
+            figure(&two, label),
+            "{label}:\n{one}\n{two}"
+        );
+    }
 }
 
 #[test]

@@ -56,10 +56,7 @@ pub fn run_command(args: &RunArgs, stop: &AtomicBool) -> ExitCode {
                     .into(),
             },
         ),
-        TransportKind::Shm => match robot.require_two_process("--transport shm") {
-            Ok(()) => run_shm_command(&robot, &settings, stop),
-            Err(e) => fail("upright run", &e),
-        },
+        TransportKind::Shm => run_shm_command(&robot, &settings, stop),
     }
 }
 
@@ -105,7 +102,6 @@ pub fn hardware_command(args: &HardwareNodeArgs, stop: &AtomicBool) -> ExitCode 
     let result = (|| {
         let settings = args.common.settings()?;
         let robot = LoadedRobot::from_path(&args.common.robot, &settings)?;
-        robot.require_two_process("upright node hardware")?;
         let hw = HardwareSettings {
             run: settings.clone(),
             session: args.session.clone(),
@@ -141,7 +137,6 @@ pub fn controller_command(args: &ControllerNodeArgs, stop: &AtomicBool) -> ExitC
     };
     let result = (|| {
         let robot = LoadedRobot::from_path(&args.robot, &settings)?;
-        robot.require_two_process("upright node controller")?;
         let ctl = ControllerSettings {
             realtime: args.realtime.options(),
             session: args.session.clone(),

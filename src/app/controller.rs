@@ -33,8 +33,15 @@ pub fn run_controller(
     settings: &ControllerSettings,
     stop: &AtomicBool,
 ) -> Result<(ControllerNodeOutcome, RealtimeReport), AppError> {
-    if robot.kind == RobotKind::FromFiles {
-        return with_robot_size!(robot, run_file_robot_controller(robot, settings, stop));
+    match robot.kind {
+        RobotKind::FromFiles => {
+            return with_robot_size!(robot, run_file_robot_controller(robot, settings, stop))
+        }
+        RobotKind::Doggo => {
+            let (_, mut controller, _) = super::doggo_setup::doggo_with_controller(robot)?;
+            return serve::<_, 5, 2>(&mut controller, settings, stop);
+        }
+        RobotKind::Bbot => {}
     }
     let (_, mut controller, _) = bbot_with_controller(robot)?;
     serve::<_, 5, 2>(&mut controller, settings, stop)

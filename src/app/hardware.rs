@@ -1,8 +1,9 @@
-//! The hardware node of a two-process run: owns the simulated robot (Bbot, or a robot that is
-//! files only), runs the safety layer last,
+//! The hardware node of a two-process run: owns the simulated robot (Bbot, Doggo, or a robot
+//! that is files only), runs the safety layer last,
 //! logs every cycle, and serves states to the controller node over iceoryx2.
 
 use super::bbot_setup::{bbot_safety, bbot_scenario, start_bbot_log};
+use super::doggo_setup::start_doggo_log;
 use super::error::AppError;
 use super::file_robot_run::refuse_what_check_fails;
 use super::progress::RunProgress;
@@ -10,6 +11,7 @@ use super::robot_size::with_robot_size;
 use super::run_log::start_run_log;
 use super::settings::{LoadedRobot, RobotKind, RunSettings};
 use crate::log::{LogHandle, LogSummary};
+use crate::robot::bbot_sim::effects_json;
 use crate::robot::{safety_limits, BalanceStats, Watched};
 use crate::runner::{realtime, RealtimeReport};
 use crate::transport::{run_hardware_node, HardwareNodeOptions, HardwareNodeOutcome};
@@ -54,8 +56,12 @@ pub fn run_hardware(
     settings: &HardwareSettings,
     stop: &AtomicBool,
 ) -> Result<HardwareSummary, AppError> {
-    if robot.kind == RobotKind::FromFiles {
-        return with_robot_size!(robot, run_file_robot_hardware(robot, settings, stop));
+    match robot.kind {
+        RobotKind::FromFiles => {
+            return with_robot_size!(robot, run_file_robot_hardware(robot, settings, stop))
+        }
+        RobotKind::Doggo => return run_doggo_hardware(robot, settings, stop),
+        RobotKind::Bbot => {}
     }
     let mut bot = bbot_scenario(robot)?;
     let mut safety = bbot_safety(robot)?;
@@ -71,6 +77,39 @@ pub fn run_hardware(
     })
 }
 
+/// The hardware node of the simulated Doggo: its simulation from the config's `[sim]`, the
+/// safety layer from the config, Doggo's log.
+fn run_doggo_hardware(
+    robot: &LoadedRobot,
+    settings: &HardwareSettings,
+    stop: &AtomicBool,
+) -> Result<HardwareSummary, AppError> {
+    let config = &robot.config;
+    let (sim, _, _) = crate::backend::doggo_sim::doggo_sim(config)?;
+    let (log, _) = start_doggo_log(robot, &effects_json(&sim), &settings.run.log_dir)?;
+    let mut bot = Watched::new(sim, config, tilt_sensor(config), robot.cycles());
+    let mut safety = Safety::new(safety_limits::<5, 2>(config))
+        .map_err(|e| AppError::Build(crate::robot::BuildError::Limits(e)))?;
+    let counter = bot.counter();
+    let (outcome, log, realtime) =
+        run_node(robot, settings, stop, &mut bot, &mut safety, log, counter)?;
+    Ok(HardwareSummary {
+        outcome,
+        balance: bot.stats(),
+        log,
+        realtime,
+    })
+}
+
+/// The index of the config's tilt channel among its sensors (0 when it names none).
+fn tilt_sensor(config: &crate::config::RobotConfig) -> usize {
+    config
+        .sensors
+        .iter()
+        .position(|s| Some(&s.name) == config.safety.tilt_channel.as_ref())
+        .unwrap_or(0)
+}
+
 /// The hardware node of a robot that is files only: its simulation, the safety layer from its
 /// file, and a log named after its states.
 fn run_file_robot_hardware<const NY: usize, const NU: usize>(
@@ -80,13 +119,8 @@ fn run_file_robot_hardware<const NY: usize, const NU: usize>(
 ) -> Result<HardwareSummary, AppError> {
     refuse_what_check_fails(robot)?;
     let config = &robot.config;
-    let tilt = config
-        .sensors
-        .iter()
-        .position(|s| Some(&s.name) == config.safety.tilt_channel.as_ref())
-        .unwrap_or(0);
     let sim = upright_sim::RobotSim::new(config)?;
-    let mut bot = Watched::new(sim, config, tilt, robot.cycles());
+    let mut bot = Watched::new(sim, config, tilt_sensor(config), robot.cycles());
     let mut safety = Safety::new(safety_limits::<NY, NU>(config))
         .map_err(|e| AppError::Build(crate::robot::BuildError::Limits(e)))?;
     let states: Vec<&str> = config.states.iter().map(|s| s.name.as_str()).collect();

@@ -195,21 +195,6 @@ impl LoadedRobot {
         }
     }
 
-    /// Fails unless the robot runs in two processes (Bbot, or a robot that is files only):
-    /// `what` (e.g. "--transport shm") does not run Doggo.
-    pub fn require_two_process(&self, what: &str) -> Result<(), AppError> {
-        if self.kind != RobotKind::Doggo {
-            return Ok(());
-        }
-        Err(AppError::Unsupported {
-            path: self.path.clone(),
-            message: format!(
-                "{what} runs Bbot and robots that are files only; run {} with `upright run --transport inproc`",
-                self.title()
-            ),
-        })
-    }
-
     /// Control rate (Hz).
     pub fn rate_hz(&self) -> f64 {
         *self.config.loop_.rate_hz.get_ref()
@@ -284,20 +269,5 @@ mod tests {
         };
         let robot = LoadedRobot::from_text(BBOT, Path::new("b.toml"), &one);
         assert_eq!(robot.map(|r| r.cycles()).ok(), Some(1));
-    }
-
-    #[test]
-    fn doggo_does_not_pass_require_two_process() {
-        let (bbot, doggo) = (load(BBOT), load(DOGGO));
-        assert!(bbot.is_ok_and(|r| r.require_two_process("x").is_ok()));
-        let message = doggo
-            .ok()
-            .and_then(|r| r.require_two_process("--transport shm").err())
-            .map(|e| e.to_string())
-            .unwrap_or_default();
-        assert!(
-            message.contains("--transport shm runs Bbot and robots that are files only"),
-            "{message}"
-        );
     }
 }
