@@ -3,7 +3,7 @@
 # simulation, the controller, the safety layer and the MCAP log), in one process and over
 # iceoryx2 shared memory (two processes), in one run so the figures compare. Each robot runs
 # 10 s of simulated time at its own loop rate, three times per transport; the table gives the
-# median and the range. Doggo runs in one process only.
+# median and the range.
 #
 #   scripts/bench_lockstep.sh [REPEATS]
 set -euo pipefail
@@ -26,11 +26,7 @@ for robot in bbot doggo reaction_wheel cartpole; do
     file="robots/$robot.toml"
     hz="$(awk -F'= *' '/^rate_hz/ {print $2+0; exit}' "$file")"
     inproc="$(for _ in $(seq "$repeats"); do "$exe" run --robot "$file" --log "$logs" | rate; done | stats)"
-    if [ "$robot" = doggo ]; then
-        shm="—"
-    else
-        shm="$(for _ in $(seq "$repeats"); do "$exe" run --robot "$file" --transport shm --log "$logs" | rate; done | stats)"
-    fi
+    shm="$(for _ in $(seq "$repeats"); do "$exe" run --robot "$file" --transport shm --log "$logs" | rate; done | stats)"
     echo "| $robot | $hz Hz | $inproc | $shm |"
 done
 echo "load average at the end: $(cut -d' ' -f1-3 /proc/loadavg)"
