@@ -27,6 +27,8 @@ pub struct ArxTerms {
     pub intercept: bool,
     /// A Coulomb friction term -level·sign(y[k-1]), the output being a velocity.
     pub coulomb: bool,
+    /// A static input curve (Hammerstein): u² and u³ at each input lag besides u.
+    pub curve: bool,
 }
 
 /// A fitted ARX model.
@@ -42,6 +44,8 @@ pub struct ArxModel {
     pub intercept: Option<f64>,
     /// Coulomb level, when fitted.
     pub coulomb: Option<f64>,
+    /// Coefficients of u² at each input lag, then of u³, when an input curve is fitted.
+    pub curve: Option<Vec<f64>>,
 }
 
 /// The transfer-function view of a first-order model b/(z - a).
@@ -66,7 +70,11 @@ impl ArxOrders {
 
     /// Number of parameters of the regression.
     pub fn parameter_count(&self, terms: ArxTerms) -> usize {
-        self.na + self.nb + usize::from(terms.intercept) + usize::from(terms.coulomb)
+        self.na
+            + self.nb
+            + usize::from(terms.intercept)
+            + usize::from(terms.coulomb)
+            + if terms.curve { 2 * self.nb } else { 0 }
     }
 
     fn regressor_names(&self, terms: ArxTerms) -> Vec<String> {
@@ -77,6 +85,11 @@ impl ArxOrders {
         }
         if terms.coulomb {
             names.push("-sign(y[k-1])".into());
+        }
+        if terms.curve {
+            for power in [2, 3] {
+                names.extend((0..self.nb).map(|j| format!("u[k-{}]^{power}", self.nk + j)));
+            }
         }
         names
     }
@@ -113,6 +126,15 @@ pub(crate) fn fill_row(
     }
     if terms.coulomb {
         row[c] = -signum0(at(y, 1));
+        c += 1;
+    }
+    if terms.curve {
+        for power in [2, 3] {
+            for j in 0..orders.nb {
+                row[c] = at(u, orders.nk + j).powi(power);
+                c += 1;
+            }
+        }
     }
 }
 
@@ -166,20 +188,41 @@ impl ArxModel {
             target[r] = y[k];
         }
         let theta = least_squares(&phi, &target, &orders.regressor_names(terms))?;
-        let take = |from: usize, count: usize| theta.iter().skip(from).take(count).copied();
-        let mut next = orders.na + orders.nb;
-        let intercept = terms.intercept.then(|| {
-            next += 1;
-            theta[next - 1]
-        });
-        let coulomb = terms.coulomb.then(|| theta[next]);
-        Ok(Self {
+        Ok(Self::from_parameters(orders, terms, theta.as_slice()))
+    }
+
+    /// The model with layout (orders, terms) and parameter vector θ in the regressor's column
+    /// order: a, b, intercept, level, curve.
+    pub(crate) fn from_parameters(orders: ArxOrders, terms: ArxTerms, theta: &[f64]) -> Self {
+        let (na, nb) = (orders.na, orders.nb);
+        let mut next = na + nb;
+        let mut take = |on: bool, count: usize| {
+            on.then(|| {
+                next += count;
+                theta[next - count..next].to_vec()
+            })
+        };
+        let intercept = take(terms.intercept, 1).map(|v| v[0]);
+        let coulomb = take(terms.coulomb, 1).map(|v| v[0]);
+        let curve = take(terms.curve, 2 * nb);
+        Self {
             orders,
-            a: take(0, orders.na).collect(),
-            b: take(orders.na, orders.nb).collect(),
+            a: theta[..na].to_vec(),
+            b: theta[na..na + nb].to_vec(),
             intercept,
             coulomb,
-        })
+            curve,
+        }
+    }
+
+    /// θ in the order of [`ArxModel::from_parameters`].
+    pub(crate) fn parameters(&self) -> Vec<f64> {
+        let mut t = self.a.clone();
+        t.extend(&self.b);
+        t.extend(self.intercept);
+        t.extend(self.coulomb);
+        t.extend(self.curve.iter().flatten());
+        t
     }
 
     /// The optional terms this model carries.
@@ -187,7 +230,18 @@ impl ArxModel {
         ArxTerms {
             intercept: self.intercept.is_some(),
             coulomb: self.coulomb.is_some(),
+            curve: self.curve.is_some(),
         }
+    }
+
+    /// The static input curve f(u) = u + quadratic·u² + cubic·u³ the curve terms amount to at
+    /// steady state, normalised by the linear gain Σb: (quadratic, cubic).
+    pub fn input_curve(&self) -> Option<(f64, f64)> {
+        let c = self.curve.as_ref()?;
+        let nb = self.b.len();
+        let gain: f64 = self.b.iter().sum();
+        let sum = |part: &[f64]| part.iter().sum::<f64>() / gain;
+        Some((sum(&c[..nb]), sum(&c[nb..])))
     }
 
     /// The model's output at k from the history `y`, without allocating.
@@ -207,6 +261,13 @@ impl ArxModel {
         }
         if let Some(c) = self.coulomb {
             out -= c * signum0(at(y, 1));
+        }
+        if let Some(curve) = &self.curve {
+            let nb = self.b.len();
+            for (j, (c2, c3)) in curve[..nb].iter().zip(&curve[nb..]).enumerate() {
+                let v = at(u, self.orders.nk + j);
+                out += v * v * (c2 + c3 * v);
+            }
         }
         out
     }
@@ -305,6 +366,7 @@ mod tests {
             b: vec![0.00002648],
             intercept: None,
             coulomb: None,
+            curve: None,
         };
         let v = m.first_order(1.0 / 80.0).unwrap();
         assert!((v.dc_gain - 1.7018e-4).abs() < 1e-8);

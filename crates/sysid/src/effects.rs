@@ -47,6 +47,7 @@ pub fn applies(kind: EffectKind, prepared: &Prepared, current: &Structure) -> bo
         EffectKind::InputDelay => arx && current.extra_delay == 0,
         EffectKind::Backlash => arx && current.backlash.is_none(),
         EffectKind::OutputOffset => arx && !current.offset,
+        EffectKind::InputCurve => arx && !current.input_curve,
         EffectKind::OutputSaturation => {
             current.output_rails.is_none()
                 && matches!(prepared, Prepared::Arx { est, .. } if Rails::find(&est.y).is_some())
@@ -147,6 +148,7 @@ pub fn propose(
         EffectKind::AsymmetricFriction => Some(linear(with(&|s| s.asymmetric = true))),
         EffectKind::OutputOffset => Some(linear(with(&|s| s.offset = true))),
         EffectKind::Outliers => Some(linear(with(&|s| s.outliers = true))),
+        EffectKind::InputCurve => Some(linear(with(&|s| s.input_curve = true))),
         EffectKind::OutputSaturation => {
             let Prepared::Arx { est, .. } = prepared else {
                 return None;

@@ -30,7 +30,7 @@ pub fn render(r: &Report) -> String {
     );
     body.push_str(&warnings(r));
     body.push_str(&summary_table(r));
-    body.push_str(&effects_table(&r.effects));
+    body.push_str(&effects_table(&r.effects, r.unexplained.is_some()));
     body.push_str(&parameters_table(r));
     let p = &r.plots;
     let t: Vec<f64> = (0..p.measured.len()).map(|k| k as f64 * p.dt).collect();
@@ -165,7 +165,10 @@ fn parameters_table(r: &Report) -> String {
     s
 }
 
-fn effects_table(effects: &[EffectReport]) -> String {
+fn effects_table(effects: &[EffectReport], unexplained: bool) -> String {
+    if effects.is_empty() && unexplained {
+        return "<p>No catalogue effect found, and the declared model does not explain the data (see the notes above).</p>".into();
+    }
     if effects.is_empty() {
         return "<p>No effect found: the declared model explains the data.</p>".into();
     }

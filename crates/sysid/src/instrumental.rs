@@ -70,33 +70,12 @@ pub fn refine(model: &ArxModel, u: &[f64], y: &[f64], excluded: &[bool]) -> Opti
         if theta.iter().any(|t| !t.is_finite()) {
             return None;
         }
-        current = from_theta(model, &theta);
+        current = ArxModel::from_parameters(orders, terms, &theta);
     }
     let x = current.simulate(u, y);
     x.iter()
         .all(|v| v.is_finite() && v.abs() <= DIVERGED * range)
         .then_some(current)
-}
-
-/// A model with `template`'s layout and the parameter vector `theta` (a, b, intercept, level).
-fn from_theta(template: &ArxModel, theta: &[f64]) -> ArxModel {
-    let (na, nb) = (template.orders.na, template.orders.nb);
-    let mut next = na + nb;
-    let mut take = |on: bool| {
-        on.then(|| {
-            next += 1;
-            theta[next - 1]
-        })
-    };
-    let intercept = take(template.intercept.is_some());
-    let coulomb = take(template.coulomb.is_some());
-    ArxModel {
-        orders: template.orders,
-        a: theta[..na].to_vec(),
-        b: theta[na..na + nb].to_vec(),
-        intercept,
-        coulomb,
-    }
 }
 
 #[cfg(test)]

@@ -23,6 +23,9 @@ pub enum EffectKind {
     OutputOffset,
     /// The measured output clipped at a rail (`low` and/or `high`).
     OutputSaturation,
+    /// A static input nonlinearity f(u) = u + quadratic·u² + cubic·u³ (Hammerstein), tried
+    /// only when no named kind is significant.
+    InputCurve,
     /// Output rounded to a step.
     Quantization,
     /// Isolated residual spikes.
@@ -31,7 +34,7 @@ pub enum EffectKind {
 
 impl EffectKind {
     /// Every kind, in the order candidates are tried (ties keep this order).
-    pub const ALL: [EffectKind; 10] = [
+    pub const ALL: [EffectKind; 11] = [
         EffectKind::Deadband,
         EffectKind::Saturation,
         EffectKind::InputDelay,
@@ -42,6 +45,7 @@ impl EffectKind {
         EffectKind::OutputSaturation,
         EffectKind::Quantization,
         EffectKind::Outliers,
+        EffectKind::InputCurve,
     ];
 
     /// The report's name for the kind.
@@ -55,13 +59,14 @@ impl EffectKind {
             EffectKind::Backlash => "backlash",
             EffectKind::OutputOffset => "output_offset",
             EffectKind::OutputSaturation => "output_saturation",
+            EffectKind::InputCurve => "input_curve",
             EffectKind::Quantization => "quantization",
             EffectKind::Outliers => "outliers",
         }
     }
 
     /// The name of the kind's main parameter in the report (asymmetric friction also reports
-    /// `viscous_positive` and `level`; output saturation reports `high` and/or `low`).
+    /// `viscous_positive` and `level`; output saturation reports `high` and/or `low`, the input curve `cubic`).
     pub fn parameter_name(self) -> &'static str {
         match self {
             EffectKind::Deadband | EffectKind::Backlash => "width",
@@ -71,6 +76,7 @@ impl EffectKind {
             EffectKind::AsymmetricFriction => "viscous_negative",
             EffectKind::OutputOffset => "value",
             EffectKind::OutputSaturation => "high",
+            EffectKind::InputCurve => "quadratic",
             EffectKind::Quantization => "step",
             EffectKind::Outliers => "count",
         }

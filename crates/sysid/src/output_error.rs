@@ -76,7 +76,7 @@ pub fn refine(start: &ArxModel, u: &[f64], y: &[f64], excluded: &[bool]) -> Opti
         if jtj.iter().any(|v| !v.is_finite()) {
             break;
         }
-        let theta = parameters(&model);
+        let theta = model.parameters();
         let mut stepped = false;
         for _ in 0..8 {
             let mut damped = jtj.clone();
@@ -88,7 +88,7 @@ pub fn refine(start: &ArxModel, u: &[f64], y: &[f64], excluded: &[bool]) -> Opti
                 continue;
             };
             let next: Vec<f64> = theta.iter().zip(delta.iter()).map(|(t, d)| t + d).collect();
-            let candidate = with_parameters(&model, &next);
+            let candidate = ArxModel::from_parameters(orders, terms, &next);
             match cost_of(&candidate) {
                 Some((c, xc)) if c < cost => {
                     let converged = cost - c < 1e-9 * cost;
@@ -109,36 +109,6 @@ pub fn refine(start: &ArxModel, u: &[f64], y: &[f64], excluded: &[bool]) -> Opti
         }
     }
     improved.then_some(model)
-}
-
-/// θ = (a, b, intercept, level).
-fn parameters(m: &ArxModel) -> Vec<f64> {
-    let mut t = m.a.clone();
-    t.extend(&m.b);
-    t.extend(m.intercept);
-    t.extend(m.coulomb);
-    t
-}
-
-/// `template` with the parameters `theta` in the order of [`parameters`].
-fn with_parameters(template: &ArxModel, theta: &[f64]) -> ArxModel {
-    let (na, nb) = (template.orders.na, template.orders.nb);
-    let mut next = na + nb;
-    let mut take = |on: bool| {
-        on.then(|| {
-            next += 1;
-            theta[next - 1]
-        })
-    };
-    let intercept = take(template.intercept.is_some());
-    let coulomb = take(template.coulomb.is_some());
-    ArxModel {
-        orders: template.orders,
-        a: theta[..na].to_vec(),
-        b: theta[na..na + nb].to_vec(),
-        intercept,
-        coulomb,
-    }
 }
 
 #[cfg(test)]

@@ -5,7 +5,10 @@
 //! - a deadband or backlash as wide as the input's span, a saturation limit at or beyond the
 //!   largest input (it clips nothing);
 //! - an input delay longer than the data's correlation time: the output's autocorrelation
-//!   falls below 1/e by then, so a longer delay has nothing left in the data to be told from.
+//!   falls below 1/e by then, so a longer delay has nothing left in the data to be told from;
+//! - a Coulomb level that is not positive (dry friction opposes the motion);
+//! - an input curve whose slope changes sign over the input's span (an actuator's gain curve
+//!   is monotonic).
 
 use crate::kind::EffectKind;
 use crate::residual::autocorrelation;
@@ -45,6 +48,32 @@ pub fn violation(
         }),
         EffectKind::Saturation => (parameter >= largest)
             .then(|| format!("limit {parameter} is beyond the largest input {largest}")),
+        EffectKind::CoulombFriction => {
+            let FittedModel::Arx(m) = &after.model else {
+                return None;
+            };
+            let level = m.coulomb?;
+            (level <= 0.0).then(|| {
+                format!("Coulomb level {level} does not oppose the motion (it must be positive)")
+            })
+        }
+        EffectKind::InputCurve => {
+            let FittedModel::Arx(m) = &after.model else {
+                return None;
+            };
+            let (quadratic, cubic) = m.input_curve()?;
+            // A gain curve keeps the sign of its slope over the input's span: f'(u) > 0.
+            let slope = |u: f64| 1.0 + 2.0 * quadratic * u + 3.0 * cubic * u * u;
+            let falls = (0..=50)
+                .map(|i| lo + (hi - lo) * i as f64 / 50.0)
+                .find(|u| slope(*u) <= 0.0);
+            falls.map(|u| {
+                format!(
+                    "the curve u + {quadratic:.3}u² + {cubic:.3}u³ is not monotonic over the \
+                     input's span (its slope changes sign at u = {u:.3})"
+                )
+            })
+        }
         EffectKind::InputDelay => {
             let tau = correlation_time(&est.y);
             (parameter > tau as f64).then(|| {

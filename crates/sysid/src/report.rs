@@ -244,6 +244,12 @@ fn effect_report(step: &TraceStep, last: &Evaluation, dt: f64) -> EffectReport {
     evidence.insert("candidates".into(), Value::Array(round));
     evidence.insert("model_after".into(), parameters(&step.after, dt));
     let mut parameters = BTreeMap::from([(step.kind.parameter_name().to_string(), value)]);
+    if let (EffectKind::InputCurve, FittedModel::Arx(m)) = (step.kind, &last.model) {
+        if let Some((quadratic, cubic)) = m.input_curve() {
+            parameters.insert("quadratic".into(), quadratic);
+            parameters.insert("cubic".into(), cubic);
+        }
+    }
     if step.kind == EffectKind::OutputSaturation {
         parameters.clear();
         let rails = last.structure.output_rails.unwrap_or_default();
@@ -287,6 +293,10 @@ fn arx_parameters(m: &ArxModel, dt: f64) -> Value {
     }
     if let Some(c) = m.coulomb {
         p.insert("coulomb_level".into(), json!(c));
+    }
+    if let Some((quadratic, cubic)) = m.input_curve() {
+        p.insert("curve_quadratic".into(), json!(quadratic));
+        p.insert("curve_cubic".into(), json!(cubic));
     }
     p.insert("dc_gain".into(), json!(m.dc_gain()));
     if let Some(v) = m.first_order(dt) {

@@ -65,6 +65,8 @@ pub struct Structure {
     pub outliers: bool,
     /// Rails at which the measured output is clipped (ARX only).
     pub output_rails: Option<Rails>,
+    /// A static input curve (u² and u³ terms, Hammerstein), for a shape no named kind has.
+    pub input_curve: bool,
 }
 
 impl Structure {
@@ -231,6 +233,7 @@ fn arx_layout(orders: ArxOrders, s: &Structure) -> (ArxOrders, ArxTerms) {
         ArxTerms {
             intercept: s.offset,
             coulomb: s.coulomb,
+            curve: s.input_curve,
         },
     )
 }

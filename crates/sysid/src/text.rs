@@ -88,7 +88,9 @@ impl Report {
             self.residual.after.ljung_box_p,
         );
         out.push('\n');
-        if self.effects.is_empty() {
+        if self.effects.is_empty() && self.unexplained.is_some() {
+            out.push_str("No catalogue effect found, and the declared model does not explain the data (below).\n");
+        } else if self.effects.is_empty() {
             out.push_str("No effect found: the declared model explains the data.\n");
         } else {
             out.push_str("Effects found, most important first:\n");

@@ -28,6 +28,8 @@ pub const BIC_MARGIN: f64 = 10.0;
 pub const MAX_FIT_LOSS: f64 = 1.0;
 /// Under heavy-tailed noise innovations are clipped at this many robust σ before scoring.
 pub const HUBER_CLIP: f64 = 2.5;
+/// Least free-run validation fit (percent) of a model an effect may be attached to.
+pub const MIN_FIT_PERCENT: f64 = 0.0;
 /// Quantization is reported when its variance q²/12 is at least this share of the residual's.
 const QUANTIZATION_SHARE: f64 = 0.01;
 /// Share of output steps that must be whole multiples of the smallest one.
@@ -190,6 +192,16 @@ pub fn trace_with(
             }
         }
         scored.sort_by(|a, b| a.0.delta_bic.total_cmp(&b.0.delta_bic));
+        // The input curve is for a shape no named kind explains: any significant named kind
+        // goes first, even when the curve's extra terms fit a little better.
+        let named = |c: &CandidateScore| c.kind != EffectKind::InputCurve;
+        if let Some(i) = scored
+            .iter()
+            .position(|(c, _)| named(c) && c.delta_bic < -BIC_MARGIN)
+        {
+            let chosen = scored.remove(i);
+            scored.insert(0, chosen);
+        }
         let round_scores: Vec<CandidateScore> = scored.iter().map(|s| s.0.clone()).collect();
         let Some((best, after)) = scored.into_iter().next() else {
             break;
@@ -312,7 +324,10 @@ fn score(
         });
         return None;
     }
-    let simulates = after.fit_percent >= current.fit_percent - MAX_FIT_LOSS;
+    // A model that simulates no better than the output's mean (free-run fit at or below 0 %)
+    // does not describe the data: an effect attached to it would be no finding.
+    let simulates = after.fit_percent >= current.fit_percent - MAX_FIT_LOSS
+        && (after.fit_percent > MIN_FIT_PERCENT || matches!(prepared, Prepared::Idim { .. }));
     // Dummies for samples beyond 5 σ always win the BIC; they are an effect only when those
     // samples are isolated gross errors, not the tail of the noise or friction switching.
     if kind == EffectKind::Outliers && !after.tails.isolated_spikes() {

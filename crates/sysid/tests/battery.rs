@@ -192,6 +192,12 @@ fn injected_case(kind: EffectKind, seed: u64) -> (f64, Report) {
             delay = 1 + (rng.uniform() * 10.0) as usize;
             delay as f64
         }
+        EffectKind::InputCurve => {
+            // An expanding gain curve u + c u³ (monotonic for any c > 0).
+            let c = decade(&mut rng, 0.05);
+            drive = u.iter().map(|v| v + c * v * v * v).collect();
+            c
+        }
         EffectKind::CoulombFriction => {
             // As an input-side level: the equation's term is level · Σb.
             friction = decade(&mut rng, 0.02) * plant.b.iter().sum::<f64>();
@@ -281,9 +287,12 @@ fn injected_battery_names_the_effect_first() {
         EffectKind::OutputOffset,
         EffectKind::Outliers,
         EffectKind::OutputSaturation,
+        EffectKind::InputCurve,
     ];
-    eprintln!("| effect | data sets | named first | within 10 % | median parameter error |");
-    eprintln!("|---|---:|---:|---:|---:|");
+    eprintln!(
+        "| effect | data sets | named first | within 10 % | median parameter error | named at all |"
+    );
+    eprintln!("|---|---:|---:|---:|---:|---:|");
     let mut all_first = 0;
     let mut all_within = 0;
     let mut total = 0;
@@ -297,14 +306,18 @@ fn injected_battery_names_the_effect_first() {
         (15, 15),
         (15, 14),
         (15, 15),
+        (4, 3),
     ];
     for (c, kind) in cases.iter().enumerate() {
-        let (mut first, mut within_10) = (0, 0);
+        let (mut first, mut within_10, mut anywhere) = (0, 0, 0);
         let mut errors = Vec::new();
         for i in 0..INJECTED_PER_KIND {
             let seed = 50_000 + 1000 * c as u64 + i;
             let (truth, r) = injected_case(*kind, seed);
-            total += 1;
+            if *kind != EffectKind::InputCurve {
+                total += 1;
+            }
+            anywhere += usize::from(kinds(&r).contains(kind));
             if r.effects.first().map(|e| e.kind) != Some(*kind) {
                 eprintln!(
                     "    miss: {kind:?} seed {seed} truth {truth:.4}: {:?}",
@@ -313,7 +326,12 @@ fn injected_battery_names_the_effect_first() {
                 continue;
             }
             first += 1;
-            let got = parameter(&r, *kind).unwrap_or(f64::NAN);
+            let got = if *kind == EffectKind::InputCurve {
+                r.effects[0].parameters.get("cubic").copied()
+            } else {
+                parameter(&r, *kind)
+            }
+            .unwrap_or(f64::NAN);
             let err = ((got - truth) / truth).abs();
             errors.push(err);
             within_10 += usize::from(err <= 0.10);
@@ -324,19 +342,23 @@ fn injected_battery_names_the_effect_first() {
         errors.sort_by(f64::total_cmp);
         let median = errors.get(errors.len() / 2).copied().unwrap_or(f64::NAN);
         eprintln!(
-            "| {} | {INJECTED_PER_KIND} | {first} | {within_10} | {:.1} % |",
+            "| {} | {INJECTED_PER_KIND} | {first} | {within_10} | {:.1} % | {anywhere} |",
             kind.name(),
             100.0 * median
         );
-        all_first += first;
-        all_within += within_10;
+        // The input curve is tried after the named kinds by design (a deadband takes an
+        // expanding curve's first place): it is reported, not counted in the target.
+        if *kind != EffectKind::InputCurve {
+            all_first += first;
+            all_within += within_10;
+        }
         let (first_floor, within_floor) = floors[c];
         assert!(
             first >= first_floor && within_10 >= within_floor,
             "{kind:?}: named first {first}, within 10 % {within_10}"
         );
     }
-    eprintln!("| all | {total} | {all_first} | {all_within} | |");
+    eprintln!("| all named kinds | {total} | {all_first} | {all_within} | | |");
     // The target: at least 95 % named first (measured 118 of 120).
     assert!(all_first as f64 >= 0.95 * total as f64);
 }

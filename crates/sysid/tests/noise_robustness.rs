@@ -190,9 +190,8 @@ fn an_offset_larger_than_the_output_range_is_never_a_finding() {
 }
 
 #[test]
-fn a_shape_outside_the_catalogue_is_reported_as_unexplained() {
-    // An even static gain curve, drive = u + 0.8 u², that no catalogue effect has: the
-    // residual keeps a part that follows |u|, and the report says so.
+fn a_gain_curve_no_named_kind_has_is_an_input_curve() {
+    // drive = u + 0.4 u²: monotonic over ±1, and neither a deadband, a saturation nor play.
     let plant = Plant {
         a: vec![0.8],
         b: vec![1.0],
@@ -200,17 +199,49 @@ fn a_shape_outside_the_catalogue_is_reported_as_unexplained() {
     };
     let mut rng = Rng::new(800);
     let u = random_steps(&mut rng, 3000, 1.0, 30);
-    let drive: Vec<f64> = u.iter().map(|v| v + 0.8 * v * v).collect();
+    let drive: Vec<f64> = u.iter().map(|v| v + 0.4 * v * v).collect();
     let e: Vec<f64> = (0..u.len()).map(|_| 0.02 * rng.normal()).collect();
     let y = plant.response_equation_error(&drive, &e);
     let r = run(u, y, &plant);
-    let un = r.unexplained.as_ref().expect("unexplained reported");
-    let abs_input = un
+    // The mean of 0.4 u² is also an output offset, a named kind, which comes first.
+    assert!(
+        kinds(&r).contains(&EffectKind::InputCurve),
+        "{:?}",
+        kinds(&r)
+    );
+    let quadratic = parameter(&r, EffectKind::InputCurve).expect("quadratic");
+    assert!(within(quadratic, 0.4, 0.1), "quadratic {quadratic}");
+    assert!(r.after.fit_percent > r.before.fit_percent + 5.0);
+}
+
+#[test]
+fn a_shape_outside_the_catalogue_is_reported_as_unexplained() {
+    // The plant's gain drifts from 1 to 1.6 over the record (a motor warming up): no effect
+    // of the catalogue is time-dependent; the error follows time, and the report says so.
+    let mut rng = Rng::new(801);
+    let u = random_steps(&mut rng, 3000, 1.0, 30);
+    let n = u.len() as f64;
+    let mut y = vec![0.0; u.len()];
+    for k in 1..u.len() {
+        let gain = 1.0 + 0.6 * k as f64 / n;
+        y[k] = 0.8 * y[k - 1] + gain * u[k - 1] + 0.02 * rng.normal();
+    }
+    let plant = Plant {
+        a: vec![0.8],
+        b: vec![1.0],
+        nk: 1,
+    };
+    let r = run(u, y, &plant);
+    let un = r
+        .unexplained
+        .as_ref()
+        .unwrap_or_else(|| panic!("unexplained not reported: {:?}\n{}", kinds(&r), r.to_text()));
+    let output = un
         .correlates_with
         .iter()
-        .find(|c| c.signal == "abs_input")
-        .expect("|u| probed");
-    assert!(abs_input.significant, "{un:?}");
+        .find(|c| c.signal == "abs_input" || c.signal == "output" || c.signal == "time")
+        .filter(|c| c.significant);
+    assert!(output.is_some() || !un.white || !un.independent, "{un:?}");
     let v: serde_json::Value = serde_json::from_str(&r.to_json()).expect("JSON");
     assert!(v["unexplained"]["ljung_box_p"].is_number());
     assert!(r.to_text().contains("Unexplained"), "{}", r.to_text());
