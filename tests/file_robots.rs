@@ -348,3 +348,48 @@ fn the_reaction_wheel_balances_through_its_emulated_odrive() {
     assert!((bus - sim).abs() < 1e-4, "bus {bus} vs simulation {sim}");
     std::fs::remove_dir_all(&logs).unwrap();
 }
+
+/// robots/cartpole.toml without the `[[sensors]]` entries named in `drop`, with `edits` applied,
+/// beside a copy of its URDF in `dir`; the TOML's path.
+fn cartpole_without(dir: &Path, drop: &[&str], edits: &[(&str, &str)]) -> PathBuf {
+    std::fs::copy(
+        root().join("robots/cartpole.urdf"),
+        dir.join("cartpole.urdf"),
+    )
+    .unwrap();
+    let mut toml = std::fs::read_to_string(root().join("robots/cartpole.toml")).unwrap();
+    for name in drop {
+        let start = toml
+            .find(&format!("[[sensors]]\nname = \"{name}\""))
+            .unwrap_or_else(|| panic!("no sensor {name}"));
+        let end = start + 1 + toml[start + 1..].find("\n[[").expect("a next table");
+        toml.replace_range(start..end, "");
+    }
+    for (from, to) in edits {
+        assert!(toml.contains(from), "cartpole.toml has no `{from}`");
+        toml = toml.replacen(from, to, 1);
+    }
+    let path = dir.join("robot.toml");
+    std::fs::write(&path, toml).unwrap();
+    path
+}
+
+#[test]
+fn a_bus_too_slow_for_the_loop_is_refused_on_the_hardware_with_the_key_to_change() {
+    let dir = scratch("slow-bus");
+    let slow = ("latency_timer_ms = 1 ", "latency_timer_ms = 16 ");
+    let path = cartpole_without(&dir, &[], &[slow]);
+    let arg = path.display().to_string();
+    let out = upright(&["check", "--robot", &arg, "--backend", "dynamixel"]);
+    let (stdout, stderr) = (text(&out.stdout), text(&out.stderr));
+    assert_eq!(out.status.code(), Some(2), "{stdout}{stderr}");
+    assert!(stderr.contains(&format!("{arg}: bus:")), "{stderr}");
+    assert!(stdout.contains("at most 60 Hz"), "{stdout}");
+    assert!(stdout.contains("backend.latency_timer_ms = 1"), "{stdout}");
+    // The encoder servo is a sensor: the check never suggests reading it only once.
+    assert!(!stdout.contains("backend.leg_ids"), "{stdout}");
+    // On the simulation the same bus is only a warning.
+    let out = upright(&["check", "--robot", &arg]);
+    assert_eq!(out.status.code(), Some(0), "{}", text(&out.stdout));
+    std::fs::remove_dir_all(&dir).unwrap();
+}

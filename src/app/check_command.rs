@@ -200,8 +200,7 @@ fn dynamixel_bus(config: &RobotConfig) -> Option<DynamixelBus> {
     } else {
         bound
     };
-    let mut read_only = b.leg_ids.clone();
-    read_only.extend(b.encoders.iter().filter_map(|e| e.dynamixel_id));
+    let encoders = b.encoders.iter().filter_map(|e| e.dynamixel_id).collect();
     Some(DynamixelBus {
         link: LinkTiming {
             baud: b.baud.unwrap_or(1_000_000),
@@ -209,7 +208,8 @@ fn dynamixel_bus(config: &RobotConfig) -> Option<DynamixelBus> {
             return_delay: Duration::from_micros(u64::from(b.return_delay_us.unwrap_or(500))),
         },
         driven,
-        read_only,
+        read_only: b.leg_ids.clone(),
+        encoders,
         imu: b.imu_id,
     })
 }

@@ -17,8 +17,12 @@ pub struct DynamixelBus {
     pub link: LinkTiming,
     /// Servos written every cycle (Goal PWM), in actuator order.
     pub driven: Vec<u8>,
-    /// Servos read every cycle besides the driven ones (legs held in place, encoders).
+    /// Servos read every cycle besides the driven ones that no sensor needs (legs held in
+    /// place): reading them once at start is a fix the check may suggest.
     pub read_only: Vec<u8>,
+    /// Servos read every cycle as sensors (a torque-off servo used as an encoder): never
+    /// suggested away.
+    pub encoders: Vec<u8>,
     /// The IMU on the bus, read every cycle.
     pub imu: Option<u8>,
 }
@@ -33,7 +37,13 @@ impl DynamixelBus {
             .iter()
             .map(|&id| SyncWriteRecord { id, data: &pwm })
             .collect();
-        let read_ids: Vec<u8> = self.driven.iter().chain(&self.read_only).copied().collect();
+        let read_ids: Vec<u8> = self
+            .driven
+            .iter()
+            .chain(&self.read_only)
+            .chain(&self.encoders)
+            .copied()
+            .collect();
         let mut transactions = Vec::new();
         if !writes.is_empty() {
             let write = InstructionPacket::broadcast(Instruction::SyncWrite {
@@ -106,7 +116,7 @@ fn dynamixel_finding(bus: &DynamixelBus, rate_hz: f64, severity: Severity) -> Fi
         bus.link.baud,
         bus.link.latency_timer.as_millis(),
         bus.link.return_delay.as_micros(),
-        bus.driven.len() + bus.read_only.len(),
+        bus.driven.len() + bus.read_only.len() + bus.encoders.len(),
         if bus.imu.is_some() { "an IMU" } else { "no IMU" },
         ms(cycle.total),
         ms(cycle.wire),
