@@ -28,6 +28,8 @@ pub const BIC_MARGIN: f64 = 10.0;
 pub const MAX_FIT_LOSS: f64 = 1.0;
 /// Under heavy-tailed noise innovations are clipped at this many robust σ before scoring.
 pub const HUBER_CLIP: f64 = 2.5;
+/// Least gain of free-run validation fit (percentage points) for an input-side effect.
+pub const MIN_INPUT_FIT_GAIN: f64 = 0.2;
 /// Least free-run validation fit (percent) of a model an effect may be attached to.
 pub const MIN_FIT_PERCENT: f64 = 0.0;
 /// Quantization is reported when its variance q²/12 is at least this share of the residual's.
@@ -328,6 +330,20 @@ fn score(
     // does not describe the data: an effect attached to it would be no finding.
     let simulates = after.fit_percent >= current.fit_percent - MAX_FIT_LOSS
         && (after.fit_percent > MIN_FIT_PERCENT || matches!(prepared, Prepared::Idim { .. }));
+    // An input-side effect changes what drives the model: if it is there, the simulation
+    // shows it. One whose free-run fit gains less than this has only reshaped the noise model.
+    let input_side = matches!(
+        kind,
+        EffectKind::Deadband
+            | EffectKind::Saturation
+            | EffectKind::InputDelay
+            | EffectKind::Backlash
+            | EffectKind::InputCurve
+    );
+    let simulates = simulates
+        && (!input_side
+            || matches!(prepared, Prepared::Idim { .. })
+            || after.fit_percent >= current.fit_percent + MIN_INPUT_FIT_GAIN);
     // Dummies for samples beyond 5 σ always win the BIC; they are an effect only when those
     // samples are isolated gross errors, not the tail of the noise or friction switching.
     if kind == EffectKind::Outliers && !after.tails.isolated_spikes() {
