@@ -11,7 +11,10 @@
 //! noise; the ln n penalty, unlike AIC's 2, keeps false detections rare as n grows. A margin
 //! of 10 is "very strong" evidence on the Kass-Raftery scale (a likelihood ratio above
 //! e⁵ ≈ 150). Outliers are a candidate only when the large residuals are isolated spikes
-//! (`tails.rs`), not heavy-tailed noise or friction switching.
+//! (`tails.rs`), not heavy-tailed noise or friction switching. A candidate must also keep its
+//! parameter within physical bounds (`plausibility.rs`), not lose free-run fit (an input-side
+//! effect must gain [`MIN_INPUT_FIT_GAIN`] points of it), and leave a model whose free-run fit
+//! is positive. Output saturation is read from the data before the first round.
 
 use crate::effects::{applies, propose, Candidate};
 use crate::error::SysidError;
