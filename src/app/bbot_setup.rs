@@ -5,14 +5,21 @@
 use super::error::AppError;
 use super::run_log::{run_layout, start_run_log};
 use super::settings::LoadedRobot;
+use crate::log::record::{fill, MAX_CHANNELS};
 use crate::log::{LogHandle, LogLayout};
 use crate::robot::bbot_sim::{bbot_sim, effects_json};
-use crate::robot::{build_controller, safety_limits, BbotScenario, Design};
+use crate::robot::controller_builder::build_regulator;
+use crate::robot::{safety_limits, BbotScenario, Design};
+use crate::runner::{CycleOutput, LoopController};
+use nalgebra::{Const, DefaultAllocator};
 use std::path::{Path, PathBuf};
-use upright_core::{Controller, Safety};
+use upright_core::dims::SquareDim;
+use upright_core::kalman::KalmanAlloc;
+use upright_core::{OffsetFreeController, Safety, SensorFrame};
 
-/// The Bbot controller: five model states, two actuators, five sensors.
-pub type BbotController = Controller<nalgebra::U5, 2, 5>;
+/// The Bbot controller: five model states, two actuators, five sensors, and the integral action
+/// `[lqr] integral` asks for (none: the plain LQR, step for step).
+pub type BbotController = OffsetFreeController<nalgebra::U5, 2, 5>;
 
 /// The names of the model states, in estimate order.
 pub const BBOT_STATES: [&str; 5] = [
@@ -34,7 +41,7 @@ pub fn bbot_with_controller(
     robot: &LoadedRobot,
 ) -> Result<(BbotScenario, BbotController, Design), AppError> {
     let (bot, a, b) = bbot_sim(&robot.config)?;
-    let (controller, design) = build_controller(&robot.config, &a, &b)?;
+    let (controller, design) = build_regulator(&robot.config, &a, &b)?;
     Ok((
         BbotScenario::new(bot, &robot.config, robot.cycles()),
         controller,
@@ -70,4 +77,24 @@ pub fn start_bbot_log_with_effects(
     dir: &Path,
 ) -> Result<(LogHandle, PathBuf), AppError> {
     start_run_log(robot, &BBOT_STATES, effects, dir)
+}
+
+/// The runner drives the controller with integral action as it drives the plain one.
+impl<NX: SquareDim, const NU: usize, const NY: usize> LoopController<NY, NU>
+    for OffsetFreeController<NX, NU, NY>
+where
+    DefaultAllocator: KalmanAlloc<NX, Const<NU>, Const<NY>>,
+{
+    fn cycle(&mut self, sensors: &SensorFrame<NY>) -> Result<CycleOutput<NU>, String> {
+        let out = self.step(sensors).map_err(|e| e.to_string())?;
+        let mut estimate = [0.0; MAX_CHANNELS];
+        fill(&mut estimate, out.estimate.as_slice());
+        Ok(CycleOutput {
+            command: out.command,
+            requested: out.requested,
+            estimate,
+            trip: out.safety.tripped,
+            rejected: out.update.rejected,
+        })
+    }
 }

@@ -2,7 +2,7 @@
 
 use crate::config::RobotConfig;
 use nalgebra::DMatrix;
-use upright_sim::effects::{Deadband, Effect};
+use upright_sim::effects::{ComOffset, Deadband, Effect};
 use upright_sim::{
     bbot_linear_model, Bbot, BbotConfig, BbotPlanarState, Lockstep, Plant, SimError,
 };
@@ -18,13 +18,32 @@ pub fn bbot_sim(config: &RobotConfig) -> Result<(Bbot, DMatrix<f64>, DMatrix<f64
         initial_pitch: config.sim.initial_pitch,
         ..BbotConfig::default()
     };
+    // A disturbance unknown to the controller (the model below is the nominal robot's).
+    sim.com_offset = config
+        .sim
+        .com_offset
+        .map(|[x, y, z]| Effect::undeclared(ComOffset { x, y, z }));
     if let Some(width) = config.sim.undeclared_deadband {
         for input in &mut sim.inputs {
             input.deadband = Some(Effect::undeclared(Deadband { width }));
         }
     }
     let mut bot = Bbot::bbot_until(&sim, &super::setup_stop::setup_stopped)?;
-    let model = bbot_linear_model(bot.plant_mut());
+    let model = match sim.com_offset {
+        // The offset is a disturbance the controller does not know: design on the robot as
+        // described (linearizing the shifted body about upright, where it is not at rest,
+        // would also fold part of its gravity torque into a wrong A).
+        Some(_) => {
+            let nominal = BbotConfig {
+                com_offset: None,
+                ..sim.clone()
+            };
+            bbot_linear_model(
+                Bbot::bbot_until(&nominal, &super::setup_stop::setup_stopped)?.plant_mut(),
+            )
+        }
+        None => bbot_linear_model(bot.plant_mut()),
+    };
     // Linearizing leaves the plant upright at rest; start the run from the configured tilt.
     bot.plant_mut().set_planar_state(&BbotPlanarState {
         pitch: sim.initial_pitch,

@@ -11,7 +11,8 @@ use nalgebra::{Const, DMatrix, DVector, DefaultAllocator, Dim, OMatrix, OVector,
 use upright_core::dims::SquareDim;
 use upright_core::kalman::KalmanAlloc;
 use upright_core::{
-    dlqr, zoh, ActuatorMap, Controller, Gate, Kalman, LqrSolution, Safety, SafetyLimits, Window,
+    dlqr, zoh, ActuatorMap, Controller, Gate, IntegralAction, Kalman, LqrSolution,
+    OffsetFreeController, Safety, SafetyLimits, Window,
 };
 
 /// Why a controller could not be built.
@@ -39,6 +40,9 @@ pub enum BuildError {
     /// The safety limits are unusable.
     #[error("safety limits: {}", limits_text(.0))]
     Limits(upright_core::safety::LimitsError),
+    /// The integral action (`[lqr] integral`) could not be built, or the run path has none.
+    #[error("lqr.integral: {0}")]
+    Integral(String),
 }
 
 /// What a [`upright_core::safety::LimitsError`] means, in the config's terms (the core crate has
@@ -63,7 +67,8 @@ pub struct Design {
     pub ad: DMatrix<f64>,
     /// Discrete input matrix (model inputs).
     pub bd: DMatrix<f64>,
-    /// The LQR solution on the model inputs.
+    /// The LQR solution on the model inputs; with `[lqr] integral`, on the model augmented by
+    /// the integrator (its last state), so its stability is the whole loop's.
     pub lqr: LqrSolution<nalgebra::Dyn, nalgebra::Dyn>,
 }
 
@@ -106,12 +111,67 @@ where
 
 /// [`build_controller`] on a model already sampled at the loop rate `(ad, bd)` (e.g. the
 /// simulation's own sampled linearization, consistent with its solver where a continuous
-/// linearization is not).
+/// linearization is not). A config with `[lqr] integral` is refused: the plain controller has no
+/// integrator (use [`build_regulator_discrete`]).
 pub fn build_controller_discrete<NX, const NU: usize, const NY: usize>(
     config: &RobotConfig,
     ad: DMatrix<f64>,
     bd: DMatrix<f64>,
 ) -> Result<(Controller<NX, NU, NY>, Design), BuildError>
+where
+    NX: SquareDim,
+    DefaultAllocator: KalmanAlloc<NX, Const<NU>, Const<NY>>,
+{
+    if config.lqr.integral.is_some() {
+        return Err(BuildError::Integral(
+            "this robot's run path has no integral action yet (only Bbot's has): remove \
+             `integral` from [lqr]"
+                .into(),
+        ));
+    }
+    let (controller, _, design) = design_discrete(config, ad, bd)?;
+    Ok((controller, design))
+}
+
+/// [`build_controller`] with the integral action `[lqr] integral` asks for (none if absent):
+/// the LQR designed on the model augmented by the integrator, the integrator's gain beside it.
+pub fn build_regulator<NX, const NU: usize, const NY: usize>(
+    config: &RobotConfig,
+    a: &DMatrix<f64>,
+    b: &DMatrix<f64>,
+) -> Result<(OffsetFreeController<NX, NU, NY>, Design), BuildError>
+where
+    NX: SquareDim,
+    DefaultAllocator: KalmanAlloc<NX, Const<NU>, Const<NY>>,
+{
+    let dt = 1.0 / *config.loop_.rate_hz.get_ref();
+    let (ad, bd) = zoh::<nalgebra::Dyn, nalgebra::Dyn>(a, b, dt).map_err(BuildError::Model)?;
+    build_regulator_discrete(config, ad, bd)
+}
+
+/// [`build_regulator`] on a model already sampled at the loop rate.
+pub fn build_regulator_discrete<NX, const NU: usize, const NY: usize>(
+    config: &RobotConfig,
+    ad: DMatrix<f64>,
+    bd: DMatrix<f64>,
+) -> Result<(OffsetFreeController<NX, NU, NY>, Design), BuildError>
+where
+    NX: SquareDim,
+    DefaultAllocator: KalmanAlloc<NX, Const<NU>, Const<NY>>,
+{
+    let (controller, integral, design) = design_discrete(config, ad, bd)?;
+    let regulator = OffsetFreeController::new(controller, integral)
+        .map_err(|e| BuildError::Integral(e.to_string()))?;
+    Ok((regulator, design))
+}
+
+/// The controller, its integrator (if the config asks for one) and the design, on `(ad, bd)`.
+#[allow(clippy::type_complexity)]
+fn design_discrete<NX, const NU: usize, const NY: usize>(
+    config: &RobotConfig,
+    ad: DMatrix<f64>,
+    bd: DMatrix<f64>,
+) -> Result<(Controller<NX, NU, NY>, Option<IntegralAction<NU>>, Design), BuildError>
 where
     NX: SquareDim,
     DefaultAllocator: KalmanAlloc<NX, Const<NU>, Const<NY>>,
@@ -126,9 +186,8 @@ where
     )?;
     size("actuators", config.actuators.len(), NU)?;
     size("sensors", config.sensors.len(), NY)?;
-    let q = DMatrix::from_diagonal(&DVector::from_vec(config.lqr.q_diag.get_ref().clone()));
-    let r = DMatrix::from_diagonal(&DVector::from_vec(config.lqr.r_diag.get_ref().clone()));
-    let lqr = dlqr::<nalgebra::Dyn, nalgebra::Dyn>(&ad, &bd, &q, &r).map_err(BuildError::Lqr)?;
+    let dt = 1.0 / *config.loop_.rate_hz.get_ref();
+    let lqr = regulator_lqr(config, &ad, &bd, dt)?;
 
     // Actuator-space gain and input matrix.
     let shares = input_shares(config, bd.ncols());
@@ -140,11 +199,53 @@ where
         let input = config.actuators[i].model_input;
         bd[(row, input)] * shares[i]
     });
+    let integral = match config.lqr.integral {
+        Some(i) => {
+            let gain = core::array::from_fn(|a| lqr.k[(config.actuators[a].model_input, nx)]);
+            let limit = i.limit.unwrap_or(f64::INFINITY);
+            Some(
+                IntegralAction::new(i.state, dt, gain, limit)
+                    .map_err(|e| BuildError::Integral(e.to_string()))?,
+            )
+        }
+        None => None,
+    };
     let kalman = estimator::<NX, NU, NY>(config, &ad, b_act)?;
     let maps: [ActuatorMap; NU] = core::array::from_fn(|i| actuator_map(config, i));
     let safety = Safety::new(safety_limits::<NY, NU>(config)).map_err(BuildError::Limits)?;
     let controller = Controller::new(kalman, k_act, maps, safety);
-    Ok((controller, Design { ad, bd, lqr }))
+    Ok((controller, integral, Design { ad, bd, lqr }))
+}
+
+/// The LQR on `(ad, bd)` with the config's weights; with `[lqr] integral`, on the model
+/// augmented by `z ← z + dt·x_state` with weight `weight` on `z` (its gain is the last column).
+fn regulator_lqr(
+    config: &RobotConfig,
+    ad: &DMatrix<f64>,
+    bd: &DMatrix<f64>,
+    dt: f64,
+) -> Result<LqrSolution<nalgebra::Dyn, nalgebra::Dyn>, BuildError> {
+    let q = DVector::from_vec(config.lqr.q_diag.get_ref().clone());
+    let r = DMatrix::from_diagonal(&DVector::from_vec(config.lqr.r_diag.get_ref().clone()));
+    let Some(integral) = config.lqr.integral else {
+        let q = DMatrix::from_diagonal(&q);
+        return dlqr::<nalgebra::Dyn, nalgebra::Dyn>(ad, bd, &q, &r).map_err(BuildError::Lqr);
+    };
+    let nx = ad.nrows();
+    if integral.state >= nx {
+        return Err(BuildError::Integral(format!(
+            "state {} does not exist: the model has {nx} states",
+            integral.state
+        )));
+    }
+    let mut a = DMatrix::zeros(nx + 1, nx + 1);
+    a.view_mut((0, 0), (nx, nx)).copy_from(ad);
+    a[(nx, integral.state)] = dt;
+    a[(nx, nx)] = 1.0;
+    let mut b = DMatrix::zeros(nx + 1, bd.ncols());
+    b.view_mut((0, 0), (nx, bd.ncols())).copy_from(bd);
+    let q = DMatrix::from_diagonal(&q.push(integral.weight));
+    dlqr::<nalgebra::Dyn, nalgebra::Dyn>(&a, &b, &q, &r).map_err(BuildError::Lqr)
 }
 
 /// The state count of dimension `NX`: its value for a fixed size, the model's for `Dyn`.

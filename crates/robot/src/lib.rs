@@ -23,8 +23,8 @@ use serde::Deserialize;
 use std::path::{Path, PathBuf};
 use toml::Spanned;
 
-pub use sections::{MAX_PUSH_IMPULSE, MAX_TILT_RAD};
 pub use bus::EncoderConfig;
+pub use sections::{MAX_COM_OFFSET_M, MAX_PUSH_IMPULSE, MAX_TILT_RAD};
 pub use states::{Base, MotorModel, Quantity, StateConfig, StateRef};
 
 /// Highest loop rate (Hz): beyond it no backend keeps up, and the simulation's settling alone
@@ -117,6 +117,22 @@ pub struct LqrWeights {
     pub q_diag: Spanned<Vec<f64>>,
     /// Diagonal of R (one per model input).
     pub r_diag: Spanned<Vec<f64>>,
+    /// Integral action on one state (offset-free regulation); absent: none.
+    pub integral: Option<IntegralConfig>,
+}
+
+/// `[lqr] integral = { state, weight, limit }`: an integrator of one model state, weighted in the
+/// LQR designed on the model augmented by it, so a constant unknown disturbance is regulated
+/// away instead of leaving that state off its reference.
+#[derive(Clone, Copy, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct IntegralConfig {
+    /// Index of the integrated model state (Bbot: 0, the wheel angle).
+    pub state: usize,
+    /// Its weight in the augmented LQR's Q (per (state unit · s)²).
+    pub weight: f64,
+    /// Bound on |integrator| (state unit · s); absent: unbounded.
+    pub limit: Option<f64>,
 }
 
 /// Kalman filter settings.
@@ -301,6 +317,9 @@ pub struct SimScenario {
     pub push_impulse: Option<f64>,
     /// An input deadband in actuator units, not declared to the model.
     pub undeclared_deadband: Option<f64>,
+    /// Shift of the body's centre of mass from the URDF value, `[x, y, z]` in the body frame
+    /// (m), not declared to the model (Bbot: x is forward).
+    pub com_offset: Option<[f64; 3]>,
 }
 
 /// What is wrong with a config.

@@ -6,8 +6,8 @@ use super::checker::Checker;
 use super::range::Interval;
 use super::spans::Step::{Item, Key};
 use super::{
-    run_cycles, ConfigError, EstimatorConfig, LoopConfig, LqrWeights, ModelConfig, RobotConfig,
-    SimScenario, MAX_INPUTS, MAX_RATE_HZ, MAX_STATES,
+    run_cycles, ConfigError, EstimatorConfig, IntegralConfig, LoopConfig, LqrWeights, ModelConfig,
+    RobotConfig, SimScenario, MAX_INPUTS, MAX_RATE_HZ, MAX_STATES,
 };
 
 /// Largest |tilt| a tilt cutoff or a starting tilt may be (rad): beyond it the body lies flat.
@@ -15,6 +15,8 @@ pub const MAX_TILT_RAD: f64 = 1.5;
 /// Largest |push| of a simulated scenario (N·s): about 7.7 m/s on the 1.3 kg Bbot, far beyond
 /// any recovery, still well inside what the physics integrates.
 pub const MAX_PUSH_IMPULSE: f64 = 10.0;
+/// Largest |component| of a simulated centre-of-mass offset (m): 10 cm is most of Bbot's body.
+pub const MAX_COM_OFFSET_M: f64 = 0.1;
 
 /// `[loop]`: the rate within (0, [`MAX_RATE_HZ`]], a duration of at least one cycle.
 pub(crate) fn check_loop(c: &Checker<'_>, l: &LoopConfig) -> Result<(), ConfigError> {
@@ -100,7 +102,35 @@ pub(crate) fn check_lqr(c: &Checker<'_>, lqr: &LqrWeights) -> Result<(), ConfigE
     )?;
     let r = [Key("lqr"), Key("r_diag")];
     c.count(&r, "lqr.r_diag", lqr.r_diag.get_ref().len(), MAX_INPUTS)?;
-    c.entries(&r, "lqr.r_diag", lqr.r_diag.get_ref(), Interval::POSITIVE)
+    c.entries(&r, "lqr.r_diag", lqr.r_diag.get_ref(), Interval::POSITIVE)?;
+    lqr.integral.map_or(Ok(()), |i| {
+        check_integral(c, &i, lqr.q_diag.get_ref().len())
+    })
+}
+
+/// `[lqr] integral`: a state of the model, a weight > 0, a bound > 0 if given.
+fn check_integral(c: &Checker<'_>, i: &IntegralConfig, states: usize) -> Result<(), ConfigError> {
+    let at = [Key("lqr"), Key("integral"), Key("state")];
+    if i.state >= states {
+        let message = format!(
+            "is state {}, the model has {states} (0 to {})",
+            i.state,
+            states - 1
+        );
+        return Err(c.invalid(&at, "lqr.integral.state", message));
+    }
+    c.number(
+        &[Key("lqr"), Key("integral"), Key("weight")],
+        "lqr.integral.weight",
+        i.weight,
+        Interval::POSITIVE,
+    )?;
+    c.optional(
+        &[Key("lqr"), Key("integral"), Key("limit")],
+        "lqr.integral.limit",
+        i.limit,
+        Interval::POSITIVE,
+    )
 }
 
 /// `[estimator]`: one process noise per state (each >= 0), a positive gate.
@@ -195,7 +225,8 @@ pub(crate) fn check_backend(c: &Checker<'_>, config: &RobotConfig) -> Result<(),
 }
 
 /// `[sim]`: a starting tilt within ±[`MAX_TILT_RAD`], a push at a time >= 0 of at most
-/// ±[`MAX_PUSH_IMPULSE`], a deadband >= 0.
+/// ±[`MAX_PUSH_IMPULSE`], a deadband >= 0, each centre-of-mass offset component within
+/// ±[`MAX_COM_OFFSET_M`].
 pub(crate) fn check_sim(c: &Checker<'_>, sim: &SimScenario) -> Result<(), ConfigError> {
     c.number(
         &[Key("sim"), Key("initial_pitch")],
@@ -223,5 +254,12 @@ pub(crate) fn check_sim(c: &Checker<'_>, sim: &SimScenario) -> Result<(), Config
         "sim.undeclared_deadband",
         sim.undeclared_deadband,
         Interval::NON_NEGATIVE,
+    )?;
+    let offset = [Key("sim"), Key("com_offset")];
+    c.entries(
+        &offset,
+        "sim.com_offset",
+        &sim.com_offset.unwrap_or_default(),
+        Interval::symmetric(MAX_COM_OFFSET_M, "m"),
     )
 }

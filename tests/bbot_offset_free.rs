@@ -1,0 +1,260 @@
+//! Issue #14, offset-free regulation: Bbot from `robots/bbot.toml` with its body's centre of mass
+//! shifted forward (`[sim] com_offset`), a disturbance its model does not know, in lockstep with
+//! the config's start tilt and 0.2 N·s push at 3 s.
+//!
+//! Measured before integral action (the issue's baseline, reproduced here): 5 mm leaves the
+//! wheels 5.2 rad from where they started, 10 mm 10.4 rad, 20 mm falls. With `[lqr] integral` on
+//! the wheel angle the robot comes back to its start and stays up.
+
+use nalgebra::U5;
+use std::path::PathBuf;
+use upright::config::RobotConfig;
+use upright::robot::bbot_sim::bbot_sim;
+use upright::robot::controller_builder::{build_controller, build_regulator};
+use upright::robot::BbotScenario;
+use upright_core::{CommandFrame, Hardware, OffsetFreeController, SensorFrame};
+use upright_sim::effects::{ComOffset, Effect, GaussianNoise};
+use upright_sim::{bbot_linear_model, Bbot, BbotConfig, BbotPlanarState, SensorEffects};
+
+/// The integral action the tests switch on (robots/README.md describes the key).
+const INTEGRAL: &str = "integral = { state = 0, weight = 10.0, limit = 100.0 }";
+/// How close to its start the wheel must come back (rad): the issue's 0.05.
+const BACK_HOME_RAD: f64 = 0.05;
+
+fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+/// `robots/bbot.toml` with the body's CoM `offset_mm` forward, integral action if `integral`.
+fn config(offset_mm: f64, integral: bool) -> RobotConfig {
+    let path = root().join("robots/bbot.toml");
+    let text = std::fs::read_to_string(&path).expect("bbot.toml");
+    let mut text = text.replace(
+        "[sim]\n",
+        &format!("[sim]\ncom_offset = [{:e}, 0.0, 0.0]\n", offset_mm * 1e-3),
+    );
+    if integral {
+        text = text.replace(
+            "r_diag = [1e-4]\n",
+            &format!("r_diag = [1e-4]\n{INTEGRAL}\n"),
+        );
+    }
+    assert!(text.contains("com_offset") && (!integral || text.contains(INTEGRAL)));
+    RobotConfig::from_str_at(&text, &path).expect("config")
+}
+
+/// Where one run ended.
+#[derive(Clone, Copy, Debug)]
+struct Ending {
+    /// Wheel angle relative to the body, final minus start (rad): what the issue measured.
+    wheel: f64,
+    /// Wheel angle over the ground (relative angle plus pitch), final minus start (rad).
+    rolled: f64,
+    /// Final pitch (rad).
+    pitch: f64,
+    /// The safety layer tripped (the tilt cutoff: the robot fell).
+    fell: bool,
+    /// The integrator's final value.
+    z: f64,
+}
+
+impl Ending {
+    fn home(&self) -> bool {
+        !self.fell && self.wheel.abs() < BACK_HOME_RAD
+    }
+}
+
+/// Runs `bot` under `controller` for the config's duration, the push included.
+fn run(config: &RobotConfig, bot: Bbot, mut controller: OffsetFreeController<U5, 2, 5>) -> Ending {
+    let rate = *config.loop_.rate_hz.get_ref();
+    let cycles = (config.loop_.duration_s * rate).round() as u64;
+    let start = bot.plant().planar_state();
+    let mut hardware = BbotScenario::new(bot, config, cycles);
+    let mut frame = SensorFrame::<5>::default();
+    let mut fell = false;
+    for _ in 0..cycles {
+        hardware.read(&mut frame).expect("read");
+        let out = controller.step(&frame).expect("step");
+        fell |= out.safety.tripped.is_some();
+        hardware.write(&out.command).expect("write");
+    }
+    hardware.write(&CommandFrame::SAFE).expect("safe");
+    let end = hardware.bot().plant().planar_state();
+    Ending {
+        wheel: end.wheel_angle - start.wheel_angle,
+        rolled: (end.wheel_angle + end.pitch) - (start.wheel_angle + start.pitch),
+        pitch: end.pitch,
+        fell,
+        z: controller.integral().map_or(0.0, |i| i.value()),
+    }
+}
+
+/// `upright run`'s Bbot (the sim and the model from the TOML) with the CoM `offset_mm` forward.
+fn run_from_toml(offset_mm: f64, integral: bool) -> Ending {
+    let config = config(offset_mm, integral);
+    let (bot, a, b) = bbot_sim(&config).expect("sim");
+    let (controller, _) = build_regulator(&config, &a, &b).expect("controller");
+    let ending = run(&config, bot, controller);
+    eprintln!("{offset_mm} mm, integral {integral}: {ending:?}");
+    ending
+}
+
+#[test]
+fn without_integral_action_an_offset_com_leaves_bbot_off_its_start_as_the_issue_measured() {
+    // The plain LQR: the equilibrium has the wheel angle balancing the lean, K_θ θ = −K_ψ ψ.
+    let five = run_from_toml(5.0, false);
+    let ten = run_from_toml(10.0, false);
+    assert!(!five.fell && (five.wheel - 5.2).abs() < 0.1, "{five:?}");
+    assert!(!ten.fell && (ten.wheel - 10.4).abs() < 0.1, "{ten:?}");
+    assert!(run_from_toml(20.0, false).fell);
+}
+
+#[test]
+fn with_integral_action_bbot_returns_to_its_start_with_the_com_5_and_10_mm_forward() {
+    let mut stored = Vec::new();
+    for mm in [5.0, 10.0] {
+        let e = run_from_toml(mm, true);
+        assert!(e.home(), "{mm} mm: {e:?}");
+        // It holds its balance lean: the CoM over the axle, about −offset / 0.1 m; over the
+        // ground it has rolled only by the change of lean (the wheel angle is relative).
+        assert!((e.pitch + mm * 1e-3 / 0.1).abs() < 0.01, "{mm} mm: {e:?}");
+        assert!(
+            (e.rolled - (e.pitch - 0.05)).abs() < BACK_HOME_RAD,
+            "{mm} mm: {e:?}"
+        );
+        stored.push(e.z);
+    }
+    // The integrator holds what balances the offset, in proportion to it (a linear loop).
+    assert!(
+        stored[0] > 0.0 && (stored[1] / stored[0] - 2.0).abs() < 0.05,
+        "{stored:?}"
+    );
+}
+
+#[test]
+fn the_plain_controller_is_unchanged_when_no_integral_is_configured() {
+    // build_regulator without `integral` is build_controller, step for step.
+    let config = config(5.0, false);
+    let (bot, a, b) = bbot_sim(&config).expect("sim");
+    let (plain, _) = build_controller::<U5, 2, 5>(&config, &a, &b).expect("plain");
+    let (regulator, _) = build_regulator::<U5, 2, 5>(&config, &a, &b).expect("regulator");
+    assert!(regulator.integral().is_none());
+    assert_eq!(regulator.controller(), &plain);
+    drop(bot);
+    // And the plain builder refuses a config asking for an integrator it would not run.
+    let config = self::config(5.0, true);
+    let err = build_controller::<U5, 2, 5>(&config, &a, &b).unwrap_err();
+    assert!(err.to_string().contains("lqr.integral"), "{err}");
+}
+
+/// Bbot with the CoM `offset_mm` forward and sensor noise of the config's variances drawn from
+/// `seed`, the controller designed on the robot as described (no offset), integral action on.
+fn run_noisy(offset_mm: f64, seed: u64) -> Ending {
+    let config = config(offset_mm, true);
+    let sim = BbotConfig {
+        control_hz: *config.loop_.rate_hz.get_ref(),
+        seed,
+        initial_pitch: config.sim.initial_pitch,
+        sensors: core::array::from_fn(|i| SensorEffects {
+            noise: Some(Effect::declared(GaussianNoise {
+                std: config.sensors[i].noise_variance.sqrt(),
+            })),
+            ..SensorEffects::default()
+        }),
+        ..BbotConfig::default()
+    };
+    let mut nominal = Bbot::bbot(&sim).expect("nominal sim");
+    let model = bbot_linear_model(nominal.plant_mut());
+    let shifted = BbotConfig {
+        com_offset: Some(Effect::undeclared(ComOffset {
+            x: offset_mm * 1e-3,
+            y: 0.0,
+            z: 0.0,
+        })),
+        ..sim
+    };
+    let mut bot = Bbot::bbot(&shifted).expect("sim");
+    bot.plant_mut().set_planar_state(&BbotPlanarState {
+        pitch: shifted.initial_pitch,
+        ..BbotPlanarState::default()
+    });
+    let (controller, _) = build_regulator(&config, &model.a, &model.b).expect("controller");
+    run(&config, bot, controller)
+}
+
+/// Ten seeds at each offset; returns how many came home.
+fn battery(offsets_mm: &[f64]) -> Vec<(f64, usize)> {
+    offsets_mm
+        .iter()
+        .map(|&mm| {
+            let home = (1..=10u64)
+                .filter(|&seed| {
+                    let e = run_noisy(mm, seed);
+                    eprintln!("{mm} mm, seed {seed}: {e:?}");
+                    e.home()
+                })
+                .count();
+            eprintln!("{mm} mm: {home} of 10 seeds came home");
+            (mm, home)
+        })
+        .collect()
+}
+
+#[test]
+fn battery_over_seeds_with_the_com_up_to_10_mm_off_every_run_comes_home() {
+    let rates = battery(&[-10.0, -5.0, 0.0, 5.0, 10.0]);
+    assert!(rates.iter().all(|&(_, home)| home == 10), "{rates:?}");
+}
+
+#[test]
+fn battery_over_seeds_with_the_com_15_and_20_mm_off() {
+    // Beyond about 12 mm the start (0.05 rad forward) is more than 0.17 rad from the balance
+    // lean, which the PWM limit cannot catch even without an offset (the nominal robot falls
+    // from 0.2 rad): these are saturation, not offset, failures. Recorded, not required.
+    let rates = battery(&[-20.0, -15.0, 15.0, 20.0]);
+    eprintln!("{rates:?}");
+}
+
+/// The config's error for `robots/bbot.toml` with `from` replaced by `to`.
+/// The error must point at the line of the last line of `to`.
+fn config_error(from: &str, to: &str) -> String {
+    let path = root().join("robots/bbot.toml");
+    let text = std::fs::read_to_string(&path).expect("bbot.toml");
+    let at = text.find(from).expect("in bbot.toml");
+    let line = text[..at].lines().count() + to.trim_end().lines().count();
+    let e = RobotConfig::from_str_at(&text.replacen(from, to, 1), &path)
+        .expect_err("must be refused")
+        .to_string();
+    let named = e.contains(&format!("bbot.toml:{line}")) || e.contains(&format!("line {line},"));
+    assert!(named, "line {line}: {e}");
+    e
+}
+
+#[test]
+fn bad_offsets_and_integrators_are_refused_with_file_line_and_key() {
+    let e = config_error("[sim]\n", "[sim]\ncom_offset = [0.0, 0.25, 0.0]\n");
+    assert!(
+        e.contains("bbot.toml:") && e.contains("sim.com_offset[1]") && e.contains("0.25"),
+        "{e}"
+    );
+    let e = config_error("[sim]\n", "[sim]\ncom_offset = [0.0, 0.0]\n");
+    assert!(e.contains("com_offset"), "{e}");
+    let e = config_error(
+        "r_diag = [1e-4]\n",
+        "r_diag = [1e-4]\nintegral = { state = 5, weight = 1.0 }\n",
+    );
+    assert!(
+        e.contains("bbot.toml:") && e.contains("lqr.integral.state"),
+        "{e}"
+    );
+    let e = config_error(
+        "r_diag = [1e-4]\n",
+        "r_diag = [1e-4]\nintegral = { state = 0, weight = -1.0 }\n",
+    );
+    assert!(e.contains("lqr.integral.weight"), "{e}");
+    let e = config_error(
+        "r_diag = [1e-4]\n",
+        "r_diag = [1e-4]\nintegral = { state = 0, weight = 1.0, limit = 0.0 }\n",
+    );
+    assert!(e.contains("lqr.integral.limit"), "{e}");
+}
