@@ -258,3 +258,23 @@ fn bad_offsets_and_integrators_are_refused_with_file_line_and_key() {
     );
     assert!(e.contains("lqr.integral.limit"), "{e}");
 }
+
+#[test]
+fn a_com_offset_on_a_robot_whose_sim_cannot_apply_it_is_refused() {
+    for robot in ["cartpole", "doggo"] {
+        let path = root().join(format!("robots/{robot}.toml"));
+        let text = std::fs::read_to_string(&path).expect("robot file");
+        let text = if text.contains("[sim]\n") {
+            text.replacen("[sim]\n", "[sim]\ncom_offset = [0.005, 0.0, 0.0]\n", 1)
+        } else {
+            format!("{text}\n[sim]\ncom_offset = [0.005, 0.0, 0.0]\n")
+        };
+        let e = RobotConfig::from_str_at(&text, &path)
+            .expect_err("must be refused")
+            .to_string();
+        assert!(
+            e.contains("sim.com_offset") && e.contains("only Bbot"),
+            "{robot}: {e}"
+        );
+    }
+}

@@ -437,7 +437,8 @@ impl RobotConfig {
         channels::check_actuators(c, &self.actuators, inputs)?;
         sections::check_safety(c, self)?;
         sections::check_backend(c, self)?;
-        sections::check_sim(c, &self.sim)?;
+        let bbot_sim = self.name == "bbot" && matches!(self.model, ModelConfig::Sim);
+        sections::check_sim(c, &self.sim, bbot_sim)?;
         states::check_states(c, self)?;
         bus::check_bus(c, self)
     }

@@ -227,7 +227,12 @@ pub(crate) fn check_backend(c: &Checker<'_>, config: &RobotConfig) -> Result<(),
 /// `[sim]`: a starting tilt within ±[`MAX_TILT_RAD`], a push at a time >= 0 of at most
 /// ±[`MAX_PUSH_IMPULSE`], a deadband >= 0, each centre-of-mass offset component within
 /// ±[`MAX_COM_OFFSET_M`].
-pub(crate) fn check_sim(c: &Checker<'_>, sim: &SimScenario) -> Result<(), ConfigError> {
+/// `bbot_sim`: the config is Bbot's simulation, the one sim that applies `com_offset`.
+pub(crate) fn check_sim(
+    c: &Checker<'_>,
+    sim: &SimScenario,
+    bbot_sim: bool,
+) -> Result<(), ConfigError> {
     c.number(
         &[Key("sim"), Key("initial_pitch")],
         "sim.initial_pitch",
@@ -256,6 +261,12 @@ pub(crate) fn check_sim(c: &Checker<'_>, sim: &SimScenario) -> Result<(), Config
         Interval::NON_NEGATIVE,
     )?;
     let offset = [Key("sim"), Key("com_offset")];
+    if sim.com_offset.is_some() && !bbot_sim {
+        let message = "only Bbot's simulation (name = \"bbot\", model.source = \"sim\") can shift \
+                       its centre of mass; remove the key"
+            .to_string();
+        return Err(c.invalid(&offset, "sim.com_offset", message));
+    }
     c.entries(
         &offset,
         "sim.com_offset",
