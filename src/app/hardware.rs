@@ -209,10 +209,11 @@ impl std::fmt::Display for HardwareSummary {
         }
         write!(
             f,
-            "log: {} ({} cycles, {} dropped)",
+            "log: {} ({} cycles, {} dropped, {})",
             self.log.path.display(),
             self.log.records,
-            self.log.dropped
+            self.log.dropped,
+            self.log.size_text()
         )
     }
 }

@@ -150,10 +150,11 @@ impl std::fmt::Display for InprocSummary {
         )?;
         write!(
             f,
-            "  log                  {} ({} cycles, {} dropped)",
+            "  log                  {} ({} cycles, {} dropped, {})",
             self.log.path.display(),
             self.log.records,
-            self.log.dropped
+            self.log.dropped,
+            self.log.size_text()
         )?;
         match self.log.warning() {
             Some(warning) => write!(f, "\n  warning              {warning}"),

@@ -99,11 +99,33 @@ pub enum Damage {
         /// The CRC of the bytes.
         computed: u32,
     },
-    /// A compressed chunk: upright writes uncompressed ones and reads nothing else.
-    #[error("the chunk is compressed with `{compression}`; upright reads uncompressed chunks only (the kind it writes)")]
+    /// A chunk compressed with something other than zstd (upright writes zstd, reads zstd and
+    /// uncompressed chunks).
+    #[error(
+        "the chunk is compressed with `{compression}`; upright reads zstd and uncompressed chunks"
+    )]
     Compressed {
         /// The compression named in the chunk (escaped, at most 32 characters).
         compression: String,
+    },
+    /// A zstd chunk that does not inflate to the size it declares.
+    #[error("the zstd chunk does not inflate to its declared {declared} bytes: {reason}")]
+    Inflate {
+        /// Its `uncompressed_size`.
+        declared: u64,
+        /// What went wrong (the decoder's message, or the size it did inflate to).
+        reason: String,
+    },
+    /// A compressed chunk declaring more than upright inflates (a bound against a corrupted
+    /// size asking for terabytes).
+    #[error(
+        "the chunk declares {declared} uncompressed bytes, more than the {limit} upright inflates"
+    )]
+    ChunkTooLarge {
+        /// Its `uncompressed_size`.
+        declared: u64,
+        /// The bound.
+        limit: u64,
     },
     /// An uncompressed chunk whose two sizes disagree.
     #[error("the chunk declares {declared} bytes of records but holds {actual}")]

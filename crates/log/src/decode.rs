@@ -62,12 +62,20 @@ impl Decoder {
         let declared = f.u64("uncompressed_size").map_err(damaged)?;
         let stored = f.u32("uncompressed_crc").map_err(damaged)?;
         let compression = f.string("compression").map_err(damaged)?;
-        let records = f.bytes_u64("records").map_err(damaged)?;
-        if !compression.is_empty() {
-            return Err(damaged(Damage::Compressed {
-                compression: shown(compression),
-            }));
-        }
+        let stored_records = f.bytes_u64("records").map_err(damaged)?;
+        let inflated;
+        let records = match compression {
+            "" => stored_records,
+            "zstd" => {
+                inflated = inflate(stored_records, declared).map_err(damaged)?;
+                &inflated[..]
+            }
+            other => {
+                return Err(damaged(Damage::Compressed {
+                    compression: shown(other),
+                }))
+            }
+        };
         if declared != records.len() as u64 {
             return Err(damaged(Damage::ChunkSize {
                 declared,
@@ -84,7 +92,13 @@ impl Decoder {
                 }));
             }
         }
-        let base = r.offset + 9 + (r.body.len() - f.rest().len() - records.len()) as u64;
+        // Inner records of a compressed chunk have no file offset of their own: errors in them
+        // point at the chunk.
+        let base = if compression.is_empty() {
+            r.offset + 9 + (r.body.len() - f.rest().len() - records.len()) as u64
+        } else {
+            r.offset
+        };
         for inner in Walker::new(records, base, End::Bound("in its chunk")) {
             let inner = inner?;
             if !matches!(inner.opcode, 0x03..=0x05) {
@@ -204,6 +218,33 @@ fn schema_fields(data: &[u8]) -> Result<Vec<String>, String> {
 }
 
 /// Text from the file as it may be shown in a message: escaped, at most 32 characters.
+/// Largest uncompressed chunk inflated (upright writes 256 KiB chunks; other writers a few MB).
+const MAX_INFLATED: u64 = 256 * 1024 * 1024;
+
+/// The records of a zstd chunk, inflated to exactly `declared` bytes.
+fn inflate(compressed: &[u8], declared: u64) -> Result<Vec<u8>, Damage> {
+    if declared > MAX_INFLATED {
+        return Err(Damage::ChunkTooLarge {
+            declared,
+            limit: MAX_INFLATED,
+        });
+    }
+    // The decoder never writes past `declared` bytes: a larger frame is an error, not a bigger
+    // allocation.
+    let out =
+        zstd::bulk::decompress(compressed, declared as usize).map_err(|e| Damage::Inflate {
+            declared,
+            reason: e.to_string(),
+        })?;
+    if out.len() as u64 != declared {
+        return Err(Damage::Inflate {
+            declared,
+            reason: format!("it inflates to {} bytes", out.len()),
+        });
+    }
+    Ok(out)
+}
+
 fn shown(text: &str) -> String {
     let mut out: String = text
         .chars()
@@ -214,4 +255,37 @@ fn shown(text: &str) -> String {
         out.push('…');
     }
     out
+}
+
+#[cfg(test)]
+mod inflate_tests {
+    use super::{inflate, Damage, MAX_INFLATED};
+
+    #[test]
+    fn a_zstd_chunk_inflates_to_exactly_its_declared_size_or_is_damage() {
+        let records = b"upright records ".repeat(100);
+        let packed = zstd::bulk::compress(&records, 9).unwrap();
+        assert_eq!(inflate(&packed, records.len() as u64).unwrap(), records);
+        // A size claim the frame does not fill, or one it overflows: damage, never a panic.
+        let short = inflate(&packed, records.len() as u64 + 1).unwrap_err();
+        assert!(matches!(short, Damage::Inflate { .. }), "{short}");
+        let long = inflate(&packed, records.len() as u64 - 1).unwrap_err();
+        assert!(matches!(long, Damage::Inflate { .. }), "{long}");
+        // A corrupted frame is an error or other bytes (which the chunk's CRC then refuses).
+        let mut bad = packed.clone();
+        bad[packed.len() / 2] ^= 0xFF;
+        assert!(inflate(&bad, records.len() as u64).map_or(true, |out| out != records));
+        // A claim of terabytes is refused before any allocation.
+        let huge = inflate(&packed, u64::MAX).unwrap_err();
+        assert!(
+            matches!(
+                huge,
+                Damage::ChunkTooLarge {
+                    limit: MAX_INFLATED,
+                    ..
+                }
+            ),
+            "{huge}"
+        );
+    }
 }

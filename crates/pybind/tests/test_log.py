@@ -108,3 +108,21 @@ def test_reads_a_log_of_the_real_loop(tmp_path):
     assert np.all(np.diff(log["/sensors"]["t"]) > 0)
     assert "pwm_left" in meta["upright.config"]["robot.toml"]  # the robot config rides along
     assert meta["upright.effects"]["effects.json"].startswith("[")
+
+
+def test_the_official_mcap_reader_reads_the_zstd_log(log_path):
+    """The runtime compresses chunks with zstd; the official `mcap` reader (PyPI) inflates them
+    and finds every message upright.log.read does, with the same values."""
+    import json
+
+    from mcap.reader import make_reader
+
+    with open(log_path, "rb") as f:
+        reader = make_reader(f)
+        chunks = reader.get_summary().chunk_indexes
+        assert chunks and {c.compression for c in chunks} == {"zstd"}
+        pitch = [
+            json.loads(message.data)["pitch"]
+            for _, channel, message in reader.iter_messages(topics=["/sensors"])
+        ]
+    np.testing.assert_allclose(pitch, upright.log.read(log_path)["/sensors"]["pitch"])
