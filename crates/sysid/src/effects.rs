@@ -5,7 +5,7 @@
 use crate::kind::EffectKind;
 use crate::rails::Rails;
 use crate::residual::abs_quantiles;
-use crate::structure::{estimation_cost, Prepared, Structure};
+use crate::structure::{estimation_loss, estimation_scale, Prepared, Structure};
 
 /// Largest extra input delay searched, in samples.
 pub const MAX_EXTRA_DELAY: usize = 20;
@@ -61,11 +61,16 @@ pub fn applies(kind: EffectKind, prepared: &Prepared, current: &Structure) -> bo
 }
 
 /// The candidate for `kind`, its parameter searched on the estimation data. The search asks
-/// `cancel` before every fit and stops early (with any answer) once it says stop.
+/// `cancel` before every fit and stops early (with any answer) once it says stop. With
+/// `robust` (the current model's residual is heavy-tailed) the search minimises Huber's loss
+/// at [`crate::trace::HUBER_CLIP`] robust σ of the current model's one-step residual instead
+/// of the sum of squares, for the reason the criterion does: a few huge residuals (a push, a
+/// start-up transient the declared model cannot follow) would otherwise pick the parameter.
 pub fn propose(
     kind: EffectKind,
     prepared: &Prepared,
     current: &Structure,
+    robust: bool,
     cancel: &dyn Fn() -> bool,
 ) -> Option<Candidate> {
     let u = match prepared {
@@ -80,11 +85,15 @@ pub fn propose(
     // A cancelled search sees every cost as infinite: it ends at once, with no candidate.
     let block = search_block(prepared);
     let searched = block.as_ref().unwrap_or(prepared);
+    let clip = robust
+        .then(|| estimation_scale(searched, current))
+        .flatten()
+        .map(|scale| crate::trace::HUBER_CLIP * scale);
     let cost = |s: Structure| {
         if cancel() {
             f64::INFINITY
         } else {
-            estimation_cost(searched, &s)
+            estimation_loss(searched, &s, clip)
         }
     };
     let linear = |structure: Structure| Candidate {

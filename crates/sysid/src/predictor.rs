@@ -32,6 +32,8 @@ pub struct Whitened {
     pub innovation: Vec<f64>,
     /// Its sum of squares, flagged samples left out.
     pub cost: f64,
+    /// The innovation that cost is the sum of squares of (flagged samples bridged).
+    pub scored: Vec<f64>,
 }
 
 impl Whitened {
@@ -54,13 +56,15 @@ impl Whitened {
         let masked = bridge(&w, |i| flagged.get(i + start).copied().unwrap_or(false));
         let mut filter = whitening_filter(&masked, order);
         filter.resize(order + 1, 0.0);
-        let cost = filter_fir(&filter, &masked).iter().map(|e| e * e).sum();
+        let scored = filter_fir(&filter, &masked);
+        let cost = scored.iter().map(|e| e * e).sum();
         let innovation = filter_fir(&filter, &w);
         Some(Self {
             model,
             filter,
             innovation,
             cost,
+            scored,
         })
     }
 }

@@ -163,16 +163,19 @@ pub struct Evaluation {
 }
 
 impl Evaluation {
-    /// [`Evaluation::bic`] with each innovation clipped at ±`clip` (a Huber-type robust
-    /// likelihood): under heavy-tailed noise the sum of squares is ruled by a few huge
-    /// samples, and a term that happens to shrink them would pass for an effect.
-    pub fn bic_clipped(&self, clip: f64) -> f64 {
+    /// [`Evaluation::bic`] with the squares replaced by Huber's loss at `clip` (e² within
+    /// ±clip, 2·clip·|e| - clip² beyond): under heavy-tailed noise the sum of squares is ruled
+    /// by a few huge samples, and a term that happens to shrink them would pass for an effect.
+    /// The loss keeps growing beyond the clip, so a candidate whose innovation is larger
+    /// everywhere still scores worse (a loss held flat there would call every model equal once
+    /// most samples are beyond the clip).
+    pub fn bic_huber(&self, clip: f64) -> f64 {
         let kept: f64 = self
             .val_residual
             .iter()
             .enumerate()
             .filter(|(i, _)| !self.val_outliers.contains(i))
-            .map(|(_, e)| e.clamp(-clip, clip).powi(2))
+            .map(|(_, e)| huber(*e, clip))
             .sum();
         let n = self.val_samples as f64;
         n * (kept.max(f64::MIN_POSITIVE) / n).ln() + self.parameters as f64 * n.ln()
@@ -202,6 +205,16 @@ impl Evaluation {
     }
 }
 
+/// Huber's loss at `clip`: e² within ±clip, linear (2·clip·|e| - clip²) beyond.
+pub fn huber(e: f64, clip: f64) -> f64 {
+    let a = e.abs();
+    if a <= clip {
+        a * a
+    } else {
+        clip * (2.0 * a - clip)
+    }
+}
+
 /// Fits `structure` on the estimation data and scores it on the validation data.
 pub fn evaluate(prepared: &Prepared, structure: &Structure) -> Result<Evaluation, SysidError> {
     match prepared {
@@ -217,11 +230,31 @@ pub fn evaluate(prepared: &Prepared, structure: &Structure) -> Result<Evaluation
 
 /// Only the estimation cost (one-step SSE), for parameter searches.
 pub fn estimation_cost(prepared: &Prepared, structure: &Structure) -> f64 {
+    estimation_loss(prepared, structure, None)
+}
+
+/// The estimation cost with the squares replaced by Huber's loss at `clip` when it is given
+/// (for the inverse model, and without a clip, the one-step SSE).
+pub fn estimation_loss(prepared: &Prepared, structure: &Structure, clip: Option<f64>) -> f64 {
     let cost = match prepared {
-        Prepared::Arx { orders, est, .. } => fit_arx(*orders, est, structure).map(|f| f.cost),
+        Prepared::Arx { orders, est, .. } => fit_arx(*orders, est, structure).map(|f| match clip {
+            Some(c) => f.kept_residual().map(|e| huber(e, c)).sum(),
+            None => f.cost,
+        }),
         Prepared::Idim { est, .. } => fit_idim(est, structure).map(|f| f.1),
     };
     cost.unwrap_or(f64::INFINITY)
+}
+
+/// The robust scale of the one-step estimation residual of `structure` (ARX only): what a
+/// Huber clip for a parameter search is measured in.
+pub fn estimation_scale(prepared: &Prepared, structure: &Structure) -> Option<f64> {
+    let Prepared::Arx { orders, est, .. } = prepared else {
+        return None;
+    };
+    let fit = fit_arx(*orders, est, structure).ok()?;
+    let kept: Vec<f64> = fit.kept_residual().collect();
+    Some(crate::stats::robust_scale(&kept)).filter(|s| *s > 0.0)
 }
 
 fn arx_layout(orders: ArxOrders, s: &Structure) -> (ArxOrders, ArxTerms) {
@@ -288,6 +321,21 @@ struct ArxFit {
     events: usize,
     /// Flagged residual indices.
     flagged: Vec<usize>,
+    /// One-step residual of every row from the first full one.
+    residual: Vec<f64>,
+    /// Rows out of the cost (flagged, at a rail, or with such a sample in their history).
+    excluded: Vec<bool>,
+}
+
+impl ArxFit {
+    /// The one-step residual of the rows in the cost.
+    fn kept_residual(&self) -> impl Iterator<Item = f64> + '_ {
+        self.residual
+            .iter()
+            .zip(&self.excluded)
+            .filter(|(_, x)| !**x)
+            .map(|(e, _)| *e)
+    }
 }
 
 fn fit_arx(orders: ArxOrders, est: &IoData, s: &Structure) -> Result<ArxFit, SysidError> {
@@ -333,6 +381,8 @@ fn fit_arx(orders: ArxOrders, est: &IoData, s: &Structure) -> Result<ArxFit, Sys
         cost,
         events: distinct_events(&flagged, orders.na),
         flagged,
+        residual,
+        excluded,
     })
 }
 
@@ -391,12 +441,18 @@ fn evaluate_arx(
     ]
     .into_iter()
     .filter_map(|(m, name)| m.map(|m| (m, name)));
-    let (whitened, estimator) = fits
+    let whitened: Vec<(Whitened, &str)> = fits
         .filter_map(|(m, name)| {
             Whitened::fit(m, &u_est, &est.y, start, &spikes, order, s.output_rails)
                 .map(|w| (w, name))
         })
-        .min_by(|a, b| a.0.cost.total_cmp(&b.0.cost))
+        .collect();
+    let loss = estimator_loss(whitened.first().map(|w| &w.0), order);
+    let (whitened, estimator) = whitened
+        .into_iter()
+        .map(|(w, name)| (loss(&w), w, name))
+        .min_by(|a, b| a.0.total_cmp(&b.0))
+        .map(|(_, w, name)| (w, name))
         .ok_or_else(|| SysidError::NotPersistentlyExciting {
             regressor: "(the fitted model's simulation diverges)".into(),
         })?;
@@ -474,6 +530,22 @@ fn evaluate_arx(
         noise_filter: whitened.filter.clone(),
         model: FittedModel::Arx(whitened.model),
     })
+}
+
+/// The loss that picks among the estimates: the whitened estimation error's sum of squares, or,
+/// when the first estimate's innovation is heavy-tailed, Huber's loss at
+/// [`crate::trace::HUBER_CLIP`] of its robust σ (the clip the same for every estimate). With
+/// a few huge errors (a push the model cannot follow) the sum of squares picks the estimate
+/// that shrinks those at the expense of every other sample.
+fn estimator_loss(first: Option<&Whitened>, order: usize) -> impl Fn(&Whitened) -> f64 {
+    let clip = first
+        .filter(|w| classify(&w.scored, None, order).distribution == "heavy_tailed")
+        .map(|w| crate::trace::HUBER_CLIP * crate::stats::robust_scale(&w.scored))
+        .filter(|c| *c > 0.0);
+    move |w: &Whitened| match clip {
+        Some(c) => w.scored.iter().map(|e| huber(*e, c)).sum(),
+        None => w.cost,
+    }
 }
 
 fn friction_of(s: &Structure) -> FrictionTerm {

@@ -11,10 +11,14 @@
 //! noise; the ln n penalty, unlike AIC's 2, keeps false detections rare as n grows. A margin
 //! of 10 is "very strong" evidence on the Kass-Raftery scale (a likelihood ratio above
 //! e⁵ ≈ 150). Outliers are a candidate only when the large residuals are isolated spikes
-//! (`tails.rs`), not heavy-tailed noise or friction switching. A candidate must also keep its
-//! parameter within physical bounds (`plausibility.rs`), not lose free-run fit (an input-side
-//! effect must gain [`MIN_INPUT_FIT_GAIN`] points of it), and leave a model whose free-run fit
-//! is positive. Output saturation is read from the data before the first round.
+//! (`tails.rs`), not heavy-tailed noise or friction switching. When the current residual is
+//! heavy-tailed, Huber's loss at [`HUBER_CLIP`] robust σ replaces every sum of squares: in the
+//! parameter search, in the choice among the estimators and in the BIC. A candidate must also
+//! keep its parameter within physical bounds (`plausibility.rs`), not lose free-run fit (an
+//! input-side effect must gain [`MIN_INPUT_FIT_GAIN`] points of it, and a saturation, deadband
+//! or backlash must change [`MIN_ACTING_SHARE`] of the validation input), and leave a model
+//! whose free-run fit is positive. Output saturation is read from the data before the first
+//! round.
 
 use crate::effects::{applies, propose, Candidate};
 use crate::error::SysidError;
@@ -29,10 +33,12 @@ pub const BIC_MARGIN: f64 = 10.0;
 /// accepted: the one-step criterion alone can reward a model that predicts one step well but
 /// simulates badly (an unstable pole, say), and the simulation is what control relies on.
 pub const MAX_FIT_LOSS: f64 = 1.0;
-/// Under heavy-tailed noise innovations are clipped at this many robust σ before scoring.
+/// Under heavy-tailed noise, the robust σ at which Huber's loss turns from square to linear.
 pub const HUBER_CLIP: f64 = 2.5;
 /// Least gain of free-run validation fit (percentage points) for an input-side effect.
 pub const MIN_INPUT_FIT_GAIN: f64 = 0.2;
+/// Least share of the validation samples a saturation, deadband or backlash must change.
+pub const MIN_ACTING_SHARE: f64 = 0.01;
 /// Least free-run validation fit (percent) of a model an effect may be attached to.
 pub const MIN_FIT_PERCENT: f64 = 0.0;
 /// Quantization is reported when its variance q²/12 is at least this share of the residual's.
@@ -273,7 +279,7 @@ fn rails_step(
     {
         return None;
     }
-    let candidate = propose(kind, prepared, &declared.structure, cancel)?;
+    let candidate = propose(kind, prepared, &declared.structure, false, cancel)?;
     let after = evaluate(prepared, &candidate.structure).ok()?;
     let delta_bic = after.bic() - declared.bic();
     Some(TraceStep {
@@ -301,11 +307,12 @@ fn score(
     implausible: &mut Vec<Implausible>,
     robust: &mut Option<(Structure, TailVerdict)>,
 ) -> Option<(CandidateScore, Evaluation)> {
+    let heavy = current.tails.distribution == "heavy_tailed";
     let Candidate {
         structure,
         parameter,
         ..
-    } = propose(kind, prepared, &current.structure, cancel)?;
+    } = propose(kind, prepared, &current.structure, heavy, cancel)?;
     if cancel() {
         return None;
     }
@@ -315,8 +322,8 @@ fn score(
         *robust = Some((structure, after.tails.clone()));
     }
     let clip = HUBER_CLIP * crate::stats::robust_scale(&current.val_residual);
-    let delta_bic = if current.tails.distribution == "heavy_tailed" && clip > 0.0 {
-        after.bic_clipped(clip) - current.bic_clipped(clip)
+    let delta_bic = if heavy && clip > 0.0 {
+        after.bic_huber(clip) - current.bic_huber(clip)
     } else {
         after.bic() - current.bic()
     };
@@ -346,7 +353,8 @@ fn score(
     let simulates = simulates
         && (!input_side
             || matches!(prepared, Prepared::Idim { .. })
-            || after.fit_percent >= current.fit_percent + MIN_INPUT_FIT_GAIN);
+            || after.fit_percent >= current.fit_percent + MIN_INPUT_FIT_GAIN)
+        && acts_on_validation(prepared, &current.structure, &structure);
     // Dummies for samples beyond 5 σ always win the BIC; they are an effect only when those
     // samples are isolated gross errors, not the tail of the noise or friction switching.
     if kind == EffectKind::Outliers && !after.tails.isolated_spikes() {
@@ -359,6 +367,45 @@ fn score(
         fit_percent: after.fit_percent,
     };
     (delta_bic.is_finite() && simulates).then_some((score, after))
+}
+
+/// Whether the candidate's input effect changes at least [`MIN_ACTING_SHARE`] of the validation
+/// input: held-out data can confirm only an effect that acts there. A saturation limit no
+/// validation sample reaches still changes the linear coefficients fitted on the estimation
+/// data (it takes the largest inputs out of the gain), and where the validation fit is
+/// sensitive to the gain that alone can pass for a finding.
+fn acts_on_validation(prepared: &Prepared, current: &Structure, candidate: &Structure) -> bool {
+    let Prepared::Arx {
+        est,
+        val,
+        contiguous,
+        ..
+    } = prepared
+    else {
+        return true;
+    };
+    if candidate.saturation == current.saturation
+        && candidate.deadband == current.deadband
+        && candidate.backlash == current.backlash
+    {
+        return true;
+    }
+    // On a split record the play operator carries its state across the split.
+    let skip = if *contiguous { est.u.len() } else { 0 };
+    let record: Vec<f64> = if *contiguous {
+        est.u.iter().chain(&val.u).copied().collect()
+    } else {
+        val.u.clone()
+    };
+    let before = current.transform_input(&record);
+    let after = candidate.transform_input(&record);
+    let scale = record.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    let changed = before[skip..]
+        .iter()
+        .zip(&after[skip..])
+        .filter(|(a, b)| (*a - *b).abs() > 1e-9 * scale)
+        .count();
+    changed as f64 >= MIN_ACTING_SHARE * val.u.len() as f64
 }
 
 fn quantization_finding(last: &Evaluation) -> Option<QuantizationFinding> {
