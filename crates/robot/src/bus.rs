@@ -31,9 +31,9 @@ fn plus_one() -> i8 {
     1
 }
 
-/// Every Dynamixel ID appears once: actuators' `dynamixel_id`, encoders', `backend.ids`,
-/// `backend.leg_ids` and `backend.imu_id`; encoder directions are ±1; an encoder names a joint
-/// the states know.
+/// Every Dynamixel ID a robot file binds appears once (actuators' `dynamixel_id`, encoders');
+/// encoder directions are ±1; an encoder names a joint the states know. (Bbot's `backend.ids`,
+/// `leg_ids` and `imu_id` are checked by its backend when it connects.)
 pub(crate) fn check_bus(c: &Checker<'_>, config: &RobotConfig) -> Result<(), ConfigError> {
     let mut seen: Vec<(u8, String)> = Vec::new();
     let mut claim = |id: u8, owner: String, at: &[super::spans::Step<'_>], key: &str| {
@@ -45,32 +45,6 @@ pub(crate) fn check_bus(c: &Checker<'_>, config: &RobotConfig) -> Result<(), Con
         Ok(())
     };
     let b = &config.backend;
-    for (i, &id) in b.ids.iter().flatten().enumerate() {
-        let at = [Key("backend"), Key("ids"), Item(i)];
-        claim(
-            id,
-            format!("backend.ids[{i}]"),
-            &at,
-            &format!("backend.ids[{i}]"),
-        )?;
-    }
-    for (i, &id) in b.leg_ids.iter().enumerate() {
-        let at = [Key("backend"), Key("leg_ids"), Item(i)];
-        claim(
-            id,
-            format!("backend.leg_ids[{i}]"),
-            &at,
-            &format!("backend.leg_ids[{i}]"),
-        )?;
-    }
-    if let Some(id) = b.imu_id {
-        claim(
-            id,
-            "the IMU (backend.imu_id)".into(),
-            &[Key("backend"), Key("imu_id")],
-            "backend.imu_id",
-        )?;
-    }
     for (i, a) in config.actuators.iter().enumerate() {
         if let Some(id) = a.dynamixel_id {
             let at = [Key("actuators"), Item(i), Key("dynamixel_id")];
