@@ -54,6 +54,74 @@ fn frame_column(frame: &Bound<'_, PyAny>, name: &str, what: &str) -> PyResult<Ve
 
 /// A data set from `(u, y)` arrays sampled every `dt`, or from a DataFrame (`t` column as time
 /// when `dt` is not given).
+/// `data` as a path when it is a `str` or an `os.PathLike` (an upright MCAP log).
+fn log_path(data: &Bound<'_, PyAny>) -> PyResult<Option<std::path::PathBuf>> {
+    let os = data.py().import("os")?;
+    let pathlike = os.getattr("PathLike")?;
+    if data.is_instance_of::<pyo3::types::PyString>() || data.is_instance(&pathlike)? {
+        return Ok(Some(data.extract()?));
+    }
+    Ok(None)
+}
+
+/// The `channel.field` columns `input` and `output` of the upright log at `path`, as the CLI
+/// reads them (resampled to `dt` when given).
+fn log_columns(
+    py: Python<'_>,
+    path: &std::path::Path,
+    input: &str,
+    output: &str,
+    dt: Option<f64>,
+) -> PyResult<Dataset> {
+    let owned = path.to_path_buf();
+    let log = crate::errors::compute(py, move || upright_log::read_log(&owned))?
+        .map_err(crate::errors::log_error)?;
+    upright_log::log_dataset(path, &log, &[input, output], dt)
+        .map_err(|e| PyValueError::new_err(e.to_string()))
+}
+
+/// The columns `input` and `output` (`channel.field`) of a `upright.log.read` dict
+/// (`{"/channel": {"t": ..., "field": ...}}`), on the input channel's `t` unless `dt` is given.
+fn read_dict(
+    data: &Bound<'_, PyAny>,
+    input: &str,
+    output: &str,
+    dt: Option<f64>,
+    what: &str,
+) -> PyResult<Dataset> {
+    let column = |name: &str| -> PyResult<(Vec<f64>, Vec<f64>)> {
+        let (channel, field) = name.split_once('.').ok_or_else(|| {
+            PyValueError::new_err(format!(
+                "{what}: `{name}` is not `channel.field` (a upright.log.read dict's columns are named so)"
+            ))
+        })?;
+        let fields = data.get_item(format!("/{channel}")).map_err(|_| {
+            PyValueError::new_err(format!("{what}: the log has no channel `/{channel}`"))
+        })?;
+        let get = |key: &str| -> PyResult<Vec<f64>> {
+            let values = fields.get_item(key).map_err(|_| {
+                PyValueError::new_err(format!("{what}: channel `/{channel}` has no field `{key}`"))
+            })?;
+            Ok(
+                vector(&format!("{what} {name}"), &values, Finite::Required)?
+                    .iter()
+                    .copied()
+                    .collect(),
+            )
+        };
+        Ok((get("t")?, get(field)?))
+    };
+    let ((t, u), (t_out, yv)) = (column(input)?, column(output)?);
+    if t != t_out {
+        return Err(PyValueError::new_err(format!(
+            "{what}: `{input}` and `{output}` are sampled at different times; give dt to resample, or use the log's path"
+        )));
+    }
+    let names = vec![input.to_string(), output.to_string()];
+    let py = data.py();
+    Dataset::from_timed_columns(names, &t, vec![u, yv], dt).map_err(|e| sysid_error(py, e))
+}
+
 fn dataset(
     data: &Bound<'_, PyAny>,
     y: Option<&Bound<'_, PyAny>>,
@@ -63,6 +131,17 @@ fn dataset(
     what: &str,
 ) -> PyResult<Dataset> {
     let py = data.py();
+    if let Some(path) = log_path(data)? {
+        if y.is_some() {
+            return Err(PyTypeError::new_err(format!(
+                "{what}: with an MCAP log, name the columns with input= and output= (`channel.field`) instead of passing y"
+            )));
+        }
+        return log_columns(py, &path, input, output, dt);
+    }
+    if data.is_instance_of::<pyo3::types::PyDict>() {
+        return read_dict(data, input, output, dt, what);
+    }
     if is_frame(data) {
         if y.is_some() {
             return Err(PyTypeError::new_err(format!(
