@@ -279,72 +279,50 @@ fn a_com_offset_on_a_robot_whose_sim_cannot_apply_it_is_refused() {
     }
 }
 
-/// What is left (crates/core/README.md): the controller of [`run_from_toml`] with the estimator
-/// augmented by a pitch-offset state `d` (the pitch sensor reads `ψ + d`, `d` constant, prior
-/// variance 0.04 rad²). A CoM offset is a shift of the balance lean, which `d` takes from the
-/// first pitch samples; the integrator then only has to bring the wheel back. Built here by
-/// hand on `Dyn` sizes: not yet a config key.
+/// The pitch-offset state the tests switch on (robots/README.md describes the key).
+const READING_OFFSET: &str = "reading_offset = { sensor = \"pitch\", prior_variance = 0.04 }";
+
+/// The controller of [`run_from_toml`] with `[estimator] reading_offset` on the pitch: the
+/// sensor reads `ψ + d`, `d` a constant the filter estimates (prior variance 0.04 rad²) and the
+/// regulator does not act on. A CoM offset shifts the balance lean, which `d` takes from the
+/// first pitch samples; the integrator then only has to bring the wheel back.
 fn run_with_pitch_offset_state(offset_mm: f64, initial_pitch: f64) -> Ending {
-    use nalgebra::{Const, DMatrix, DVector, Dyn, OMatrix};
-    use upright::robot::safety_limits;
-    use upright_core::{ActuatorMap, Controller, Gate, Kalman, Safety};
-    let mut config = config(offset_mm, true);
-    config.sim.initial_pitch = initial_pitch;
+    let path = root().join("robots/bbot.toml");
+    let mut text = std::fs::read_to_string(&path).expect("bbot.toml");
+    text = text
+        .replace(
+            "[sim]\n",
+            &format!("[sim]\ncom_offset = [{:e}, 0.0, 0.0]\n", offset_mm * 1e-3),
+        )
+        .replace(
+            "r_diag = [1e-4]\n",
+            &format!("r_diag = [1e-4]\n{INTEGRAL}\n"),
+        )
+        .replace("[estimator]\n", &format!("[estimator]\n{READING_OFFSET}\n"))
+        .replace(
+            "initial_pitch = 0.05",
+            &format!("initial_pitch = {initial_pitch:e}"),
+        );
+    assert!(text.contains(READING_OFFSET) && text.contains(INTEGRAL));
+    let config = RobotConfig::from_str_at(&text, &path).expect("config");
     let (bot, a, b) = bbot_sim(&config).expect("sim");
-    let (regulator, design) = build_regulator::<U5, 2, 5>(&config, &a, &b).expect("regulator");
-    let n = 6;
-    let mut ad = DMatrix::<f64>::identity(n, n);
-    ad.view_mut((0, 0), (5, 5)).copy_from(&design.ad);
-    // Each wheel realizes half of the common-mode input.
-    let b_act = OMatrix::<f64, Dyn, Const<2>>::from_fn_generic(Dyn(n), Const::<2>, |r, _| {
-        if r < 5 {
-            0.5 * design.bd[(r, 0)]
-        } else {
-            0.0
-        }
-    });
-    let measured = [Some(1), Some(3), None, Some(2), Some(2)];
-    let c = OMatrix::<f64, Const<5>, Dyn>::from_fn_generic(Const::<5>, Dyn(n), |i, j| {
-        let offset_seen = j == 5 && i == 0;
-        f64::from(u8::from(measured[i] == Some(j) || offset_seen))
-    });
-    let mut q: Vec<f64> = config.estimator.process_noise_diag.get_ref().clone();
-    q.push(1e-10);
-    let r = OMatrix::<f64, Const<5>, Const<5>>::from_fn(|i, j| {
-        if i == j {
-            config.sensors[i].noise_variance
-        } else {
-            0.0
-        }
-    });
-    let p0 = DVector::from_vec(vec![1e-4, 1e-4, 1e-4, 1e-4, 1e-4, 0.04]);
-    let kalman = Kalman::new(
-        ad,
-        b_act,
-        c,
-        DMatrix::from_diagonal(&DVector::from_vec(q)),
-        r,
-        DVector::zeros(n),
-        DMatrix::from_diagonal(&p0),
-    )
-    .expect("kalman")
-    .with_gate(Gate::PerChannel(10.83));
-    // The regulator's state gain; the offset is a reading error, not a state to act on.
-    let gain = OMatrix::<f64, Const<2>, Dyn>::from_fn_generic(Const::<2>, Dyn(n), |_, j| {
-        if j < 5 {
-            design.lqr.k[(0, j)]
-        } else {
-            0.0
-        }
-    });
-    let safety = Safety::new(safety_limits::<5, 2>(&config)).expect("safety");
-    let inner = Controller::<Dyn, 2, 5>::new(kalman, gain, [ActuatorMap::IDENTITY; 2], safety);
-    let integral = *regulator.integral().expect("integral");
-    let mut controller = OffsetFreeController::new(inner, Some(integral)).expect("controller");
+    let (controller, _) =
+        build_regulator::<nalgebra::U6, 2, 5>(&config, &a, &b).expect("controller");
+    let ending = run6(&config, bot, controller);
+    eprintln!("{offset_mm} mm from {initial_pitch} rad, pitch-offset state: {ending:?}");
+    ending
+}
+
+/// [`run`] for the six-state controller.
+fn run6(
+    config: &RobotConfig,
+    bot: Bbot,
+    mut controller: OffsetFreeController<nalgebra::U6, 2, 5>,
+) -> Ending {
     let rate = *config.loop_.rate_hz.get_ref();
     let cycles = (config.loop_.duration_s * rate).round() as u64;
     let start = bot.plant().planar_state();
-    let mut hardware = BbotScenario::new(bot, &config, cycles);
+    let mut hardware = BbotScenario::new(bot, config, cycles);
     let mut frame = SensorFrame::<5>::default();
     let mut fell = false;
     for _ in 0..cycles {
@@ -364,7 +342,7 @@ fn run_with_pitch_offset_state(offset_mm: f64, initial_pitch: f64) -> Ending {
 }
 
 #[test]
-fn at_20_mm_started_at_its_lean_only_a_pitch_offset_state_keeps_bbot_up() {
+fn at_20_mm_started_at_its_lean_only_the_pitch_offset_state_keeps_bbot_up() {
     // The integrator alone reads the balance lean (−0.2 rad) as a tilt to correct, saturates the
     // PWM and falls; with the offset estimated it stands, recovers the push and comes home.
     let mut config = config(20.0, true);
@@ -375,7 +353,6 @@ fn at_20_mm_started_at_its_lean_only_a_pitch_offset_state_keeps_bbot_up() {
     assert!(alone.fell, "{alone:?}");
     for start in [-0.2, -0.1] {
         let e = run_with_pitch_offset_state(20.0, start);
-        eprintln!("20 mm from {start} rad, pitch-offset state: {e:?}");
         assert!(
             e.home() && (e.pitch + 0.2).abs() < 0.01,
             "from {start}: {e:?}"
@@ -389,4 +366,40 @@ fn at_20_mm_started_at_its_lean_only_a_pitch_offset_state_keeps_bbot_up() {
     let (bot, a, b) = bbot_sim(&nominal).expect("sim");
     let (controller, _) = build_regulator(&nominal, &a, &b).expect("controller");
     assert!(run(&nominal, bot, controller).fell);
+}
+
+#[test]
+fn bad_reading_offsets_are_refused_and_other_run_paths_refuse_the_key() {
+    let e = config_error(
+        "[estimator]\n",
+        "[estimator]\nreading_offset = { sensor = \"tilt\", prior_variance = 0.04 }\n",
+    );
+    assert!(
+        e.contains("estimator.reading_offset.sensor") && e.contains("tilt"),
+        "{e}"
+    );
+    let e = config_error(
+        "[estimator]\n",
+        "[estimator]\nreading_offset = { sensor = \"yaw_rate\", prior_variance = 0.04 }\n",
+    );
+    assert!(e.contains("measures no model state"), "{e}");
+    let e = config_error(
+        "[estimator]\n",
+        "[estimator]\nreading_offset = { sensor = \"pitch\", prior_variance = 0.0 }\n",
+    );
+    assert!(e.contains("estimator.reading_offset.prior_variance"), "{e}");
+    // The plain builder (every run path but Bbot's simulated one) refuses it.
+    let path = root().join("robots/bbot.toml");
+    let text = std::fs::read_to_string(&path).expect("bbot.toml");
+    let text = text.replace("[estimator]\n", &format!("[estimator]\n{READING_OFFSET}\n"));
+    let config = RobotConfig::from_str_at(&text, &path).expect("config");
+    let (_, a, b) = bbot_sim(&config).expect("sim");
+    let err = build_controller::<nalgebra::U6, 2, 5>(&config, &a, &b).unwrap_err();
+    assert!(
+        err.to_string().contains("estimator.reading_offset"),
+        "{err}"
+    );
+    // And a five-state controller cannot hold the sixth state.
+    let err = build_regulator::<U5, 2, 5>(&config, &a, &b).unwrap_err();
+    assert!(err.to_string().contains("reading_offset"), "{err}");
 }

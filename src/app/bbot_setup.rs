@@ -17,9 +17,37 @@ use upright_core::dims::SquareDim;
 use upright_core::kalman::KalmanAlloc;
 use upright_core::{OffsetFreeController, Safety, SensorFrame};
 
-/// The Bbot controller: five model states, two actuators, five sensors, and the integral action
-/// `[lqr] integral` asks for (none: the plain LQR, step for step).
-pub type BbotController = OffsetFreeController<nalgebra::U5, 2, 5>;
+/// The Bbot controller: two actuators, five sensors, the integral action `[lqr] integral` asks
+/// for (none: the plain LQR, step for step), and five estimated states, six with
+/// `[estimator] reading_offset`.
+// Built once per run and kept by value: boxing the larger variant would only add an
+// indirection to every cycle.
+#[allow(clippy::large_enum_variant)]
+#[derive(Clone, Debug, PartialEq)]
+pub enum BbotController {
+    /// The model's five states.
+    Five(OffsetFreeController<nalgebra::U5, 2, 5>),
+    /// The model's five states and the reading offset.
+    Six(OffsetFreeController<nalgebra::U6, 2, 5>),
+}
+
+impl LoopController<5, 2> for BbotController {
+    fn cycle(&mut self, sensors: &SensorFrame<5>) -> Result<CycleOutput<2>, String> {
+        match self {
+            Self::Five(c) => c.cycle(sensors),
+            Self::Six(c) => c.cycle(sensors),
+        }
+    }
+}
+
+/// The names of the estimated states of `robot`, in estimate order.
+fn bbot_states(robot: &LoadedRobot) -> Vec<&'static str> {
+    let mut names = BBOT_STATES.to_vec();
+    if robot.config.estimator.reading_offset.is_some() {
+        names.push("reading_offset");
+    }
+    names
+}
 
 /// The names of the model states, in estimate order.
 pub const BBOT_STATES: [&str; 5] = [
@@ -41,7 +69,13 @@ pub fn bbot_with_controller(
     robot: &LoadedRobot,
 ) -> Result<(BbotScenario, BbotController, Design), AppError> {
     let (bot, a, b) = bbot_sim(&robot.config)?;
-    let (controller, design) = build_regulator(&robot.config, &a, &b)?;
+    let (controller, design) = if robot.config.estimator.reading_offset.is_some() {
+        let (c, d) = build_regulator(&robot.config, &a, &b)?;
+        (BbotController::Six(c), d)
+    } else {
+        let (c, d) = build_regulator(&robot.config, &a, &b)?;
+        (BbotController::Five(c), d)
+    };
     Ok((
         BbotScenario::new(bot, &robot.config, robot.cycles()),
         controller,
@@ -57,7 +91,7 @@ pub fn bbot_safety(robot: &LoadedRobot) -> Result<Safety<5, 2>, AppError> {
 
 /// The log's channel names for `robot`.
 pub fn bbot_layout(robot: &LoadedRobot) -> LogLayout {
-    run_layout(robot, &BBOT_STATES)
+    run_layout(robot, &bbot_states(robot))
 }
 
 /// Starts a new MCAP log under `dir` for a run of `robot` on `bot`.
@@ -76,7 +110,7 @@ pub fn start_bbot_log_with_effects(
     effects: &str,
     dir: &Path,
 ) -> Result<(LogHandle, PathBuf), AppError> {
-    start_run_log(robot, &BBOT_STATES, effects, dir)
+    start_run_log(robot, &bbot_states(robot), effects, dir)
 }
 
 /// The runner drives the controller with integral action as it drives the plain one.

@@ -43,6 +43,12 @@ pub enum BuildError {
     /// The integral action (`[lqr] integral`) could not be built, or the run path has none.
     #[error("lqr.integral: {0}")]
     Integral(String),
+    /// `[estimator] reading_offset` on a run path without it.
+    #[error(
+        "estimator.reading_offset: this robot's run path has no offset state yet (only Bbot's \
+         simulated run has): remove the key"
+    )]
+    ReadingOffset,
 }
 
 /// What a [`upright_core::safety::LimitsError`] means, in the config's terms (the core crate has
@@ -94,6 +100,7 @@ where
     NX: SquareDim,
     DefaultAllocator: KalmanAlloc<NX, Const<NU>, Const<NY>>,
 {
+    plain_only(config)?;
     let nx = state_count::<NX>(a.nrows());
     size("states (model vs type)", a.nrows(), nx)?;
     size("states (lqr.q_diag)", config.lqr.q_diag.get_ref().len(), nx)?;
@@ -122,13 +129,7 @@ where
     NX: SquareDim,
     DefaultAllocator: KalmanAlloc<NX, Const<NU>, Const<NY>>,
 {
-    if config.lqr.integral.is_some() {
-        return Err(BuildError::Integral(
-            "this robot's run path has no integral action yet (only Bbot's has): remove \
-             `integral` from [lqr]"
-                .into(),
-        ));
-    }
+    plain_only(config)?;
     let (controller, _, design) = design_discrete(config, ad, bd)?;
     Ok((controller, design))
 }
@@ -176,9 +177,20 @@ where
     NX: SquareDim,
     DefaultAllocator: KalmanAlloc<NX, Const<NU>, Const<NY>>,
 {
-    let nx = state_count::<NX>(ad.nrows());
-    size("states (model vs type)", ad.nrows(), nx)?;
-    size("states (lqr.q_diag)", config.lqr.q_diag.get_ref().len(), nx)?;
+    let model = ad.nrows();
+    // The estimate: the model's states, and the reading offset after them if configured.
+    let estimated = model + usize::from(config.estimator.reading_offset.is_some());
+    let nx = state_count::<NX>(estimated);
+    size(
+        "states (model + estimator.reading_offset vs the controller's type)",
+        estimated,
+        nx,
+    )?;
+    size(
+        "states (lqr.q_diag)",
+        config.lqr.q_diag.get_ref().len(),
+        model,
+    )?;
     size(
         "model inputs (lqr.r_diag)",
         config.lqr.r_diag.get_ref().len(),
@@ -189,19 +201,28 @@ where
     let dt = 1.0 / *config.loop_.rate_hz.get_ref();
     let lqr = regulator_lqr(config, &ad, &bd, dt)?;
 
-    // Actuator-space gain and input matrix.
+    // Actuator-space gain and input matrix; the reading offset is not a state to act on (it
+    // corrupts a reading), so its columns are zero.
     let shares = input_shares(config, bd.ncols());
     let n = NX::from_usize(nx);
     let k_act = OMatrix::<f64, Const<NU>, NX>::from_fn_generic(Const::<NU>, n, |i, j| {
-        lqr.k[(config.actuators[i].model_input, j)]
+        if j < model {
+            lqr.k[(config.actuators[i].model_input, j)]
+        } else {
+            0.0
+        }
     });
     let b_act = OMatrix::<f64, NX, Const<NU>>::from_fn_generic(n, Const::<NU>, |row, i| {
         let input = config.actuators[i].model_input;
-        bd[(row, input)] * shares[i]
+        if row < model {
+            bd[(row, input)] * shares[i]
+        } else {
+            0.0
+        }
     });
     let integral = match config.lqr.integral {
         Some(i) => {
-            let gain = core::array::from_fn(|a| lqr.k[(config.actuators[a].model_input, nx)]);
+            let gain = core::array::from_fn(|a| lqr.k[(config.actuators[a].model_input, model)]);
             let limit = i.limit.unwrap_or(f64::INFINITY);
             Some(
                 IntegralAction::new(i.state, dt, gain, limit)
@@ -248,6 +269,21 @@ fn regulator_lqr(
     dlqr::<nalgebra::Dyn, nalgebra::Dyn>(&a, &b, &q, &r).map_err(BuildError::Lqr)
 }
 
+/// Refuses what the plain controller would not run: an integrator, a reading offset.
+fn plain_only(config: &RobotConfig) -> Result<(), BuildError> {
+    if config.lqr.integral.is_some() {
+        return Err(BuildError::Integral(
+            "this robot's run path has no integral action yet (only Bbot's has): remove \
+             `integral` from [lqr]"
+                .into(),
+        ));
+    }
+    if config.estimator.reading_offset.is_some() {
+        return Err(BuildError::ReadingOffset);
+    }
+    Ok(())
+}
+
 /// The state count of dimension `NX`: its value for a fixed size, the model's for `Dyn`.
 fn state_count<NX: Dim>(model: usize) -> usize {
     NX::try_to_usize().unwrap_or(model)
@@ -278,14 +314,34 @@ where
     NX: SquareDim,
     DefaultAllocator: KalmanAlloc<NX, Const<NU>, Const<NY>>,
 {
-    let n = NX::from_usize(ad.nrows());
-    let a = OMatrix::<f64, NX, NX>::from_fn_generic(n, n, |i, j| ad[(i, j)]);
+    let model = ad.nrows();
+    let offset = config.estimator.reading_offset.as_ref();
+    let nx = model + usize::from(offset.is_some());
+    let n = NX::from_usize(nx);
+    // The offset is a constant: identity beyond the model's block.
+    let a = OMatrix::<f64, NX, NX>::from_fn_generic(n, n, |i, j| {
+        if i < model && j < model {
+            ad[(i, j)]
+        } else {
+            f64::from(u8::from(i == j))
+        }
+    });
     let c = OMatrix::<f64, Const<NY>, NX>::from_fn_generic(Const::<NY>, n, |i, j| {
-        f64::from(u8::from(config.sensors[i].state == Some(j)))
+        let sensor = &config.sensors[i];
+        let reads = if j < model {
+            sensor.state == Some(j)
+        } else {
+            offset.is_some_and(|o| o.sensor == sensor.name)
+        };
+        f64::from(u8::from(reads))
     });
     let noise = config.estimator.process_noise_diag.get_ref();
-    let q =
-        OMatrix::<f64, NX, NX>::from_fn_generic(n, n, |i, j| if i == j { noise[i] } else { 0.0 });
+    let offset_noise = offset.and_then(|o| o.process_noise).unwrap_or(0.0);
+    let q = OMatrix::<f64, NX, NX>::from_fn_generic(n, n, |i, j| match (i == j, i < model) {
+        (false, _) => 0.0,
+        (true, true) => noise[i],
+        (true, false) => offset_noise,
+    });
     let r =
         OMatrix::<f64, Const<NY>, Const<NY>>::from_fn_generic(Const::<NY>, Const::<NY>, |i, j| {
             if i == j {
@@ -298,7 +354,12 @@ where
     let kalman = if config.estimator.steady_state {
         Kalman::steady_state(a, b_act, c, q, r, x0)
     } else {
-        let p0 = OMatrix::<f64, NX, NX>::identity_generic(n, n) * 1e-4;
+        let prior = offset.map_or(0.0, |o| o.prior_variance);
+        let p0 = OMatrix::<f64, NX, NX>::from_fn_generic(n, n, |i, j| match (i == j, i < model) {
+            (false, _) => 0.0,
+            (true, true) => 1e-4,
+            (true, false) => prior,
+        });
         Kalman::new(a, b_act, c, q, r, x0, p0)
     }
     .map_err(BuildError::Kalman)?;

@@ -146,6 +146,24 @@ pub struct EstimatorConfig {
     pub steady_state: bool,
     /// Per-channel innovation gate (chi-square, 1 dof); absent: no gating.
     pub gate_chi2: Option<f64>,
+    /// A constant unknown offset on one sensor's reading, estimated as an extra state; absent:
+    /// none.
+    pub reading_offset: Option<ReadingOffset>,
+}
+
+/// `[estimator] reading_offset = { sensor, prior_variance, process_noise }`: the named sensor
+/// reads its state plus a constant `d` the filter estimates (one more state, not fed back). For
+/// a balancing robot's pitch it is the balance lean an offset centre of mass, a payload or a
+/// slope puts the robot at.
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct ReadingOffset {
+    /// The sensor (by name) whose reading carries the offset; it must measure a state.
+    pub sensor: String,
+    /// Prior variance of `d` (sensor unit²): how large an offset to expect.
+    pub prior_variance: f64,
+    /// Per-step process noise of `d` (sensor unit²); absent: 0 (a constant).
+    pub process_noise: Option<f64>,
 }
 
 /// One sensor channel.
@@ -432,7 +450,7 @@ impl RobotConfig {
         sections::check_loop(c, &self.loop_)?;
         sections::check_lqr(c, &self.lqr)?;
         sections::check_model(c, self)?;
-        sections::check_estimator(c, &self.estimator, states)?;
+        sections::check_estimator(c, &self.estimator, states, &self.sensors)?;
         channels::check_sensors(c, &self.sensors, states)?;
         channels::check_actuators(c, &self.actuators, inputs)?;
         sections::check_safety(c, self)?;

@@ -7,7 +7,7 @@ use super::range::Interval;
 use super::spans::Step::{Item, Key};
 use super::{
     run_cycles, ConfigError, EstimatorConfig, IntegralConfig, LoopConfig, LqrWeights, ModelConfig,
-    RobotConfig, SimScenario, MAX_INPUTS, MAX_RATE_HZ, MAX_STATES,
+    ReadingOffset, RobotConfig, SensorConfig, SimScenario, MAX_INPUTS, MAX_RATE_HZ, MAX_STATES,
 };
 
 /// Largest |tilt| a tilt cutoff or a starting tilt may be (rad): beyond it the body lies flat.
@@ -133,11 +133,13 @@ fn check_integral(c: &Checker<'_>, i: &IntegralConfig, states: usize) -> Result<
     )
 }
 
-/// `[estimator]`: one process noise per state (each >= 0), a positive gate.
+/// `[estimator]`: one process noise per state (each >= 0), a positive gate, a reading offset on
+/// a sensor that measures a state.
 pub(crate) fn check_estimator(
     c: &Checker<'_>,
     e: &EstimatorConfig,
     states: usize,
+    sensors: &[SensorConfig],
 ) -> Result<(), ConfigError> {
     let at = [Key("estimator"), Key("process_noise_diag")];
     let key = "estimator.process_noise_diag";
@@ -153,6 +155,56 @@ pub(crate) fn check_estimator(
         "estimator.gate_chi2",
         e.gate_chi2,
         Interval::POSITIVE,
+    )?;
+    e.reading_offset
+        .as_ref()
+        .map_or(Ok(()), |o| check_reading_offset(c, o, sensors))
+}
+
+/// `[estimator] reading_offset`: a sensor by name that measures a state, a prior variance > 0,
+/// a process noise >= 0.
+fn check_reading_offset(
+    c: &Checker<'_>,
+    o: &ReadingOffset,
+    sensors: &[SensorConfig],
+) -> Result<(), ConfigError> {
+    let at = [Key("estimator"), Key("reading_offset"), Key("sensor")];
+    let key = "estimator.reading_offset.sensor";
+    match sensors.iter().find(|s| s.name == o.sensor) {
+        None => {
+            let names: Vec<&str> = sensors.iter().map(|s| s.name.as_str()).collect();
+            let message = format!(
+                "`{}` is not a sensor (sensors: {})",
+                o.sensor,
+                names.join(", ")
+            );
+            return Err(c.invalid(&at, key, message));
+        }
+        Some(s) if s.state.is_none() => {
+            let message = format!("`{}` measures no model state", o.sensor);
+            return Err(c.invalid(&at, key, message));
+        }
+        Some(_) => {}
+    }
+    c.number(
+        &[
+            Key("estimator"),
+            Key("reading_offset"),
+            Key("prior_variance"),
+        ],
+        "estimator.reading_offset.prior_variance",
+        o.prior_variance,
+        Interval::POSITIVE,
+    )?;
+    c.optional(
+        &[
+            Key("estimator"),
+            Key("reading_offset"),
+            Key("process_noise"),
+        ],
+        "estimator.reading_offset.process_noise",
+        o.process_noise,
+        Interval::NON_NEGATIVE,
     )
 }
 
