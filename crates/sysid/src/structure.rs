@@ -178,7 +178,7 @@ impl Evaluation {
             .map(|(_, e)| huber(*e, clip))
             .sum();
         let n = self.val_samples as f64;
-        n * (kept.max(f64::MIN_POSITIVE) / n).ln() + self.parameters as f64 * n.ln()
+        n * (kept.max(self.rounding_floor()) / n).ln() + self.parameters as f64 * n.ln()
     }
 
     /// BIC of the validation innovation: n ln(SSE/n) + k ln n, outliers scored as dummies (the
@@ -192,7 +192,17 @@ impl Evaluation {
             .map(|(_, e)| e * e)
             .sum();
         let n = self.val_samples as f64;
-        n * (kept.max(f64::MIN_POSITIVE) / n).ln() + self.parameters as f64 * n.ln()
+        n * (kept.max(self.rounding_floor()) / n).ln() + self.parameters as f64 * n.ln()
+    }
+
+    /// The smallest sum of squares the BIC tells apart: errors below [`ROUNDING`] of the
+    /// output's RMS are rounding, not a fit. A model that reproduces noise-free data exactly
+    /// leaves an innovation of 1e-19, and a term that turns it into an exact 0 (an output
+    /// offset of 0.0) would otherwise win by ΔBIC -90,000.
+    fn rounding_floor(&self) -> f64 {
+        let n = self.val_measured.len().max(1) as f64;
+        let power = self.val_measured.iter().map(|v| v * v).sum::<f64>() / n;
+        (self.val_samples as f64 * ROUNDING * ROUNDING * power).max(f64::MIN_POSITIVE)
     }
 
     /// The signals the residual probes need.
@@ -204,6 +214,10 @@ impl Evaluation {
         }
     }
 }
+
+/// Relative size of an error that is floating-point rounding, not model error (well above the
+/// 2e-16 of one operation, as errors pass through a simulation and a noise filter).
+pub const ROUNDING: f64 = 1e-9;
 
 /// Huber's loss at `clip`: e² within ±clip, linear (2·clip·|e| - clip²) beyond.
 pub fn huber(e: f64, clip: f64) -> f64 {

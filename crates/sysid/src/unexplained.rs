@@ -79,7 +79,8 @@ fn correlate(signal: &'static str, w: &[f64], x: &[f64]) -> Correlate {
 }
 
 /// The unexplained part of the final model: None when its innovation is white and independent
-/// of the input and its free-run error follows none of |u|, y, sign(Δy) and time.
+/// of the input and its free-run error follows none of |u|, y, sign(Δy) and time, or when that
+/// error is only rounding (below [`crate::structure::ROUNDING`] of the output's RMS).
 pub fn unexplained(last: &Evaluation, summary: &ResidualSummary) -> Option<Unexplained> {
     let y = &last.val_measured;
     let w: Vec<f64> = y
@@ -96,6 +97,11 @@ pub fn unexplained(last: &Evaluation, summary: &ResidualSummary) -> Option<Unexp
                 .map_or(0.0, |p| crate::arx::signum0(sim[k] - sim[p]))
         })
         .collect();
+    // An error at rounding level is no model error: its whiteness is that of the arithmetic.
+    let power = |x: &[f64]| x.iter().map(|v| v * v).sum::<f64>() / x.len().max(1) as f64;
+    if power(&w) <= crate::structure::ROUNDING.powi(2) * power(y) {
+        return None;
+    }
     let time: Vec<f64> = (0..w.len()).map(|k| k as f64).collect();
     let mut correlates_with = Vec::new();
     if let Some(u) = &last.val_input {

@@ -51,6 +51,22 @@ fn clean_data_yields_no_effect() {
     }
 }
 
+/// Noise-free data of exactly the declared model (the Python stub's example): the innovation
+/// is rounding (1e-19), and neither a term that makes it an exact 0 (an output offset of 0.0,
+/// ΔBIC -91,865 before the BIC had a rounding floor) nor the whiteness of the arithmetic is a
+/// finding.
+#[test]
+fn noise_free_data_of_the_declared_model_names_nothing() {
+    let u: Vec<f64> = (0..500).map(|k| (k as f64 * 0.37).sin()).collect();
+    let y: Vec<f64> = (0..500)
+        .map(|k| if k == 0 { 0.0 } else { 0.5 * u[k - 1] })
+        .collect();
+    let r = identify(&dataset(u, y, 0.01), &IdentifyOptions::default()).expect("identify");
+    assert!(r.effects.is_empty(), "{:?}", kinds(&r));
+    assert!(r.unexplained.is_none(), "{:?}", r.unexplained);
+    assert!(r.before.fit_percent > 99.999_999);
+}
+
 #[test]
 fn deadband_is_found() {
     let r = run(

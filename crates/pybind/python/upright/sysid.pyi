@@ -13,17 +13,32 @@ class Fit(TypedDict):
 class Effect(TypedDict):
     kind: str
     """``deadband``, ``saturation``, ``input_delay``, ``coulomb_friction``,
-    ``asymmetric_friction``, ``backlash``, ``output_offset``, ``quantization``, ``outliers``."""
+    ``asymmetric_friction``, ``backlash``, ``output_offset``, ``output_saturation``,
+    ``input_curve``, ``quantization`` or ``outliers``."""
     parameters: Dict[str, float]
+    """By kind: ``width`` (deadband, backlash), ``limit`` (saturation), ``samples``
+    (input_delay), ``level`` (coulomb_friction, with ``intercept`` on an ARX model),
+    ``viscous_negative``, ``viscous_positive`` and ``level`` (asymmetric_friction), ``value``
+    (output_offset), ``high`` and/or ``low`` (output_saturation), ``quadratic`` and ``cubic``
+    (input_curve: f(u) = u + quadratic u² + cubic u³), ``step`` (quantization), ``count``
+    (outliers)."""
     evidence: Dict[str, Any]
+    """``delta_bic`` (of the held-out innovation: free-run error whitened by an AR noise
+    model), the fit and RMSE before and after, the round's other ``candidates``."""
 
 class Report:
-    """What ``identify`` found.
+    """What ``identify`` found. ``to_json()`` also carries ``noise`` (the residual's tails:
+    gaussian or heavy_tailed, with its kurtosis), ``implausible`` (candidates refused for an
+    unphysical parameter) and ``unexplained`` (null, or what the final model's error still
+    follows when no catalogue effect explains it).
 
+    Noise-free data of exactly the declared model: nothing to add, nothing unexplained.
+
+    >>> import json
     >>> u = np.sin(np.arange(500) * 0.37)
     >>> r = upright.sysid.identify(u, np.r_[0.0, 0.5 * u[:-1]], dt=0.01)
-    >>> r.samples, r.effects
-    (500, [])
+    >>> r.samples, r.effects, json.loads(r.to_json())["unexplained"]
+    (500, [], None)
     """
 
     @property
