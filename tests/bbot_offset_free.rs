@@ -6,12 +6,14 @@
 //! wheels 5.2 rad from where they started, 10 mm 10.4 rad, 20 mm falls. With `[lqr] integral` on
 //! the wheel angle the robot comes back to its start and stays up.
 
-use nalgebra::U5;
+use nalgebra::{Const, DefaultAllocator, U5, U6};
 use std::path::PathBuf;
 use upright::config::RobotConfig;
 use upright::robot::bbot_sim::bbot_sim;
 use upright::robot::controller_builder::{build_controller, build_regulator};
 use upright::robot::BbotScenario;
+use upright_core::dims::SquareDim;
+use upright_core::kalman::KalmanAlloc;
 use upright_core::{CommandFrame, Hardware, OffsetFreeController, SensorFrame};
 use upright_sim::effects::{ComOffset, Effect, GaussianNoise};
 use upright_sim::{bbot_linear_model, Bbot, BbotConfig, BbotPlanarState, SensorEffects};
@@ -65,7 +67,14 @@ impl Ending {
 }
 
 /// Runs `bot` under `controller` for the config's duration, the push included.
-fn run(config: &RobotConfig, bot: Bbot, mut controller: OffsetFreeController<U5, 2, 5>) -> Ending {
+fn run<NX: SquareDim>(
+    config: &RobotConfig,
+    bot: Bbot,
+    mut controller: OffsetFreeController<NX, 2, 5>,
+) -> Ending
+where
+    DefaultAllocator: KalmanAlloc<NX, Const<2>, Const<5>>,
+{
     let rate = *config.loop_.rate_hz.get_ref();
     let cycles = (config.loop_.duration_s * rate).round() as u64;
     let start = bot.plant().planar_state();
@@ -93,7 +102,7 @@ fn run(config: &RobotConfig, bot: Bbot, mut controller: OffsetFreeController<U5,
 fn run_from_toml(offset_mm: f64, integral: bool) -> Ending {
     let config = config(offset_mm, integral);
     let (bot, a, b) = bbot_sim(&config).expect("sim");
-    let (controller, _) = build_regulator(&config, &a, &b).expect("controller");
+    let (controller, _) = build_regulator::<U5, 2, 5>(&config, &a, &b).expect("controller");
     let ending = run(&config, bot, controller);
     eprintln!("{offset_mm} mm, integral {integral}: {ending:?}");
     ending
@@ -151,10 +160,24 @@ fn the_plain_controller_is_unchanged_when_no_integral_is_configured() {
 /// `seed`, the controller designed on the robot as described (no offset), integral action on.
 fn run_noisy(offset_mm: f64, seed: u64) -> Ending {
     let config = config(offset_mm, true);
+    let (bot, model) = noisy_bbot(&config, offset_mm, seed, config.sim.initial_pitch);
+    let (controller, _) =
+        build_regulator::<U5, 2, 5>(&config, &model.a, &model.b).expect("controller");
+    run(&config, bot, controller)
+}
+
+/// Bbot of `config` with the CoM `offset_mm` forward, started at `initial_pitch`, with sensor
+/// noise of the config's variances drawn from `seed`, and the nominal robot's linear model.
+fn noisy_bbot(
+    config: &RobotConfig,
+    offset_mm: f64,
+    seed: u64,
+    initial_pitch: f64,
+) -> (Bbot, upright_sim::LinearModel) {
     let sim = BbotConfig {
         control_hz: *config.loop_.rate_hz.get_ref(),
         seed,
-        initial_pitch: config.sim.initial_pitch,
+        initial_pitch,
         sensors: core::array::from_fn(|i| SensorEffects {
             noise: Some(Effect::declared(GaussianNoise {
                 std: config.sensors[i].noise_variance.sqrt(),
@@ -178,23 +201,22 @@ fn run_noisy(offset_mm: f64, seed: u64) -> Ending {
         pitch: shifted.initial_pitch,
         ..BbotPlanarState::default()
     });
-    let (controller, _) = build_regulator(&config, &model.a, &model.b).expect("controller");
-    run(&config, bot, controller)
+    (bot, model)
 }
 
-/// Ten seeds at each offset; returns how many came home.
-fn battery(offsets_mm: &[f64]) -> Vec<(f64, usize)> {
+/// `seeds` seeds at each offset; returns how many came home.
+fn battery(offsets_mm: &[f64], seeds: u64) -> Vec<(f64, usize)> {
     offsets_mm
         .iter()
         .map(|&mm| {
-            let home = (1..=10u64)
+            let home = (1..=seeds)
                 .filter(|&seed| {
                     let e = run_noisy(mm, seed);
                     eprintln!("{mm} mm, seed {seed}: {e:?}");
                     e.home()
                 })
                 .count();
-            eprintln!("{mm} mm: {home} of 10 seeds came home");
+            eprintln!("{mm} mm: {home} of {seeds} seeds came home");
             (mm, home)
         })
         .collect()
@@ -202,17 +224,17 @@ fn battery(offsets_mm: &[f64]) -> Vec<(f64, usize)> {
 
 #[test]
 fn battery_over_seeds_with_the_com_up_to_10_mm_off_every_run_comes_home() {
-    let rates = battery(&[-10.0, -5.0, 0.0, 5.0, 10.0]);
+    let rates = battery(&[-10.0, -5.0, 0.0, 5.0, 10.0], 10);
     assert!(rates.iter().all(|&(_, home)| home == 10), "{rates:?}");
 }
 
 #[test]
-fn battery_over_seeds_with_the_com_15_and_20_mm_off() {
-    // Beyond about 12 mm the start (0.05 rad forward) is more than 0.17 rad from the balance
-    // lean, which the PWM limit cannot catch even without an offset (the nominal robot falls
-    // from 0.2 rad): these are saturation, not offset, failures. Recorded, not required.
-    let rates = battery(&[-20.0, -15.0, 15.0, 20.0]);
-    eprintln!("{rates:?}");
+fn from_the_configs_start_15_and_20_mm_are_beyond_the_pwm_limit_for_the_integrator() {
+    // The start (0.05 rad forward) is then 0.2 to 0.25 rad from the balance lean, which the PWM
+    // limit cannot catch even without an offset (the nominal robot falls from 0.2 rad, below):
+    // saturation, not offset, failures. Measured over 10 seeds: 0 of 40 came home; 3 here.
+    let rates = battery(&[-20.0, -15.0, 15.0, 20.0], 3);
+    assert!(rates.iter().all(|&(_, home)| home == 0), "{rates:?}");
 }
 
 /// The config's error for `robots/bbot.toml` with `from` replaced by `to`.
@@ -306,39 +328,10 @@ fn run_with_pitch_offset_state(offset_mm: f64, initial_pitch: f64) -> Ending {
     assert!(text.contains(READING_OFFSET) && text.contains(INTEGRAL));
     let config = RobotConfig::from_str_at(&text, &path).expect("config");
     let (bot, a, b) = bbot_sim(&config).expect("sim");
-    let (controller, _) =
-        build_regulator::<nalgebra::U6, 2, 5>(&config, &a, &b).expect("controller");
-    let ending = run6(&config, bot, controller);
+    let (controller, _) = build_regulator::<U6, 2, 5>(&config, &a, &b).expect("controller");
+    let ending = run(&config, bot, controller);
     eprintln!("{offset_mm} mm from {initial_pitch} rad, pitch-offset state: {ending:?}");
     ending
-}
-
-/// [`run`] for the six-state controller.
-fn run6(
-    config: &RobotConfig,
-    bot: Bbot,
-    mut controller: OffsetFreeController<nalgebra::U6, 2, 5>,
-) -> Ending {
-    let rate = *config.loop_.rate_hz.get_ref();
-    let cycles = (config.loop_.duration_s * rate).round() as u64;
-    let start = bot.plant().planar_state();
-    let mut hardware = BbotScenario::new(bot, config, cycles);
-    let mut frame = SensorFrame::<5>::default();
-    let mut fell = false;
-    for _ in 0..cycles {
-        hardware.read(&mut frame).expect("read");
-        let out = controller.step(&frame).expect("step");
-        fell |= out.safety.tripped.is_some();
-        hardware.write(&out.command).expect("write");
-    }
-    let end = hardware.bot().plant().planar_state();
-    Ending {
-        wheel: end.wheel_angle - start.wheel_angle,
-        rolled: (end.wheel_angle + end.pitch) - (start.wheel_angle + start.pitch),
-        pitch: end.pitch,
-        fell,
-        z: controller.integral().map_or(0.0, |i| i.value()),
-    }
 }
 
 #[test]
@@ -348,7 +341,7 @@ fn at_20_mm_started_at_its_lean_only_the_pitch_offset_state_keeps_bbot_up() {
     let mut config = config(20.0, true);
     config.sim.initial_pitch = -0.2;
     let (bot, a, b) = bbot_sim(&config).expect("sim");
-    let (controller, _) = build_regulator(&config, &a, &b).expect("controller");
+    let (controller, _) = build_regulator::<U5, 2, 5>(&config, &a, &b).expect("controller");
     let alone = run(&config, bot, controller);
     assert!(alone.fell, "{alone:?}");
     for start in [-0.2, -0.1] {
@@ -364,7 +357,7 @@ fn at_20_mm_started_at_its_lean_only_the_pitch_offset_state_keeps_bbot_up() {
     let mut nominal = self::config(0.0, false);
     nominal.sim.initial_pitch = 0.2;
     let (bot, a, b) = bbot_sim(&nominal).expect("sim");
-    let (controller, _) = build_regulator(&nominal, &a, &b).expect("controller");
+    let (controller, _) = build_regulator::<U5, 2, 5>(&nominal, &a, &b).expect("controller");
     assert!(run(&nominal, bot, controller).fell);
 }
 
@@ -402,4 +395,37 @@ fn bad_reading_offsets_are_refused_and_other_run_paths_refuse_the_key() {
     // And a five-state controller cannot hold the sixth state.
     let err = build_regulator::<U5, 2, 5>(&config, &a, &b).unwrap_err();
     assert!(err.to_string().contains("reading_offset"), "{err}");
+}
+
+#[test]
+fn battery_over_seeds_at_15_and_20_mm_started_at_the_lean_with_the_pitch_offset_state() {
+    // Ten noisy seeds at ±15 and ±20 mm, each started at its balance lean (about −offset/0.1 m
+    // rad), with the integrator and the offset state: every run stands and comes home.
+    let mut failures = Vec::new();
+    for mm in [-20.0, -15.0, 15.0, 20.0] {
+        let lean = -mm * 1e-3 / 0.1;
+        let text = std::fs::read_to_string(root().join("robots/bbot.toml")).expect("bbot.toml");
+        let text = text
+            .replace(
+                "r_diag = [1e-4]\n",
+                &format!("r_diag = [1e-4]\n{INTEGRAL}\n"),
+            )
+            .replace("[estimator]\n", &format!("[estimator]\n{READING_OFFSET}\n"));
+        let config =
+            RobotConfig::from_str_at(&text, &root().join("robots/bbot.toml")).expect("config");
+        let mut home = 0;
+        for seed in 1..=10u64 {
+            let (bot, model) = noisy_bbot(&config, mm, seed, lean);
+            let (controller, _) =
+                build_regulator::<U6, 2, 5>(&config, &model.a, &model.b).expect("controller");
+            let e = run(&config, bot, controller);
+            if e.home() {
+                home += 1;
+            } else {
+                failures.push(format!("{mm} mm, seed {seed}: {e:?}"));
+            }
+        }
+        eprintln!("{mm} mm from its lean {lean:.2} rad: {home} of 10 seeds came home");
+    }
+    assert!(failures.is_empty(), "{}", failures.join("\n"));
 }
