@@ -1,7 +1,7 @@
 //! `upright demo` end to end (the library call `cargo run --release` makes): the hidden wheel
 //! deadband is found from the balancing log within 10 % of its width, the identified model fits
-//! better than the declared one, and compensating the deadband brings the wheel back toward its
-//! target. Three 10 s runs at 1 kHz of sim time.
+//! better than the declared one, and compensating the deadband brings every closed-loop figure
+//! within 25 % of the run without it. Three 10 s runs at 1 kHz of sim time.
 
 use std::path::Path;
 use std::sync::atomic::AtomicBool;
@@ -33,6 +33,20 @@ fn the_demo_finds_the_hidden_deadband_and_compensating_it_helps() {
         after < 0.5 * before,
         "compensation brings it back: {after} vs {before}"
     );
+    // Issue #13: after compensation every closed-loop figure is within 25 % of the reference
+    // (the last second's pitch, 1e-4 rad in both, within 25 % or 1e-4 rad).
+    let near = |after: f64, reference: f64, what: &str| {
+        let tolerance = (0.25 * reference).max(1e-4);
+        assert!(
+            (after - reference).abs() <= tolerance,
+            "{what}: {after} after compensation, {reference} without the deadband"
+        );
+    };
+    near(after, reference, "wheel angle at the end");
+    let (r, a) = (&demo.reference.balance, &demo.after.balance);
+    near(a.pitch_rms(), r.pitch_rms(), "pitch RMS");
+    near(a.peak_after_push, r.peak_after_push, "peak after the push");
+    near(a.tail_peak, r.tail_peak, "largest pitch in the last second");
     for run in [&demo.reference, &demo.before, &demo.after] {
         assert_eq!(run.tripped_cycles, 0);
         assert_eq!(run.log.dropped, 0);

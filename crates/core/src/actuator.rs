@@ -21,6 +21,16 @@ pub fn saturate(u: f64, limit: f64) -> f64 {
     u.max(-l).min(l)
 }
 
+/// Half-width of the compensation's blend zone, as a fraction of the deadband's width.
+///
+/// Inside the blend a command `c` is scaled by `(blend + width) / blend`, so the plant's
+/// deadband still swallows every `|c| < blend · width / (blend + width)`: a blend of `w/2` left
+/// a dead zone of `w/3` (20 PWM of Bbot's 60, which parked the wheel 0.14 rad from home where
+/// the reference run ends 0.007 rad away). At `w/50` the dead zone left is `w/51`; the blend
+/// still keeps the command continuous through zero, and an identified width within 2 % of the
+/// true one (59.9 or 60.1 for 60) jumps by no more than the deadband already absorbs.
+pub const BLEND_FRACTION: f64 = 0.02;
+
 /// A linear map `command = direction · scale · u`, with optional deadband compensation.
 ///
 /// Compensation adds `sign(c)·width` to a command `c`, so a plant with that deadband produces
@@ -66,11 +76,11 @@ impl ActuatorMap {
     }
 
     /// Adds compensation of a deadband of `width` actuator units (Doggo: 0.0241 A), blended over
-    /// `±width/2` around zero.
+    /// `±width·`[`BLEND_FRACTION`] around zero.
     pub fn with_deadband_compensation(self, width: f64) -> Self {
         Self {
             deadband: width.abs(),
-            blend: width.abs() * 0.5,
+            blend: width.abs() * BLEND_FRACTION,
             ..self
         }
     }
