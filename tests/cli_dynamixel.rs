@@ -3,36 +3,20 @@
 //! runs them, two processes on one pseudo-terminal: the run balances the simulated Bbot through
 //! Protocol 2.0 bytes, through the push at 3 s (6 s runs: the last second is the settled tail), and the emulator stops cleanly on SIGINT.
 
-use std::io::{BufRead, BufReader};
-use std::process::{Child, Command, Output, Stdio};
+use std::process::{Child, Command, Output};
+
+mod common_emulator;
 
 const UPRIGHT: &str = env!("CARGO_BIN_EXE_upright");
 
 /// Starts `upright emulate dynamixel ARGS`; returns it and its terminal's path.
 fn emulator(args: &[&str]) -> (Child, String) {
-    let mut child = Command::new(UPRIGHT)
-        .args(["emulate", "dynamixel"])
-        .args(args)
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .expect("start the emulator");
-    let mut first = String::new();
-    BufReader::new(child.stdout.take().expect("stdout"))
-        .read_line(&mut first)
-        .expect("the emulator prints its terminal");
-    let pty = first.trim().to_string();
-    assert!(pty.starts_with("/dev/"), "terminal path: {pty:?}");
-    (child, pty)
+    common_emulator::start(&[&["dynamixel"], args].concat())
 }
 
 /// SIGINT to the emulator, and what it said.
 fn stop(child: Child) -> Output {
-    let _ = Command::new("kill")
-        .args(["-INT", &child.id().to_string()])
-        .status();
-    child.wait_with_output().expect("the emulator exits")
+    common_emulator::stop(child)
 }
 
 fn upright(args: &[&str]) -> (bool, String, String) {

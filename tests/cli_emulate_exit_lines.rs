@@ -3,12 +3,12 @@
 //! the Dynamixel one counts the garbage it dropped (after 1 MiB of garbage it said
 //! `dropped_bytes: 0`: that field counted unread replies).
 
-use std::io::{BufRead, BufReader};
-use std::process::{Child, Command, Output, Stdio};
+use std::process::{Child, Command, Output};
 use std::time::{Duration, Instant};
 use upright_drivers::dynamixel::{SerialTransport, StreamDecoder, Transport};
 
-const UPRIGHT: &str = env!("CARGO_BIN_EXE_upright");
+mod common_emulator;
+
 /// Ping to ID 1.
 const PING: [u8; 10] = [0xFF, 0xFF, 0xFD, 0x00, 0x01, 0x03, 0x00, 0x01, 0x19, 0x4E];
 /// Bounds the wait for a reply, so that a deaf emulator fails the test instead of hanging it.
@@ -16,23 +16,7 @@ const HANG_GUARD: Duration = Duration::from_secs(20);
 
 /// Starts `upright emulate ARGS` and reads `lines` terminal paths.
 fn emulator(args: &[&str], lines: usize) -> (Child, Vec<String>) {
-    let mut child = Command::new(UPRIGHT)
-        .arg("emulate")
-        .args(args)
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .expect("start the emulator");
-    let mut stdout = BufReader::new(child.stdout.take().expect("stdout"));
-    let paths = (0..lines)
-        .map(|_| {
-            let mut line = String::new();
-            stdout.read_line(&mut line).expect("a terminal path");
-            line.trim().to_string()
-        })
-        .collect();
-    (child, paths)
+    common_emulator::start_lines(args, lines)
 }
 
 /// SIGINT to the emulator; its exit line.

@@ -3,40 +3,22 @@
 //! over its pseudo-terminal (the JSON downloaded, a property read), and `--physics doggo`
 //! prints Doggo's two boards and its MoCap stream and stops cleanly on SIGINT.
 
-use std::io::{BufRead, BufReader};
-use std::process::{Child, Command, Output, Stdio};
+use std::process::{Child, Command, Output};
 use std::time::Duration;
 use upright_drivers::odrive::serial_transport::DEFAULT_BAUD_RATE;
 use upright_drivers::odrive::{Client, ClientConfig, Framing, SerialTransport, Value};
+
+mod common_emulator;
 
 const UPRIGHT: &str = env!("CARGO_BIN_EXE_upright");
 
 /// Starts `upright emulate odrive ARGS` and reads `lines` terminal paths.
 fn emulator(args: &[&str], lines: usize) -> (Child, Vec<String>) {
-    let mut child = Command::new(UPRIGHT)
-        .args(["emulate", "odrive"])
-        .args(args)
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .expect("start the emulator");
-    let mut stdout = BufReader::new(child.stdout.take().expect("stdout"));
-    let paths = (0..lines)
-        .map(|_| {
-            let mut line = String::new();
-            stdout.read_line(&mut line).expect("a terminal path");
-            line.trim().to_string()
-        })
-        .collect();
-    (child, paths)
+    common_emulator::start_lines(&[&["odrive"], args].concat(), lines)
 }
 
 fn stop(child: Child) -> Output {
-    let _ = Command::new("kill")
-        .args(["-INT", &child.id().to_string()])
-        .status();
-    child.wait_with_output().expect("the emulator exits")
+    common_emulator::stop(child)
 }
 
 #[test]

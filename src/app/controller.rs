@@ -3,9 +3,9 @@
 
 use super::bbot_setup::bbot_with_controller;
 use super::error::AppError;
+use super::file_robot_run::file_controller;
 use super::robot_size::with_robot_size;
 use super::settings::{LoadedRobot, RobotKind};
-use crate::robot::build_controller_discrete;
 use crate::runner::{realtime, RealtimeOptions, RealtimeReport};
 use crate::transport::services::Session;
 use crate::transport::{run_controller_node, ControllerNodeOutcome};
@@ -54,9 +54,8 @@ fn run_file_robot_controller<const NY: usize, const NU: usize>(
     settings: &ControllerSettings,
     stop: &AtomicBool,
 ) -> Result<(ControllerNodeOutcome, RealtimeReport), AppError> {
-    let model = upright_sim::RobotSim::new(&robot.config)?.linearize();
-    let (mut controller, _) =
-        build_controller_discrete::<nalgebra::Dyn, NU, NY>(&robot.config, model.ad, model.bd)?;
+    let mut sim = upright_sim::RobotSim::new(&robot.config)?;
+    let (mut controller, _) = file_controller::<NY, NU>(robot, &mut sim)?;
     serve::<_, NY, NU>(&mut controller, settings, stop)
 }
 

@@ -14,10 +14,12 @@ use super::settings::{Backend, LoadedRobot, RunSettings};
 use super::summary::InprocSummary;
 use crate::backend::{FileBus, FileDynamixel};
 use crate::check::check;
-use crate::robot::build_controller_discrete;
+use crate::robot::{build_controller_discrete, Design};
+use nalgebra::Dyn;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::AtomicBool;
 use std::time::Duration;
+use upright_core::{Controller, Hardware};
 use upright_drivers::dynamixel::{Master, SerialTransport};
 use upright_sim::RobotSim;
 
@@ -69,16 +71,45 @@ pub(crate) fn refuse_what_check_fails(robot: &LoadedRobot) -> Result<(), AppErro
     })
 }
 
-/// The run for a robot of `NY` sensors and `NU` actuators.
+/// The run for a robot of `NY` sensors and `NU` actuators, on its simulation.
 fn run_sized<const NY: usize, const NU: usize>(
     robot: &LoadedRobot,
     settings: &RunSettings,
     stop: &AtomicBool,
 ) -> Result<InprocSummary, AppError> {
     let mut sim = RobotSim::new(&robot.config)?;
+    let design = file_controller::<NY, NU>(robot, &mut sim)?;
+    run_on(robot, settings, &mut sim, design, "simulated".into(), stop)
+}
+
+/// The controller of a robot file, designed on `sim`'s sampled model at the loop rate (also
+/// when the run is on the hardware: the file's robot is its simulation's).
+pub(crate) fn file_controller<const NY: usize, const NU: usize>(
+    robot: &LoadedRobot,
+    sim: &mut RobotSim,
+) -> Result<(Controller<Dyn, NU, NY>, Design), AppError> {
     let model = sim.linearize();
-    let (mut controller, design) =
-        build_controller_discrete::<nalgebra::Dyn, NU, NY>(&robot.config, model.ad, model.bd)?;
+    Ok(build_controller_discrete::<Dyn, NU, NY>(
+        &robot.config,
+        model.ad,
+        model.bd,
+    )?)
+}
+
+/// The loop over `hardware` with `controller`, its log named after the file's states, and the
+/// summary (`backend` says where it ran).
+fn run_on<H, const NY: usize, const NU: usize>(
+    robot: &LoadedRobot,
+    settings: &RunSettings,
+    hardware: &mut H,
+    (mut controller, design): (Controller<Dyn, NU, NY>, Design),
+    backend: String,
+    stop: &AtomicBool,
+) -> Result<InprocSummary, AppError>
+where
+    H: Hardware<NY, NU>,
+    H::Error: std::fmt::Display,
+{
     let states: Vec<&str> = robot
         .config
         .states
@@ -86,13 +117,13 @@ fn run_sized<const NY: usize, const NU: usize>(
         .map(|s| s.name.as_str())
         .collect();
     let (log, _) = start_run_log(robot, &states, "[]", &settings.log_dir)?;
-    let run = run_balancing(robot, settings, &mut sim, &mut controller, log, stop)?;
+    let run = run_balancing(robot, settings, hardware, &mut controller, log, stop)?;
     Ok(InprocSummary::new(
         robot,
         settings,
         run,
         design.lqr.stability,
-        "simulated".to_string(),
+        backend,
     ))
 }
 
@@ -117,28 +148,15 @@ fn run_on_dynamixel<const NY: usize, const NU: usize>(
         path: robot.path.clone(),
         message: m,
     })?;
-    let model = RobotSim::new(&robot.config)?.linearize();
-    let (mut controller, design) =
-        build_controller_discrete::<nalgebra::Dyn, NU, NY>(&robot.config, model.ad, model.bd)?;
+    let design = file_controller::<NY, NU>(robot, &mut RobotSim::new(&robot.config)?)?;
     let mut hardware = open_file_bus(robot, &port, bus, settings.pace)?;
-    let states: Vec<&str> = robot
-        .config
-        .states
-        .iter()
-        .map(|s| s.name.as_str())
-        .collect();
-    let (log, _) = start_run_log(robot, &states, "[]", &settings.log_dir)?;
-    let run = run_balancing(robot, settings, &mut hardware, &mut controller, log, stop);
+    let backend = format!("on the Dynamixel bus at {}", port.display());
+    let run = run_on(robot, settings, &mut hardware, design, backend, stop);
+    // Torque off whatever happened; the run's own error comes first.
     let shutdown = hardware.shutdown();
-    let run = run?;
+    let summary = run?;
     shutdown.map_err(|e| error(&e))?;
-    Ok(InprocSummary::new(
-        robot,
-        settings,
-        run,
-        design.lqr.stability,
-        format!("on the Dynamixel bus at {}", port.display()),
-    ))
+    Ok(summary)
 }
 
 /// Opens `port` at the file's baud (warning about a slow USB latency timer) and sets up `bus`
@@ -210,28 +228,15 @@ fn run_on_odrive<const NY: usize, const NU: usize>(
         response_timeout: timeout,
         ..ClientConfig::new(Framing::Stream)
     };
-    let model = RobotSim::new(&robot.config)?.linearize();
-    let (mut controller, design) =
-        build_controller_discrete::<nalgebra::Dyn, NU, NY>(&robot.config, model.ad, model.bd)?;
+    let design = file_controller::<NY, NU>(robot, &mut RobotSim::new(&robot.config)?)?;
     let mut hardware = crate::backend::FileOdrive::connect(transports, bus, &client)
         .map_err(|e| error(&first, &e))?;
-    let states: Vec<&str> = robot
-        .config
-        .states
-        .iter()
-        .map(|s| s.name.as_str())
-        .collect();
-    let (log, _) = start_run_log(robot, &states, "[]", &settings.log_dir)?;
-    let run = run_balancing(robot, settings, &mut hardware, &mut controller, log, stop);
-    let shutdown = hardware.shutdown();
-    let run = run?;
-    shutdown.map_err(|e| error(&first, &e))?;
     let list: Vec<String> = ports.iter().map(|p| p.display().to_string()).collect();
-    Ok(InprocSummary::new(
-        robot,
-        settings,
-        run,
-        design.lqr.stability,
-        format!("on the ODrive boards at {}", list.join(", ")),
-    ))
+    let backend = format!("on the ODrive boards at {}", list.join(", "));
+    let run = run_on(robot, settings, &mut hardware, design, backend, stop);
+    // Zero current and idle whatever happened; the run's own error comes first.
+    let shutdown = hardware.shutdown();
+    let summary = run?;
+    shutdown.map_err(|e| error(&first, &e))?;
+    Ok(summary)
 }

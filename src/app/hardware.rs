@@ -12,12 +12,10 @@ use super::run_log::start_run_log;
 use super::settings::{LoadedRobot, RobotKind, RunSettings};
 use crate::log::{LogHandle, LogSummary};
 use crate::robot::bbot_sim::effects_json;
-use crate::robot::{safety_limits, BalanceStats, Watched};
+use crate::robot::{safety_limits, BalanceStats, RunWatch, Watched};
 use crate::runner::{realtime, RealtimeReport};
 use crate::transport::{run_hardware_node, HardwareNodeOptions, HardwareNodeOutcome};
 use std::sync::atomic::AtomicBool;
-use std::sync::atomic::AtomicU64;
-use std::sync::Arc;
 use std::time::Duration;
 use upright_core::{Hardware, Safety};
 
@@ -66,15 +64,7 @@ pub fn run_hardware(
     let mut bot = bbot_scenario(robot)?;
     let mut safety = bbot_safety(robot)?;
     let (log, _) = start_bbot_log(robot, &bot, &settings.run.log_dir)?;
-    let counter = bot.counter();
-    let (outcome, log, realtime) =
-        run_node(robot, settings, stop, &mut bot, &mut safety, log, counter)?;
-    Ok(HardwareSummary {
-        outcome,
-        balance: bot.stats(),
-        log,
-        realtime,
-    })
+    run_node(robot, settings, stop, &mut bot, &mut safety, log)
 }
 
 /// The hardware node of the simulated Doggo: its simulation from the config's `[sim]`, the
@@ -90,15 +80,7 @@ fn run_doggo_hardware(
     let mut bot = Watched::new(sim, config, tilt_sensor(config), robot.cycles());
     let mut safety = Safety::new(safety_limits::<5, 2>(config))
         .map_err(|e| AppError::Build(crate::robot::BuildError::Limits(e)))?;
-    let counter = bot.counter();
-    let (outcome, log, realtime) =
-        run_node(robot, settings, stop, &mut bot, &mut safety, log, counter)?;
-    Ok(HardwareSummary {
-        outcome,
-        balance: bot.stats(),
-        log,
-        realtime,
-    })
+    run_node(robot, settings, stop, &mut bot, &mut safety, log)
 }
 
 /// The index of the config's tilt channel among its sensors (0 when it names none).
@@ -125,19 +107,11 @@ fn run_file_robot_hardware<const NY: usize, const NU: usize>(
         .map_err(|e| AppError::Build(crate::robot::BuildError::Limits(e)))?;
     let states: Vec<&str> = config.states.iter().map(|s| s.name.as_str()).collect();
     let (log, _) = start_run_log(robot, &states, "[]", &settings.run.log_dir)?;
-    let counter = bot.counter();
-    let (outcome, log, realtime) =
-        run_node(robot, settings, stop, &mut bot, &mut safety, log, counter)?;
-    Ok(HardwareSummary {
-        outcome,
-        balance: bot.stats(),
-        log,
-        realtime,
-    })
+    run_node(robot, settings, stop, &mut bot, &mut safety, log)
 }
 
 /// The node's loop over `bot` with `safety` last, logging to `log` (finished here), with the
-/// progress bar on `counter`.
+/// progress bar on `bot`'s counter; the summary with `bot`'s tilt statistics.
 fn run_node<H, const NY: usize, const NU: usize>(
     robot: &LoadedRobot,
     settings: &HardwareSettings,
@@ -145,10 +119,9 @@ fn run_node<H, const NY: usize, const NU: usize>(
     bot: &mut H,
     safety: &mut Safety<NY, NU>,
     mut log: LogHandle,
-    counter: Arc<AtomicU64>,
-) -> Result<(HardwareNodeOutcome, LogSummary, RealtimeReport), AppError>
+) -> Result<HardwareSummary, AppError>
 where
-    H: Hardware<NY, NU>,
+    H: Hardware<NY, NU> + RunWatch,
     H::Error: std::fmt::Display,
 {
     let options = HardwareNodeOptions {
@@ -161,7 +134,7 @@ where
     };
     // On this thread, which runs the node's loop; held until the loop is done.
     let (realtime, _hold) = realtime::apply(settings.run.realtime);
-    let progress = RunProgress::watch(robot.config.name.clone(), options.cycles, counter);
+    let progress = RunProgress::watch(robot.config.name.clone(), options.cycles, bot.counter());
     let outcome = run_hardware_node(
         bot,
         safety,
@@ -173,7 +146,12 @@ where
     progress.finish();
     let log = log.finish()?;
     let outcome = outcome.map_err(|e| AppError::HardwareNode(e.to_string()))?;
-    Ok((outcome, log, realtime))
+    Ok(HardwareSummary {
+        outcome,
+        balance: bot.stats(),
+        log,
+        realtime,
+    })
 }
 
 impl std::fmt::Display for HardwareSummary {

@@ -17,6 +17,7 @@
 
 use super::doggo_mocap_emitter::{MocapEmission, MocapEmitter, MocapEmitterStats};
 use super::doggo_odrive_config::{DoggoOdriveConfig, JOINTS};
+use super::odrive_axes::requested_endpoints;
 use std::f64::consts::TAU;
 use std::fs::File;
 use std::io::Write;
@@ -24,7 +25,6 @@ use std::sync::{Arc, Mutex, MutexGuard, PoisonError};
 use upright_core::CommandFrame;
 use upright_drivers::odrive::device::DeviceConfig;
 use upright_drivers::odrive::firmware::AXIS_STATE_CLOSED_LOOP_CONTROL;
-use upright_drivers::odrive::packet::Request;
 use upright_drivers::odrive::pty_server::lock_device;
 use upright_drivers::odrive::{
     AxisSignal, EmulatedOdrive, FirmwareVersion, OdriveError, ServeHook, SharedOdrive,
@@ -181,12 +181,7 @@ impl DoggoOdrivePhysics {
         else {
             return;
         };
-        let mut endpoints = Vec::new();
-        decoder.feed(input, |packet| {
-            if let Ok(request) = Request::decode(packet) {
-                endpoints.push(request.endpoint);
-            }
-        });
+        let endpoints = requested_endpoints(decoder, input);
         {
             let device = lock_device(shared);
             for (motor, commanded) in self.motors.iter().zip(&mut self.commanded) {

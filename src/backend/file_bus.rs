@@ -182,3 +182,16 @@ fn sensor_source(
     ))?;
     Ok((servo, register))
 }
+
+/// The indices of joint `joint`'s position and velocity states in `config`'s `[[states]]` (what
+/// an emulator writes back to the device on that joint).
+pub(crate) fn joint_states(config: &RobotConfig, joint: &str) -> Result<(usize, usize), String> {
+    let state = |q: Quantity| {
+        config
+            .states
+            .iter()
+            .position(|s| s.quantity == q && s.joint.as_deref() == Some(joint))
+            .ok_or(format!("states: joint `{joint}` has no {q:?} state"))
+    };
+    Ok((state(Quantity::Position)?, state(Quantity::Velocity)?))
+}

@@ -5,8 +5,8 @@
 //! read → compute → write over the bus balances the simulated robot through the protocol, in
 //! lockstep with sim time; the servos' clocks run in that sim time too.
 
-use super::file_bus::{FileBus, Goal};
-use crate::config::{Quantity, RobotConfig};
+use super::file_bus::{joint_states, FileBus, Goal};
+use crate::config::RobotConfig;
 use std::f64::consts::TAU;
 use std::time::Duration;
 use upright_drivers::dynamixel::control_table::address;
@@ -39,22 +39,10 @@ pub struct FileBusPhysics {
 impl FileBusPhysics {
     /// Couples `sim` (at the loop's rate) to the servos of `bus`, `config` naming the states.
     pub fn new(sim: RobotSim, bus: &FileBus, config: &RobotConfig) -> Result<Self, String> {
-        let state = |joint: &str, q: Quantity| {
-            config
-                .states
-                .iter()
-                .position(|s| s.quantity == q && s.joint.as_deref() == Some(joint))
-                .ok_or(format!("states: joint `{joint}` has no {q:?} state"))
-        };
         let joint_states = bus
             .servos
             .iter()
-            .map(|s| {
-                Ok((
-                    state(&s.joint, Quantity::Position)?,
-                    state(&s.joint, Quantity::Velocity)?,
-                ))
-            })
+            .map(|s| joint_states(config, &s.joint))
             .collect::<Result<_, String>>()?;
         Ok(Self {
             sim,

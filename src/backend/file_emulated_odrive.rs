@@ -6,14 +6,15 @@
 //! compute → write over the terminals balances the simulated robot through the protocol, in
 //! lockstep with sim time.
 
+use super::file_bus::joint_states as joint_states_of;
 use super::file_odrive::FileOdriveBus;
-use crate::config::{Quantity, RobotConfig};
+use super::odrive_axes::requested_endpoints;
+use crate::config::RobotConfig;
 use std::f64::consts::TAU;
 use std::path::PathBuf;
 use std::sync::{Arc, Mutex, MutexGuard, PoisonError};
 use upright_drivers::odrive::device::DeviceConfig;
 use upright_drivers::odrive::firmware::AXIS_STATE_CLOSED_LOOP_CONTROL;
-use upright_drivers::odrive::packet::Request;
 use upright_drivers::odrive::pty_server::lock_device;
 use upright_drivers::odrive::{
     AxisSignal, EmulatedOdrive, FirmwareVersion, OdriveError, PtyServer, ServeHook, SharedOdrive,
@@ -47,20 +48,10 @@ impl FileOdrivePhysics {
         config: &RobotConfig,
         devices: &[EmulatedOdrive],
     ) -> Result<Self, String> {
-        let state = |joint: &str, q: Quantity| {
-            config
-                .states
-                .iter()
-                .position(|s| s.quantity == q && s.joint.as_deref() == Some(joint))
-                .ok_or(format!("states: joint `{joint}` has no {q:?} state"))
-        };
         let mut joint_states = Vec::new();
         let (mut command_ids, mut units_per_turn) = (Vec::new(), Vec::new());
         for a in &bus.axes {
-            joint_states.push((
-                state(&a.joint, Quantity::Position)?,
-                state(&a.joint, Quantity::Velocity)?,
-            ));
+            joint_states.push(joint_states_of(config, &a.joint)?);
             let device = devices
                 .get(a.board)
                 .ok_or(format!("board {}: not emulated", a.board))?;
@@ -139,12 +130,7 @@ impl FileOdrivePhysics {
         else {
             return;
         };
-        let mut endpoints = Vec::new();
-        decoder.feed(input, |packet| {
-            if let Ok(request) = Request::decode(packet) {
-                endpoints.push(request.endpoint);
-            }
-        });
+        let endpoints = requested_endpoints(decoder, input);
         {
             let device = lock_device(shared);
             for ((a, id), commanded) in self

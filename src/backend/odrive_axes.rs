@@ -157,3 +157,18 @@ pub(crate) fn idle_board<T: Transport>(
     }
     first.map_or(Ok(()), Err)
 }
+
+/// The endpoint ids of the requests in `input` (stream bytes a board received, which may hold
+/// several requests or part of one): what an emulator's physics watches for commands.
+pub(crate) fn requested_endpoints(
+    decoder: &mut upright_drivers::odrive::StreamDecoder,
+    input: &[u8],
+) -> Vec<u16> {
+    let mut endpoints = Vec::new();
+    decoder.feed(input, |packet| {
+        if let Ok(request) = upright_drivers::odrive::packet::Request::decode(packet) {
+            endpoints.push(request.endpoint);
+        }
+    });
+    endpoints
+}

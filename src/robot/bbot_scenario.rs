@@ -72,3 +72,13 @@ impl Hardware<5, 2> for BbotScenario {
         Ok(())
     }
 }
+
+impl super::watched::RunWatch for BbotScenario {
+    fn counter(&self) -> Arc<AtomicU64> {
+        BbotScenario::counter(self)
+    }
+
+    fn stats(&self) -> BalanceStats {
+        BbotScenario::stats(self)
+    }
+}

@@ -14,4 +14,4 @@ pub use controller_builder::{
     build_controller, build_controller_discrete, safety_limits, BuildError, Design,
 };
 pub use setup_stop::stop_setup_on;
-pub use watched::Watched;
+pub use watched::{RunWatch, Watched};

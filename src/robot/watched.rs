@@ -9,6 +9,15 @@ use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::Arc;
 use upright_core::{CommandFrame, Hardware, SensorFrame};
 
+/// A backend that keeps a run's tilt statistics and a cycle counter (the hardware node reports
+/// both): [`Watched`] and Bbot's scenario.
+pub trait RunWatch {
+    /// Commands written so far, shared (for a progress display).
+    fn counter(&self) -> Arc<AtomicU64>;
+    /// The tilt statistics so far.
+    fn stats(&self) -> BalanceStats;
+}
+
 /// `inner` behind [`Hardware`], measuring the tilt channel as the config's scenario says.
 pub struct Watched<H> {
     inner: H,
@@ -34,14 +43,14 @@ impl<H> Watched<H> {
             stats: BalanceStats::default(),
         }
     }
+}
 
-    /// Commands written so far, shared (for a progress display).
-    pub fn counter(&self) -> Arc<AtomicU64> {
+impl<H> RunWatch for Watched<H> {
+    fn counter(&self) -> Arc<AtomicU64> {
         self.writes.clone()
     }
 
-    /// The tilt statistics so far.
-    pub fn stats(&self) -> BalanceStats {
+    fn stats(&self) -> BalanceStats {
         self.stats
     }
 }

@@ -8,6 +8,14 @@ use std::process::{Child, Command, Output, Stdio};
 
 /// Starts `upright emulate ARGS`; returns it and its first terminal's path.
 pub fn start(args: &[&str]) -> (Child, String) {
+    let (child, mut paths) = start_lines(args, 1);
+    let pty = paths.remove(0);
+    assert!(pty.starts_with("/dev/"), "terminal path: {pty:?}");
+    (child, pty)
+}
+
+/// Starts `upright emulate ARGS` and reads `lines` terminal paths (one per line of stdout).
+pub fn start_lines(args: &[&str], lines: usize) -> (Child, Vec<String>) {
     let mut child = Command::new(env!("CARGO_BIN_EXE_upright"))
         .arg("emulate")
         .args(args)
@@ -16,13 +24,15 @@ pub fn start(args: &[&str]) -> (Child, String) {
         .stderr(Stdio::piped())
         .spawn()
         .expect("start the emulator");
-    let mut first = String::new();
-    BufReader::new(child.stdout.take().expect("stdout"))
-        .read_line(&mut first)
-        .expect("the emulator prints its terminal");
-    let pty = first.trim().to_string();
-    assert!(pty.starts_with("/dev/"), "terminal path: {pty:?}");
-    (child, pty)
+    let mut stdout = BufReader::new(child.stdout.take().expect("stdout"));
+    let paths = (0..lines)
+        .map(|_| {
+            let mut line = String::new();
+            stdout.read_line(&mut line).expect("a terminal path");
+            line.trim().to_string()
+        })
+        .collect();
+    (child, paths)
 }
 
 /// SIGINT to the emulator, and what it said.
