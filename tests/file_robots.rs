@@ -393,3 +393,42 @@ fn a_bus_too_slow_for_the_loop_is_refused_on_the_hardware_with_the_key_to_change
     assert_eq!(out.status.code(), Some(0), "{}", text(&out.stdout));
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+#[test]
+fn with_their_declared_sensor_noise_both_robots_recover_on_every_seed() {
+    // `[sim] sensor_noise = true`: each reading carries white noise of the sensor's declared
+    // `noise_variance`, the variance the Kalman filter assumes. A battery of 8 seeds per robot.
+    let dir = scratch("noisy");
+    let mut recovered = 0;
+    let mut runs = 0;
+    for name in ["reaction_wheel", "cartpole"] {
+        std::fs::copy(
+            root().join(format!("robots/{name}.urdf")),
+            dir.join(format!("{name}.urdf")),
+        )
+        .unwrap();
+        let toml = std::fs::read_to_string(root().join(format!("robots/{name}.toml"))).unwrap();
+        let noisy = toml.replacen("[sim]\n", "[sim]\nsensor_noise = true\n", 1);
+        assert_ne!(noisy, toml);
+        let path = dir.join(format!("{name}.toml"));
+        std::fs::write(&path, noisy).unwrap();
+        for seed in 1..=8 {
+            let settings = RunSettings {
+                log_dir: dir.join("runs"),
+                seed: Some(seed),
+                ..RunSettings::default()
+            };
+            let robot = LoadedRobot::from_path(&path, &settings).unwrap();
+            let s = run_inproc(&robot, &settings, &AtomicBool::new(false)).unwrap();
+            runs += 1;
+            if s.recovered && s.tripped_cycles == 0 && s.balance.peak_after_push < 0.25 {
+                recovered += 1;
+            } else {
+                println!("{name} seed {seed}: {}", s.balance);
+            }
+        }
+    }
+    println!("recovered {recovered} of {runs} noisy runs");
+    assert_eq!(recovered, runs);
+    std::fs::remove_dir_all(&dir).unwrap();
+}

@@ -60,6 +60,32 @@ pub(crate) fn check_sensors(
             Interval::POSITIVE,
         )?;
         check_window(c, &field("sensors", i, "window"), &key("window"), s.window)?;
+        let rate = Interval::positive_up_to(super::MAX_RATE_HZ, "Hz");
+        c.optional(
+            &field("sensors", i, "rate_hz"),
+            &key("rate_hz"),
+            s.rate_hz,
+            rate,
+        )?;
+        let latency = Interval {
+            lo: Some(0.0),
+            lo_closed: true,
+            hi: Some(1.0),
+            unit: "s",
+        };
+        c.optional(
+            &field("sensors", i, "latency_s"),
+            &key("latency_s"),
+            s.latency_s,
+            latency,
+        )?;
+        let loss = Interval {
+            lo: Some(0.0),
+            lo_closed: true,
+            hi: Some(0.5),
+            unit: "",
+        };
+        c.optional(&field("sensors", i, "loss"), &key("loss"), s.loss, loss)?;
     }
     Ok(())
 }

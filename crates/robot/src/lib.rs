@@ -185,6 +185,14 @@ pub struct SensorConfig {
     pub window: Option<[f64; 2]>,
     /// Most cycles without a fresh sample before the watchdog trips.
     pub max_stale_cycles: Option<u32>,
+    /// The sensor's own sample rate (Hz); absent: every cycle (the loop's rate). The
+    /// simulation samples it so (MoCap at 100 Hz under a 500 Hz loop).
+    pub rate_hz: Option<f64>,
+    /// Time from sampling to delivery (s); absent: 0. The simulation delivers each sample so
+    /// late (MoCap over Wi-Fi: about 0.05 s).
+    pub latency_s: Option<f64>,
+    /// Fraction of samples that never arrive, [0, 1); absent: 0.
+    pub loss: Option<f64>,
 }
 
 /// What an actuator takes.
@@ -338,6 +346,10 @@ pub struct SimScenario {
     /// Shift of the body's centre of mass from the URDF value, `[x, y, z]` in the body frame
     /// (m), not declared to the model (Bbot: x is forward).
     pub com_offset: Option<[f64; 3]>,
+    /// Robots simulated from their files: add white noise of each sensor's `noise_variance` to
+    /// its readings (absent: exact readings).
+    #[serde(default)]
+    pub sensor_noise: bool,
 }
 
 /// What is wrong with a config.

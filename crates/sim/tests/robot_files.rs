@@ -118,3 +118,39 @@ fn the_cartpole_falls_as_its_rigid_body_mechanics_say() {
     println!("cart-pole: sim {sim:.4} 1/s, analytic {analytic:.4} 1/s");
     assert!((sim / analytic - 1.0).abs() < 0.005, "{sim} vs {analytic}");
 }
+
+#[test]
+fn a_sensor_samples_at_its_own_rate_and_delivers_after_its_latency() {
+    // The pendulum's encoder read at 100 Hz under the 500 Hz loop, 20 ms late (10 cycles).
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../robots/reaction_wheel.toml");
+    let text = std::fs::read_to_string(&path).unwrap();
+    let from = "state = \"pendulum_angle\"\nnoise_variance = 1e-6\n";
+    assert!(text.contains(from));
+    let to = format!("{from}rate_hz = 100.0\nlatency_s = 0.02\n");
+    let config = RobotConfig::from_str_at(&text.replacen(from, &to, 1), &path).unwrap();
+    let mut sim = RobotSim::new(&config).unwrap();
+    let (mut values, mut fresh) = (vec![0.0; sim.sensors()], vec![false; sim.sensors()]);
+    let mut truth = Vec::new();
+    let mut delivered = Vec::new();
+    for k in 0..500 {
+        truth.push(sim.plant().state()[0]);
+        sim.read_into(&mut values, &mut fresh).unwrap();
+        if fresh[0] {
+            delivered.push((k, values[0]));
+        }
+        sim.advance(&[0.0], false).unwrap();
+    }
+    // 100 samples a second, each the angle of 10 cycles before, on the 100 Hz grid.
+    assert!((98..=100).contains(&delivered.len()), "{}", delivered.len());
+    for &(k, value) in &delivered {
+        assert!(k >= 10, "nothing arrives before the latency: cycle {k}");
+        let sampled = truth[k - 10];
+        assert!(
+            (value - sampled).abs() < 1e-12,
+            "cycle {k}: {value} vs {sampled}"
+        );
+        assert_eq!((k - 10) % 5, 0, "sampled on the 100 Hz grid: cycle {k}");
+    }
+    // The other sensors stay at the loop's rate with no delay.
+    assert!(fresh[1] && fresh[2] && fresh[3]);
+}

@@ -7,6 +7,7 @@ use upright_core::{CommandFrame, Hardware, SensorFrame};
 use upright_robot::RobotConfig;
 
 use super::plant::FilePlant;
+use crate::effects::{Effect, GaussianNoise, Transport};
 use crate::input_chain::{InputChain, InputEffects};
 use crate::linearize::{linearize_discrete, DiscreteLinearModel};
 use crate::sensor_channel::{ChannelSpec, SensorChannel, SensorEffects};
@@ -53,12 +54,13 @@ impl RobotSim {
                 })
             })
             .collect::<Result<Vec<_>>>()?;
-        let spec = ChannelSpec {
-            period: timing.control_period,
-            effects: SensorEffects::default(),
-        };
-        let channels = (0..measured.len())
-            .map(|i| SensorChannel::new(spec, config.sim.seed, i as u64))
+        let channels = config
+            .sensors
+            .iter()
+            .enumerate()
+            .map(|(i, s)| {
+                SensorChannel::new(channel_spec(config, s, &timing), config.sim.seed, i as u64)
+            })
             .collect::<Result<Vec<_>>>()?;
         let mut deadband = InputEffects::default();
         if let Some(width) = config.sim.undeclared_deadband {
@@ -236,6 +238,29 @@ impl RobotSim {
                 channel.sample(self.time, truth[state]);
             }
         }
+    }
+}
+
+/// How sensor `s` of `config` is sampled: at its own rate (else every control period), its
+/// samples delivered after its latency with its loss, and (with `[sim] sensor_noise`) its
+/// declared noise added.
+fn channel_spec(
+    config: &RobotConfig,
+    s: &upright_robot::SensorConfig,
+    timing: &Timing,
+) -> ChannelSpec {
+    let mut effects = SensorEffects::default();
+    let (latency, loss) = (s.latency_s.unwrap_or(0.0), s.loss.unwrap_or(0.0));
+    if latency > 0.0 || loss > 0.0 {
+        effects.transport = Some(Effect::declared(Transport { latency, loss }));
+    }
+    if config.sim.sensor_noise {
+        let std = s.noise_variance.sqrt();
+        effects.noise = Some(Effect::declared(GaussianNoise { std }));
+    }
+    ChannelSpec {
+        period: s.rate_hz.map_or(timing.control_period, |hz| 1.0 / hz),
+        effects,
     }
 }
 
