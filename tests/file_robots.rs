@@ -432,3 +432,54 @@ fn with_their_declared_sensor_noise_both_robots_recover_on_every_seed() {
     assert_eq!(recovered, runs);
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+#[cfg(unix)]
+#[test]
+fn probe_on_odrive_boards_finds_an_encoder_the_file_mounts_the_wrong_way() {
+    // The emulator mounts the pivot's encoder as robots/reaction_wheel.toml says; the probed
+    // copy claims it is reversed. The wheel's own encoder agrees either way, the pivot's not.
+    let dir = scratch("probe-odrive");
+    std::fs::copy(
+        root().join("robots/reaction_wheel.urdf"),
+        dir.join("reaction_wheel.urdf"),
+    )
+    .unwrap();
+    let toml = std::fs::read_to_string(root().join("robots/reaction_wheel.toml")).unwrap();
+    let wrong = toml.replacen(
+        "board = 0\naxis = 1\n",
+        "board = 0\naxis = 1\ndirection = -1\n",
+        1,
+    );
+    assert_ne!(wrong, toml);
+    let path = dir.join("reaction_wheel.toml");
+    std::fs::write(&path, wrong).unwrap();
+    let step = ["--fraction", "0.05", "--seconds", "0.2"];
+    for (file, code) in [
+        ("robots/reaction_wheel.toml".to_string(), 0),
+        (path.display().to_string(), 3),
+    ] {
+        let (emulator, board) = common_emulator::start(&["--robot", "robots/reaction_wheel.toml"]);
+        let mut args = vec!["probe", "--robot", &file, "--port", &board];
+        args.extend(step);
+        let out = upright(&args);
+        common_emulator::stop(emulator);
+        let report = text(&out.stdout);
+        assert_eq!(
+            out.status.code(),
+            Some(code),
+            "{file}: {report}{}",
+            text(&out.stderr)
+        );
+        assert!(report.contains("wheel_angle moved +"), "{report}");
+        if code == 3 {
+            assert!(report.contains("pendulum_angle moved +0.0"), "{report}");
+            assert!(
+                report.contains("backend.encoders.pivot_encoder.direction = 1"),
+                "{report}"
+            );
+        } else {
+            assert!(report.contains("pendulum_angle moved -0.0"), "{report}");
+        }
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+}

@@ -199,8 +199,6 @@ fn run_on_odrive<const NY: usize, const NU: usize>(
     timeout: Duration,
     stop: &AtomicBool,
 ) -> Result<InprocSummary, AppError> {
-    use upright_drivers::odrive::serial_transport::DEFAULT_BAUD_RATE;
-    use upright_drivers::odrive::{ClientConfig, Framing};
     let unsupported = |message| AppError::Unsupported {
         path: robot.path.clone(),
         message,
@@ -212,31 +210,59 @@ fn run_on_odrive<const NY: usize, const NU: usize>(
         ports.to_vec()
     };
     let first = ports.first().cloned().unwrap_or_default();
-    let error = |port: &Path, e: &dyn std::fmt::Display| AppError::Backend {
-        backend: "odrive",
-        port: port.to_path_buf(),
-        message: e.to_string(),
-    };
-    let transports = ports
-        .iter()
-        .map(|p| {
-            upright_drivers::odrive::SerialTransport::open(&p.to_string_lossy(), DEFAULT_BAUD_RATE)
-                .map_err(|e| error(p, &e))
-        })
-        .collect::<Result<Vec<_>, _>>()?;
-    let client = ClientConfig {
-        response_timeout: timeout,
-        ..ClientConfig::new(Framing::Stream)
-    };
     let design = file_controller::<NY, NU>(robot, &mut RobotSim::new(&robot.config)?)?;
-    let mut hardware = crate::backend::FileOdrive::connect(transports, bus, &client)
-        .map_err(|e| error(&first, &e))?;
+    let mut hardware = open_file_odrive(robot, &ports, bus, timeout)?;
     let list: Vec<String> = ports.iter().map(|p| p.display().to_string()).collect();
     let backend = format!("on the ODrive boards at {}", list.join(", "));
     let run = run_on(robot, settings, &mut hardware, design, backend, stop);
     // Zero current and idle whatever happened; the run's own error comes first.
     let shutdown = hardware.shutdown();
     let summary = run?;
-    shutdown.map_err(|e| error(&first, &e))?;
+    shutdown.map_err(|e| odrive_error(&first, &e))?;
     Ok(summary)
+}
+
+/// Opens every board's port of `bus` (`ports`, in board order) and sets the boards up, each
+/// reply awaited `timeout`.
+pub(crate) fn open_file_odrive(
+    robot: &LoadedRobot,
+    ports: &[PathBuf],
+    bus: crate::backend::FileOdriveBus,
+    timeout: Duration,
+) -> Result<crate::backend::FileOdrive<upright_drivers::odrive::SerialTransport>, AppError> {
+    use upright_drivers::odrive::serial_transport::DEFAULT_BAUD_RATE;
+    use upright_drivers::odrive::{ClientConfig, Framing, SerialTransport};
+    if ports.len() != bus.ports.len() {
+        return Err(AppError::Argument {
+            flag: "port",
+            message: format!(
+                "{} given, {} has {} ODrive board(s) (backend.odrive.ports): one --port per board, in board order",
+                ports.len(),
+                robot.path.display(),
+                bus.ports.len()
+            ),
+        });
+    }
+    let transports = ports
+        .iter()
+        .map(|p| {
+            SerialTransport::open(&p.to_string_lossy(), DEFAULT_BAUD_RATE)
+                .map_err(|e| odrive_error(p, &e))
+        })
+        .collect::<Result<Vec<_>, _>>()?;
+    let client = ClientConfig {
+        response_timeout: timeout,
+        ..ClientConfig::new(Framing::Stream)
+    };
+    let first = ports.first().cloned().unwrap_or_default();
+    crate::backend::FileOdrive::connect(transports, bus, &client)
+        .map_err(|e| odrive_error(&first, &e))
+}
+
+fn odrive_error(port: &Path, e: &dyn std::fmt::Display) -> AppError {
+    AppError::Backend {
+        backend: "odrive",
+        port: port.to_path_buf(),
+        message: e.to_string(),
+    }
 }

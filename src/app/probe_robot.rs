@@ -10,16 +10,16 @@
 //! actuator's is wrong, and only a look at the robot tells which (did the joint move the
 //! URDF axis's positive way?), so both fixes are given, the sensor's first.
 
+use super::args::LOCKSTEP_REPLY_TIMEOUT_MS;
 use super::error::AppError;
-use super::file_robot_run::open_file_bus;
+use super::file_robot_run::{open_file_bus, open_file_odrive};
 use super::robot_size::with_robot_size;
 use super::settings::{LoadedRobot, PaceKind, RobotKind, RunSettings};
-use crate::backend::{FileBus, FileDynamixel};
+use crate::backend::{FileBus, FileOdriveBus};
 use nalgebra::{DMatrix, DVector};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use upright_core::{CommandFrame, Hardware, SensorFrame};
-use upright_drivers::dynamixel::SerialTransport;
 
 /// Exit status when a direction disagrees.
 pub const EXIT_DISAGREES: u8 = 3;
@@ -129,10 +129,37 @@ fn probe_sized<const NY: usize, const NU: usize>(
     args: &ProbeArgs,
 ) -> Result<Vec<SensorVerdict>, AppError> {
     let config = &robot.config;
-    let bus = FileBus::from_robot(config).map_err(|message| AppError::Unsupported {
+    let unsupported = |message| AppError::Unsupported {
         path: robot.path.clone(),
         message,
-    })?;
+    };
+    let model = upright_sim::RobotSim::new(config)?.linearize();
+    let steps = ((args.seconds * robot.rate_hz()).round() as usize).max(1);
+    let probe = Probe {
+        robot,
+        ad: &model.ad,
+        bd: &model.bd,
+        fraction: args.fraction,
+        steps,
+    };
+    if config.backend.odrive.is_some() {
+        let bus = FileOdriveBus::from_robot(config).map_err(unsupported)?;
+        let fixes = odrive_encoder_keys(config, &bus);
+        let ports: Vec<PathBuf> = match &args.port {
+            Some(port) => vec![port.clone()],
+            None => bus.ports.iter().map(PathBuf::from).collect(),
+        };
+        let first = ports.first().cloned().unwrap_or_default();
+        let timeout = std::time::Duration::from_millis(LOCKSTEP_REPLY_TIMEOUT_MS);
+        let mut hardware = open_file_odrive(robot, &ports, bus, timeout)?;
+        let verdicts = probe.every_actuator::<_, NY, NU>(&mut hardware, &fixes);
+        let shutdown = hardware.shutdown();
+        let verdicts = verdicts.map_err(|e| bus_failure("odrive", &first, &e))?;
+        shutdown.map_err(|e| bus_failure("odrive", &first, &e))?;
+        return Ok(verdicts);
+    }
+    let bus = FileBus::from_robot(config).map_err(unsupported)?;
+    let fixes = dynamixel_encoder_keys(config, &bus);
     let port = args
         .port
         .clone()
@@ -141,126 +168,174 @@ fn probe_sized<const NY: usize, const NU: usize>(
             flag: "port",
             message: "the bus's serial port: --port PATH or backend.port".into(),
         })?;
-    let model = upright_sim::RobotSim::new(config)?.linearize();
-    let mut hardware = open_file_bus(robot, &port, bus.clone(), PaceKind::Lockstep)?;
-    let steps = ((args.seconds * robot.rate_hz()).round() as usize).max(1);
-    let mut verdicts = Vec::new();
-    for i in 0..config.actuators.len() {
-        let result = step_one::<NY, NU>(
-            robot,
-            &bus,
-            &model.ad,
-            &model.bd,
-            &mut hardware,
-            i,
-            args.fraction,
-            steps,
-        );
-        verdicts.extend(result.map_err(|e| bus_failure(&port, &e))?);
-    }
-    hardware.shutdown().map_err(|e| bus_failure(&port, &e))?;
+    let mut hardware = open_file_bus(robot, &port, bus, PaceKind::Lockstep)?;
+    let verdicts = probe.every_actuator::<_, NY, NU>(&mut hardware, &fixes);
+    let shutdown = hardware.shutdown();
+    let verdicts = verdicts.map_err(|e| bus_failure("dynamixel", &port, &e))?;
+    shutdown.map_err(|e| bus_failure("dynamixel", &port, &e))?;
     Ok(verdicts)
 }
 
-fn bus_failure(port: &Path, e: &dyn std::fmt::Display) -> AppError {
+/// What a probe compares against: the robot, its sampled model, and the step's size.
+struct Probe<'a> {
+    robot: &'a LoadedRobot,
+    ad: &'a DMatrix<f64>,
+    bd: &'a DMatrix<f64>,
+    fraction: f64,
+    steps: usize,
+}
+
+impl Probe<'_> {
+    /// Steps every actuator in turn; `encoder_keys[k]` is the direction key of sensor `k`'s
+    /// encoder when it is not the stepped actuator's own device.
+    fn every_actuator<H, const NY: usize, const NU: usize>(
+        &self,
+        hardware: &mut H,
+        encoder_keys: &[Option<(String, i8)>],
+    ) -> Result<Vec<SensorVerdict>, H::Error>
+    where
+        H: Hardware<NY, NU>,
+    {
+        let mut verdicts = Vec::new();
+        for i in 0..self.robot.config.actuators.len() {
+            verdicts.extend(self.step_one::<H, NY, NU>(hardware, i, encoder_keys)?);
+        }
+        Ok(verdicts)
+    }
+
+    /// Steps actuator `i` by `fraction` of its limit for `steps` cycles and judges every sensor.
+    fn step_one<H, const NY: usize, const NU: usize>(
+        &self,
+        hardware: &mut H,
+        i: usize,
+        encoder_keys: &[Option<(String, i8)>],
+    ) -> Result<Vec<SensorVerdict>, H::Error>
+    where
+        H: Hardware<NY, NU>,
+    {
+        let (config, ad, bd, steps) = (&self.robot.config, self.ad, self.bd, self.steps);
+        let a = &config.actuators[i];
+        let mut frame = SensorFrame::<NY>::default();
+        Hardware::<NY, NU>::read(hardware, &mut frame)?;
+        let start = frame.values;
+        let mut command = CommandFrame::<NU>::SAFE;
+        command.enable = true;
+        command.values[i] = self.fraction * a.limit;
+        for _ in 0..steps {
+            Hardware::<NY, NU>::write(hardware, &command)?;
+            Hardware::<NY, NU>::read(hardware, &mut frame)?;
+        }
+        Hardware::<NY, NU>::write(hardware, &CommandFrame::<NU>::SAFE)?;
+        // The model's view: the state from the sensors, the step in model units as the controller
+        // would have asked for it (c = direction · scale · u).
+        let n = ad.nrows();
+        let mut x0 = DVector::zeros(n);
+        for (s, v) in config.sensors.iter().zip(start) {
+            if let Some(j) = s.state {
+                x0[j] = v;
+            }
+        }
+        let mut u = DVector::zeros(bd.ncols());
+        u[a.model_input] = command.values[i] * f64::from(*a.direction.get_ref()) / a.scale;
+        let (mut free, mut forced) = (x0.clone(), DVector::zeros(n));
+        for _ in 0..steps {
+            free = ad * free;
+            forced = ad * forced + bd * &u;
+        }
+        let verdicts = config
+            .sensors
+            .iter()
+            .enumerate()
+            .filter_map(|(k, s)| {
+                let j = s.state?;
+                let measured = frame.values[k] - start[k] - (free[j] - x0[j]);
+                let predicted = forced[j];
+                let tell = 10.0 * s.noise_variance.sqrt();
+                // Ten noise deviations on both sides, or the sign means nothing.
+                let agrees = (predicted.abs() > tell && measured.abs() > tell)
+                    .then(|| measured.signum() == predicted.signum());
+                Some(SensorVerdict {
+                    actuator: a.name.clone(),
+                    sensor: s.name.clone(),
+                    measured,
+                    predicted,
+                    agrees,
+                    fix: fix_for(config, encoder_keys.get(k).cloned().flatten(), i),
+                })
+            })
+            .collect();
+        Ok(verdicts)
+    }
+}
+
+/// A bus failure during the probe, with the backend and the port.
+fn bus_failure(backend: &'static str, port: &Path, e: &dyn std::fmt::Display) -> AppError {
     AppError::Backend {
-        backend: "dynamixel",
+        backend,
         port: port.to_path_buf(),
         message: e.to_string(),
     }
 }
 
-/// Steps actuator `i` by `fraction` of its limit for `steps` cycles and judges every sensor.
-#[allow(clippy::too_many_arguments)]
-fn step_one<const NY: usize, const NU: usize>(
-    robot: &LoadedRobot,
-    bus: &FileBus,
-    ad: &DMatrix<f64>,
-    bd: &DMatrix<f64>,
-    hardware: &mut FileDynamixel<SerialTransport>,
-    i: usize,
-    fraction: f64,
-    steps: usize,
-) -> Result<Vec<SensorVerdict>, crate::backend::FileBusError> {
-    let config = &robot.config;
-    let a = &config.actuators[i];
-    let mut frame = SensorFrame::<NY>::default();
-    Hardware::<NY, NU>::read(hardware, &mut frame)?;
-    let start = frame.values;
-    let mut command = CommandFrame::<NU>::SAFE;
-    command.enable = true;
-    command.values[i] = fraction * a.limit;
-    for _ in 0..steps {
-        Hardware::<NY, NU>::write(hardware, &command)?;
-        Hardware::<NY, NU>::read(hardware, &mut frame)?;
-    }
-    Hardware::<NY, NU>::write(hardware, &CommandFrame::<NU>::SAFE)?;
-    // The model's view: the state from the sensors, the step in model units as the controller
-    // would have asked for it (c = direction · scale · u).
-    let n = ad.nrows();
-    let mut x0 = DVector::zeros(n);
-    for (s, v) in config.sensors.iter().zip(start) {
-        if let Some(j) = s.state {
-            x0[j] = v;
-        }
-    }
-    let mut u = DVector::zeros(bd.ncols());
-    u[a.model_input] = command.values[i] * f64::from(*a.direction.get_ref()) / a.scale;
-    let (mut free, mut forced) = (x0.clone(), DVector::zeros(n));
-    for _ in 0..steps {
-        free = ad * free;
-        forced = ad * forced + bd * &u;
-    }
-    let verdicts = config
-        .sensors
-        .iter()
-        .enumerate()
-        .filter_map(|(k, s)| {
-            let j = s.state?;
-            let measured = frame.values[k] - start[k] - (free[j] - x0[j]);
-            let predicted = forced[j];
-            let tell = 10.0 * s.noise_variance.sqrt();
-            // Ten noise deviations on both sides, or the sign means nothing.
-            let agrees = (predicted.abs() > tell && measured.abs() > tell)
-                .then(|| measured.signum() == predicted.signum());
-            Some(SensorVerdict {
-                actuator: a.name.clone(),
-                sensor: s.name.clone(),
-                measured,
-                predicted,
-                agrees,
-                fix: fix_for(config, bus, k, i),
-            })
-        })
-        .collect();
-    Ok(verdicts)
-}
-
-/// The keys to change when sensor `k` disagrees with actuator `i`'s step.
-fn fix_for(config: &crate::config::RobotConfig, bus: &FileBus, k: usize, i: usize) -> String {
+/// The keys to change when a sensor disagrees with actuator `i`'s step: its encoder's direction
+/// first (`encoder`: the key and its value now, when the sensor is not the actuator's own
+/// device), else, or also, the actuator's.
+fn fix_for(config: &crate::config::RobotConfig, encoder: Option<(String, i8)>, i: usize) -> String {
     let actuator = &config.actuators[i];
     let flipped = -*actuator.direction.get_ref();
     let actuator_fix = format!(
-        "or, if `{}` moved its joint against the URDF axis, actuators.{}.direction = {flipped}",
+        "actuators.{}.direction = {flipped}, if `{}` moved its joint against the URDF axis",
+        actuator.name,
         actuator.joint.as_deref().unwrap_or("?"),
-        actuator.name
     );
-    let servo = bus.sensors.get(k).and_then(|&(s, _)| bus.servos.get(s));
-    match servo {
-        Some(s) if s.actuator.is_none() => {
-            let encoder = config
+    match encoder {
+        Some((key, now)) => format!("{key} = {} or {actuator_fix}", -now),
+        None => actuator_fix,
+    }
+}
+
+/// Per sensor of a Dynamixel robot file: the direction key of its servo when that servo is an
+/// encoder (torque off), not an actuator's own.
+fn dynamixel_encoder_keys(
+    config: &crate::config::RobotConfig,
+    bus: &FileBus,
+) -> Vec<Option<(String, i8)>> {
+    bus.sensors
+        .iter()
+        .map(|&(servo, _)| {
+            let s = bus.servos.get(servo).filter(|s| s.actuator.is_none())?;
+            let e = config
                 .backend
                 .encoders
                 .iter()
-                .find(|e| e.dynamixel_id == Some(s.id));
-            match encoder {
-                Some(e) => format!(
-                    "backend.encoders.{}.direction = {} {actuator_fix}",
-                    e.name, -e.direction
-                ),
-                None => actuator_fix,
-            }
-        }
-        _ => actuator_fix,
-    }
+                .find(|e| e.dynamixel_id == Some(s.id))?;
+            Some((
+                format!("backend.encoders.{}.direction", e.name),
+                e.direction,
+            ))
+        })
+        .collect()
+}
+
+/// Per sensor of an ODrive robot file: the direction key of its axis's encoder when that axis
+/// drives nothing.
+fn odrive_encoder_keys(
+    config: &crate::config::RobotConfig,
+    bus: &FileOdriveBus,
+) -> Vec<Option<(String, i8)>> {
+    bus.sensors
+        .iter()
+        .map(|&(axis, _)| {
+            let a = bus.axes.get(axis).filter(|a| a.actuator.is_none())?;
+            let e = config
+                .backend
+                .encoders
+                .iter()
+                .find(|e| e.board == Some(a.board) && e.axis == Some(a.axis))?;
+            Some((
+                format!("backend.encoders.{}.direction", e.name),
+                e.direction,
+            ))
+        })
+        .collect()
 }
