@@ -68,6 +68,7 @@ fn echo(session: &str) -> Result<(), String> {
         estimate: [0.0; MAX_CHANNELS],
         enable: 1,
         rejected: 0,
+        readmitted: 0,
         publisher: [0; 2],
     };
     loop {

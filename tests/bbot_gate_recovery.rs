@@ -67,6 +67,34 @@ fn upright_run_recovers_the_configs_push_with_the_gate_on_at_80_and_200_hz() {
             stdout.contains("recovered            yes") && stdout.contains(" 0 tripped cycles"),
             "{rate} Hz: the push was not recovered:\n{stdout}"
         );
+        // The re-admissions are counted in the summary and logged per cycle in /timing.
+        let counted: u64 = stdout
+            .split("estimator rejections, ")
+            .nth(1)
+            .and_then(|rest| rest.split_whitespace().next())
+            .and_then(|n| n.parse().ok())
+            .unwrap_or_else(|| panic!("no re-admission count:\n{stdout}"));
+        assert!(
+            counted > 0,
+            "{rate} Hz: the push re-admits measurements:\n{stdout}"
+        );
+        let log = std::fs::read_dir(dir.join(format!("log_{rate}")))
+            .expect("the log folder")
+            .filter_map(Result::ok)
+            .map(|e| e.path())
+            .find(|p| p.extension().is_some_and(|x| x == "mcap"))
+            .expect("a log");
+        let contents = upright::log::read_log(&log).expect("the log reads");
+        let timing = &contents.channels["/timing"];
+        let logged: f64 = timing
+            .messages
+            .iter()
+            .filter_map(|m| m.get("readmitted").and_then(serde_json::Value::as_f64))
+            .sum();
+        assert_eq!(
+            logged as u64, counted,
+            "{rate} Hz: the log's /timing.readmitted"
+        );
     }
     let _ = std::fs::remove_dir_all(&dir);
 }

@@ -147,6 +147,7 @@ fn commands_from_a_foreign_controller_are_ignored() {
                 estimate: [0.0; 16],
                 enable: 1,
                 rejected: 0,
+                readmitted: 0,
                 publisher: [0; 2],
             };
             msg.values[0] = 50.0;

@@ -129,6 +129,7 @@ where
             estimate,
             trip: out.safety.tripped,
             rejected: out.update.rejected,
+            readmitted: out.update.readmitted,
         })
     }
 }

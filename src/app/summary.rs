@@ -26,6 +26,8 @@ pub struct InprocSummary {
     pub tripped_cycles: u64,
     /// Estimator rejections.
     pub rejected: u64,
+    /// Measurements outside the gate the estimator used anyway.
+    pub readmitted: u64,
     /// The log.
     pub log: LogSummary,
     /// Closed-loop spectral radius of the design.
@@ -60,6 +62,7 @@ impl InprocSummary {
             stopped: outcome.stopped,
             tripped_cycles: outcome.tripped_cycles,
             rejected: outcome.rejected,
+            readmitted: outcome.readmitted,
             log,
             spectral_radius,
             backend,
@@ -145,8 +148,8 @@ impl std::fmt::Display for InprocSummary {
         }
         writeln!(
             f,
-            "  safety events        {} tripped cycles; {} estimator rejections",
-            self.tripped_cycles, self.rejected
+            "  safety events        {} tripped cycles; {} estimator rejections, {} re-admitted",
+            self.tripped_cycles, self.rejected, self.readmitted
         )?;
         write!(
             f,

@@ -71,6 +71,7 @@ pub fn cycle_record<const NY: usize, const NU: usize>(
         overrun: timing.overrun,
         trip: out.trip,
         rejected: out.rejected,
+        readmitted: out.readmitted,
         estimate: out.estimate,
         ..Default::default()
     };

@@ -19,6 +19,9 @@ pub struct CycleOutput<const NU: usize> {
     pub trip: Option<TripReason>,
     /// Measurements rejected by the estimator's gate.
     pub rejected: u32,
+    /// Measurements outside the gate used anyway, the covariance inflated (a run of rejections
+    /// on one channel, or a jump several channels saw at once).
+    pub readmitted: u32,
 }
 
 /// A controller the runner can drive.
@@ -43,6 +46,7 @@ where
             estimate,
             trip: out.safety.tripped,
             rejected: out.update.rejected,
+            readmitted: out.update.readmitted,
         })
     }
 }

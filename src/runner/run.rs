@@ -57,6 +57,9 @@ pub struct RunOutcome {
     pub tripped_cycles: u64,
     /// Measurements the estimator rejected.
     pub rejected: u64,
+    /// Measurements outside the gate the estimator used anyway (re-admitted after a run of
+    /// rejections or a jump on several channels).
+    pub readmitted: u64,
 }
 
 /// Runs `controller` against `hardware`, logging every cycle to `log` when given. `observe` sees
@@ -83,7 +86,7 @@ where
     let mut compute = Vec::with_capacity(capacity);
     let mut period_error = Vec::with_capacity(capacity);
     let mut stats = TimingStats::default();
-    let (mut tripped_cycles, mut rejected) = (0u64, 0u64);
+    let (mut tripped_cycles, mut rejected, mut readmitted) = (0u64, 0u64, 0u64);
     let wall = Instant::now();
     let mut last_start = Instant::now();
     let mut stopped = false;
@@ -123,6 +126,7 @@ where
         stats.overruns += u64::from(overrun);
         tripped_cycles += u64::from(out.trip.is_some());
         rejected += u64::from(out.rejected);
+        readmitted += u64::from(out.readmitted);
         observe(cycle, hardware, &sensors, &out.command);
         if let Some(log) = log.as_deref_mut() {
             let timing = CycleTiming {
@@ -144,6 +148,7 @@ where
         realtime: granted,
         tripped_cycles,
         rejected,
+        readmitted,
     })
 }
 

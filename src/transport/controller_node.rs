@@ -101,6 +101,7 @@ where
         estimate: [0.0; MAX_CHANNELS],
         enable: 0,
         rejected: 0,
+        readmitted: 0,
         publisher: split_id(command.id().value()),
     };
     let mut out = ControllerNodeOutcome {
@@ -192,6 +193,7 @@ where
             estimate: cycle.estimate,
             enable: u32::from(cycle.command.enable),
             rejected: cycle.rejected,
+            readmitted: cycle.readmitted,
             publisher: hello.publisher,
         };
         fill(&mut reply.values, &cycle.command.values);

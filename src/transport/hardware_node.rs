@@ -272,6 +272,7 @@ impl<const NU: usize> Held<NU> {
             estimate: command.map_or([0.0; MAX_CHANNELS], |c| c.estimate),
             trip: status.tripped,
             rejected: command.map_or(0, |c| c.rejected),
+            readmitted: command.map_or(0, |c| c.readmitted),
         }
     }
 }

@@ -43,6 +43,8 @@ pub struct CommandMsg {
     pub enable: u32,
     /// Measurements the controller's estimator rejected this cycle.
     pub rejected: u32,
+    /// Measurements outside the gate the controller's estimator used anyway this cycle.
+    pub readmitted: u32,
     /// The sender's iceoryx2 command-publisher id (high, low halves of the `u128`): the
     /// hardware node watches that publisher to tell a live controller from a dead one.
     pub publisher: [u64; 2],

@@ -57,7 +57,15 @@ impl LogLayout {
                 f.push("enabled".into());
             }
             "/timing" => f.extend(
-                ["cycle", "period_ns", "compute_ns", "overrun", "rejected"].map(String::from),
+                [
+                    "cycle",
+                    "period_ns",
+                    "compute_ns",
+                    "overrun",
+                    "rejected",
+                    "readmitted",
+                ]
+                .map(String::from),
             ),
             "/safety" => f.extend(["cycle", "tripped", "reason"].map(String::from)),
             _ => {}

@@ -37,6 +37,8 @@ pub struct CycleRecord {
     pub trip: Option<TripReason>,
     /// Measurements the estimator's gate rejected this cycle.
     pub rejected: u32,
+    /// Measurements outside the gate the estimator used anyway this cycle (re-admitted).
+    pub readmitted: u32,
 }
 
 impl Default for CycleRecord {
@@ -55,6 +57,7 @@ impl Default for CycleRecord {
             overrun: false,
             trip: None,
             rejected: 0,
+            readmitted: 0,
         }
     }
 }

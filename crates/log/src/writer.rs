@@ -310,7 +310,7 @@ impl McapSink {
         command.insert("enabled".into(), json!(r.enabled));
         let timing = json!({
             "t": t, "cycle": r.cycle, "period_ns": r.period_ns, "compute_ns": r.compute_ns,
-            "overrun": r.overrun, "rejected": r.rejected,
+            "overrun": r.overrun, "rejected": r.rejected, "readmitted": r.readmitted,
         });
         let ch = self.channels;
         self.write(ch[0], r.t_ns, &Value::Object(sensors))?;
