@@ -84,8 +84,11 @@ def identify(
     ``u`` to output ``y`` sampled every ``dt`` s, traces what it lacks, reports before/after.
 
     ``u`` may instead be a pandas DataFrame, with ``input=`` / ``output=`` naming its columns
-    (and its ``t`` column as time when ``dt`` is omitted). ``validation``: a ``(u, y)`` pair or
-    a DataFrame; without it the last 30 % validate.
+    (and its ``t`` column as time when ``dt`` is omitted); or an upright MCAP log, as a path
+    (``str`` or ``os.PathLike``, read as ``upright sysid`` reads it) or as the dict
+    ``upright.log.read`` returns, with ``input=`` / ``output=`` naming ``channel.field`` columns
+    (``"command.applied_pwm_left"``; resampled to ``dt`` when given). ``validation``: a
+    ``(u, y)`` pair or a DataFrame; without it the last 30 % validate.
 
     >>> u = np.repeat(np.random.default_rng(0).uniform(-1, 1, 300), 7)
     >>> drive = np.where(abs(u) <= 0.2, 0, u - 0.2 * np.sign(u))
