@@ -5,7 +5,6 @@
 use super::error::AppError;
 use super::run_log::{run_layout, start_run_log};
 use super::settings::LoadedRobot;
-use crate::log::record::{fill, MAX_CHANNELS};
 use crate::log::{LogHandle, LogLayout};
 use crate::robot::bbot_sim::{bbot_sim, effects_json};
 use crate::robot::controller_builder::build_regulator;
@@ -121,15 +120,6 @@ where
 {
     fn cycle(&mut self, sensors: &SensorFrame<NY>) -> Result<CycleOutput<NU>, String> {
         let out = self.step(sensors).map_err(|e| e.to_string())?;
-        let mut estimate = [0.0; MAX_CHANNELS];
-        fill(&mut estimate, out.estimate.as_slice());
-        Ok(CycleOutput {
-            command: out.command,
-            requested: out.requested,
-            estimate,
-            trip: out.safety.tripped,
-            rejected: out.update.rejected,
-            readmitted: out.update.readmitted,
-        })
+        Ok(CycleOutput::from_step(&out))
     }
 }

@@ -4,7 +4,7 @@ use crate::log::record::{fill, MAX_CHANNELS};
 use nalgebra::{Const, DefaultAllocator};
 use upright_core::dims::SquareDim;
 use upright_core::kalman::KalmanAlloc;
-use upright_core::{CommandFrame, Controller, SensorFrame, TripReason};
+use upright_core::{CommandFrame, Controller, SensorFrame, StepOutput, TripReason};
 
 /// One cycle's output.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -38,15 +38,26 @@ where
 {
     fn cycle(&mut self, sensors: &SensorFrame<NY>) -> Result<CycleOutput<NU>, String> {
         let out = self.step(sensors).map_err(|e| e.to_string())?;
+        Ok(CycleOutput::from_step(&out))
+    }
+}
+
+impl<const NU: usize> CycleOutput<NU> {
+    /// What the runner takes from one step of a core controller (plain or with integral
+    /// action): the estimate copied into the fixed-size frame.
+    pub fn from_step<NX: SquareDim>(out: &StepOutput<NX, NU>) -> Self
+    where
+        DefaultAllocator: nalgebra::allocator::Allocator<NX>,
+    {
         let mut estimate = [0.0; MAX_CHANNELS];
         fill(&mut estimate, out.estimate.as_slice());
-        Ok(CycleOutput {
+        Self {
             command: out.command,
             requested: out.requested,
             estimate,
             trip: out.safety.tripped,
             rejected: out.update.rejected,
             readmitted: out.update.readmitted,
-        })
+        }
     }
 }
