@@ -483,3 +483,37 @@ fn probe_on_odrive_boards_finds_an_encoder_the_file_mounts_the_wrong_way() {
     }
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+#[test]
+fn two_motors_on_one_odrive_axis_are_refused_naming_both() {
+    let dir = scratch("odrive-twice");
+    std::fs::copy(
+        root().join("robots/reaction_wheel.urdf"),
+        dir.join("reaction_wheel.urdf"),
+    )
+    .unwrap();
+    let toml = std::fs::read_to_string(root().join("robots/reaction_wheel.toml")).unwrap();
+    let second = "[[backend.odrive.motors]]\nname = \"twin\"\nboard = 0\naxis = 0\nactuator = \"wheel_current\"\ndirection = 1\nencoder_direction = 1\n\n[[backend.encoders]]";
+    let twice = toml.replacen("[[backend.encoders]]", second, 1);
+    let path = dir.join("reaction_wheel.toml");
+    std::fs::write(&path, twice).unwrap();
+    let arg = path.display().to_string();
+    let out = upright(&[
+        "run",
+        "--robot",
+        &arg,
+        "--backend",
+        "odrive",
+        "--port",
+        "/dev/null",
+    ]);
+    let stderr = text(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{stderr}");
+    assert!(
+        stderr.contains(
+            "backend.odrive.motors.twin: board 0 axis 0 already drives motor `wheel_motor`"
+        ),
+        "{stderr}"
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
+}

@@ -94,6 +94,18 @@ impl FileOdriveBus {
                 encoder_direction: f64::from(m.encoder_direction),
             });
         }
+        let motors = &odrive.motors;
+        let shared = motors.iter().enumerate().find_map(|(i, m)| {
+            let same =
+                |o: &&upright_robot::OdriveMotorConfig| (o.board, o.axis) == (m.board, m.axis);
+            motors[..i].iter().find(same).map(|o| (m, o))
+        });
+        if let Some((m, o)) = shared {
+            return Err(format!(
+                "backend.odrive.motors.{}: board {} axis {} already drives motor `{}`",
+                m.name, m.board, m.axis, o.name
+            ));
+        }
         if let Some(a) = config
             .actuators
             .iter()

@@ -273,6 +273,19 @@ pub(crate) fn check_backend(c: &Checker<'_>, config: &RobotConfig) -> Result<(),
         let key = format!("backend.odrive.motors.{}.axis", m.name);
         return Err(c.out_of_range(&at, &key, m.axis.to_string(), "0 or 1".into()));
     }
+    let boards = backend.odrive.as_ref().map_or(0, |o| o.ports.len());
+    if let Some((i, m)) = motors.iter().enumerate().find(|(_, m)| m.board >= boards) {
+        let at = [
+            Key("backend"),
+            Key("odrive"),
+            Key("motors"),
+            Item(i),
+            Key("board"),
+        ];
+        let key = format!("backend.odrive.motors.{}.board", m.name);
+        let allowed = format!("a board index below {boards} (backend.odrive.ports)");
+        return Err(c.out_of_range(&at, &key, m.board.to_string(), allowed));
+    }
     Ok(())
 }
 

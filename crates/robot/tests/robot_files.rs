@@ -106,3 +106,20 @@ fn a_bad_robot_file_names_the_file_the_line_and_the_key() {
         assert!(error.contains(says), "{says}: {error}");
     }
 }
+
+#[test]
+fn an_odrive_motor_on_a_board_the_file_does_not_have_is_refused_at_load() {
+    let robots = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../robots");
+    let text = std::fs::read_to_string(robots.join("reaction_wheel.toml")).unwrap();
+    let from = "name = \"wheel_motor\"\nboard = 0";
+    assert!(text.contains(from));
+    let bad = text.replacen(from, "name = \"wheel_motor\"\nboard = 3", 1);
+    let error = RobotConfig::from_str_at(&bad, &robots.join("reaction_wheel.toml"))
+        .expect_err("board 3 of 1")
+        .to_string();
+    assert!(
+        error.contains("key `backend.odrive.motors.wheel_motor.board` = 3"),
+        "{error}"
+    );
+    assert!(error.contains("below 1"), "{error}");
+}
