@@ -4,7 +4,7 @@
 
 use nalgebra::{DMatrix, Dyn};
 use numpy::{Complex64, PyArray1, PyArray2};
-use pyo3::exceptions::{PyOverflowError, PyValueError};
+use pyo3::exceptions::PyOverflowError;
 use pyo3::prelude::*;
 use upright_core::{Cancel, Discretization, Domain, LqrError, LqrSolution};
 
@@ -32,6 +32,8 @@ pub(crate) struct LqrProblem {
     pub b: DMatrix<f64>,
     pub q: DMatrix<f64>,
     pub r: DMatrix<f64>,
+    /// The cross weight `N` (n×m) of `2xᵀNu`, if given.
+    pub n: Option<DMatrix<f64>>,
 }
 
 impl LqrProblem {
@@ -58,13 +60,36 @@ impl LqrProblem {
             None => DMatrix::identity(m, m),
         };
         expect_shape("R", &r, m, m, "inputs × inputs, inputs = columns of B")?;
-        Ok(Self { a, b, q, r })
+        Ok(Self {
+            a,
+            b,
+            q,
+            r,
+            n: None,
+        })
+    }
+
+    /// Reads the cross weight `N` (named `name`: `N` or `S`), states × inputs.
+    pub(crate) fn with_cross(mut self, name: &str, N: Option<&Bound<'_, PyAny>>) -> PyResult<Self> {
+        if let Some(cross) = N {
+            let cross = matrix(name, cross)?;
+            expect_shape(
+                name,
+                &cross,
+                self.a.nrows(),
+                self.b.ncols(),
+                "states × inputs",
+            )?;
+            self.n = Some(cross);
+        }
+        Ok(self)
     }
 }
 
-type Solved = LqrSolution<Dyn, Dyn>;
+/// A solved LQR problem of the core, dynamically sized.
+pub(crate) type Solved = LqrSolution<Dyn, Dyn>;
 /// A Riccati solver of the core, on dynamically sized matrices, with its cancellation hook.
-type Solver = fn(
+pub(crate) type Solver = fn(
     &DMatrix<f64>,
     &DMatrix<f64>,
     &DMatrix<f64>,
@@ -74,10 +99,38 @@ type Solver = fn(
 /// `(Ad, Bd)` as numpy arrays.
 type PyPair<'py> = (Bound<'py, PyArray2<f64>>, Bound<'py, PyArray2<f64>>);
 
-/// Solves with Ctrl-C checked every iteration (`KeyboardInterrupt`).
-fn solve(py: Python<'_>, p: LqrProblem, solver: Solver) -> PyResult<Solved> {
-    compute_cancellable(py, move |cancel| solver(&p.a, &p.b, &p.q, &p.r, cancel))?
-        .map_err(|e| lqr_error(py, e, Problem::Regulator))
+/// Solves with Ctrl-C checked every iteration (`KeyboardInterrupt`); a cross weight is reduced
+/// away first and its gain offset added back ([`crate::cross`]). `cross_name` is how the weight is
+/// called in messages (`N`, `S` or `NN`); `problem` names the weights in errors.
+pub(crate) fn solve(
+    py: Python<'_>,
+    p: LqrProblem,
+    solver: Solver,
+    cross_name: &str,
+    problem: Problem,
+) -> PyResult<Solved> {
+    let reduced = match &p.n {
+        Some(n) => crate::cross::reduce(&p.a, &p.b, &p.q, &p.r, n),
+        None => None,
+    };
+    let has_cross = reduced.is_some();
+    let result = compute_cancellable(py, move |cancel| match reduced {
+        Some(red) => solver(&red.a, &p.b, &red.q, &p.r, cancel).map(|mut s| {
+            s.k += &red.offset;
+            s
+        }),
+        None => solver(&p.a, &p.b, &p.q, &p.r, cancel),
+    })?;
+    result.map_err(|e| match e {
+        LqrError::QNotPositiveSemidefinite { min_eigenvalue } if has_cross => {
+            let (q, r) = match problem {
+                Problem::Regulator => ("Q", "R"),
+                Problem::Estimator => ("G Qn G'", "Rn"),
+            };
+            crate::cross::reduced_not_psd(py, q, cross_name, r, min_eigenvalue)
+        }
+        e => lqr_error(py, e, problem),
+    })
 }
 
 fn gain_triple<'py>(py: Python<'py>, s: &Solved) -> GainTriple<'py> {
@@ -96,11 +149,12 @@ fn riccati_triple<'py>(py: Python<'py>, s: &Solved) -> RiccatiTriple<'py> {
     )
 }
 
-/// Discrete-time LQR: `K, S, E = dlqr(A, B, Q, R)`.
+/// Discrete-time LQR: `K, S, E = dlqr(A, B, Q, R, N=None)` (the array form `upright.dlqr` calls).
 ///
 /// Minimizes `sum x[k]ᵀ Q x[k] + u[k]ᵀ R u[k]` for `x[k+1] = A x[k] + B u[k]` with `u = -K x`:
 /// `K = (R + BᵀSB)⁻¹ BᵀSA`, `S` the stabilizing DARE solution, `E` the eigenvalues of `A - BK`
-/// (complex). Same convention as `control.dlqr` (no cross term `N`).
+/// (complex). With a cross weight `N` the cost gains `2 x[k]ᵀ N u[k]` and
+/// `K = (R + BᵀSB)⁻¹ (BᵀSA + Nᵀ)`. Same convention as `control.dlqr`.
 ///
 /// Raises `ValueError` for bad shapes, NaN, asymmetric weights or more than 100 states or inputs;
 /// `KeyboardInterrupt` on Ctrl-C; `NotStabilizableError`,
@@ -111,42 +165,46 @@ fn riccati_triple<'py>(py: Python<'py>, s: &Solved) -> RiccatiTriple<'py> {
 /// >>> round(float(K[0, 0]), 12)   # 1/φ
 /// 0.61803398875
 #[pyfunction]
-#[pyo3(signature = (A, B, Q, R))]
+#[pyo3(signature = (A, B, Q, R, N = None))]
 pub(crate) fn dlqr<'py>(
     py: Python<'py>,
     A: &Bound<'py, PyAny>,
     B: &Bound<'py, PyAny>,
     Q: &Bound<'py, PyAny>,
     R: &Bound<'py, PyAny>,
+    N: Option<&Bound<'py, PyAny>>,
 ) -> PyResult<GainTriple<'py>> {
-    let p = LqrProblem::read(A, B, Some(Q), Some(R))?;
-    let s = solve(py, p, upright_core::dlqr_with)?;
+    let p = LqrProblem::read(A, B, Some(Q), Some(R))?.with_cross("N", N)?;
+    let s = solve(py, p, upright_core::dlqr_with, "N", Problem::Regulator)?;
     Ok(gain_triple(py, &s))
 }
 
-/// Continuous-time LQR: `K, S, E = lqr(A, B, Q, R)`.
+/// Continuous-time LQR: `K, S, E = lqr(A, B, Q, R, N=None)` (the array form `upright.lqr` calls).
 ///
 /// Minimizes `∫ xᵀQx + uᵀRu dt` for `ẋ = Ax + Bu` with `u = -Kx`: `K = R⁻¹BᵀS`, `S` the
-/// stabilizing CARE solution, `E` the eigenvalues of `A - BK`. Same convention as `control.lqr`.
+/// stabilizing CARE solution, `E` the eigenvalues of `A - BK`; with `N` (cost term `2xᵀNu`),
+/// `K = R⁻¹(BᵀS + Nᵀ)`. Same convention as `control.lqr`.
 ///
 /// >>> K, S, E = upright.lqr([[0, 1], [0, 0]], [[0], [1]], np.eye(2), [[1]])
 /// >>> np.allclose(K, [[1, 3 ** 0.5]])
 /// True
 #[pyfunction]
-#[pyo3(signature = (A, B, Q, R))]
+#[pyo3(signature = (A, B, Q, R, N = None))]
 pub(crate) fn lqr<'py>(
     py: Python<'py>,
     A: &Bound<'py, PyAny>,
     B: &Bound<'py, PyAny>,
     Q: &Bound<'py, PyAny>,
     R: &Bound<'py, PyAny>,
+    N: Option<&Bound<'py, PyAny>>,
 ) -> PyResult<GainTriple<'py>> {
-    let p = LqrProblem::read(A, B, Some(Q), Some(R))?;
-    let s = solve(py, p, upright_core::lqr_with)?;
+    let p = LqrProblem::read(A, B, Some(Q), Some(R))?.with_cross("N", N)?;
+    let s = solve(py, p, upright_core::lqr_with, "N", Problem::Regulator)?;
     Ok(gain_triple(py, &s))
 }
 
-/// Discrete algebraic Riccati equation: `X, L, G = dare(A, B, Q, R)`, as `control.dare`.
+/// Discrete algebraic Riccati equation: `X, L, G = dare(A, B, Q, R, S=None)`, as `control.dare`
+/// (`S` the cross weight).
 ///
 /// `X` solves `X = AᵀXA − AᵀXB (R + BᵀXB)⁻¹ BᵀXA + Q` and stabilizes; `L` are the closed-loop
 /// eigenvalues; `G = (R + BᵀXB)⁻¹ BᵀXA` is the gain.
@@ -155,20 +213,22 @@ pub(crate) fn lqr<'py>(
 /// >>> round(float(X[0, 0]), 12)   # 2 + √5
 /// 4.2360679775
 #[pyfunction]
-#[pyo3(signature = (A, B, Q, R))]
+#[pyo3(signature = (A, B, Q, R, S = None))]
 pub(crate) fn dare<'py>(
     py: Python<'py>,
     A: &Bound<'py, PyAny>,
     B: &Bound<'py, PyAny>,
     Q: &Bound<'py, PyAny>,
     R: &Bound<'py, PyAny>,
+    S: Option<&Bound<'py, PyAny>>,
 ) -> PyResult<RiccatiTriple<'py>> {
-    let p = LqrProblem::read(A, B, Some(Q), Some(R))?;
-    let s = solve(py, p, upright_core::dare_with)?;
+    let p = LqrProblem::read(A, B, Some(Q), Some(R))?.with_cross("S", S)?;
+    let s = solve(py, p, upright_core::dare_with, "S", Problem::Regulator)?;
     Ok(riccati_triple(py, &s))
 }
 
-/// Continuous algebraic Riccati equation: `X, L, G = care(A, B, Q, R)`, as `control.care`.
+/// Continuous algebraic Riccati equation: `X, L, G = care(A, B, Q, R, S=None)`, as
+/// `control.care` (`S` the cross weight).
 ///
 /// `X` solves `AᵀX + XA − XBR⁻¹BᵀX + Q = 0` and stabilizes; `L` are the closed-loop
 /// eigenvalues; `G = R⁻¹BᵀX`.
@@ -177,28 +237,18 @@ pub(crate) fn dare<'py>(
 /// >>> round(float(X[0, 0]), 12)   # 1 + √2
 /// 2.414213562373
 #[pyfunction]
-#[pyo3(signature = (A, B, Q, R))]
+#[pyo3(signature = (A, B, Q, R, S = None))]
 pub(crate) fn care<'py>(
     py: Python<'py>,
     A: &Bound<'py, PyAny>,
     B: &Bound<'py, PyAny>,
     Q: &Bound<'py, PyAny>,
     R: &Bound<'py, PyAny>,
+    S: Option<&Bound<'py, PyAny>>,
 ) -> PyResult<RiccatiTriple<'py>> {
-    let p = LqrProblem::read(A, B, Some(Q), Some(R))?;
-    let s = solve(py, p, upright_core::care_with)?;
+    let p = LqrProblem::read(A, B, Some(Q), Some(R))?.with_cross("S", S)?;
+    let s = solve(py, p, upright_core::care_with, "S", Problem::Regulator)?;
     Ok(riccati_triple(py, &s))
-}
-
-fn method(name: &str) -> PyResult<Discretization> {
-    match name {
-        "zoh" => Ok(Discretization::ZeroOrderHold),
-        "euler" => Ok(Discretization::ForwardEuler),
-        "exp_euler" => Ok(Discretization::ExpAWithEulerB),
-        other => Err(PyValueError::new_err(format!(
-            "unknown discretization method {other:?}: expected \"zoh\", \"euler\" or \"exp_euler\""
-        ))),
-    }
 }
 
 /// `(A_d, B_d)` of `(A, B)` sampled every `dt` seconds, after shape checks.
@@ -218,34 +268,6 @@ fn discretize(
         )));
     }
     Ok((ad, bd))
-}
-
-/// Discretizes `ẋ = Ax + Bu`: `Ad, Bd = c2d(A, B, dt, method="zoh")`.
-///
-/// Methods: `"zoh"` exact zero-order hold (`Ad = e^{A dt}`, `Bd = ∫₀^dt e^{As} ds B`, the same as
-/// `scipy.signal.cont2discrete(method="zoh")`); `"euler"` forward Euler (`I + A dt`, `B dt`);
-/// `"exp_euler"` (`e^{A dt}`, `B dt`), the approximation Stanford Doggo's Kalman filter used.
-///
-/// >>> Ad, Bd = upright.c2d([[0, 1], [0, 0]], [[0], [1]], 0.1)
-/// >>> np.allclose(Bd, [[0.005], [0.1]])
-/// True
-#[pyfunction]
-#[pyo3(signature = (A, B, dt, method = "zoh"))]
-pub(crate) fn c2d<'py>(
-    py: Python<'py>,
-    A: &Bound<'py, PyAny>,
-    B: &Bound<'py, PyAny>,
-    dt: f64,
-    method: &str,
-) -> PyResult<PyPair<'py>> {
-    let how = self::method(method)?;
-    let a = matrix("A", A)?;
-    let n = expect_square("A", &a)?;
-    let b = matrix("B", B)?;
-    expect_shape("B", &b, n, b.ncols(), "rows = states of A")?;
-    expect_nonempty("B", b.ncols(), "columns (inputs)")?;
-    let (ad, bd) = discretize(py, a, b, dt, how)?;
-    Ok((to_py_matrix(py, &ad), to_py_matrix(py, &bd)))
 }
 
 /// The verdict of `check_gain` on a gain `K` (feedback `u = -K x`).

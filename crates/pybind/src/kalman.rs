@@ -3,16 +3,17 @@
 #![allow(non_snake_case)] // Python-facing argument names follow the math (A, C, Qn, Rn).
 
 use nalgebra::{DMatrix, DVector, Dyn};
-use numpy::{PyArray1, PyArray2};
+use numpy::{Complex64, PyArray1, PyArray2};
 use pyo3::exceptions::{PyTypeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyString, PyTuple};
 use upright_core::kalman::{CHI2_1DOF_999, CHI2_999, DEFAULT_RESYNC_AFTER, MAX_OUTPUTS};
 use upright_core::{Gate, Kalman, KalmanGains};
 
+use crate::control::{solve, LqrProblem};
 use crate::convert::{
-    expect_len, expect_nonempty, expect_shape, expect_square, matrix, number, to_py_matrix,
-    to_py_vector, vector, Finite,
+    expect_len, expect_nonempty, expect_shape, expect_square, matrix, number, to_py_complex,
+    to_py_matrix, to_py_vector, vector, Finite,
 };
 use crate::errors::{compute, compute_cancellable, guard, kalman_error, lqr_error, Problem};
 
@@ -49,6 +50,54 @@ impl NoiseModel {
         expect_shape(names.1, &rn, p, p, "outputs × outputs, outputs = rows of C")?;
         Ok(Self { a, c, qn, rn })
     }
+
+    /// As [`NoiseModel::read`] with the noise entering through `G` (n×w): `Qn` is then the
+    /// w×w covariance of `w` and the model's state noise is `G Qn Gᵀ`. Returns `G` too.
+    fn read_with_g(
+        A: &Bound<'_, PyAny>,
+        G: Option<&Bound<'_, PyAny>>,
+        C: &Bound<'_, PyAny>,
+        Qn: &Bound<'_, PyAny>,
+        Rn: &Bound<'_, PyAny>,
+        names: (&str, &str),
+    ) -> PyResult<(Self, Option<DMatrix<f64>>)> {
+        let Some(G) = G else {
+            return Ok((Self::read(A, C, Qn, Rn, names)?, None));
+        };
+        let a = matrix("A", A)?;
+        let n = expect_square("A", &a)?;
+        let g = matrix("G", G)?;
+        let w = g.ncols();
+        expect_shape("G", &g, n, w, "rows = states of A")?;
+        expect_nonempty("G", w, "columns (noise inputs)")?;
+        let qn = matrix(names.0, Qn)?;
+        expect_shape(
+            names.0,
+            &qn,
+            w,
+            w,
+            "noise inputs × noise inputs, = columns of G",
+        )?;
+        // G Qn Gᵀ, symmetrized so that rounding does not read as an asymmetric covariance; an
+        // asymmetric Qn is still refused.
+        let spread = &g * &qn * g.transpose();
+        let spread = (&spread + spread.transpose()) * 0.5;
+        let asymmetry = (&qn - qn.transpose()).amax();
+        if asymmetry > 1e-12 * qn.amax().max(f64::MIN_POSITIVE) {
+            return Err(PyValueError::new_err(format!(
+                "{0} is not symmetric (max |{0} - {0}.T| = {1})",
+                names.0,
+                number(asymmetry)
+            )));
+        }
+        let m = Self::read(A, C, &numpy_matrix(Qn.py(), &spread), Rn, names)?;
+        Ok((m, Some(g)))
+    }
+}
+
+/// `m` as a numpy array, to go through the same checks as an argument.
+fn numpy_matrix<'py>(py: Python<'py>, m: &DMatrix<f64>) -> Bound<'py, PyAny> {
+    to_py_matrix(py, m).into_any()
 }
 
 /// Steady-state gains of the filter `x[k+1] = A x[k] + w`, `y = C x + v` (see `kalman_gain`).
@@ -98,9 +147,10 @@ impl PyKalmanGains {
     }
 }
 
-/// Steady-state Kalman gains: `g = kalman_gain(A, C, Qn, Rn)`.
+/// Steady-state Kalman gains: `g = kalman_gain(A, C, Qn, Rn, G=None)`.
 ///
-/// Model `x[k+1] = A x[k] + w`, `w ~ N(0, Qn)` (per-step covariance, `G = I`);
+/// Model `x[k+1] = A x[k] + G w`, `w ~ N(0, Qn)` (per-step covariance; `G = I` when omitted,
+/// python-control's `G` otherwise);
 /// `y = C x + v`, `v ~ N(0, Rn)`. `P_prior` solves the filter DARE (`scipy`'s
 /// `solve_discrete_are(A.T, C.T, Qn, Rn)`). Returns a `KalmanGains` with `filter_gain` (M),
 /// `predictor_gain` (A·M), `p_prior` and `p_post`.
@@ -109,20 +159,85 @@ impl PyKalmanGains {
 /// >>> round(float(g.filter_gain[0, 0]), 12)   # 1/φ
 /// 0.61803398875
 #[pyfunction]
-#[pyo3(signature = (A, C, Qn, Rn))]
+#[pyo3(signature = (A, C, Qn, Rn, G = None))]
 pub(crate) fn kalman_gain(
     py: Python<'_>,
     A: &Bound<'_, PyAny>,
     C: &Bound<'_, PyAny>,
     Qn: &Bound<'_, PyAny>,
     Rn: &Bound<'_, PyAny>,
+    G: Option<&Bound<'_, PyAny>>,
 ) -> PyResult<PyKalmanGains> {
-    let m = NoiseModel::read(A, C, Qn, Rn, ("Qn", "Rn"))?;
+    let (m, _) = NoiseModel::read_with_g(A, G, C, Qn, Rn, ("Qn", "Rn"))?;
     let gains = compute_cancellable(py, move |cancel| {
         upright_core::kalman_gain_with(&m.a, &m.c, &m.qn, &m.rn, cancel)
     })?
     .map_err(|e| lqr_error(py, e, Problem::Estimator))?;
     Ok(PyKalmanGains { gains })
+}
+
+/// `(L, P, E)`: what `dlqe` returns.
+type EstimatorTriple<'py> = (
+    Bound<'py, PyArray2<f64>>,
+    Bound<'py, PyArray2<f64>>,
+    Bound<'py, PyArray1<Complex64>>,
+);
+
+/// Discrete-time linear quadratic estimator, python-control's convention:
+/// `L, P, E = dlqe(A, G, C, QN, RN, NN=None)` (the array form `upright.dlqe` calls).
+///
+/// Model `x[k+1] = A x[k] + B u[k] + G w[k]`, `y[k] = C x[k] + v[k]`, `E{wwᵀ} = QN`,
+/// `E{vvᵀ} = RN`, `E{wvᵀ} = NN`. `L` is the *predictor* gain of
+/// `x̂[k+1] = A x̂[k] + B u[k] + L (y[k] − C x̂[k])` (what `control.dlqe` returns; it is
+/// `kalman_gain(...).predictor_gain`, the filter gain `M` is `kalman_gain(...).filter_gain`),
+/// `P` the prior covariance (the filter DARE solution) and `E` the eigenvalues of `A − L C`.
+/// `NN` (which python-control does not implement) gives `L = (A P Cᵀ + G NN)(C P Cᵀ + RN)⁻¹`.
+///
+/// >>> L, P, E = upright.dlqe([[1.0]], [[1.0]], [[1.0]], [[1.0]], [[1.0]])
+/// >>> round(float(L[0, 0]), 12)   # 1/φ
+/// 0.61803398875
+#[pyfunction]
+#[pyo3(signature = (A, G, C, QN, RN, NN = None))]
+pub(crate) fn dlqe<'py>(
+    py: Python<'py>,
+    A: &Bound<'py, PyAny>,
+    G: &Bound<'py, PyAny>,
+    C: &Bound<'py, PyAny>,
+    QN: &Bound<'py, PyAny>,
+    RN: &Bound<'py, PyAny>,
+    NN: Option<&Bound<'py, PyAny>>,
+) -> PyResult<EstimatorTriple<'py>> {
+    let (m, g) = NoiseModel::read_with_g(A, Some(G), C, QN, RN, ("QN", "RN"))?;
+    let g = g.unwrap_or_else(|| DMatrix::identity(m.a.nrows(), m.a.nrows()));
+    let cross = match NN {
+        Some(nn) => {
+            let nn = matrix("NN", nn)?;
+            expect_shape("NN", &nn, g.ncols(), m.c.nrows(), "noise inputs × outputs")?;
+            Some(&g * nn)
+        }
+        None => None,
+    };
+    // The filter DARE is the regulator DARE of the dual pair (Aᵀ, Cᵀ); its gain is Lᵀ and its
+    // closed loop Aᵀ − Cᵀ Lᵀ has the eigenvalues of A − L C.
+    let dual = LqrProblem {
+        a: m.a.transpose(),
+        b: m.c.transpose(),
+        q: m.qn,
+        r: m.rn,
+        n: cross,
+    };
+    let s = solve(
+        py,
+        dual,
+        upright_core::dare_with,
+        "G NN",
+        Problem::Estimator,
+    )?;
+    Ok((
+        to_py_matrix(py, &s.k.transpose()),
+        to_py_matrix(py, &s.p),
+        to_py_complex(py, &s.poles),
+    ))
 }
 
 /// Reads `gate`: `None`/`"off"`, `"channel"`/`"joint"` (99.9 % chi-square thresholds), or a

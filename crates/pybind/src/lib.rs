@@ -6,8 +6,9 @@
 //! interpreter detached, and core errors become Python exceptions in one place ([`errors`]). No
 //! Rust panic crosses into Python: computations run under `catch_unwind`.
 //!
-//! Files, one concept each: [`control`] (LQR, Riccati, discretization, gain check), [`kalman`]
-//! (Kalman gains and the filter), [`safety`] (the safety layer), [`errors`], [`convert`], and
+//! Files, one concept each: [`control`] (LQR, Riccati, gain check), [`cross`] (the cross
+//! weight `N` reduced away), [`c2d`] (discretization), [`kalman`] (Kalman gains, `dlqe` and the
+//! filter), [`safety`] (the safety layer), [`errors`], [`convert`], and
 //! the submodules [`sim`] (`upright.sim`: the simulated robots, `upright-sim`), [`sysid`]
 //! (`upright.sysid`: identification, `upright-sysid`) and [`log`] (`upright.log`: MCAP logs,
 //! through the root package `upright`).
@@ -19,8 +20,10 @@
 
 #![warn(missing_docs)]
 
+pub mod c2d;
 pub mod control;
 pub mod convert;
+pub mod cross;
 pub mod errors;
 pub mod kalman;
 pub mod log;
@@ -34,7 +37,9 @@ mod upright_module {
     use pyo3::prelude::*;
 
     #[pymodule_export]
-    use crate::control::{c2d, care, check_gain, dare, dlqr, lqr, PyGainCheck};
+    use crate::c2d::c2d;
+    #[pymodule_export]
+    use crate::control::{care, check_gain, dare, dlqr, lqr, PyGainCheck};
     #[pymodule_export]
     use crate::errors::{
         panic_guard_selftest, NoConvergenceError, NotDetectableError, NotPersistentlyExcitingError,
@@ -42,7 +47,7 @@ mod upright_module {
         SimulationDivergedError, UprightError,
     };
     #[pymodule_export]
-    use crate::kalman::{kalman_gain, PyKalman, PyKalmanGains};
+    use crate::kalman::{dlqe, kalman_gain, PyKalman, PyKalmanGains};
     #[pymodule_export]
     use crate::log::log_module;
     #[pymodule_export]

@@ -154,8 +154,8 @@ def test_kalman_gain_errors_are_named_for_the_filter():
 
 
 def test_c2d_errors():
-    with pytest.raises(ValueError, match="unknown discretization method 'tustin'|unknown discretization method \"tustin\""):
-        upright.c2d(A2, B2, 0.1, method="tustin")
+    with pytest.raises(ValueError, match="unknown discretization method 'trapezoid'|unknown discretization method \"trapezoid\""):
+        upright.c2d(A2, B2, 0.1, method="trapezoid")
     for dt in (0.0, -0.1):
         with pytest.raises(ValueError, match="sample time"):
             upright.c2d(A2, B2, dt)
@@ -196,7 +196,9 @@ def test_wrong_argument_count_is_a_type_error():
     with pytest.raises(TypeError):
         upright.dlqr(A2, B2, I2)
     with pytest.raises(TypeError):
-        upright.dlqr(A2, B2, I2, [[1.0]], [[0.0], [0.0]])  # no cross term N
+        upright.dlqr(A2, B2, I2, [[1.0]], [[0.0], [0.0]], [[0.0]])  # A, B, Q, R, N and one more
+    with pytest.raises(TypeError, match="unexpected keyword"):
+        upright.dlqr(A2, B2, I2, [[1.0]], M=[[0.0], [0.0]])
 
 
 def test_a_rust_panic_becomes_an_upright_error():

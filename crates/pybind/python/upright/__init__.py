@@ -5,11 +5,16 @@ this package takes and returns float64 numpy arrays. Conventions follow MATLAB, 
 and Drake: feedback is ``u = -K x``.
 
 Control design
-    ``dlqr``, ``lqr`` -> ``(K, S, E)``; ``dare``, ``care`` -> ``(X, L, G)``; ``c2d``;
-    ``check_gain`` -> ``GainCheck``.
+    ``dlqr``, ``lqr`` -> ``(K, S, E)`` (cross weight ``N``); ``dare``, ``care`` -> ``(X, L, G)``;
+    ``c2d`` (zoh, foh, tustin, euler, backward_diff, gbt, impulse); ``check_gain`` ->
+    ``GainCheck``. Each takes arrays, or a system: a ``control.StateSpace`` / ``control.LTI``, a
+    ``scipy.signal`` ``lti`` / ``dlti``, ``ss(A, B, C, D, dt)`` or a tuple ``(A, B, C, D[, dt])``;
+    its timebase is checked (``dlqr`` refuses a continuous-time system). Neither python-control
+    nor scipy is needed: they are used when their objects are passed.
 Estimation
     ``kalman_gain`` -> ``KalmanGains`` (``filter_gain`` M and ``predictor_gain`` A·M, kept
-    apart); ``Kalman`` (full covariance or steady state, masks, innovation gating).
+    apart; noise input ``G``); ``dlqe`` -> ``(L, P, E)`` as ``control.dlqe``; ``Kalman`` (full
+    covariance or steady state, masks, innovation gating).
 Safety
     ``Safety``: command windows, rate limits, sensor windows, tilt cutoff, watchdog, latched trips.
 Simulation, identification, logs (submodules)
@@ -50,14 +55,12 @@ from ._upright import (
     SimulationDivergedError,
     UprightError,
     __version__,
-    c2d,
-    care,
-    check_gain,
-    dare,
-    dlqr,
-    kalman_gain,
-    lqr,
 )
+
+# The design functions take arrays or systems (python-control, scipy, ``ss``); the numerics are in
+# the extension, the reading of systems in ``_systems``.
+from ._design import c2d, care, check_gain, dare, dlqe, dlqr, kalman_gain, lqr
+from ._systems import StateSpace, ss
 
 # The areas beyond control design: one Rust module each in crates/pybind/src, re-exported by a
 # python/upright/<area>.py with its <area>.pyi stub. Imported here so `upright.sim` works after
@@ -80,13 +83,16 @@ __all__ = [
     "NotStabilizableError",
     "Safety",
     "SimulationDivergedError",
+    "StateSpace",
     "UprightError",
     "__version__",
     "c2d",
     "care",
     "check_gain",
     "dare",
+    "dlqe",
     "dlqr",
     "kalman_gain",
     "lqr",
+    "ss",
 ]

@@ -65,12 +65,14 @@ class NotPersistentlyExcitingError(UprightError):
 
     regressor: str
 
-def dlqr(A: _ArrayLike, B: _ArrayLike, Q: _ArrayLike, R: _ArrayLike) -> Tuple[_F64, _F64, _C128]:
-    """Discrete-time LQR: ``K, S, E = dlqr(A, B, Q, R)`` (as ``control.dlqr``, no cross term).
+def dlqr(
+    A: _ArrayLike, B: _ArrayLike, Q: _ArrayLike, R: _ArrayLike, N: Optional[_ArrayLike] = None
+) -> Tuple[_F64, _F64, _C128]:
+    """Discrete-time LQR, array form: ``K, S, E = dlqr(A, B, Q, R, N=None)`` (as ``control.dlqr``).
 
-    ``u[k] = -K x[k]`` minimizes ``sum x'Qx + u'Ru`` for ``x[k+1] = A x[k] + B u[k]``;
-    ``K = (R + B'SB)^-1 B'SA``; ``S`` is the stabilizing DARE solution; ``E`` the eigenvalues of
-    ``A - B K``.
+    ``u[k] = -K x[k]`` minimizes ``sum x'Qx + u'Ru + 2x'Nu`` for ``x[k+1] = A x[k] + B u[k]``;
+    ``K = (R + B'SB)^-1 (B'SA + N')``; ``S`` is the stabilizing DARE solution; ``E`` the
+    eigenvalues of ``A - B K``. ``upright.dlqr`` also takes systems.
 
     Raises ``ValueError`` (shapes, NaN, asymmetric Q or R), ``NotStabilizableError``,
     ``NotDetectableError``, ``NoConvergenceError``, ``NotPositiveSemidefiniteError`` (Q),
@@ -81,19 +83,25 @@ def dlqr(A: _ArrayLike, B: _ArrayLike, Q: _ArrayLike, R: _ArrayLike) -> Tuple[_F
     0.61803398875
     """
 
-def lqr(A: _ArrayLike, B: _ArrayLike, Q: _ArrayLike, R: _ArrayLike) -> Tuple[_F64, _F64, _C128]:
-    """Continuous-time LQR: ``K, S, E = lqr(A, B, Q, R)`` (as ``control.lqr``).
+def lqr(
+    A: _ArrayLike, B: _ArrayLike, Q: _ArrayLike, R: _ArrayLike, N: Optional[_ArrayLike] = None
+) -> Tuple[_F64, _F64, _C128]:
+    """Continuous-time LQR, array form: ``K, S, E = lqr(A, B, Q, R, N=None)`` (as ``control.lqr``).
 
-    ``u = -K x`` minimizes ``integral x'Qx + u'Ru`` for ``dx/dt = A x + B u``; ``K = R^-1 B'S``;
-    ``S`` the stabilizing CARE solution; ``E`` the eigenvalues of ``A - B K``.
+    ``u = -K x`` minimizes ``integral x'Qx + u'Ru + 2x'Nu`` for ``dx/dt = A x + B u``;
+    ``K = R^-1 (B'S + N')``; ``S`` the stabilizing CARE solution; ``E`` the eigenvalues of
+    ``A - B K``.
 
     >>> K, S, E = upright.lqr([[0, 1], [0, 0]], [[0], [1]], np.eye(2), [[1]])
     >>> bool(np.allclose(K, [[1, 3 ** 0.5]]))
     True
     """
 
-def dare(A: _ArrayLike, B: _ArrayLike, Q: _ArrayLike, R: _ArrayLike) -> Tuple[_F64, _C128, _F64]:
-    """Discrete algebraic Riccati equation: ``X, L, G = dare(A, B, Q, R)`` (as ``control.dare``).
+def dare(
+    A: _ArrayLike, B: _ArrayLike, Q: _ArrayLike, R: _ArrayLike, S: Optional[_ArrayLike] = None
+) -> Tuple[_F64, _C128, _F64]:
+    """Discrete algebraic Riccati equation: ``X, L, G = dare(A, B, Q, R, S=None)`` (as
+    ``control.dare``; ``S`` the cross weight).
 
     ``X`` is the stabilizing solution of ``X = A'XA - A'XB (R + B'XB)^-1 B'XA + Q``, ``L`` the
     closed-loop eigenvalues, ``G = (R + B'XB)^-1 B'XA`` the gain.
@@ -103,8 +111,11 @@ def dare(A: _ArrayLike, B: _ArrayLike, Q: _ArrayLike, R: _ArrayLike) -> Tuple[_F
     4.2360679775
     """
 
-def care(A: _ArrayLike, B: _ArrayLike, Q: _ArrayLike, R: _ArrayLike) -> Tuple[_F64, _C128, _F64]:
-    """Continuous algebraic Riccati equation: ``X, L, G = care(A, B, Q, R)`` (as ``control.care``).
+def care(
+    A: _ArrayLike, B: _ArrayLike, Q: _ArrayLike, R: _ArrayLike, S: Optional[_ArrayLike] = None
+) -> Tuple[_F64, _C128, _F64]:
+    """Continuous algebraic Riccati equation: ``X, L, G = care(A, B, Q, R, S=None)`` (as
+    ``control.care``; ``S`` the cross weight).
 
     ``X`` is the stabilizing solution of ``A'X + XA - XBR^-1B'X + Q = 0``, ``L`` the closed-loop
     eigenvalues, ``G = R^-1 B'X``.
@@ -114,16 +125,26 @@ def care(A: _ArrayLike, B: _ArrayLike, Q: _ArrayLike, R: _ArrayLike) -> Tuple[_F
     2.414213562373
     """
 
+_Method = Literal[
+    "zoh", "foh", "tustin", "bilinear", "euler", "forward_diff", "backward_diff", "gbt", "impulse", "exp_euler"
+]
+
 def c2d(
     A: _ArrayLike,
     B: _ArrayLike,
     dt: float,
-    method: Literal["zoh", "euler", "exp_euler"] = "zoh",
-) -> Tuple[_F64, _F64]:
-    """Discretizes ``dx/dt = A x + B u`` at sample time ``dt``: ``Ad, Bd = c2d(A, B, dt)``.
+    method: _Method = "zoh",
+    C: Optional[_ArrayLike] = None,
+    D: Optional[_ArrayLike] = None,
+    alpha: Optional[float] = None,
+) -> Tuple[_F64, ...]:
+    """Discretizes ``dx/dt = A x + B u`` (``y = C x + D u``) at sample time ``dt``, array form:
+    ``Ad, Bd = c2d(A, B, dt)``, or ``Ad, Bd, Cd, Dd`` when ``C`` or ``D`` is given.
 
-    ``"zoh"``: exact zero-order hold (as ``scipy.signal.cont2discrete(method="zoh")``);
-    ``"euler"``: ``(I + A dt, B dt)``; ``"exp_euler"``: ``(expm(A dt), B dt)`` (Doggo's filter).
+    The methods and formulas of ``scipy.signal.cont2discrete``: ``"zoh"``, ``"foh"``,
+    ``"tustin"``/``"bilinear"``, ``"euler"``/``"forward_diff"`` (``(I + A dt, B dt)``),
+    ``"backward_diff"``, ``"gbt"`` (with ``alpha``), ``"impulse"``; and ``"exp_euler"``
+    (``(expm(A dt), B dt)``, Doggo's filter). ``upright.c2d`` also takes systems.
 
     >>> Ad, Bd = upright.c2d([[0, 1], [0, 0]], [[0], [1]], 0.1)
     >>> bool(np.allclose(Bd, [[0.005], [0.1]]))
@@ -210,13 +231,35 @@ class KalmanGains:
     def p_post(self) -> _F64:
         """Posterior covariance ``(I - M C) P_prior``."""
 
-def kalman_gain(A: _ArrayLike, C: _ArrayLike, Qn: _ArrayLike, Rn: _ArrayLike) -> KalmanGains:
-    """Steady-state Kalman gains for ``w ~ N(0, Qn)`` per step (``G = I``), ``v ~ N(0, Rn)``.
+def kalman_gain(
+    A: _ArrayLike, C: _ArrayLike, Qn: _ArrayLike, Rn: _ArrayLike, G: Optional[_ArrayLike] = None
+) -> KalmanGains:
+    """Steady-state Kalman gains for ``x[k+1] = A x + G w``, ``w ~ N(0, Qn)`` per step (``G = I``
+    when omitted), ``y = C x + v``, ``v ~ N(0, Rn)``.
 
     Raises ``NotDetectableError`` when an unstable mode is invisible to ``C``.
 
     >>> g = upright.kalman_gain([[1.0]], [[1.0]], [[1.0]], [[1.0]])
     >>> round(float(g.filter_gain[0, 0]), 12)   # 1/phi
+    0.61803398875
+    """
+
+def dlqe(
+    A: _ArrayLike,
+    G: _ArrayLike,
+    C: _ArrayLike,
+    QN: _ArrayLike,
+    RN: _ArrayLike,
+    NN: Optional[_ArrayLike] = None,
+) -> Tuple[_F64, _F64, _C128]:
+    """Discrete Kalman estimator, python-control's convention: ``L, P, E = dlqe(A, G, C, QN, RN)``.
+
+    ``L`` is the predictor gain (``kalman_gain(A, C, QN, RN, G).predictor_gain``), ``P`` the prior
+    covariance, ``E`` the eigenvalues of ``A - L C``; ``NN = E{w v'}`` (optional) gives
+    ``L = (A P C' + G NN)(C P C' + RN)^-1``.
+
+    >>> L, P, E = upright.dlqe([[1.0]], [[1.0]], [[1.0]], [[1.0]], [[1.0]])
+    >>> round(float(L[0, 0]), 12)   # 1/phi
     0.61803398875
     """
 
