@@ -62,3 +62,51 @@ pub extern "C" fn upright_nostd_step(y0: f64) -> f64 {
         Err(_) => f64::NAN,
     }
 }
+
+/// Builds Doggo's delayed-measurement filter at 1 kHz (MoCap 100 Hz, 50 ms late, in a 64-cycle
+/// buffer) and runs 60 cycles with a late sample; returns the estimate of what it measured.
+#[no_mangle]
+pub extern "C" fn upright_nostd_delayed_step(y0: f64) -> f64 {
+    use upright_core::delayed::{Channel, DelayedKalman, Measurement};
+    let dt = 0.001;
+    let mut a = SMatrix::<f64, 6, 6>::identity();
+    for i in 0..3 {
+        a[(i, i + 3)] = dt;
+    }
+    let b = SMatrix::<f64, 6, 2>::from_fn(|r, c| if r >= 3 { dt * (1.0 + c as f64) } else { 0.0 });
+    let c = SMatrix::<f64, 5, 6>::from_fn(|r, col| if r == col { 1.0 } else { 0.0 });
+    let Ok(kalman) = Kalman::<U6, nalgebra::U2, nalgebra::U5>::new(
+        a,
+        b,
+        c,
+        SMatrix::identity() * 1e-5,
+        SMatrix::identity() * 1e-3,
+        SVector::zeros(),
+        SMatrix::identity(),
+    ) else {
+        return f64::NAN;
+    };
+    let mut channels = [Channel::ON_TIME; 5];
+    let Ok(mocap) = Channel::from_seconds(0, 0.05, 100.0, 1000.0) else {
+        return f64::NAN;
+    };
+    channels[0] = mocap;
+    let Ok(mut filter) = DelayedKalman::<U6, 2, 5, 64>::new(kalman, channels) else {
+        return f64::NAN;
+    };
+    let u = SVector::<f64, 2>::zeros();
+    for _ in 0..60 {
+        if filter.step(&u, &[]).is_err() {
+            return f64::NAN;
+        }
+    }
+    let late = Measurement {
+        channel: 0,
+        value: y0,
+        taken: filter.now() + 1 - 50,
+    };
+    match filter.step(&u, &[late]) {
+        Ok(_) => filter.state()[0],
+        Err(_) => f64::NAN,
+    }
+}

@@ -23,6 +23,9 @@ use crate::stein::symmetric_part;
 use nalgebra::allocator::Allocator;
 use nalgebra::{Cholesky, DefaultAllocator, Dim, OMatrix, OVector};
 
+mod snapshot;
+pub(crate) use snapshot::Snapshot;
+
 /// Most output channels a filter can have (the mask is a fixed-size array).
 pub const MAX_OUTPUTS: usize = 64;
 
