@@ -32,6 +32,7 @@ pub mod integral;
 pub mod kalman;
 pub mod kalman_gain;
 pub mod model;
+pub mod mpc;
 pub mod offset_free;
 pub mod riccati;
 pub mod safety;
