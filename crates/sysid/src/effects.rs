@@ -202,9 +202,16 @@ fn search_block(prepared: &Prepared) -> Option<Prepared> {
     }
 }
 
-/// Minimises `cost` over `grid`, then refines by golden section between the best point's
-/// neighbours. None when every cost is infinite (every fit failed).
+/// Minimises `cost` over `grid` (ascending), then refines by golden section between the best
+/// point's neighbours. None when every cost is infinite (every fit failed).
+///
+/// Repeated grid values are dropped first: the input's quantiles repeat where one held step
+/// level spans several of them, and a bracket from the best point to its own copy is empty
+/// (a saturation at 0.132 of a first-order plant was found at the grid point 0.095 below it,
+/// the next distinct level being 0.232).
 fn search(grid: &[f64], cost: impl Fn(f64) -> f64) -> Option<f64> {
+    let mut grid = grid.to_vec();
+    grid.dedup();
     let costs: Vec<f64> = grid.iter().map(|p| cost(*p)).collect();
     let (best, best_cost) = costs
         .iter()

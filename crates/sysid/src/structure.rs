@@ -441,13 +441,15 @@ fn evaluate_arx(
     // leaves the smaller whitened error on the estimation data: LS where the noise is equation
     // error (it is then the efficient estimate), IV where it is on the output (LS is biased).
     let iv = crate::instrumental::refine(&fit.model, &u_est, &est.y, &flagged);
-    // The output-error fit from the IV estimate (or from LS when IV failed); not with dry
-    // friction, whose sign(output) term has no derivative for Gauss-Newton to follow.
-    let oe = if s.coulomb {
-        None
-    } else {
-        crate::output_error::refine(iv.as_ref().unwrap_or(&fit.model), &u_est, &est.y, &flagged)
-    };
+    // The output-error fit from the IV estimate (or from LS when IV failed), with dry friction
+    // too: its term switches on the sign of the simulated output, which noise on the
+    // measurement does not flip. LS and IV regress on the measured sign, wrong wherever
+    // |velocity| is within the noise, and overstate the level (a level of 0.0036 under white
+    // output noise of 0.01: LS 0.0078, IV 0.0046, output error 0.0036). The sign term is
+    // piecewise constant in θ, so its sensitivity is just its column, and a step that moves
+    // a switching instant the wrong way raises the cost and is refused.
+    let oe =
+        crate::output_error::refine(iv.as_ref().unwrap_or(&fit.model), &u_est, &est.y, &flagged);
     let fits = [
         (Some(fit.model.clone()), "least_squares"),
         (iv, "instrumental_variable"),

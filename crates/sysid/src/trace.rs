@@ -35,6 +35,11 @@ pub const BIC_MARGIN: f64 = 10.0;
 pub const MAX_FIT_LOSS: f64 = 1.0;
 /// Under heavy-tailed noise, the robust σ at which Huber's loss turns from square to linear.
 pub const HUBER_CLIP: f64 = 2.5;
+/// How much lower the input curve's BIC must be than the best significant named kind's for the
+/// curve to go first. On the injected battery an expanding curve u + c u³ beats the deadband
+/// that stands in for it by 69 to 325, and on every data set with a named kind injected the
+/// curve scores worse than that kind: a lead of three margins lies well between.
+pub const CURVE_LEAD: f64 = 3.0 * BIC_MARGIN;
 /// Least gain of free-run validation fit (percentage points) for an input-side effect.
 pub const MIN_INPUT_FIT_GAIN: f64 = 0.2;
 /// Least share of the validation samples a saturation, deadband or backlash must change.
@@ -204,14 +209,21 @@ pub fn trace_with(
         }
         scored.sort_by(|a, b| a.0.delta_bic.total_cmp(&b.0.delta_bic));
         // The input curve is for a shape no named kind explains: any significant named kind
-        // goes first, even when the curve's extra terms fit a little better.
+        // goes first, even when the curve's extra terms fit a little better, but not when the
+        // curve fits far better ([`CURVE_LEAD`]): then the named kind explains only part of
+        // the shape.
         let named = |c: &CandidateScore| c.kind != EffectKind::InputCurve;
         if let Some(i) = scored
             .iter()
             .position(|(c, _)| named(c) && c.delta_bic < -BIC_MARGIN)
         {
-            let chosen = scored.remove(i);
-            scored.insert(0, chosen);
+            let leads = scored.first().is_some_and(|(c, _)| {
+                !named(c) && c.delta_bic < scored[i].0.delta_bic - CURVE_LEAD
+            });
+            if !leads {
+                let chosen = scored.remove(i);
+                scored.insert(0, chosen);
+            }
         }
         let round_scores: Vec<CandidateScore> = scored.iter().map(|s| s.0.clone()).collect();
         let Some((best, after)) = scored.into_iter().next() else {
