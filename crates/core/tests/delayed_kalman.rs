@@ -6,7 +6,7 @@
 
 use nalgebra::{SMatrix, SVector, U6};
 use upright_core::delayed::{Channel, DelayError, DelayedKalman, Measurement};
-use upright_core::kalman::CHI2_1DOF_999;
+use upright_core::kalman::{CHI2_1DOF_999, CHI2_999};
 use upright_core::{Gate, Kalman, SensorFrame};
 
 const NX: usize = 6;
@@ -44,6 +44,11 @@ impl Rng {
 /// Doggo-shaped: three angles and their rates at 200 Hz, two inputs; MoCap sees the body angle
 /// (state 2), encoders the two leg angles and rates (Doggo's channel order).
 fn plain(gate: Gate) -> Plain {
+    filter(gate, false)
+}
+
+/// The plain filter, with full covariance or the steady-state gain.
+fn filter(gate: Gate, steady: bool) -> Plain {
     let dt = 0.005;
     let mut a = SMatrix::<f64, NX, NX>::identity();
     for i in 0..3 {
@@ -67,9 +72,12 @@ fn plain(gate: Gate) -> Plain {
     let r = SMatrix::<f64, NY, NY>::from_diagonal(&SVector::from_row_slice(&[
         1e-4, 1e-4, 1e-4, 1e-2, 1e-2,
     ]));
-    Plain::new(a, b, c, q, r, SVector::zeros(), SMatrix::identity() * 1e-2)
-        .unwrap()
-        .with_gate(gate)
+    let f = if steady {
+        Plain::steady_state(a, b, c, q, r, SVector::zeros())
+    } else {
+        Plain::new(a, b, c, q, r, SVector::zeros(), SMatrix::identity() * 1e-2)
+    };
+    f.unwrap().with_gate(gate)
 }
 
 /// Per channel: latency (cycles), period (cycles), largest extra jitter, loss probability.
@@ -212,9 +220,9 @@ fn known_by(run: &Run, now: u64) -> Vec<(u64, usize, f64)> {
 }
 
 /// The plain filter from cycle 1 to `now` with the given samples at their true cycles.
-fn brute_force(run: &Run, now: u64, gate: Gate) -> Plain {
+fn brute_force(run: &Run, now: u64, gate: Gate, steady: bool) -> Plain {
     let known = known_by(run, now);
-    let mut f = plain(gate);
+    let mut f = filter(gate, steady);
     for k in 1..=now {
         f.predict(&run.inputs[(k - 1) as usize]);
         let mut y = SVector::<f64, NY>::zeros();
@@ -235,10 +243,18 @@ fn max_diff<const R: usize, const C: usize>(a: &SMatrix<f64, R, C>, b: &SMatrix<
 #[test]
 fn every_cycle_matches_the_plain_filter_rerun_with_samples_at_their_true_times() {
     const CYCLES: u64 = 120;
-    for seed in [1, 2, 3, 5, 8, 13] {
-        for gate in [Gate::Off, Gate::PerChannel(CHI2_1DOF_999)] {
+    // Every mode of the plain filter: no gate, the per-channel gate with re-admission, the
+    // joint gate (whose memory an empty update resets), and the steady-state gain.
+    let variants = [
+        (Gate::Off, false),
+        (Gate::PerChannel(CHI2_1DOF_999), false),
+        (Gate::Joint(CHI2_999[NY - 1]), false),
+        (Gate::PerChannel(CHI2_1DOF_999), true),
+    ];
+    for seed in [1, 2, 3, 5] {
+        for (gate, steady) in variants {
             let run = schedule(seed, CYCLES);
-            let mut d = Delayed::new(plain(gate), channels()).unwrap();
+            let mut d = Delayed::new(filter(gate, steady), channels()).unwrap();
             let mut replays = 0;
             for k in 1..=CYCLES {
                 let arrived: Vec<Measurement> = run
@@ -250,12 +266,12 @@ fn every_cycle_matches_the_plain_filter_rerun_with_samples_at_their_true_times()
                 let report = d.step(&run.inputs[(k - 1) as usize], &arrived).unwrap();
                 replays += u64::from(report.replayed > 0);
                 assert_eq!(d.now(), k);
-                let truth = brute_force(&run, k, gate);
+                let truth = brute_force(&run, k, gate, steady);
                 let dx = max_diff(d.state(), truth.state());
                 let dp = max_diff(d.covariance(), truth.covariance());
                 assert!(
                     dx <= 1e-12 && dp <= 1e-12,
-                    "seed {seed} {gate:?} cycle {k}: |dx| {dx:e}, |dP| {dp:e}"
+                    "seed {seed} {gate:?} steady {steady} cycle {k}: |dx| {dx:e}, |dP| {dp:e}"
                 );
                 assert_eq!(
                     d.filter().rejections(),
@@ -266,7 +282,7 @@ fn every_cycle_matches_the_plain_filter_rerun_with_samples_at_their_true_times()
             }
             assert_eq!(d.stats().replays, replays);
             assert!(replays > 0);
-            if matches!(gate, Gate::PerChannel(_)) {
+            if matches!(gate, Gate::PerChannel(_)) && !steady {
                 assert!(
                     d.filter().rejections()[1] > 0,
                     "seed {seed}: no spike was gated"
