@@ -145,7 +145,7 @@ def test_readme_notebook_example_runs():
     after, report = namespace["after"], namespace["report"]
     assert np.max(np.abs(after["state"][:, 2])) < 0.15
     # The unannounced deadband keeps the command from settling (crates/sim/tests/doggo_balance.rs).
-    assert np.sqrt(np.mean(after["command"][-200:, 0] ** 2)) > 0.0241
+    assert np.sqrt(np.mean(after["requested"][-200:, 0] ** 2)) > 0.0241
     assert report.effects[0]["kind"] == "deadband"
     assert abs(report.effects[0]["parameters"]["width"] - 0.05) < 0.01
     assert namespace["html"].lstrip().lower().startswith("<!doctype html")

@@ -72,9 +72,11 @@ def test_bbot_balances_under_dlqr_and_recovers_from_a_push():
     assert abs(pitch[-1]) < 0.01
     assert abs(after["state"][-1, 2]) < 0.2  # wheels stopped
     assert after["t"][0] == pytest.approx(2.0)
-    # The command is the gain's: u = -K x on both wheels.
-    np.testing.assert_allclose(after["command"][:, 0], -(after["state"] @ K.T)[:, 0], rtol=1e-12)
-    np.testing.assert_array_equal(after["command"][:, 0], after["command"][:, 1])
+    # The requested command is the gain's: u = -K x on both wheels; what reached the servos is
+    # that within 100 % PWM (no input effects here).
+    np.testing.assert_allclose(after["requested"][:, 0], -(after["state"] @ K.T)[:, 0], rtol=1e-12)
+    np.testing.assert_array_equal(after["requested"][:, 0], after["requested"][:, 1])
+    np.testing.assert_array_equal(after["command"], np.clip(after["requested"], -885.0, 885.0))
 
 
 def test_a_callable_controller_gives_the_same_loop_as_the_gain():

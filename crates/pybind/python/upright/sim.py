@@ -12,6 +12,13 @@ controller is designed on.
 gain ``K`` for ``u = -K x`` on ``state``), ``linearize()`` gives ``(A, B)`` about upright and
 ``push(impulse)`` shoves the body.
 
+A rollout stops at a fall (the true tilt past the safety layer's limit: ``run["fell"]``,
+``run["fall_time"]``); its ``command`` is what reached the motors, ``requested`` what the
+controller asked for. Ctrl-C stops it (the ``KeyboardInterrupt`` carries the rows so far as
+``.rollout``). ``reset(state=None, seed=None)`` starts again, ``state`` can be assigned, and
+robots pickle and ``copy.deepcopy`` (rebuilt from their arguments and history, bit for bit), so
+``multiprocessing`` and branching a run from a checkpoint work.
+
 Example
 -------
 >>> import numpy as np, upright
@@ -23,6 +30,8 @@ Example
 True
 """
 
+from typing import Any, Dict, List, Tuple, Union
+
 from ._upright import sim as _sim
 
 Robot = _sim.Robot
@@ -30,3 +39,15 @@ Bbot = _sim.Bbot
 Doggo = _sim.Doggo
 
 __all__ = ["Robot", "Bbot", "Doggo"]
+
+
+def _rebuild(kind: str, args: Union[Dict[str, Any], Tuple[str, Dict[str, Any]]], history: List[tuple]) -> Any:
+    """Unpickles a robot (its ``__reduce__``): builds it again from its construction arguments
+    and replays what was done to it since, which gives the same run bit for bit."""
+    if kind == "Robot":
+        path, scenario = args  # type: ignore[misc]
+        robot = Robot(path, **scenario)
+    else:
+        robot = {"Bbot": Bbot, "Doggo": Doggo}[kind](**args)
+    robot._replay(history)
+    return robot

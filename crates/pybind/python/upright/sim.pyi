@@ -16,7 +16,8 @@ turning the effect off there.
   ``spikes`` ((probability, magnitude)), ``transport`` ((latency s, loss probability)).
 - Plant: ``friction`` per wheel / motor (Coulomb level N·m, or ``{"coulomb", "viscous",
   "smoothing"}``; smoothing defaults to 0.1 rad/s), ``com_offset`` ((x, y, z) m of the body).
-- Doggo only: ``mocap_hz`` (100), ``mount`` ('pinned' or 'stand'), ``initial`` (6-vector state),
+- Doggo only: ``mocap_hz`` (100), ``mount`` ('pinned' or 'stand'), ``initial`` (6-vector state;
+  entries the simulation cannot start from are a ``ValueError`` naming them),
   ``report_conditions`` (True: start from the report's MoCap latency/loss, encoder spikes and
   0.0241 A deadband).
 """
@@ -45,9 +46,18 @@ class Rollout(TypedDict):
     fresh: _Bool
     """(N, sensors) which channels were fresh."""
     command: _F64
-    """(N, actuators) what the actuators were sent from instant k to k + 1."""
+    """(N, actuators) what reached the motors from instant k to k + 1 (after the input
+    effects and the drives' limits: 100 % PWM, the ODrive's 40 A)."""
+    requested: _F64
+    """(N, actuators) what the controller asked for from instant k to k + 1."""
     state: _F64
     """(N, n) the true state at each instant."""
+    fell: bool
+    """Whether the rollout ended at a fall (the true tilt past the safety layer's limit)."""
+    fall_time: Optional[float]
+    """Sim time of the fall (s), the instant after the last row; None without one."""
+    fall_state: Optional[_F64]
+    """(n,) the true state at the fall; None without one."""
 
 class Robot:
     """A simulated robot run: a robot from its files, and the base class of ``Bbot`` and
@@ -93,16 +103,38 @@ class Robot:
         >>> bot.step([0, 0]).shape, bot.time
         ((5,), 0.0125)
         """
-    def rollout(self, controller: _Controller, seconds: float) -> Rollout:
+    def rollout(self, controller: _Controller, seconds: float, *, stop_on_fall: bool = True) -> Rollout:
         """Closed loop for ``seconds`` from the current state: ``controller(sensors) -> command``
         or a gain ``K`` for ``u = -K x`` on ``state`` (Bbot 1×5 or 2×5, Doggo 2×6, a robot
         file model inputs × states).
+
+        A fall ends it: at the first instant the true tilt is past the safety layer's limit
+        (Bbot's pitch 0.6 rad, Doggo's phi 0.4 rad, a robot file's ``[safety] tilt_limit``),
+        the loop stops without commanding it and ``fell``, ``fall_time``, ``fall_state`` say
+        so (``stop_on_fall=False`` runs on). Ctrl-C stops it within 50 ms with
+        ``KeyboardInterrupt``, whose ``.rollout`` holds the rows recorded so far.
 
         >>> bot = upright.sim.Bbot(initial_pitch=0.05)
         >>> run = bot.rollout(lambda sensors: [0.0, 0.0], 0.5)
         >>> run["state"].shape, bool(run["state"][-1, 1] > 0.05)   # falls forward
         ((40, 5), True)
+        >>> run = upright.sim.Bbot(initial_pitch=0.05).rollout(lambda sensors: [0.0, 0.0], 5.0)
+        >>> run["fell"], round(run["fall_time"], 4)
+        (True, 0.5)
         """
+    def reset(self, state: Optional[npt.ArrayLike] = None, seed: Optional[int] = None) -> None:
+        """Starts again at time 0: the robot is rebuilt as constructed (with ``seed`` if given),
+        then ``state`` (if given) assigned.
+
+        >>> bot = upright.sim.Bbot(); _ = bot.step([0, 0])
+        >>> bot.reset(state=[0, 0.1, 0, 0, 0]); bot.time, round(float(bot.state[1]), 6)
+        (0.0, 0.1)
+        """
+    def __reduce__(self) -> Tuple[Any, Tuple[Any, ...]]:
+        """Pickling and ``copy.deepcopy``: rebuilt from the construction arguments, then the
+        history since (steps, pushes, state assignments, linearizations) replayed, which gives
+        the same run bit for bit; a copy takes as long as the history took to run."""
+    def _replay(self, history: List[Tuple[Any, ...]]) -> None: ...
     def linearize(self, discrete: bool = False) -> Tuple[_F64, _F64]:
         """``(A, B)`` about upright at rest; ``discrete=True`` for the model sampled at ``dt``.
 
@@ -124,7 +156,11 @@ class Robot:
         """
     @property
     def state(self) -> _F64:
-        """True state in ``linearize()``'s coordinates (``state_names``)."""
+        """True state in ``linearize()``'s coordinates (``state_names``). Assignable: time,
+        effects and sensor streams go on, the sensors see it from the next step; an entry the
+        physics cannot take is a ``ValueError`` naming it (the robot is then left as it was)."""
+    @state.setter
+    def state(self, x: npt.ArrayLike) -> None: ...
     @property
     def sensors(self) -> _F64:
         """The sensor frame at the current control instant."""
@@ -176,3 +212,6 @@ class Doggo(Robot):
     """
 
     def __init__(self, **effects: Any) -> None: ...
+
+def _rebuild(kind: str, args: Any, history: List[Tuple[Any, ...]]) -> Robot:
+    """Unpickles a robot (see ``Robot.__reduce__``)."""

@@ -51,6 +51,8 @@ pub(crate) struct FileRobot {
     inputs: usize,
     /// The state the tilt channel measures (where `push` acts).
     tilt: Option<usize>,
+    /// The safety layer's tilt limit (rad), `[safety] tilt_limit`.
+    tilt_limit: Option<f64>,
     records: Vec<EffectRecord>,
 }
 
@@ -101,6 +103,7 @@ impl FileRobot {
             maps,
             inputs: config.lqr.r_diag.get_ref().len(),
             tilt: tilt_state(config),
+            tilt_limit: config.safety.tilt_limit,
             records: records(config),
         }
     }
@@ -175,6 +178,11 @@ impl FileRobot {
     /// The state a push acts on (the tilt channel's), if the file names one.
     pub(crate) fn tilt(&self) -> Option<usize> {
         self.tilt
+    }
+
+    /// The safety layer's tilt limit (rad), if the file gives one.
+    pub(crate) fn tilt_limit(&self) -> Option<f64> {
+        self.tilt_limit
     }
 }
 

@@ -11,8 +11,9 @@ use upright_sim::doggo::{DOGGO_ACTUATORS, DOGGO_SENSORS};
 use upright_sim::doggo_model::{doggo_discrete_model, doggo_linearization, per_amp};
 use upright_sim::effects::EffectRecord;
 use upright_sim::rapier3d::math::{Real, Vector};
-use upright_sim::{bbot_linear_model, Bbot, BbotPlanarState, Doggo, SimError};
+use upright_sim::{bbot_linear_model, Bbot, BbotPlanarState, Doggo, DoggoState, SimError};
 
+use super::applied::Applied;
 use super::continuous;
 use super::file_robot::FileRobot;
 
@@ -60,13 +61,20 @@ pub(crate) const DOGGO_STATES: [&str; 6] = [
 /// A simulated robot run.
 pub(crate) enum Machine {
     /// Bbot: model input is the common-mode PWM, applied to both wheels.
-    Bbot(Box<Bbot>),
+    Bbot {
+        /// The run.
+        sim: Box<Bbot>,
+        /// What reached the servos.
+        applied: Applied,
+    },
     /// Doggo: model inputs are the knee and hip currents (A).
     Doggo {
         /// The run.
         sim: Box<Doggo>,
         /// Current per N·m of the drives, to express torque models in amps.
         amps_per_nm: f64,
+        /// What reached the drives.
+        applied: Applied,
     },
     /// A robot file: model inputs as its `lqr.r_diag`, actuators as its `[[actuators]]`.
     File(Box<FileRobot>),
@@ -86,16 +94,71 @@ impl Machine {
         })?;
         let frame = CommandFrame { values, enable };
         Ok(match self {
-            Machine::Bbot(b) => b.step(&frame)?.into(),
-            Machine::Doggo { sim, .. } => sim.step(&frame)?.into(),
+            Machine::Bbot { sim, applied } => {
+                applied.apply(&values, enable);
+                sim.step(&frame)?.into()
+            }
+            Machine::Doggo { sim, applied, .. } => {
+                applied.apply(&values, enable);
+                sim.step(&frame)?.into()
+            }
             Machine::File(_) => unreachable!("handled above"),
         })
+    }
+
+    /// The actuator commands of the last period as the motors received them (after the input
+    /// effects and the drives' limits).
+    pub(crate) fn applied(&self) -> &[f64] {
+        match self {
+            Machine::Bbot { applied, .. } | Machine::Doggo { applied, .. } => applied.last(),
+            Machine::File(f) => f.sim().applied(),
+        }
+    }
+
+    /// The state index the safety layer watches for a fall and its tilt limit (rad): Bbot's
+    /// pitch at 0.6 and Doggo's phi at 0.4 (`robots/bbot.toml`, `robots/doggo.toml`); a robot
+    /// file's `[safety]` tilt channel and limit, if it names both.
+    pub(crate) fn tilt_limit(&self) -> Option<(usize, f64)> {
+        match self {
+            Machine::Bbot { .. } => Some((1, BBOT_TILT_LIMIT)),
+            Machine::Doggo { .. } => Some((2, DOGGO_TILT_LIMIT)),
+            Machine::File(f) => Some((f.tilt()?, f.tilt_limit()?)),
+        }
+    }
+
+    /// Sets the true state (`state_names` order) in place; the effects, sensor streams and
+    /// time are kept. Returns the names and values of the entries the physics did not take
+    /// (read back further away than the physics' single precision explains), if any.
+    pub(crate) fn set_state(&mut self, x: &[f64]) -> Vec<(String, f64, f64)> {
+        match self {
+            Machine::Bbot { sim, .. } => {
+                sim.plant_mut().set_planar_state(&BbotPlanarState {
+                    wheel_angle: x[0],
+                    pitch: x[1],
+                    wheel_rate: x[2],
+                    pitch_rate: x[3],
+                });
+                for m in sim.plant_mut().motors_mut() {
+                    m.set_voltage(x[4]);
+                }
+            }
+            Machine::Doggo { sim, .. } => sim.plant_mut().set_state(&doggo_state(x)),
+            Machine::File(f) => f.sim_mut().plant_mut().set_state(x),
+        }
+        let names = self.state_names();
+        let now = self.state();
+        names
+            .into_iter()
+            .zip(x.iter().zip(now))
+            .filter(|(_, (want, got))| (*want - got).abs() > STATE_TOLERANCE * want.abs().max(1.0))
+            .map(|(name, (want, got))| (name, *want, got))
+            .collect()
     }
 
     /// What the sensors have delivered at the current instant (clears the fresh flags).
     pub(crate) fn frame(&mut self) -> Result<Frame, SimError> {
         Ok(match self {
-            Machine::Bbot(b) => b.frame().into(),
+            Machine::Bbot { sim, .. } => sim.frame().into(),
             Machine::Doggo { sim, .. } => sim.frame().into(),
             Machine::File(f) => f.frame()?,
         })
@@ -104,7 +167,7 @@ impl Machine {
     /// Sim time of the current control instant (s).
     pub(crate) fn time(&self) -> f64 {
         match self {
-            Machine::Bbot(b) => b.time(),
+            Machine::Bbot { sim, .. } => sim.time(),
             Machine::Doggo { sim, .. } => sim.time(),
             Machine::File(f) => f.sim().time(),
         }
@@ -113,7 +176,7 @@ impl Machine {
     /// The control period (s).
     pub(crate) fn control_period(&self) -> f64 {
         match self {
-            Machine::Bbot(b) => b.timing().control_period,
+            Machine::Bbot { sim, .. } => sim.timing().control_period,
             Machine::Doggo { sim, .. } => sim.timing().control_period,
             Machine::File(f) => f.sim().timing().control_period,
         }
@@ -122,7 +185,7 @@ impl Machine {
     /// Every effect that is on in this run.
     pub(crate) fn records(&self) -> &[EffectRecord] {
         match self {
-            Machine::Bbot(b) => b.records(),
+            Machine::Bbot { sim, .. } => sim.records(),
             Machine::Doggo { sim, .. } => sim.records(),
             Machine::File(f) => f.records(),
         }
@@ -131,7 +194,7 @@ impl Machine {
     /// Names of the state vector's entries.
     pub(crate) fn state_names(&self) -> Vec<String> {
         match self {
-            Machine::Bbot(_) => owned(&BBOT_STATES),
+            Machine::Bbot { .. } => owned(&BBOT_STATES),
             Machine::Doggo { .. } => owned(&DOGGO_STATES),
             Machine::File(f) => f.state_names().to_vec(),
         }
@@ -140,7 +203,7 @@ impl Machine {
     /// Sensor channel names, in frame order.
     pub(crate) fn sensor_names(&self) -> Vec<String> {
         match self {
-            Machine::Bbot(_) => owned(&BBOT_SENSORS),
+            Machine::Bbot { .. } => owned(&BBOT_SENSORS),
             Machine::Doggo { .. } => owned(&DOGGO_SENSORS),
             Machine::File(f) => f.sensor_names().to_vec(),
         }
@@ -149,7 +212,7 @@ impl Machine {
     /// Actuator names, in command order.
     pub(crate) fn actuator_names(&self) -> Vec<String> {
         match self {
-            Machine::Bbot(_) => owned(&BBOT_ACTUATORS),
+            Machine::Bbot { .. } => owned(&BBOT_ACTUATORS),
             Machine::Doggo { .. } => owned(&DOGGO_ACTUATORS),
             Machine::File(f) => f.actuator_names().to_vec(),
         }
@@ -174,7 +237,7 @@ impl Machine {
     /// Inputs of the linear model (columns of B).
     pub(crate) fn model_inputs(&self) -> usize {
         match self {
-            Machine::Bbot(_) => 1,
+            Machine::Bbot { .. } => 1,
             Machine::Doggo { .. } => 2,
             Machine::File(f) => f.inputs(),
         }
@@ -183,7 +246,7 @@ impl Machine {
     /// How many entries a command may have, for error messages.
     pub(crate) fn command_lengths(&self) -> String {
         match self {
-            Machine::Bbot(_) => "1 (both wheels) or 2 (left, right) entries".into(),
+            Machine::Bbot { .. } => "1 (both wheels) or 2 (left, right) entries".into(),
             Machine::Doggo { .. } => "2 entries".into(),
             Machine::File(f) => format!("{} entries, one per model input", f.inputs()),
         }
@@ -193,8 +256,8 @@ impl Machine {
     /// or one row per wheel; the others: one row per model input), else the count to ask for.
     pub(crate) fn gain_rows(&self, rows: usize) -> usize {
         match self {
-            Machine::Bbot(_) if rows == 1 || rows == 2 => rows,
-            Machine::Bbot(_) => NU,
+            Machine::Bbot { .. } if rows == 1 || rows == 2 => rows,
+            Machine::Bbot { .. } => NU,
             _ => self.model_inputs(),
         }
     }
@@ -202,9 +265,9 @@ impl Machine {
     /// The true state, in the linear model's coordinates.
     pub(crate) fn state(&self) -> Vec<f64> {
         match self {
-            Machine::Bbot(b) => {
-                let s = b.plant().planar_state();
-                let m = b.plant().motors();
+            Machine::Bbot { sim, .. } => {
+                let s = sim.plant().planar_state();
+                let m = sim.plant().motors();
                 let voltage = 0.5 * (m[0].voltage() + m[1].voltage());
                 vec![s.wheel_angle, s.pitch, s.wheel_rate, s.pitch_rate, voltage]
             }
@@ -228,7 +291,7 @@ impl Machine {
     pub(crate) fn command(&self, u: &[f64]) -> Option<Vec<f64>> {
         match (self, u) {
             (Machine::File(f), _) => f.command(u),
-            (Machine::Bbot(_), [pwm]) => Some(vec![*pwm, *pwm]),
+            (Machine::Bbot { .. }, [pwm]) => Some(vec![*pwm, *pwm]),
             (_, [a, b]) => Some(vec![*a, *b]),
             _ => None,
         }
@@ -261,14 +324,16 @@ impl Machine {
     /// the physics; the run's state is put back afterwards.
     fn continuous_model(&mut self) -> (DMatrix<f64>, DMatrix<f64>) {
         match self {
-            Machine::Bbot(b) => {
-                let saved = b.plant().planar_state();
-                let volts = b.plant().motors().map(|m| m.voltage());
-                let model = bbot_linear_model(b.plant_mut());
-                restore_bbot(b, &saved, volts);
+            Machine::Bbot { sim, .. } => {
+                let saved = sim.plant().planar_state();
+                let volts = sim.plant().motors().map(|m| m.voltage());
+                let model = bbot_linear_model(sim.plant_mut());
+                restore_bbot(sim, &saved, volts);
                 (model.a, model.b)
             }
-            Machine::Doggo { sim, amps_per_nm } => {
+            Machine::Doggo {
+                sim, amps_per_nm, ..
+            } => {
                 let saved = sim.plant().state();
                 let model = per_amp(&doggo_linearization(sim.plant_mut()), *amps_per_nm);
                 sim.plant_mut().set_state(&saved);
@@ -282,8 +347,10 @@ impl Machine {
     /// robot has one (Doggo); `None` means "discretize the continuous model" (Bbot).
     fn sampled_model(&mut self) -> Option<(DMatrix<f64>, DMatrix<f64>)> {
         match self {
-            Machine::Bbot(_) | Machine::File(_) => None,
-            Machine::Doggo { sim, amps_per_nm } => {
+            Machine::Bbot { .. } | Machine::File(_) => None,
+            Machine::Doggo {
+                sim, amps_per_nm, ..
+            } => {
                 let saved = sim.plant().state();
                 let dt = sim.timing().control_period;
                 let model = doggo_discrete_model(sim.plant_mut(), dt, *amps_per_nm);
@@ -307,8 +374,8 @@ impl Machine {
     /// link its tilt channel's joint carries), felt over the next physics step.
     pub(crate) fn push(&mut self, impulse: f64) -> Result<(), SimError> {
         match self {
-            Machine::Bbot(b) => {
-                b.plant_mut().push(impulse);
+            Machine::Bbot { sim, .. } => {
+                sim.plant_mut().push(impulse);
                 Ok(())
             }
             Machine::Doggo { sim, .. } => {
@@ -328,6 +395,25 @@ impl Machine {
                 Ok(())
             }
         }
+    }
+}
+
+/// How far (relative, at least absolute) a state read back may be from the one set: rapier3d
+/// computes in single precision (ε ≈ 1.2e-7), and a state goes through a few operations.
+pub(crate) const STATE_TOLERANCE: f64 = 1e-6;
+
+/// Bbot's tilt limit (rad): beyond it the robot cannot recover (`robots/bbot.toml`).
+pub(crate) const BBOT_TILT_LIMIT: f64 = 0.6;
+/// Doggo's tilt limit (rad, `robots/doggo.toml`).
+pub(crate) const DOGGO_TILT_LIMIT: f64 = 0.4;
+
+/// Doggo's state from a vector in [`DOGGO_STATES`] order.
+pub(crate) fn doggo_state(x: &[f64]) -> DoggoState {
+    DoggoState {
+        theta: [x[0], x[1]],
+        phi: x[2],
+        theta_rate: [x[3], x[4]],
+        phi_rate: x[5],
     }
 }
 

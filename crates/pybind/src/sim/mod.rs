@@ -2,30 +2,34 @@
 //!
 //! Files: [`kwargs`] (reading keyword arguments), [`config`] (keywords to `BbotConfig` /
 //! `DoggoConfig`), [`file_robot`] (a robot from its TOML and URDF), [`machine`] (every robot
-//! behind one interface, frames sized at run time), [`continuous`] (a sampled model's
-//! continuous-time counterpart), [`rollout`] (closed loops); this file holds the Python classes
-//! and the submodule.
+//! behind one interface, frames sized at run time), [`applied`] (what reached the motors),
+//! [`continuous`] (a sampled model's continuous-time counterpart), [`rollout`] (closed loops),
+//! [`spec`] (how a robot was built) and [`journal`] (what was done to it since: copies and
+//! pickles); this file holds the Python classes and the submodule.
 
+pub(crate) mod applied;
 pub(crate) mod config;
 pub(crate) mod continuous;
 pub(crate) mod file_robot;
+pub(crate) mod journal;
 pub(crate) mod kwargs;
 pub(crate) mod machine;
 pub(crate) mod rollout;
+pub(crate) mod spec;
 
 use std::path::PathBuf;
 
+use crate::convert::{expect_len, expect_shape, matrix, to_py_matrix, vector, Finite};
+use crate::errors::{compute, sim_error};
+use file_robot::Scenario;
+use journal::{Journal, Op};
+use machine::{Frame, Machine};
 use numpy::PyArray1;
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
-use pyo3::types::{PyDict, PyList};
-use upright_sim::{Bbot, Doggo};
-
-use crate::convert::{expect_shape, matrix, to_py_matrix, vector, Finite};
-use crate::errors::{compute, sim_error};
-use file_robot::{FileRobot, Scenario};
-use machine::{Frame, Machine};
-use rollout::RolloutError;
+use pyo3::types::{PyDict, PyList, PyTuple};
+use rollout::{RolloutError, Trace};
+use spec::Spec;
 
 /// `(A, B)` as numpy arrays.
 type Model<'py> = (
@@ -54,12 +58,80 @@ pub(crate) struct PyRobot {
     pub(super) machine: Machine,
     /// The sensor frame at the current control instant.
     pub(super) last: Frame,
+    /// How the robot was built.
+    spec: Spec,
+    /// What was done to it since.
+    pub(super) journal: Journal,
 }
 
 impl PyRobot {
-    fn new(py: Python<'_>, mut machine: Machine) -> PyResult<Self> {
+    fn new(py: Python<'_>, spec: Spec) -> PyResult<Self> {
+        let mut machine = spec.build(py)?;
         let last = machine.frame().map_err(|e| sim_error(py, e))?;
-        Ok(Self { machine, last })
+        Ok(Self {
+            machine,
+            last,
+            spec,
+            journal: Journal::default(),
+        })
+    }
+
+    /// Sets the true state and records it; `ValueError` naming the entries the physics did
+    /// not take.
+    fn assign_state(&mut self, x: &[f64]) -> PyResult<()> {
+        let n = self.machine.state_names().len();
+        if x.len() != n {
+            return Err(PyValueError::new_err(format!(
+                "state has shape ({},), expected ({n},) ({})",
+                x.len(),
+                self.machine.state_names().join(", ")
+            )));
+        }
+        let before = self.machine.state();
+        self.journal.record(Op::State(x.to_vec()));
+        let dropped = self.machine.set_state(x);
+        if dropped.is_empty() {
+            return Ok(());
+        }
+        // Put the robot back where it was, so that a refused assignment changes nothing.
+        self.journal.record(Op::State(before.clone()));
+        self.machine.set_state(&before);
+        let what: Vec<String> = dropped
+            .iter()
+            .map(|(name, want, got)| format!("{name} = {want} (it reads {got})"))
+            .collect();
+        Err(PyValueError::new_err(format!(
+            "state: the simulation cannot take {}; the robot is left as it was",
+            what.join(", ")
+        )))
+    }
+
+    /// Does `op` again (replaying a copy's history) and records it.
+    fn redo(&mut self, py: Python<'_>, op: Op) -> PyResult<()> {
+        match &op {
+            Op::Step { command, enable } => {
+                self.journal.record(op.clone());
+                self.last = self
+                    .machine
+                    .step(command, *enable)
+                    .map_err(|e| sim_error(py, e))?;
+            }
+            Op::Push(impulse) => {
+                self.journal.record(op.clone());
+                self.machine.push(*impulse).map_err(|e| sim_error(py, e))?;
+            }
+            Op::State(x) => {
+                self.journal.record(op.clone());
+                self.machine.set_state(x);
+            }
+            Op::Linearize(discrete) => {
+                self.journal.record(op.clone());
+                self.machine
+                    .model(*discrete)
+                    .map_err(PyValueError::new_err)?;
+            }
+        }
+        Ok(())
     }
 
     /// Reads a command as [`Machine::command`] takes it and returns the actuator commands.
@@ -78,6 +150,52 @@ impl PyRobot {
 
 fn frame_values<'py>(py: Python<'py>, frame: &Frame) -> Bound<'py, PyArray1<f64>> {
     PyArray1::from_slice(py, &frame.values)
+}
+
+/// `e` with the rows a rollout recorded before it as `.rollout` (best effort: `e` is raised
+/// either way).
+fn with_partial(py: Python<'_>, e: PyErr, trace: Trace) -> PyErr {
+    if let Ok(d) = trace.into_dict(py) {
+        let _ = e.value(py).setattr("rollout", d);
+    }
+    e
+}
+
+impl PyRobot {
+    /// A gain rollout, in slices of [`rollout::SLICE`] with the interpreter detached, Python's
+    /// signal handlers run between them.
+    fn run_gain(
+        slf: &Bound<'_, Self>,
+        trace: &mut Trace,
+        policy: &mut rollout::Policy<'_>,
+        tilt: Option<(usize, f64)>,
+    ) -> PyResult<Result<(), RolloutError>> {
+        let py = slf.py();
+        while !trace.done() {
+            let mut me = slf.try_borrow_mut()?;
+            let PyRobot {
+                machine,
+                last,
+                journal,
+                ..
+            } = &mut *me;
+            let lp = rollout::Loop {
+                machine,
+                journal,
+                last,
+                tilt,
+            };
+            let sliced = compute(py, || rollout::run(lp, trace, policy, rollout::SLICE))?;
+            drop(me);
+            if let Err(e) = sliced {
+                return Ok(Err(e));
+            }
+            if let Err(e) = py.check_signals() {
+                return Ok(Err(RolloutError::Py(e)));
+            }
+        }
+        Ok(Ok(()))
+    }
 }
 
 #[pymethods]
@@ -102,8 +220,7 @@ impl PyRobot {
             push_at_s,
             push_impulse,
         };
-        let robot = compute(py, move || FileRobot::open(&path, scenario))??;
-        Self::new(py, Machine::File(Box::new(robot)))
+        Self::new(py, Spec::file(path, scenario))
     }
 
     /// Applies `command` for one control period and returns the sensor frame at the next
@@ -120,6 +237,7 @@ impl PyRobot {
         enable: bool,
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
         let values = self.read_command("command", command)?;
+        self.journal.step(&values, enable);
         let machine = &mut self.machine;
         let next =
             compute(py, move || machine.step(&values, enable))?.map_err(|e| sim_error(py, e))?;
@@ -133,19 +251,37 @@ impl PyRobot {
     /// returns them, a command as `step` takes it) or a gain matrix `K` for `u = -K x` on the
     /// true `state` (Bbot: 1×5, the same PWM on both wheels, or 2×5; Doggo: 2×6; a robot file:
     /// model inputs × states). Returns a dict of arrays, row k at control instant k: `t` (N,),
-    /// `sensors` (N, sensors), `fresh` (N, sensors) bool, `command` (N, actuators) (what was
-    /// sent to the actuators from instant k to k+1), `state` (N, n). A callable may read `state` or call `push`; if
-    /// it raises, the exception propagates and the robot stays where the loop stopped.
+    /// `sensors` (N, sensors), `fresh` (N, sensors) bool, `command` (N, actuators) (what
+    /// reached the motors from instant k to k+1, after the input effects and the drives'
+    /// limits), `requested` (N, actuators) (what the controller asked for), `state` (N, n);
+    /// and the fall: `fell`, `fall_time` (s), `fall_state`.
+    ///
+    /// A fall ends the rollout: at the first instant the true tilt is past the safety layer's
+    /// limit (Bbot's pitch 0.6 rad, Doggo's phi 0.4 rad, a robot file's `[safety]`
+    /// `tilt_limit`), the loop stops without commanding it; `fell` is then True and
+    /// `fall_time`/`fall_state` say when and where. `stop_on_fall=False` runs on regardless.
+    ///
+    /// Ctrl-C (any `KeyboardInterrupt` from a signal handler) stops the loop within 50 ms; the
+    /// exception carries the rows recorded so far as `.rollout`, and the robot stays where the
+    /// loop stopped. A callable may read `state` or call `push`; if it raises, the exception
+    /// propagates (with `.rollout` too) and the robot stays where the loop stopped.
+    #[pyo3(signature = (controller, seconds, *, stop_on_fall = true))]
     fn rollout<'py>(
         slf: &Bound<'py, Self>,
         controller: &Bound<'py, PyAny>,
         seconds: f64,
+        stop_on_fall: bool,
     ) -> PyResult<Bound<'py, PyDict>> {
         let py = slf.py();
-        let period = slf.try_borrow()?.machine.control_period();
+        let (period, tilt) = {
+            let me = slf.try_borrow()?;
+            (me.machine.control_period(), me.machine.tilt_limit())
+        };
+        let tilt = tilt.filter(|_| stop_on_fall);
         let steps = rollout::steps(seconds, period)?;
+        let mut trace = rollout::trace(&slf.try_borrow()?.machine, steps);
         let result = if controller.is_callable() {
-            rollout::run_callable(slf, steps, controller)?
+            rollout::run_callable(slf, &mut trace, controller, tilt)?
         } else {
             let k = matrix("K", controller).map_err(|e| {
                 if e.is_instance_of::<pyo3::exceptions::PyTypeError>(py) {
@@ -157,19 +293,19 @@ impl PyRobot {
                     e
                 }
             })?;
-            let mut me = slf.try_borrow_mut()?;
+            let me = slf.try_borrow()?;
             let n = me.machine.state_names().len();
             let rows = k.nrows();
             let want_rows = me.machine.gain_rows(rows);
             expect_shape("K", &k, want_rows, n, "inputs × states of linearize()")?;
+            drop(me);
             let mut policy = rollout::gain_policy(k);
-            let PyRobot { machine, last } = &mut *me;
-            compute(py, move || rollout::run(machine, last, steps, &mut policy))?
+            Self::run_gain(slf, &mut trace, &mut policy, tilt)?
         };
         match result {
-            Ok(trace) => trace.into_dict(py),
+            Ok(()) => trace.into_dict(py),
             Err(RolloutError::Sim(e)) => Err(sim_error(py, e)),
-            Err(RolloutError::Py(e)) => Err(e),
+            Err(RolloutError::Py(e)) => Err(with_partial(py, e, trace)),
         }
     }
 
@@ -185,6 +321,7 @@ impl PyRobot {
     /// The run's state is restored afterwards.
     #[pyo3(signature = (discrete = false))]
     fn linearize<'py>(&mut self, py: Python<'py>, discrete: bool) -> PyResult<Model<'py>> {
+        self.journal.record(Op::Linearize(discrete));
         let machine = &mut self.machine;
         let (a, b) =
             compute(py, move || machine.model(discrete))?.map_err(PyValueError::new_err)?;
@@ -203,14 +340,77 @@ impl PyRobot {
         if let Some(why) = self.machine.cannot_push() {
             return Err(PyValueError::new_err(why));
         }
+        self.journal.record(Op::Push(impulse));
         let machine = &mut self.machine;
         compute(py, move || machine.push(impulse))?.map_err(|e| sim_error(py, e))
     }
 
-    /// The true state, in the linear model's coordinates (`state_names`).
+    /// The true state, in the linear model's coordinates (`state_names`). Assigning a vector
+    /// sets it in place (time, effects and sensor streams go on; the sensors see it from the
+    /// next `step`); `ValueError` for a wrong length, a non-finite entry, or an entry the
+    /// physics cannot take (named; the robot is then left as it was).
     #[getter]
-    fn state<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+    fn get_state<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
         PyArray1::from_vec(py, self.machine.state())
+    }
+
+    #[setter]
+    fn set_state(&mut self, x: &Bound<'_, PyAny>) -> PyResult<()> {
+        let x = vector("state", x, Finite::Required)?;
+        self.assign_state(x.as_slice())
+    }
+
+    /// Starts the run again: the robot is rebuilt as it was constructed (with `seed` instead
+    /// of its seed, if given: `reset(seed=s)` then runs as the constructor with `seed=s`
+    /// would), time 0; then `state`, if given, is assigned as `robot.state = state` does.
+    #[pyo3(signature = (state = None, seed = None))]
+    fn reset(
+        &mut self,
+        py: Python<'_>,
+        state: Option<&Bound<'_, PyAny>>,
+        seed: Option<u64>,
+    ) -> PyResult<()> {
+        let x = match state {
+            Some(s) => {
+                let x = vector("state", s, Finite::Required)?;
+                expect_len(
+                    "state",
+                    &x,
+                    self.machine.state_names().len(),
+                    "one entry per state",
+                )?;
+                Some(x)
+            }
+            None => None,
+        };
+        let spec = match seed {
+            Some(seed) => self.spec.with_seed(py, seed)?,
+            None => self.spec.with_seed_kept(py)?,
+        };
+        *self = Self::new(py, spec)?;
+        match x {
+            Some(x) => self.assign_state(x.as_slice()),
+            None => Ok(()),
+        }
+    }
+
+    /// Pickling and `copy.deepcopy`: the robot is rebuilt from its construction arguments and
+    /// its history since then (steps, pushes, state assignments, linearizations) is replayed,
+    /// which gives the same run bit for bit (the physics has no state that can be saved, but
+    /// it is deterministic); a copy of a long run takes as long to make as the run took.
+    fn __reduce__<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyTuple>> {
+        let rebuild = py.import("upright.sim")?.getattr("_rebuild")?;
+        let (kind, args) = self.spec.to_py(py)?;
+        let state = (kind, args, self.journal.to_py(py)?).into_pyobject(py)?;
+        PyTuple::new(py, [rebuild, state.into_any()])
+    }
+
+    /// Replays a history (see `__reduce__`); for `upright.sim._rebuild`.
+    fn _replay(&mut self, py: Python<'_>, history: &Bound<'_, PyAny>) -> PyResult<()> {
+        for op in Journal::from_py(history)? {
+            self.redo(py, op)?;
+        }
+        Ok(())
     }
 
     /// The sensor frame at the current control instant.
@@ -319,9 +519,7 @@ impl PyBbot {
         py: Python<'_>,
         effects: Option<&Bound<'_, PyDict>>,
     ) -> PyResult<PyClassInitializer<Self>> {
-        let config = config::bbot_config(effects)?;
-        let bot = compute(py, move || Bbot::bbot(&config))?.map_err(|e| sim_error(py, e))?;
-        let robot = PyRobot::new(py, Machine::Bbot(Box::new(bot)))?;
+        let robot = PyRobot::new(py, Spec::bbot(py, effects)?)?;
         Ok(PyClassInitializer::from(robot).add_subclass(Self))
     }
 }
@@ -353,14 +551,8 @@ impl PyDoggo {
         py: Python<'_>,
         effects: Option<&Bound<'_, PyDict>>,
     ) -> PyResult<PyClassInitializer<Self>> {
-        let config = config::doggo_config(effects)?;
-        let amps_per_nm = config.odrive.amps_per_nm;
-        let dog = compute(py, move || Doggo::doggo(&config))?.map_err(|e| sim_error(py, e))?;
-        let machine = Machine::Doggo {
-            sim: Box::new(dog),
-            amps_per_nm,
-        };
-        Ok(PyClassInitializer::from(PyRobot::new(py, machine)?).add_subclass(Self))
+        let robot = PyRobot::new(py, Spec::doggo(py, effects)?)?;
+        Ok(PyClassInitializer::from(robot).add_subclass(Self))
     }
 }
 

@@ -1,5 +1,9 @@
 //! `Robot.rollout`: a closed loop of a controller (a Python callable or a gain) with the sim,
-//! recorded sample by sample.
+//! recorded sample by sample, stopped by a fall (the true tilt past the safety layer's limit)
+//! and interruptible by Ctrl-C (the loop runs in slices of [`SLICE`] wall time between which
+//! Python's signal handlers run).
+
+use std::time::{Duration, Instant};
 
 use nalgebra::{DMatrix, DVector};
 use numpy::ndarray::Array2;
@@ -9,26 +13,37 @@ use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use upright_sim::SimError;
 
+use super::journal::Journal;
 use super::machine::{Frame, Machine};
+
+/// Longest stretch of a gain rollout between two runs of Python's signal handlers: Ctrl-C stops
+/// it within this (plus one control period).
+pub(crate) const SLICE: Duration = Duration::from_millis(50);
 
 /// Longest rollout, in control periods (bounds the memory a typo in `seconds` can ask for).
 pub(crate) const MAX_STEPS: usize = 2_000_000;
 
-/// What a rollout recorded: row k is control instant k, the command row the command applied
-/// from instant k to k + 1.
+/// What a rollout recorded: row k is control instant k, the command rows the commands from
+/// instant k to k + 1 (`requested`: what the controller asked for; `command`: what reached the
+/// motors after the input effects and the drives' limits).
 pub(crate) struct Trace {
     t: Vec<f64>,
     sensors: Vec<f64>,
     fresh: Vec<bool>,
     command: Vec<f64>,
+    requested: Vec<f64>,
     state: Vec<f64>,
+    /// When and where the tilt limit was passed, if it was: `(time, state)`.
+    fall: Option<(f64, Vec<f64>)>,
+    /// Control periods still to run.
+    remaining: usize,
     sensor_count: usize,
     actuator_count: usize,
     states: usize,
 }
 
 /// A controller inside the loop: `state -> u`, in the model's inputs (see [`Machine::command`]).
-pub(crate) type Policy<'a> = dyn FnMut(&[f64]) -> Vec<f64> + 'a;
+pub(crate) type Policy<'a> = dyn FnMut(&[f64]) -> Vec<f64> + Send + 'a;
 
 /// Why a rollout stopped early.
 pub(crate) enum RolloutError {
@@ -48,24 +63,51 @@ impl Trace {
             sensors: Vec::with_capacity(steps * ny),
             fresh: Vec::with_capacity(steps * ny),
             command: Vec::with_capacity(steps * nu),
+            requested: Vec::with_capacity(steps * nu),
             state: Vec::with_capacity(steps * states),
+            fall: None,
+            remaining: steps,
             sensor_count: ny,
             actuator_count: nu,
             states,
         }
     }
 
-    /// Records one instant: its time, sensors, true state and the command applied after it.
-    fn push(&mut self, t: f64, frame: &Frame, x: &[f64], command: &[f64]) {
+    /// Records one instant: its time, sensors, true state and the command requested after it
+    /// (the applied one follows with [`Trace::applied`] once the step ran).
+    fn push(&mut self, t: f64, frame: &Frame, x: &[f64], requested: &[f64]) {
         self.t.push(t);
         self.sensors.extend_from_slice(&frame.values);
         self.fresh.extend_from_slice(&frame.fresh);
-        self.command.extend_from_slice(command);
+        self.requested.extend_from_slice(requested);
         self.state.extend_from_slice(x);
     }
 
-    /// The record as a dict of numpy arrays: `t` (N,), `sensors` (N, sensors), `fresh`
-    /// (N, sensors) bool, `command` (N, actuators), `state` (N, n).
+    /// Records what reached the motors over the period just run.
+    fn applied(&mut self, applied: &[f64]) {
+        self.command.extend_from_slice(applied);
+        self.remaining -= 1;
+    }
+
+    /// Whether the rollout is over (every period run, or a fall).
+    pub(crate) fn done(&self) -> bool {
+        self.remaining == 0 || self.fall.is_some()
+    }
+
+    /// Checks the true state `x` at time `t` against the tilt limit; records a fall.
+    fn fell(&mut self, tilt: Option<(usize, f64)>, t: f64, x: &[f64]) -> bool {
+        match tilt {
+            Some((i, limit)) if x[i].abs() > limit => {
+                self.fall = Some((t, x.to_vec()));
+                true
+            }
+            _ => false,
+        }
+    }
+
+    /// The record as a dict: numpy arrays `t` (N,), `sensors` (N, sensors), `fresh`
+    /// (N, sensors) bool, `command` and `requested` (N, actuators), `state` (N, n); and
+    /// `fell` (bool), `fall_time` (s or None), `fall_state` (n,) or None.
     pub(crate) fn into_dict(self, py: Python<'_>) -> PyResult<Bound<'_, PyDict>> {
         let n = self.t.len();
         let d = PyDict::new(py);
@@ -81,32 +123,69 @@ impl Trace {
         let nu = self.actuator_count;
         let command = Array2::from_shape_vec((n, nu), self.command).map_err(shaped)?;
         d.set_item("command", command.into_pyarray(py))?;
+        let requested = Array2::from_shape_vec((n, nu), self.requested).map_err(shaped)?;
+        d.set_item("requested", requested.into_pyarray(py))?;
+        d.set_item("fell", self.fall.is_some())?;
+        let (fall_time, fall_state) = match self.fall {
+            Some((t, x)) => (Some(t), Some(PyArray1::from_vec(py, x))),
+            None => (None, None),
+        };
+        d.set_item("fall_time", fall_time)?;
+        d.set_item("fall_state", fall_state)?;
         let state = Array2::from_shape_vec((n, self.states), self.state).map_err(shaped)?;
         d.set_item("state", state.into_pyarray(py))?;
         Ok(d)
     }
 }
 
-/// Runs `steps` control periods from the frame `last` (the sensors at the current instant),
-/// asking `policy(state)` for each command; leaves `last` at the final frame.
+/// Where a rollout runs: the robot, its history and the sensors at the current instant.
+pub(crate) struct Loop<'a> {
+    /// The robot.
+    pub(crate) machine: &'a mut Machine,
+    /// Its history (every step is recorded).
+    pub(crate) journal: &'a mut Journal,
+    /// The sensor frame at the current instant, left at the last one.
+    pub(crate) last: &'a mut Frame,
+    /// The fall check: state index and tilt limit, `None` not to stop.
+    pub(crate) tilt: Option<(usize, f64)>,
+}
+
+/// An empty record for `steps` periods of `machine`.
+pub(crate) fn trace(machine: &Machine, steps: usize) -> Trace {
+    Trace::for_machine(machine, steps)
+}
+
+/// Continues `trace` for up to `slice` of wall time, asking `policy(state)` for each command;
+/// returns when the rollout is done or the slice is spent.
 pub(crate) fn run(
-    machine: &mut Machine,
-    last: &mut Frame,
-    steps: usize,
+    lp: Loop<'_>,
+    trace: &mut Trace,
     policy: &mut Policy<'_>,
-) -> Result<Trace, RolloutError> {
-    let mut trace = Trace::for_machine(machine, steps);
-    for _ in 0..steps {
+    slice: Duration,
+) -> Result<(), RolloutError> {
+    let start = Instant::now();
+    let Loop {
+        machine,
+        journal,
+        last,
+        tilt,
+    } = lp;
+    while !trace.done() && start.elapsed() < slice {
         let x = machine.state();
+        if trace.fell(tilt, machine.time(), &x) {
+            break;
+        }
         let u = machine.command(&policy(&x)).ok_or_else(|| {
             RolloutError::Py(PyValueError::new_err(
                 "internal error in upright: the gain's rows do not match the robot's inputs",
             ))
         })?;
         trace.push(machine.time(), last, &x, &u);
+        journal.step(&u, true);
         *last = machine.step(&u, true).map_err(RolloutError::Sim)?;
+        trace.applied(machine.applied());
     }
-    Ok(trace)
+    Ok(())
 }
 
 /// [`run`] for a Python controller `controller(sensors) -> command` (a command as `step` takes
@@ -114,17 +193,23 @@ pub(crate) fn run(
 /// `state` (or push the robot) while the loop runs.
 pub(crate) fn run_callable(
     robot: &Bound<'_, super::PyRobot>,
-    steps: usize,
+    trace: &mut Trace,
     controller: &Bound<'_, PyAny>,
-) -> PyResult<Result<Trace, RolloutError>> {
+    tilt: Option<(usize, f64)>,
+) -> PyResult<Result<(), RolloutError>> {
     let py = robot.py();
-    let mut trace = Trace::for_machine(&robot.try_borrow()?.machine, steps);
-    for _ in 0..steps {
+    while !trace.done() {
         let (frame, x, t) = {
             let me = robot.try_borrow()?;
             (me.last.clone(), me.machine.state(), me.machine.time())
         };
-        let out = match controller.call1((PyArray1::from_slice(py, &frame.values),)) {
+        if trace.fell(tilt, t, &x) {
+            break;
+        }
+        let called = py
+            .check_signals()
+            .and_then(|()| controller.call1((PyArray1::from_slice(py, &frame.values),)));
+        let out = match called {
             Ok(out) => out,
             Err(e) => return Ok(Err(RolloutError::Py(e))),
         };
@@ -143,13 +228,15 @@ pub(crate) fn run_callable(
             )));
         };
         trace.push(t, &frame, &x, &u);
+        me.journal.step(&u, true);
         let next = crate::errors::guard(|| Ok(me.machine.step(&u, true)))?;
         match next {
             Ok(frame) => me.last = frame,
             Err(e) => return Ok(Err(RolloutError::Sim(e))),
         }
+        trace.applied(me.machine.applied());
     }
-    Ok(Ok(trace))
+    Ok(Ok(()))
 }
 
 /// Number of control periods in `seconds`.
