@@ -91,11 +91,11 @@ def test_readme_example_runs():
 
 
 SUBMODULES = {
-    "sim": ["Robot", "Bbot", "Doggo"],
+    "sim": ["Robot", "Bbot", "Doggo", "sweep", "grid", "Sweep"],
     "sysid": ["identify", "Report"],
     "log": ["read", "metadata"],
 }
-SUBMODULE_EXAMPLES = {"sim": ["Bbot", "Doggo"], "sysid": ["identify", "Report"], "log": ["read", "metadata"]}
+SUBMODULE_EXAMPLES = {"sim": ["Bbot", "Doggo", "sweep", "grid"], "sysid": ["identify", "Report"], "log": ["read", "metadata"]}
 
 
 def test_submodules_ship_with_stubs_and_documented_names():

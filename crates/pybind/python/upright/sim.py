@@ -17,7 +17,9 @@ A rollout stops at a fall (the true tilt past the safety layer's limit: ``run["f
 controller asked for. Ctrl-C stops it (the ``KeyboardInterrupt`` carries the rows so far as
 ``.rollout``). ``reset(state=None, seed=None)`` starts again, ``state`` can be assigned, and
 robots pickle and ``copy.deepcopy`` (rebuilt from their arguments and history, bit for bit), so
-``multiprocessing`` and branching a run from a checkpoint work.
+``multiprocessing`` and branching a run from a checkpoint work. ``sweep(grid(K=..., seed=...),
+seconds)`` runs many rollouts in parallel (threads with the interpreter detached, or any
+executor: processes, Ray) and stacks them into arrays.
 
 Example
 -------
@@ -38,7 +40,9 @@ Robot = _sim.Robot
 Bbot = _sim.Bbot
 Doggo = _sim.Doggo
 
-__all__ = ["Robot", "Bbot", "Doggo"]
+from ._sweep import Sweep, grid, sweep  # noqa: E402  (after the classes it builds)
+
+__all__ = ["Robot", "Bbot", "Doggo", "sweep", "grid", "Sweep"]
 
 
 def _rebuild(kind: str, args: Union[Dict[str, Any], Tuple[str, Dict[str, Any]]], history: List[tuple]) -> Any:

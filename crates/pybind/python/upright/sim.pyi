@@ -23,7 +23,7 @@ turning the effect off there.
 """
 
 import os
-from typing import Any, Callable, Dict, List, Optional, Tuple, TypedDict, Union
+from typing import Any, Callable, Dict, List, Mapping, Optional, Sequence, Tuple, TypedDict, Union
 
 import numpy as np
 import numpy.typing as npt
@@ -215,3 +215,40 @@ class Doggo(Robot):
 
 def _rebuild(kind: str, args: Any, history: List[Tuple[Any, ...]]) -> Robot:
     """Unpickles a robot (see ``Robot.__reduce__``)."""
+
+class Sweep(Dict[str, Any]):
+    """The stacked result of ``sweep``: ``cases``, ``t`` (rows,), ``steps``, ``fell``,
+    ``fall_time`` (cases,), and ``sensors``, ``fresh``, ``command``, ``requested``, ``state``
+    as (cases, rows, ...), NaN (``fresh`` False) after a fall."""
+
+    def frame(self) -> Any:
+        """A ``pandas.DataFrame``, one row per case (its keys, steps, fell, fall_time, peaks)."""
+
+def grid(**axes: Any) -> List[Dict[str, Any]]:
+    """The Cartesian product of the axes as a list of cases, last axis fastest.
+
+    >>> [c["seed"] for c in upright.sim.grid(robot=["Bbot"], seed=range(3))]
+    [0, 1, 2]
+    """
+
+def sweep(
+    cases: Sequence[Mapping[str, Any]],
+    seconds: float,
+    *,
+    executor: Any = None,
+    max_workers: Optional[int] = None,
+    stop_on_fall: bool = True,
+) -> Sweep:
+    """Runs the cases (``robot``: "Bbot", "Doggo", a robot file or a robot; ``K`` or a
+    picklable ``controller``; optional ``push`` ``(time, impulse)`` and ``seconds``; other
+    keys are the robot's keyword arguments) in parallel and stacks the rollouts. ``executor``:
+    ``None`` a thread pool of ``max_workers`` threads (every core), ``"serial"``, or anything
+    with ``map`` (``ProcessPoolExecutor``, ``multiprocessing.Pool``, Ray's ``Pool``).
+
+    >>> bot = upright.sim.Bbot()
+    >>> Ad, Bd = bot.linearize(discrete=True)
+    >>> K = upright.dlqr(Ad, Bd, np.diag([1, 100, 0.1, 1, 0]), [[1e-4]])[0]
+    >>> out = upright.sim.sweep(upright.sim.grid(K=[K], initial_pitch=[0.05, 0.7]), 1.0)
+    >>> out["state"].shape, out["fell"].tolist()
+    ((2, 80, 5), [False, True])
+    """
