@@ -475,34 +475,38 @@ fn evaluate_arx(
     // On a split of one record the simulation runs on through the estimation segment, so the
     // validation starts from the model's own state: restarting it from measured (noisy)
     // outputs would put an initial-condition transient, slow for poles near 1, into the first
-    // validation samples and let any term that happens to shrink it pass for an effect.
-    let mut free_run: Vec<f64> = if contiguous {
+    // validation samples and let any term that happens to shrink it pass for an effect. The
+    // first validation samples are scored too, their noise filter taking its history from the
+    // end of the estimation segment (a spike two samples after the split went uncounted when
+    // the first start + na + 2 were dropped). A separate validation set starts its own
+    // simulation and drops them.
+    let (record_u, record_y, head) = if contiguous {
         let joined_u: Vec<f64> = u_est.iter().chain(&u).copied().collect();
         let joined_y: Vec<f64> = est.y.iter().chain(&val.y).copied().collect();
-        whitened.model.simulate(&joined_u, &joined_y)[est.y.len()..].to_vec()
+        (joined_u, joined_y, est.y.len())
     } else {
-        whitened.model.simulate(&u, &val.y)
+        (u.clone(), val.y.clone(), first)
     };
+    let mut free_run = whitened.model.simulate(&record_u, &record_y);
     if let Some(r) = s.output_rails {
         free_run.iter_mut().for_each(|v| *v = r.clip(*v));
     }
-    let error: Vec<f64> = val
-        .y
+    let error: Vec<f64> = record_y
         .iter()
         .zip(&free_run)
-        .skip(start)
+        .skip(head - order)
         .map(|(a, b)| a - b)
         .collect();
     let val_residual = crate::residual::filter_fir(&whitened.filter, &error);
-    let simulated = free_run[first..].to_vec();
-    let measured = val.y[first..].to_vec();
+    let simulated = free_run[head..].to_vec();
+    let measured = record_y[head..].to_vec();
     let val_outliers = if s.outliers {
         outlier_indices(&val_residual)
     } else {
         Vec::new()
     };
     let lagged = |x: &[f64], lag: usize| -> Vec<f64> {
-        (first..val.y.len())
+        (head..record_y.len())
             .map(|k| {
                 k.checked_sub(lag)
                     .and_then(|i| x.get(i))
@@ -511,8 +515,8 @@ fn evaluate_arx(
             })
             .collect()
     };
-    let aligned_input = lagged(&u, full.nk);
-    let velocity = lagged(&val.y, 1);
+    let aligned_input = lagged(&record_u, full.nk);
+    let velocity = lagged(&record_y, 1);
     // The tails are judged on the innovation, where a spike stands alone (or with its echo
     // through D), against the velocity of the same samples.
     let val_events = spike_events(&val_residual, &val_outliers, &whitened.filter);
