@@ -130,8 +130,9 @@ fn clean_battery_names_no_effect() {
         eprintln!("  {p}");
     }
     assert!(total >= 200);
-    // Measured 6 of 204: two slow order-3 models that do not explain their data (free-run fit
-    // negative in closed loop), four single tests at the 0.1 % level.
+    // Measured 7 of 204: two slow order-3 models that do not explain their data (free-run fit
+    // negative in closed loop), the rest single tests at the 0.1 % level (6 before the first
+    // validation samples were scored too; a coloured-noise data set joined).
     assert!(
         unexplained_total <= 8,
         "unexplained on {unexplained_total} clean data sets"
@@ -298,14 +299,14 @@ fn injected_battery_names_the_effect_first() {
     // Measured (BENCHMARKS.md): named first, within 10 %, per kind, in the order of `cases`.
     let floors = [
         (15, 15),
-        (14, 13),
         (14, 14),
-        (14, 11),
+        (14, 14),
+        (14, 12),
         (15, 14),
         (15, 15),
-        (15, 14),
         (15, 15),
-        (4, 3),
+        (15, 15),
+        (13, 12),
     ];
     for (c, kind) in cases.iter().enumerate() {
         let (mut first, mut within_10, mut anywhere) = (0, 0, 0);
@@ -345,8 +346,9 @@ fn injected_battery_names_the_effect_first() {
             kind.name(),
             100.0 * median
         );
-        // The input curve is tried after the named kinds by design (a deadband takes an
-        // expanding curve's first place): it is reported, not counted in the target.
+        // The input curve is tried after the named kinds by design (a deadband may take an
+        // expanding curve's first place unless the curve fits far better): it is reported,
+        // not counted in the target.
         if *kind != EffectKind::InputCurve {
             all_first += first;
             all_within += within_10;
@@ -358,6 +360,11 @@ fn injected_battery_names_the_effect_first() {
         );
     }
     eprintln!("| all named kinds | {total} | {all_first} | {all_within} | | |");
-    // The target: at least 95 % named first (measured 117 of 120).
+    // The target: at least 95 % named first and within 10 % (measured 117 and 114 of
+    // 120).
     assert!(all_first as f64 >= 0.95 * total as f64);
+    assert!(
+        all_within >= 114 && all_within as f64 >= 0.95 * total as f64,
+        "within 10 %: {all_within} of {total}"
+    );
 }
