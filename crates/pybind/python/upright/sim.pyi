@@ -174,6 +174,13 @@ class Robot:
     def dt(self) -> float:
         """Control period (s)."""
     @property
+    def command_limits(self) -> List[float]:
+        """Largest |entry| of a ``step`` command the motors take unclipped (Bbot 885 PWM per
+        wheel, Doggo 40 A, a robot file its actuators' limits in model-input units)."""
+    @property
+    def tilt_limit(self) -> Optional[Tuple[int, float]]:
+        """``(state index, rad)`` of the fall check (the safety layer's tilt limit), or None."""
+    @property
     def state_names(self) -> List[str]: ...
     @property
     def sensor_names(self) -> List[str]: ...

@@ -41,6 +41,11 @@ impl Applied {
         }
     }
 
+    /// The drives' limit.
+    pub(crate) fn limit(&self) -> f64 {
+        self.limit
+    }
+
     /// The commands of the last period, as the motors received them.
     pub(crate) fn last(&self) -> &[f64] {
         &self.last

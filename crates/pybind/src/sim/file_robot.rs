@@ -150,6 +150,18 @@ impl FileRobot {
         })
     }
 
+    /// The largest |model input| each actuator's limit lets through (the smallest over the
+    /// actuators it drives; infinite for an input no actuator takes).
+    pub(crate) fn input_limits(&self) -> Vec<f64> {
+        let mut limits = vec![f64::INFINITY; self.inputs];
+        for m in &self.maps {
+            if m.gain != 0.0 {
+                limits[m.input] = limits[m.input].min(m.limit / m.gain.abs());
+            }
+        }
+        limits
+    }
+
     /// Number of model inputs.
     pub(crate) fn inputs(&self) -> usize {
         self.inputs

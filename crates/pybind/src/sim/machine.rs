@@ -243,6 +243,18 @@ impl Machine {
         }
     }
 
+    /// The largest |command| per entry of a `step` command that reaches the motors unclipped:
+    /// Bbot's 100 % PWM per wheel, Doggo's ODrive current limit, a robot file's actuator limits
+    /// in model-input units.
+    pub(crate) fn command_limits(&self) -> Vec<f64> {
+        match self {
+            Machine::Bbot { applied, .. } | Machine::Doggo { applied, .. } => {
+                vec![applied.limit(); NU]
+            }
+            Machine::File(f) => f.input_limits(),
+        }
+    }
+
     /// How many entries a command may have, for error messages.
     pub(crate) fn command_lengths(&self) -> String {
         match self {

@@ -437,6 +437,21 @@ impl PyRobot {
         self.machine.control_period()
     }
 
+    /// The largest |value| of each entry of a `step` command the motors take unclipped (Bbot:
+    /// 885 PWM per wheel; Doggo: the ODrive's 40 A; a robot file: each model input's actuator
+    /// limit, `inf` where none applies).
+    #[getter]
+    fn command_limits(&self) -> Vec<f64> {
+        self.machine.command_limits()
+    }
+
+    /// `(state index, limit in rad)` of the fall check a rollout stops at (the safety layer's
+    /// tilt limit), or `None` for a robot file without one.
+    #[getter]
+    fn tilt_limit(&self) -> Option<(usize, f64)> {
+        self.machine.tilt_limit()
+    }
+
     /// Names of `state`'s entries.
     #[getter]
     fn state_names(&self) -> Vec<String> {
