@@ -3,8 +3,9 @@
 
 use crate::actuator::ActuatorMap;
 use crate::dims::SquareDim;
+use crate::estimator::Estimator;
 use crate::hardware::{CommandFrame, SensorFrame};
-use crate::kalman::{Kalman, KalmanAlloc, KalmanError, UpdateReport};
+use crate::kalman::{Kalman, KalmanAlloc, UpdateReport};
 use crate::safety::{Safety, SafetyStatus};
 use nalgebra::{Const, DefaultAllocator, OMatrix, OVector, U1};
 
@@ -29,13 +30,19 @@ where
 /// Estimator + LQR regulator `u = u_ref − K (x̂ − x_ref)` + actuator maps + safety.
 ///
 /// `NX` is a nalgebra dimension (`U6` for Doggo's six states); inputs and outputs are const
-/// generics because they size the hardware frames.
+/// generics because they size the hardware frames. The estimator is the plain [`Kalman`]
+/// filter unless another [`Estimator`] is given (the delayed-measurement filter,
+/// [`crate::delayed::DelayedKalman`]).
 #[derive(Clone, Debug, PartialEq)]
-pub struct Controller<NX: SquareDim, const NU: usize, const NY: usize>
-where
+pub struct Controller<
+    NX: SquareDim,
+    const NU: usize,
+    const NY: usize,
+    E = Kalman<NX, Const<NU>, Const<NY>>,
+> where
     DefaultAllocator: KalmanAlloc<NX, Const<NU>, Const<NY>>,
 {
-    estimator: Kalman<NX, Const<NU>, Const<NY>>,
+    estimator: E,
     gain: OMatrix<f64, Const<NU>, NX>,
     x_ref: OVector<f64, NX>,
     u_ref: OVector<f64, Const<NU>>,
@@ -45,13 +52,14 @@ where
     applied: OVector<f64, Const<NU>>,
 }
 
-impl<NX: SquareDim, const NU: usize, const NY: usize> Controller<NX, NU, NY>
+impl<NX: SquareDim, const NU: usize, const NY: usize, E> Controller<NX, NU, NY, E>
 where
     DefaultAllocator: KalmanAlloc<NX, Const<NU>, Const<NY>>,
+    E: Estimator<NX, NU, NY>,
 {
     /// Assembles a controller regulating to `x_ref = 0`, `u_ref = 0`.
     pub fn new(
-        estimator: Kalman<NX, Const<NU>, Const<NY>>,
+        estimator: E,
         gain: OMatrix<f64, Const<NU>, NX>,
         maps: [ActuatorMap; NU],
         safety: Safety<NY, NU>,
@@ -80,21 +88,15 @@ where
     }
 
     /// The estimator.
-    pub fn estimator(&self) -> &Kalman<NX, Const<NU>, Const<NY>> {
+    pub fn estimator(&self) -> &E {
         &self.estimator
     }
 
     /// One cycle: predict with last cycle's applied input, update with `sensors`, regulate, map,
     /// screen. A failed estimator update (covariance gone bad) is returned as an error after the
     /// safety layer has been tripped, so the caller can log it while the actuators are safe.
-    pub fn step(&mut self, sensors: &SensorFrame<NY>) -> Result<StepOutput<NX, NU>, KalmanError> {
-        self.estimator.predict(&self.applied);
-        let y = OVector::<f64, Const<NY>>::from_iterator_generic(
-            Const::<NY>,
-            U1,
-            sensors.values.iter().copied(),
-        );
-        let update = match self.estimator.update(&y, &sensors.fresh) {
+    pub fn step(&mut self, sensors: &SensorFrame<NY>) -> Result<StepOutput<NX, NU>, E::Error> {
+        let update = match self.estimator.estimate(&self.applied, sensors) {
             Ok(report) => report,
             Err(e) => {
                 self.safety.estop();

@@ -3,23 +3,27 @@
 
 use nalgebra::{SMatrix, SVector, U6};
 use std::alloc::{GlobalAlloc, Layout, System};
-use std::sync::atomic::{AtomicUsize, Ordering};
 use upright_core::delayed::{Channel, DelayedKalman, Measurement};
 use upright_core::kalman::CHI2_1DOF_999;
 use upright_core::{Gate, Kalman, SensorFrame};
 
 struct Counting;
-static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
 
 std::thread_local! {
-    // Only the test's own thread counts (the harness allocates on its own threads).
+    // Only the test's own thread counts, into its own counter: the harness allocates on its
+    // threads, and the two tests run side by side.
     static COUNTED: core::cell::Cell<bool> = const { core::cell::Cell::new(false) };
+    static ALLOCATIONS: core::cell::Cell<usize> = const { core::cell::Cell::new(0) };
+}
+
+fn allocations() -> usize {
+    ALLOCATIONS.with(|c| c.get())
 }
 
 unsafe impl GlobalAlloc for Counting {
     unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
         if COUNTED.with(|c| c.get()) {
-            ALLOCATIONS.fetch_add(1, Ordering::SeqCst);
+            ALLOCATIONS.with(|c| c.set(c.get() + 1));
         }
         unsafe { System.alloc(layout) }
     }
@@ -69,7 +73,7 @@ fn delayed_step_allocates_nothing() {
             stamp_ns: 0,
         };
         f.step_frame(&u, &frame).unwrap(); // warm-up outside the count
-        let before = ALLOCATIONS.load(Ordering::SeqCst);
+        let before = allocations();
         for k in 0..1000u64 {
             frame.values[1] = 0.001 * ((k % 7) as f64 - 3.0);
             frame.fresh[0] = k % 10 == 0;
@@ -86,7 +90,7 @@ fn delayed_step_allocates_nothing() {
             }
             std::hint::black_box(report);
         }
-        let after = ALLOCATIONS.load(Ordering::SeqCst);
+        let after = allocations();
         assert_eq!(
             after - before,
             0,
@@ -96,4 +100,41 @@ fn delayed_step_allocates_nothing() {
         let s = f.stats();
         assert!(s.replays >= 90 && s.channels[0].out_of_order > 0, "{s:?}");
     }
+}
+
+#[test]
+fn a_controller_with_the_delayed_filter_allocates_nothing() {
+    use upright_core::{ActuatorMap, Controller, Safety, SafetyLimits, Window};
+    COUNTED.with(|c| c.set(true));
+    let limits = SafetyLimits {
+        command: [Window {
+            min: -10.0,
+            max: 10.0,
+        }; 2],
+        rate: [f64::INFINITY; 2],
+        sensor: [Window::UNBOUNDED; 5],
+        tilt: Some((0, 0.8)),
+        max_stale_cycles: [100; 5],
+    };
+    let mut ctl = Controller::new(
+        doggo(false),
+        SMatrix::<f64, 2, 6>::from_element(0.5),
+        [ActuatorMap::torque_to_current(39.5388).with_deadband_compensation(0.0241); 2],
+        Safety::new(limits).unwrap(),
+    );
+    let mut frame = SensorFrame::<5> {
+        values: [0.01; 5],
+        fresh: [true; 5],
+        stamp_ns: 0,
+    };
+    ctl.step(&frame).unwrap(); // warm-up outside the count
+    let before = allocations();
+    for k in 0..1000u64 {
+        frame.values[1] = 0.001 * ((k % 7) as f64 - 3.0);
+        frame.fresh[0] = k % 10 == 0;
+        std::hint::black_box(ctl.step(&frame).unwrap());
+    }
+    let after = allocations();
+    assert_eq!(after - before, 0, "{} allocations", after - before);
+    assert!(ctl.estimator().stats().replays >= 90);
 }

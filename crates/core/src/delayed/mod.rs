@@ -37,9 +37,16 @@
 //!   error: both happen on a good radio link.
 //! - A non-finite value or input, an unknown channel or a stamp after the current cycle is a
 //!   typed [`DelayError`], returned before the filter changes.
+//!
+//! # In the loop
+//!
+//! `DelayedKalman` is an [`crate::estimator::Estimator`]: `Controller::new(delayed, gain, maps,
+//! safety)` runs it in place of the plain filter, each fresh channel of a frame taken its
+//! nominal latency ago.
 
 mod channel;
 mod error;
+mod estimator;
 mod filter;
 mod losses;
 mod measurement;
