@@ -507,12 +507,14 @@ fn channels_are_built_from_seconds_and_must_fit_the_buffer() {
     assert_eq!((mocap.latency, mocap.period), (50, 10.0));
     let mocap = Channel::from_seconds(0, 0.05, 100.0, 200.0).unwrap();
     assert_eq!((mocap.latency, mocap.period), (10, 2.0));
+    // An IMU faster than the loop is read once a cycle.
+    let imu = Channel::from_seconds(3, 0.0, 2000.0, 1000.0).unwrap();
+    assert_eq!(imu, Channel::ON_TIME);
     assert_eq!(
-        Channel::from_seconds(3, 0.05, 2000.0, 1000.0),
+        Channel::from_seconds(3, 0.05, 0.0, 1000.0),
         Err(DelayError::BadRate {
             channel: 3,
-            hz: 2000.0,
-            loop_hz: 1000.0
+            hz: 0.0,
         })
     );
     assert!(matches!(

@@ -23,8 +23,10 @@ impl Channel {
     };
 
     /// A channel sampled at `rate_hz` whose samples arrive `latency_s` seconds after they were
-    /// taken, in a loop running at `loop_hz`; the latency is rounded to the nearest cycle.
-    /// `index` names the channel in the error.
+    /// taken, in a loop running at `loop_hz`; the latency is rounded to the nearest cycle. A
+    /// channel faster than the loop is read once a cycle (period 1). A sensor that declares
+    /// neither is `from_seconds(i, 0.0, loop_hz, loop_hz)`, i.e. [`Self::ON_TIME`]. `index`
+    /// names the channel in the error.
     pub fn from_seconds(
         index: usize,
         latency_s: f64,
@@ -40,12 +42,10 @@ impl Channel {
                 seconds: latency_s,
             });
         }
-        // A channel faster than the loop would put two samples in one cycle's slot.
-        if !(rate_hz.is_finite() && rate_hz > 0.0 && rate_hz <= loop_hz) {
+        if !(rate_hz.is_finite() && rate_hz > 0.0) {
             return Err(DelayError::BadRate {
                 channel: index,
                 hz: rate_hz,
-                loop_hz,
             });
         }
         let cycles = libm::round(latency_s * loop_hz);
@@ -57,7 +57,8 @@ impl Channel {
         }
         Ok(Self {
             latency: cycles as u32,
-            period: loop_hz / rate_hz,
+            // The loop reads the latest sample once a cycle, whatever the sensor's rate.
+            period: (loop_hz / rate_hz).max(1.0),
         })
     }
 

@@ -22,14 +22,12 @@ pub enum DelayError {
         /// The latency given, in seconds.
         seconds: f64,
     },
-    /// A channel's rate is not positive and finite, or is faster than the loop.
+    /// A channel's rate is not positive and finite.
     BadRate {
         /// Channel index.
         channel: usize,
         /// The rate given, in Hz.
         hz: f64,
-        /// The loop rate, in Hz.
-        loop_hz: f64,
     },
     /// A channel's period is not at least one cycle.
     BadPeriod {
@@ -92,10 +90,9 @@ impl core::fmt::Display for DelayError {
                 f,
                 "channel {channel}: latency {seconds} s is not a finite, non-negative number of cycles"
             ),
-            Self::BadRate { channel, hz, loop_hz } => write!(
-                f,
-                "channel {channel}: rate {hz} Hz is not positive, finite and at most the loop's {loop_hz} Hz"
-            ),
+            Self::BadRate { channel, hz } => {
+                write!(f, "channel {channel}: rate {hz} Hz is not positive and finite")
+            }
             Self::BadPeriod { channel, cycles } => write!(
                 f,
                 "channel {channel}: period {cycles} cycles is not finite and at least 1"
