@@ -14,7 +14,8 @@ use upright_core::{
 type Plain = Kalman<U6, nalgebra::U2, nalgebra::U5>;
 type Late = DelayedKalman<U6, 2, 5, 16>;
 
-fn filter() -> Plain {
+/// Three angles and their rates at 200 Hz, Doggo's channel order.
+fn matrices() -> (SMatrix<f64, 6, 6>, SMatrix<f64, 6, 2>, SMatrix<f64, 5, 6>) {
     let dt = 0.005;
     let mut a = SMatrix::<f64, 6, 6>::identity();
     for i in 0..3 {
@@ -22,6 +23,11 @@ fn filter() -> Plain {
     }
     let b = SMatrix::<f64, 6, 2>::from_fn(|r, c| if r >= 3 { dt * (1.0 + c as f64) } else { 0.0 });
     let c = SMatrix::<f64, 5, 6>::from_fn(|r, col| f64::from(u8::from([2, 0, 1, 3, 4][r] == col)));
+    (a, b, c)
+}
+
+fn filter() -> Plain {
+    let (a, b, c) = matrices();
     let q = SMatrix::<f64, 6, 6>::identity() * 1e-5;
     let r = SMatrix::<f64, 5, 5>::identity() * 1e-3;
     Plain::new(a, b, c, q, r, SVector::zeros(), SMatrix::identity() * 1e-2)
@@ -131,4 +137,34 @@ fn a_sensors_nan_trips_the_safety_layer_and_is_not_fused() {
     assert!(!out.command.enable);
     assert!(out.estimate.iter().all(|x| x.is_finite()));
     assert_eq!(ctl.estimator().stats().channels[3].fused, 20);
+}
+
+#[test]
+fn the_dynamically_sized_filter_is_the_fixed_size_one() {
+    // The runtime builds robots from files with `Dyn` states: the same filter, on the heap.
+    use nalgebra::{Dyn, OMatrix, U2, U5};
+    let dynamic =
+        |m: &SMatrix<f64, 6, 6>| OMatrix::<f64, Dyn, Dyn>::from_column_slice(6, 6, m.as_slice());
+    let (a, b, c) = matrices();
+    let plain = Kalman::<Dyn, U2, U5>::new(
+        dynamic(&a),
+        OMatrix::<f64, Dyn, U2>::from_column_slice(b.as_slice()),
+        OMatrix::<f64, U5, Dyn>::from_column_slice(c.as_slice()),
+        dynamic(&(SMatrix::identity() * 1e-5)),
+        SMatrix::<f64, 5, 5>::identity() * 1e-3,
+        OMatrix::<f64, Dyn, nalgebra::U1>::zeros(6),
+        dynamic(&(SMatrix::identity() * 1e-2)),
+    )
+    .unwrap()
+    .with_gate(Gate::PerChannel(CHI2_1DOF_999));
+    let mut heap = DelayedKalman::<Dyn, 2, 5, 16>::new(plain, channels(10)).unwrap();
+    let mut fixed = Late::new(filter(), channels(10)).unwrap();
+    let u = SVector::<f64, 2>::new(0.2, -0.1);
+    for k in 1..=100 {
+        heap.step_frame(&u, &frame(k)).unwrap();
+        fixed.step_frame(&u, &frame(k)).unwrap();
+        let d = (heap.state() - fixed.state()).amax();
+        assert!(d <= 1e-12, "cycle {k}: {d:e}");
+    }
+    assert_eq!(heap.stats(), fixed.stats());
 }
