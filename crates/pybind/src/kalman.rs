@@ -240,6 +240,10 @@ pub(crate) fn dlqe<'py>(
     ))
 }
 
+// The text signatures of `Kalman(...)` and `Kalman.steady_state(...)` spell the default out
+// (pyo3 would print `...` for a constant); this keeps them true.
+const _: () = assert!(DEFAULT_RESYNC_AFTER == 3);
+
 /// Reads `gate`: `None`/`"off"`, `"channel"`/`"joint"` (99.9 % chi-square thresholds), or a
 /// `(kind, threshold)` pair.
 fn read_gate(gate: Option<&Bound<'_, PyAny>>, outputs: usize) -> PyResult<Gate> {
@@ -367,6 +371,7 @@ impl PyKalman {
     /// `y = C x + v`, `w ~ N(0, Q)`, `v ~ N(0, R)`, starting at `x0` with covariance `P0`.
     #[new]
     #[pyo3(signature = (A, B, C, Q, R, x0, P0, gate = None, resync_after = DEFAULT_RESYNC_AFTER))]
+    #[pyo3(text_signature = "(A, B, C, Q, R, x0, P0, gate=None, resync_after=3)")]
     #[allow(clippy::too_many_arguments)]
     fn new(
         py: Python<'_>,
@@ -396,6 +401,7 @@ impl PyKalman {
     /// propagation), starting at `x0`.
     #[staticmethod]
     #[pyo3(signature = (A, B, C, Q, R, x0, gate = None, resync_after = DEFAULT_RESYNC_AFTER))]
+    #[pyo3(text_signature = "(A, B, C, Q, R, x0, gate=None, resync_after=3)")]
     #[allow(clippy::too_many_arguments)]
     fn steady_state(
         py: Python<'_>,

@@ -4,9 +4,11 @@ Array arguments accept anything ``numpy.asarray`` reads as real numbers (float o
 nested lists, scalars for 1x1); results are new float64 (or complex128) arrays.
 """
 
+import types
 from typing import Literal, Optional, Sequence, Tuple, TypedDict, Union
 
 import numpy as np
+from typing_extensions import final
 import numpy.typing as npt
 
 _ArrayLike = npt.ArrayLike
@@ -24,6 +26,16 @@ MAX_SENSORS: int
 """Most sensor channels a ``Safety`` layer can watch (64)."""
 MAX_ACTUATORS: int
 """Most actuators a ``Safety`` layer can drive (16)."""
+
+log: types.ModuleType
+"""``upright.log`` (re-exported by ``upright/log.py``)."""
+sim: types.ModuleType
+"""``upright.sim``."""
+sysid: types.ModuleType
+"""``upright.sysid``."""
+
+def _panic_guard_selftest(detached: bool) -> None:
+    """Raises a Rust panic inside the guard (tests that it becomes ``UprightError``)."""
 
 class UprightError(Exception):
     """Base class of every error upright raises for a well-formed problem it cannot solve."""
@@ -133,7 +145,7 @@ def c2d(
     A: _ArrayLike,
     B: _ArrayLike,
     dt: float,
-    method: _Method = "zoh",
+    method: Union[_Method, str] = "zoh",
     C: Optional[_ArrayLike] = None,
     D: Optional[_ArrayLike] = None,
     alpha: Optional[float] = None,
@@ -151,6 +163,7 @@ def c2d(
     True
     """
 
+@final
 class GainCheck:
     """The verdict of ``check_gain`` on a gain ``K`` (feedback ``u = -K x``).
 
@@ -210,6 +223,7 @@ def check_gain(
     (True, 1.0)
     """
 
+@final
 class KalmanGains:
     """Steady-state gains of ``x[k+1] = A x[k] + w``, ``y = C x + v`` (see ``kalman_gain``).
 
@@ -268,6 +282,7 @@ class UpdateReport(TypedDict):
     rejected: int
     missing: int
 
+@final
 class Kalman:
     """A discrete Kalman filter ``x[k+1] = A x + B u + w``, ``y = C x + v``, stepped from Python.
 
@@ -285,8 +300,8 @@ class Kalman:
     {'used': 0, 'rejected': 0, 'missing': 1}
     """
 
-    def __init__(
-        self,
+    def __new__(
+        cls,
         A: _ArrayLike,
         B: _ArrayLike,
         C: _ArrayLike,
@@ -296,7 +311,7 @@ class Kalman:
         P0: _ArrayLike,
         gate: _Gate = None,
         resync_after: int = 3,
-    ) -> None:
+    ) -> "Kalman":
         """A full-covariance filter (Joseph-form update) starting at ``x0`` with covariance ``P0``."""
     @staticmethod
     def steady_state(
@@ -355,6 +370,7 @@ class SafetyStatus(TypedDict):
     tripped: Optional[TripReason]
     limited: list[bool]
 
+@final
 class Safety:
     """The safety layer: command windows, rate limits, sensor windows, tilt cutoff, watchdog.
 
@@ -369,14 +385,14 @@ class Safety:
     ([0.0], False, {'kind': 'tilt', 'angle': 0.7})
     """
 
-    def __init__(
-        self,
+    def __new__(
+        cls,
         command: Sequence[_Window],
         sensors: Union[int, Sequence[Optional[_Window]]],
         rate: Union[None, float, Sequence[float]] = None,
         tilt: Optional[Tuple[int, float]] = None,
         max_stale_cycles: Union[None, int, Sequence[int]] = None,
-    ) -> None: ...
+    ) -> "Safety": ...
     def check(
         self,
         sensors: _ArrayLike,

@@ -41,8 +41,8 @@ import numpy as np
 try:
     import gymnasium
     from gymnasium import spaces
-except ImportError as e:  # pragma: no cover - exercised only without gymnasium
-    raise ImportError("upright.gym needs gymnasium: pip install gymnasium") from e
+except ImportError:  # pragma: no cover - exercised only without gymnasium
+    raise ImportError("upright.gym needs gymnasium: pip install gymnasium") from None
 
 from . import sim
 

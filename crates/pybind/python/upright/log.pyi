@@ -3,6 +3,8 @@
 import os
 from typing import Any, Dict, Optional, Union
 
+__all__ = ["read", "metadata"]
+
 _Path = Union[str, "os.PathLike[str]"]
 
 def read(path: _Path) -> Dict[str, Dict[str, Any]]:

@@ -27,6 +27,9 @@ from typing import Any, Callable, Dict, List, Mapping, Optional, Sequence, Tuple
 
 import numpy as np
 import numpy.typing as npt
+from typing_extensions import disjoint_base, final
+
+__all__ = ["Robot", "Bbot", "Doggo", "sweep", "grid", "Sweep"]
 
 _F64 = npt.NDArray[np.float64]
 _Bool = npt.NDArray[np.bool_]
@@ -59,6 +62,7 @@ class Rollout(TypedDict):
     fall_state: Optional[_F64]
     """(n,) the true state at the fall; None without one."""
 
+@disjoint_base
 class Robot:
     """A simulated robot run: a robot from its files, and the base class of ``Bbot`` and
     ``Doggo``.
@@ -83,15 +87,15 @@ class Robot:
     True
     """
 
-    def __init__(
-        self,
+    def __new__(
+        cls,
         path: Union[str, "os.PathLike[str]"],
         *,
         seed: Optional[int] = None,
         initial_pitch: Optional[float] = None,
         push_at_s: Optional[float] = None,
         push_impulse: Optional[float] = None,
-    ) -> None: ...
+    ) -> "Robot": ...
 
     def step(self, command: npt.ArrayLike, enable: bool = True) -> _F64:
         """Applies ``command`` for one control period; returns the sensors at the next instant.
@@ -190,6 +194,7 @@ class Robot:
     def effects(self) -> List[EffectRecord]:
         """The effects that are on (identification ground truth)."""
 
+@final
 class Bbot(Robot):
     """Bbot on two XM430 wheels in PWM mode (±885 = ±100 % duty), IMU and wheel speeds.
 
@@ -204,8 +209,9 @@ class Bbot(Robot):
     True
     """
 
-    def __init__(self, **effects: Any) -> None: ...
+    def __new__(cls, **effects: Any) -> "Bbot": ...
 
+@final
 class Doggo(Robot):
     """Doggo balancing on its hind legs: foot pinned, ODrive current control at knee and hip.
 
@@ -218,7 +224,7 @@ class Doggo(Robot):
     True
     """
 
-    def __init__(self, **effects: Any) -> None: ...
+    def __new__(cls, **effects: Any) -> "Doggo": ...
 
 def _rebuild(kind: str, args: Any, history: List[Tuple[Any, ...]]) -> Robot:
     """Unpickles a robot (see ``Robot.__reduce__``)."""

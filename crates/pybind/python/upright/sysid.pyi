@@ -4,6 +4,9 @@ a model lacks."""
 from typing import Any, Dict, List, Optional, Sequence, TypedDict
 
 import numpy.typing as npt
+from typing_extensions import final
+
+__all__ = ["Report", "identify"]
 
 class Fit(TypedDict):
     fit_percent: float
@@ -26,6 +29,7 @@ class Effect(TypedDict):
     """``delta_bic`` (of the held-out innovation: free-run error whitened by an AR noise
     model), the fit and RMSE before and after, the round's other ``candidates``."""
 
+@final
 class Report:
     """What ``identify`` found. ``to_json()`` also carries ``noise`` (the residual's tails:
     gaussian or heavy_tailed, with its kurtosis), ``implausible`` (candidates refused for an
