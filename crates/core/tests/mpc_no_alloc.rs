@@ -85,7 +85,9 @@ fn mpc_solve_allocates_nothing() {
                 // Small states (no bound active), large ones (saturated), one bad one.
                 let scale = if k % 3 == 0 { 1e-3 } else { 2.0 };
                 let x0 = SVector::<f64, 6>::from_fn(|i, _| scale * (((k + i) % 7) as f64 - 3.0));
-                let s = mpc.solve(&x0).unwrap();
+                // Some of these start where the state bound cannot be met (infeasible): the
+                // solve then ends unconverged, or with an error, still without allocating.
+                let Ok(s) = mpc.solve(&x0) else { continue };
                 converged += usize::from(s.report.converged);
                 unconstrained += usize::from(s.report.unconstrained);
                 iterated += usize::from(s.report.iterations > 0);

@@ -28,11 +28,17 @@
 //! `P + ρ` (the true terminal cost plus the penalty), so the cached recursion solves exactly
 //! the stated problem rather than one with an approximate terminal cost.
 //!
+//! A fixed penalty suits one problem and not another (a bound on a lightly weighted state wants
+//! a far softer one than the inputs); with [`MpcSettings::rho_updates`] > 0 the penalty adapts
+//! to the balance of the residuals, as in OSQP, at the cost of one refactorization of the
+//! horizon per rescale, at most that many times per solve.
+//!
 //! The returned command is always clipped to the input box, converged or not, and the
 //! [`MpcReport`] says how many iterations ran, whether the tolerances were met and the final
 //! residuals. [`MpcController`] runs it in the loop and falls back to the saturated LQR when a
 //! solve does not converge.
 
+mod adapt;
 mod admm;
 mod bounds;
 mod controller;

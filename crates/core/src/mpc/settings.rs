@@ -3,7 +3,7 @@
 use super::error::MpcError;
 
 /// How the ADMM iteration runs. The defaults suit a 1 kHz loop: at most 50 iterations, 1e-4
-/// tolerances, warm-started.
+/// tolerances, warm-started, at most 10 penalty rescales.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct MpcSettings {
     /// Iteration budget per solve (≥ 1). With it the work per step is bounded: see
@@ -18,12 +18,16 @@ pub struct MpcSettings {
     /// problems of any units. 1 is within a factor 3 of the fastest on Doggo and Bbot.
     pub rho: f64,
     /// Dimensionless ADMM penalty scale σ_x (> 0) of the states: the penalty on a bounded state
-    /// is `σ_x P_jj`. The terminal weight overstates the curvature along the horizon (the
-    /// inputs can move an intermediate state far more cheaply than `P` says), hence the small
-    /// default 1e-3, the fastest of 1e-7..1 on Doggo's leg angle bounds.
+    /// starts at `σ_x P_jj`. `P` overstates the curvature along the horizon on stiff problems
+    /// (Doggo: 1e-3 is fastest with a fixed penalty, 1 needs 100× the iterations) and not on
+    /// others (random plants: 1 is fastest); with adaptation (`rho_updates`) 1 suits both.
     pub rho_state: f64,
     /// Over-relaxation α in (0, 2); 1 is plain ADMM, 1.6 usually converges faster.
     pub relaxation: f64,
+    /// Most penalty rescales per solve (adaptive ρ, see [`super`]); each costs one
+    /// refactorization of the horizon and is counted in [`super::Mpc::work_bound`]. 0 keeps
+    /// the penalty fixed. Rescales persist: a warm-started loop adapts once and then keeps it.
+    pub rho_updates: u32,
     /// Start each solve from the previous solution shifted by one stage (else from the
     /// unconstrained solution clipped to the bounds, with zero multipliers).
     pub warm_start: bool,
@@ -36,8 +40,9 @@ impl Default for MpcSettings {
             eps_abs: 1e-4,
             eps_rel: 1e-4,
             rho: 1.0,
-            rho_state: 1e-3,
+            rho_state: 1.0,
             relaxation: 1.6,
+            rho_updates: 10,
             warm_start: true,
         }
     }

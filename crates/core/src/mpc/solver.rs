@@ -1,9 +1,10 @@
 //! [`Mpc`]: the problem, its cached factorizations, the caller's stage buffer, and `solve`.
 
+use super::adapt;
 use super::admm::{self, Problem, Residuals, Scratch};
 use super::bounds::{bounded, MpcBounds};
 use super::error::MpcError;
-use super::factor::{factor, Recursion, Weights};
+use super::factor::{factor as factor_stages, Recursion, Weights};
 use super::settings::MpcSettings;
 use super::stage::Stage;
 use crate::dims::{expect_finite, expect_shape, Alloc, NonFiniteError, SquareDim};
@@ -22,6 +23,8 @@ pub struct MpcReport {
     pub primal_residual: f64,
     /// Final dual residual `max ρ |z − z_prev|`.
     pub dual_residual: f64,
+    /// Times the penalty was rescaled (and the stages refactorized) during the solve.
+    pub rho_updates: u32,
 }
 
 /// The first input of the plan, inside the input box, and how it was found.
@@ -45,6 +48,9 @@ where
 {
     a: OMatrix<f64, NX, NX>,
     b: OMatrix<f64, NX, NU>,
+    q: OMatrix<f64, NX, NX>,
+    r: OMatrix<f64, NU, NU>,
+    p: OMatrix<f64, NX, NX>,
     bounds: MpcBounds<NX, NU>,
     rho_x: OVector<f64, NX>,
     rho_u: OVector<f64, NU>,
@@ -54,6 +60,8 @@ where
     scratch: Scratch<NX, NU>,
     /// The stages hold a previous solution to warm-start from.
     warm: bool,
+    /// Product of the penalty rescales so far (1: the penalties the problem was built with).
+    drift: f64,
 }
 
 /// The problem data [`Mpc::new`] takes: `x+ = A x + B u`, stage cost `xᵀQx + uᵀRu`, terminal
@@ -109,13 +117,16 @@ where
             r: model.r,
             p: model.p,
         };
-        factor(&weights, &rho_x, &rho_u, used, Recursion::Admm)?;
+        factor_stages(&weights, &rho_x, &rho_u, used, Recursion::Admm)?;
         let zero_x = OVector::zeros_generic(nx, U1);
         let zero_u = OVector::zeros_generic(nu, U1);
-        factor(&weights, &zero_x, &zero_u, used, Recursion::Plain)?;
+        factor_stages(&weights, &zero_x, &zero_u, used, Recursion::Plain)?;
         Ok(Self {
             a: model.a.clone(),
             b: model.b.clone(),
+            q: model.q.clone(),
+            r: model.r.clone(),
+            p: model.p.clone(),
             bounds,
             rho_x,
             rho_u,
@@ -130,6 +141,7 @@ where
                 r: zero_u,
             },
             warm: false,
+            drift: 1.0,
         })
     }
 
@@ -172,7 +184,12 @@ where
     pub fn work_bound(&self) -> usize {
         let (nx, nu) = (self.a.nrows(), self.b.ncols());
         let rollout = self.horizon * (nx * nx + 2 * nx * nu);
-        rollout + self.settings.max_iterations as usize * self.work_per_iteration()
+        // One refactorization: per stage a few n×n and n×m products and an m×m Cholesky.
+        let refactor =
+            self.horizon * (4 * nx * nx * nx + 4 * nx * nx * nu + 3 * nx * nu * nu + nu * nu * nu);
+        rollout
+            + self.settings.max_iterations as usize * self.work_per_iteration()
+            + self.settings.rho_updates as usize * refactor
     }
 
     /// Plans from the state `x0` and returns the first input. A non-finite `x0` is an error
@@ -273,6 +290,35 @@ where
 
     /// ADMM until the residuals meet the tolerances or the budget is spent.
     fn iterate(&mut self, x0: &OVector<f64, NX>) -> Result<MpcReport, MpcError> {
+        let s = self.settings;
+        let mut res = Residuals::default();
+        let mut updates = 0;
+        for iteration in 1..=s.max_iterations {
+            res = self.iteration(x0);
+            if !(res.primal.is_finite() && res.dual.is_finite() && res.dual_scale.is_finite()) {
+                self.warm = false;
+                return Err(MpcError::Diverged { iteration });
+            }
+            let primal_tol = s.eps_abs + s.eps_rel * res.primal_scale;
+            let dual_tol = s.eps_abs + s.eps_rel * res.dual_scale;
+            if res.primal <= primal_tol && res.dual <= dual_tol {
+                return Ok(report(iteration, true, &res, updates));
+            }
+            if updates < s.rho_updates && iteration % adapt::INTERVAL == 0 {
+                if let Some(factor) = adapt::rescale(&res, self.drift) {
+                    if self.rescale_penalty(factor) {
+                        updates += 1;
+                    } else {
+                        updates = s.rho_updates; // the rescaled problem did not factor: stop
+                    }
+                }
+            }
+        }
+        Ok(report(s.max_iterations, false, &res, updates))
+    }
+
+    /// One ADMM iteration over the horizon.
+    fn iteration(&mut self, x0: &OVector<f64, NX>) -> Residuals {
         let pb = Problem {
             a: &self.a,
             b: &self.b,
@@ -284,34 +330,53 @@ where
             u_max: &self.bounds.u_max,
             relaxation: self.settings.relaxation,
         };
-        let s = &self.settings;
         let stages = &mut self.stages.as_mut()[..self.horizon];
-        let mut res = Residuals::default();
-        for iteration in 1..=s.max_iterations {
-            admm::backward(&pb, stages, &mut self.scratch);
-            admm::forward(&pb, x0, stages, &mut self.scratch);
-            res = admm::project(&pb, stages);
-            if !(res.primal.is_finite() && res.dual.is_finite() && res.dual_scale.is_finite()) {
-                self.warm = false;
-                return Err(MpcError::Diverged { iteration });
+        admm::backward(&pb, stages, &mut self.scratch);
+        admm::forward(&pb, x0, stages, &mut self.scratch);
+        admm::project(&pb, stages)
+    }
+
+    /// Multiplies the penalties by `factor`, refactorizes the stages and rescales the scaled
+    /// multipliers so the unscaled ones `ρ y` are unchanged. Returns false (with the old
+    /// penalties restored) when the rescaled problem does not factor.
+    fn rescale_penalty(&mut self, factor: f64) -> bool {
+        if self.refactor(factor).is_ok() {
+            self.drift *= factor;
+            for st in self.stages.as_mut()[..self.horizon].iter_mut() {
+                st.y_u /= factor;
+                st.y_x /= factor;
             }
-            let primal_tol = s.eps_abs + s.eps_rel * res.primal_scale;
-            let dual_tol = s.eps_abs + s.eps_rel * res.dual_scale;
-            if res.primal <= primal_tol && res.dual <= dual_tol {
-                return Ok(report(iteration, true, &res));
-            }
+            return true;
         }
-        Ok(report(s.max_iterations, false, &res))
+        // The old penalties factored before, so restoring them succeeds.
+        let _ = self.refactor(1.0 / factor);
+        false
+    }
+
+    /// Scales the penalties by `factor` and reruns the ADMM recursion.
+    fn refactor(&mut self, factor: f64) -> Result<(), MpcError> {
+        self.rho_x *= factor;
+        self.rho_u *= factor;
+        let weights = Weights {
+            a: &self.a,
+            b: &self.b,
+            q: &self.q,
+            r: &self.r,
+            p: &self.p,
+        };
+        let stages = &mut self.stages.as_mut()[..self.horizon];
+        factor_stages(&weights, &self.rho_x, &self.rho_u, stages, Recursion::Admm)
     }
 }
 
-fn report(iterations: u32, converged: bool, res: &Residuals) -> MpcReport {
+fn report(iterations: u32, converged: bool, res: &Residuals, rho_updates: u32) -> MpcReport {
     MpcReport {
         iterations,
         converged,
         unconstrained: false,
         primal_residual: res.primal,
         dual_residual: res.dual,
+        rho_updates,
     }
 }
 
