@@ -27,6 +27,7 @@ pub mod cross;
 pub mod errors;
 pub mod kalman;
 pub mod log;
+pub mod mpc;
 pub mod safety;
 pub mod sim;
 pub mod sysid;
@@ -50,6 +51,8 @@ mod upright_module {
     use crate::kalman::{dlqe, kalman_gain, PyKalman, PyKalmanGains};
     #[pymodule_export]
     use crate::log::log_module;
+    #[pymodule_export]
+    use crate::mpc::{mpc_solve, PyMpc};
     #[pymodule_export]
     use crate::safety::PySafety;
     #[pymodule_export]

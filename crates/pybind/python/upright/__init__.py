@@ -7,7 +7,8 @@ and Drake: feedback is ``u = -K x``.
 Control design
     ``dlqr``, ``lqr`` -> ``(K, S, E)`` (cross weight ``N``); ``dare``, ``care`` -> ``(X, L, G)``;
     ``c2d`` (zoh, foh, tustin, euler, backward_diff, gbt, impulse); ``check_gain`` ->
-    ``GainCheck``. Each takes arrays, or a system: a ``control.StateSpace`` / ``control.LTI``, a
+    ``GainCheck``; ``Mpc``, ``mpc_solve`` (constrained linear MPC, the loop's solver). Each
+    design function takes arrays, or a system: a ``control.StateSpace`` / ``control.LTI``, a
     ``scipy.signal`` ``lti`` / ``dlti``, ``ss(A, B, C, D, dt)`` or a tuple ``(A, B, C, D[, dt])``;
     its timebase is checked (``dlqr`` refuses a continuous-time system). Neither python-control
     nor scipy is needed: they are used when their objects are passed.
@@ -45,6 +46,7 @@ from ._upright import (
     GainCheck,
     Kalman,
     KalmanGains,
+    Mpc,
     NoConvergenceError,
     NotDetectableError,
     NotPersistentlyExcitingError,
@@ -55,6 +57,7 @@ from ._upright import (
     SimulationDivergedError,
     UprightError,
     __version__,
+    mpc_solve,
 )
 
 # The design functions take arrays or systems (python-control, scipy, ``ss``); the numerics are in
@@ -75,6 +78,7 @@ __all__ = [
     "GainCheck",
     "Kalman",
     "KalmanGains",
+    "Mpc",
     "NoConvergenceError",
     "NotDetectableError",
     "NotPersistentlyExcitingError",
@@ -94,5 +98,6 @@ __all__ = [
     "dlqr",
     "kalman_gain",
     "lqr",
+    "mpc_solve",
     "ss",
 ]

@@ -198,6 +198,8 @@ class GainCheck:
     @property
     def optimal_cost(self) -> Optional[_F64]:
         """The Riccati solution ``P*``."""
+    def _repr_html_(self) -> str:
+        """The verdict as an HTML table (shown by Jupyter)."""
     @property
     def discrete_model(self) -> Optional[Tuple[_F64, _F64]]:
         """``(Ad, Bd)`` when the check discretized the model (``dt`` given)."""
@@ -408,3 +410,106 @@ class Safety:
     def n_sensors(self) -> int: ...
     @property
     def n_actuators(self) -> int: ...
+
+# What one MPC solve did: "iterations" (int), "converged" (bool), "unconstrained" (bool: the LQR
+# rollout met every bound, no iteration), "primal_residual", "dual_residual" (float) and
+# "rho_updates" (int: penalty rescales). A plain dict at runtime.
+_MpcInfo = dict[str, Union[int, float, bool]]
+
+class Mpc:
+    """A constrained linear MPC for ``x[k+1] = A x + B u`` over ``horizon`` steps: minimizes
+    ``sum(x'Qx + u'Ru) + x_N' P x_N`` with ``u_min <= u <= u_max`` and, optionally,
+    ``x_min <= x[k] <= x_max`` (k = 1..N). ``P`` defaults to the DARE solution, so with no bound
+    active the MPC is the LQR ``u = -K x``, exactly.
+
+    The solver is the core's (the code the control loop runs): ADMM on the state-and-input form
+    with Riccati factorizations cached at construction, warm-started from the previous plan, at
+    most ``max_iterations`` iterations per solve; ``rho_updates > 0`` lets the penalty adapt to
+    the residuals (as OSQP does) that many times per solve, each a refactorization. Bounds may be one number for all entries or one
+    per entry; ``None`` or an infinite end is no bound. The returned ``u`` is always inside
+    ``[u_min, u_max]``, converged or not.
+
+    >>> mpc = upright.Mpc([[1, 0.1], [0, 1]], [[0.005], [0.1]], np.eye(2), [[0.1]], -0.5, 0.5)
+    >>> u, info = mpc.solve([0.01, 0.0])     # small: the LQR, no iteration
+    >>> info["unconstrained"], bool(np.allclose(u, -mpc.K @ [0.01, 0.0]))
+    (True, True)
+    >>> u, info = mpc.solve([1.0, 0.0])      # far: the input saturates
+    >>> float(u[0]), info["converged"]
+    (-0.5, True)
+    >>> mpc.inputs.shape, mpc.states.shape
+    ((20, 1), (20, 2))
+    """
+
+    def __new__(
+        cls,
+        A: _ArrayLike,
+        B: _ArrayLike,
+        Q: _ArrayLike,
+        R: _ArrayLike,
+        u_min: _ArrayLike,
+        u_max: _ArrayLike,
+        horizon: int = 20,
+        P: Optional[_ArrayLike] = None,
+        x_min: Optional[_ArrayLike] = None,
+        x_max: Optional[_ArrayLike] = None,
+        max_iterations: int = 50,
+        eps_abs: float = 1e-4,
+        eps_rel: float = 1e-4,
+        rho: float = 1.0,
+        rho_state: float = 1.0,
+        relaxation: float = 1.6,
+        rho_updates: int = 10,
+        warm_start: bool = True,
+    ) -> "Mpc": ...
+    def solve(self, x0: _ArrayLike) -> Tuple[_F64, _MpcInfo]:
+        """Plans from ``x0``; returns the first input and the solve's report."""
+    def reset(self) -> None:
+        """Forgets the previous plan: the next solve starts cold."""
+    @property
+    def inputs(self) -> _F64:
+        """The last plan's inputs ``u_0 .. u_{N-1}`` (N x m), consistent with ``states`` through
+        the dynamics; they meet the bounds to the solve's ``primal_residual`` (the returned
+        ``u`` meets them exactly)."""
+    @property
+    def states(self) -> _F64:
+        """The last plan's states ``x_1 .. x_N`` (N x n)."""
+    @property
+    def P(self) -> _F64:
+        """The terminal weight."""
+    @property
+    def K(self) -> Optional[_F64]:
+        """The LQR gain of the DARE solution (``None`` when ``P`` was given)."""
+    @property
+    def horizon(self) -> int: ...
+    @property
+    def work_bound(self) -> int:
+        """Multiply-adds of one solve at most (rollout plus the iteration budget)."""
+
+def mpc_solve(
+    A: _ArrayLike,
+    B: _ArrayLike,
+    Q: _ArrayLike,
+    R: _ArrayLike,
+    P: Optional[_ArrayLike],
+    x0: _ArrayLike,
+    u_min: _ArrayLike,
+    u_max: _ArrayLike,
+    horizon: int,
+    x_min: Optional[_ArrayLike] = None,
+    x_max: Optional[_ArrayLike] = None,
+    max_iterations: int = 50,
+    eps_abs: float = 1e-4,
+    eps_rel: float = 1e-4,
+    rho: float = 1.0,
+    rho_state: float = 1.0,
+    relaxation: float = 1.6,
+    rho_updates: int = 10,
+) -> Tuple[_F64, _F64, _F64, _MpcInfo]:
+    """One cold MPC solve (see ``Mpc``): returns ``(u0, U, X, info)``, the first input, the
+    planned inputs (N x m), the planned states ``x_1 .. x_N`` (N x n) and the report. ``P=None``
+    uses the DARE solution.
+
+    >>> u0, U, X, info = upright.mpc_solve([[1.0]], [[1.0]], [[1.0]], [[1.0]], None, [10.0], -1, 1, 5)
+    >>> float(u0[0]), U.shape, bool(np.all(np.abs(U) <= 1 + info["primal_residual"]))
+    (-1.0, (5, 1), True)
+    """

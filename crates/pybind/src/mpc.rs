@@ -1,0 +1,287 @@
+//! The constrained MPC (`upright.Mpc`, `upright.mpc_solve`): the core's ADMM solver on its
+//! dynamically sized instantiation, the horizon's stages in a `Vec` sized once at construction.
+#![allow(non_snake_case)] // Python-facing argument names follow the math (A, B, Q, R, P).
+
+use nalgebra::{DMatrix, DVector, Dyn};
+use numpy::{PyArray1, PyArray2};
+use pyo3::exceptions::PyValueError;
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+use upright_core::mpc::{Mpc, MpcBounds, MpcError, MpcModel, MpcReport, MpcSettings, Stage};
+
+use crate::convert::{
+    expect_len, expect_shape, expect_square, matrix, to_py_matrix, to_py_vector, vector, Finite,
+};
+use crate::errors::{guard, lqr_error, NoConvergenceError, NotPositiveDefiniteError, Problem};
+
+/// The core solver over a `Vec` of stages.
+type CoreMpc = Mpc<Dyn, Dyn, Vec<Stage<Dyn, Dyn>>>;
+
+/// Longest horizon accepted (the stages are allocated once, about 1 KB each at 10 states).
+const MAX_HORIZON: usize = 10_000;
+
+/// A core MPC error as the Python exception a caller expects.
+fn mpc_error(e: MpcError) -> PyErr {
+    match e {
+        MpcError::NotConvex { .. } => NotPositiveDefiniteError::new_err(e.to_string()),
+        MpcError::Diverged { .. } => NoConvergenceError::new_err(e.to_string()),
+        _ => PyValueError::new_err(e.to_string()),
+    }
+}
+
+/// A per-input or per-state bound: `None` for `default`, one number for all, or one per entry.
+fn bound(
+    name: &str,
+    ob: Option<&Bound<'_, PyAny>>,
+    len: usize,
+    default: f64,
+) -> PyResult<DVector<f64>> {
+    let Some(ob) = ob.filter(|o| !o.is_none()) else {
+        return Ok(DVector::from_element(len, default));
+    };
+    let v = vector(name, ob, Finite::Allowed)?;
+    if v.len() == 1 && len > 1 {
+        return Ok(DVector::from_element(len, v[0]));
+    }
+    expect_len(name, &v, len, "one per entry, or one number for all")?;
+    Ok(v)
+}
+
+/// The report as `{"iterations", "converged", "unconstrained", "primal_residual",
+/// "dual_residual", "rho_updates"}`.
+fn report_dict<'py>(py: Python<'py>, r: &MpcReport) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    d.set_item("iterations", r.iterations)?;
+    d.set_item("converged", r.converged)?;
+    d.set_item("unconstrained", r.unconstrained)?;
+    d.set_item("primal_residual", r.primal_residual)?;
+    d.set_item("dual_residual", r.dual_residual)?;
+    d.set_item("rho_updates", r.rho_updates)?;
+    Ok(d)
+}
+
+/// A constrained linear MPC for ``x[k+1] = A x + B u`` (see the stub for the full story).
+#[pyclass(name = "Mpc", module = "upright")]
+pub(crate) struct PyMpc {
+    inner: CoreMpc,
+    p: DMatrix<f64>,
+    k: Option<DMatrix<f64>>,
+}
+
+#[pymethods]
+impl PyMpc {
+    /// `Mpc(A, B, Q, R, u_min, u_max, horizon=20, P=None, x_min=None, x_max=None, ...)`.
+    #[new]
+    #[pyo3(signature = (
+        A, B, Q, R, u_min, u_max, horizon = 20, P = None, x_min = None, x_max = None,
+        max_iterations = 50, eps_abs = 1e-4, eps_rel = 1e-4, rho = 1.0, rho_state = 1.0,
+        relaxation = 1.6, rho_updates = 10, warm_start = true
+    ))]
+    #[allow(clippy::too_many_arguments)]
+    fn new(
+        py: Python<'_>,
+        A: &Bound<'_, PyAny>,
+        B: &Bound<'_, PyAny>,
+        Q: &Bound<'_, PyAny>,
+        R: &Bound<'_, PyAny>,
+        u_min: &Bound<'_, PyAny>,
+        u_max: &Bound<'_, PyAny>,
+        horizon: usize,
+        P: Option<&Bound<'_, PyAny>>,
+        x_min: Option<&Bound<'_, PyAny>>,
+        x_max: Option<&Bound<'_, PyAny>>,
+        max_iterations: u32,
+        eps_abs: f64,
+        eps_rel: f64,
+        rho: f64,
+        rho_state: f64,
+        relaxation: f64,
+        rho_updates: u32,
+        warm_start: bool,
+    ) -> PyResult<Self> {
+        let a = matrix("A", A)?;
+        let n = expect_square("A", &a)?;
+        let b = matrix("B", B)?;
+        let m = b.ncols();
+        expect_shape("B", &b, n, m, "rows = states of A")?;
+        let q = matrix("Q", Q)?;
+        expect_shape("Q", &q, n, n, "states × states")?;
+        let r = matrix("R", R)?;
+        expect_shape("R", &r, m, m, "inputs × inputs, inputs = columns of B")?;
+        if horizon == 0 || horizon > MAX_HORIZON {
+            return Err(PyValueError::new_err(format!(
+                "horizon = {horizon}: it must be between 1 and {MAX_HORIZON}"
+            )));
+        }
+        let (p, k) = match P.filter(|o| !o.is_none()) {
+            Some(P) => {
+                let p = matrix("P", P)?;
+                expect_shape("P", &p, n, n, "states × states")?;
+                (p, None)
+            }
+            None => {
+                let lqr = guard(|| Ok(upright_core::dlqr(&a, &b, &q, &r)))?
+                    .map_err(|e| lqr_error(py, e, Problem::Regulator))?;
+                (lqr.p, Some(lqr.k))
+            }
+        };
+        let bounds = MpcBounds {
+            u_min: bound("u_min", Some(u_min), m, f64::NEG_INFINITY)?,
+            u_max: bound("u_max", Some(u_max), m, f64::INFINITY)?,
+            x_min: bound("x_min", x_min, n, f64::NEG_INFINITY)?,
+            x_max: bound("x_max", x_max, n, f64::INFINITY)?,
+        };
+        let settings = MpcSettings {
+            max_iterations,
+            eps_abs,
+            eps_rel,
+            rho,
+            rho_state,
+            relaxation,
+            rho_updates,
+            warm_start,
+        };
+        let model = MpcModel {
+            a: &a,
+            b: &b,
+            q: &q,
+            r: &r,
+            p: &p,
+        };
+        let stages = vec![Stage::zeros(Dyn(n), Dyn(m)); horizon];
+        let inner = guard(|| Ok(CoreMpc::new(&model, bounds, settings, horizon, stages)))?
+            .map_err(mpc_error)?;
+        Ok(Self { inner, p, k })
+    }
+
+    /// Plans from `x0`: `u, info = mpc.solve(x0)`; `u` is the first input (inside
+    /// `[u_min, u_max]`), `info` the solve's report (see the stub).
+    fn solve<'py>(
+        &mut self,
+        py: Python<'py>,
+        x0: &Bound<'py, PyAny>,
+    ) -> PyResult<(Bound<'py, PyArray1<f64>>, Bound<'py, PyDict>)> {
+        let x = vector("x0", x0, Finite::Required)?;
+        expect_len("x0", &x, self.p.nrows(), "one per state")?;
+        let solution = guard(|| Ok(self.inner.solve(&x)))?.map_err(mpc_error)?;
+        Ok((
+            to_py_vector(py, &solution.command),
+            report_dict(py, &solution.report)?,
+        ))
+    }
+
+    /// Forgets the previous solution: the next `solve` starts cold.
+    fn reset(&mut self) {
+        self.inner.reset();
+    }
+
+    /// The last plan's inputs `u_0 … u_{N-1}`, an `N × m` array.
+    #[getter]
+    fn inputs<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
+        let plan = self.inner.plan();
+        let m = self.inner.bounds().u_min.len();
+        let u = DMatrix::from_fn(plan.len(), m, |k, i| plan[k].input()[i]);
+        to_py_matrix(py, &u)
+    }
+
+    /// The last plan's states `x_1 … x_N`, an `N × n` array.
+    #[getter]
+    fn states<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
+        let plan = self.inner.plan();
+        let x = DMatrix::from_fn(plan.len(), self.p.nrows(), |k, j| plan[k].state()[j]);
+        to_py_matrix(py, &x)
+    }
+
+    /// The terminal weight `P` (the DARE solution when `P` was not given).
+    #[getter]
+    fn P<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
+        to_py_matrix(py, &self.p)
+    }
+
+    /// The LQR gain `K` of the DARE solution, or `None` when `P` was given.
+    #[getter]
+    fn K<'py>(&self, py: Python<'py>) -> Option<Bound<'py, PyArray2<f64>>> {
+        self.k.as_ref().map(|k| to_py_matrix(py, k))
+    }
+
+    /// The horizon `N`.
+    #[getter]
+    fn horizon(&self) -> usize {
+        self.inner.horizon()
+    }
+
+    /// Multiply-adds of a solve at most (the rollout plus the iteration budget).
+    #[getter]
+    fn work_bound(&self) -> usize {
+        self.inner.work_bound()
+    }
+
+    fn __repr__(&self) -> String {
+        format!(
+            "Mpc(states={}, inputs={}, horizon={}, max_iterations={})",
+            self.p.nrows(),
+            self.inner.bounds().u_min.len(),
+            self.inner.horizon(),
+            self.inner.settings().max_iterations
+        )
+    }
+}
+
+/// One cold solve: `u0, U, X, info = mpc_solve(A, B, Q, R, P, x0, u_min, u_max, horizon, ...)`.
+#[pyfunction]
+#[pyo3(signature = (
+    A, B, Q, R, P, x0, u_min, u_max, horizon, x_min = None, x_max = None,
+    max_iterations = 50, eps_abs = 1e-4, eps_rel = 1e-4, rho = 1.0, rho_state = 1.0,
+    relaxation = 1.6, rho_updates = 10
+))]
+#[allow(clippy::too_many_arguments, clippy::type_complexity)]
+pub(crate) fn mpc_solve<'py>(
+    py: Python<'py>,
+    A: &Bound<'py, PyAny>,
+    B: &Bound<'py, PyAny>,
+    Q: &Bound<'py, PyAny>,
+    R: &Bound<'py, PyAny>,
+    P: Option<&Bound<'py, PyAny>>,
+    x0: &Bound<'py, PyAny>,
+    u_min: &Bound<'py, PyAny>,
+    u_max: &Bound<'py, PyAny>,
+    horizon: usize,
+    x_min: Option<&Bound<'py, PyAny>>,
+    x_max: Option<&Bound<'py, PyAny>>,
+    max_iterations: u32,
+    eps_abs: f64,
+    eps_rel: f64,
+    rho: f64,
+    rho_state: f64,
+    relaxation: f64,
+    rho_updates: u32,
+) -> PyResult<(
+    Bound<'py, PyArray1<f64>>,
+    Bound<'py, PyArray2<f64>>,
+    Bound<'py, PyArray2<f64>>,
+    Bound<'py, PyDict>,
+)> {
+    let mut mpc = PyMpc::new(
+        py,
+        A,
+        B,
+        Q,
+        R,
+        u_min,
+        u_max,
+        horizon,
+        P,
+        x_min,
+        x_max,
+        max_iterations,
+        eps_abs,
+        eps_rel,
+        rho,
+        rho_state,
+        relaxation,
+        rho_updates,
+        false,
+    )?;
+    let (u, info) = mpc.solve(py, x0)?;
+    Ok((u, mpc.inputs(py), mpc.states(py), info))
+}
