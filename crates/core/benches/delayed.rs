@@ -12,7 +12,9 @@ use upright_core::delayed::{Channel, DelayedKalman};
 use upright_core::dims::SquareDim;
 use upright_core::kalman::KalmanAlloc;
 use upright_core::kalman::CHI2_1DOF_999;
-use upright_core::{zoh, Gate, Kalman, SensorFrame};
+use upright_core::{
+    zoh, ActuatorMap, Controller, Gate, Kalman, Safety, SafetyLimits, SensorFrame, Window,
+};
 
 type A = SMatrix<f64, 6, 6>;
 
@@ -84,7 +86,7 @@ fn mocap_arrives(k: u32, period: u32) -> bool {
 
 fn bench_delayed<const L: usize>(c: &mut Criterion, hz: f64, name: &str) {
     let period = (100.0f64.recip() * hz) as u32;
-    let u = SVector::<f64, 2>::new(1e-3, -1e-3);
+    let u = SVector::<f64, 2>::zeros(); // about upright: the estimate stays with the readings
     for (case, pattern) in [
         ("no_mocap_cycle", 0u8),
         ("mocap_cycle", 1),
@@ -151,7 +153,7 @@ where
 {
     let period = (100.0f64.recip() * hz) as u32;
     let mut f = augmented::<N>(1.0 / hz);
-    let u = SVector::<f64, 2>::new(1e-3, -1e-3);
+    let u = SVector::<f64, 2>::zeros(); // about upright: the estimate stays with the readings
     let mut k = 0u32;
     c.bench_function(&format!("augmented_{name}_average_cycle"), |bench| {
         bench.iter(|| {
@@ -164,9 +166,45 @@ where
     });
 }
 
+/// The loop's whole step (estimate, LQR, maps, safety) with the delayed filter at 1 kHz, MoCap
+/// every 10th cycle.
+fn bench_controller(c: &mut Criterion) {
+    let (a, b) = doggo(0.001);
+    let q = A::from_diagonal(&SVector::from_row_slice(&[1000., 1., 1., 1., 1., 1.]));
+    let k = upright_core::dlqr(&a, &b, &q, &(SMatrix::<f64, 2, 2>::identity() * 100.0))
+        .expect("Doggo dlqr")
+        .k;
+    let limits = SafetyLimits {
+        command: [Window {
+            min: -20.0,
+            max: 20.0,
+        }; 2],
+        rate: [f64::INFINITY; 2],
+        sensor: [Window::UNBOUNDED; 5],
+        tilt: Some((0, 0.8)),
+        max_stale_cycles: [50; 5],
+    };
+    let mut ctl = Controller::new(
+        delayed::<64>(1000.0),
+        k,
+        [ActuatorMap::torque_to_current(39.5388).with_deadband_compensation(0.0241); 2],
+        Safety::new(limits).expect("limits"),
+    );
+    let mut n = 0u32;
+    c.bench_function("controller_step_delayed_1khz_average_cycle", |bench| {
+        bench.iter(|| {
+            n = n.wrapping_add(1);
+            black_box(
+                ctl.step(black_box(&frame(n, mocap_arrives(n, 10))))
+                    .expect("step"),
+            )
+        })
+    });
+}
+
 fn bench(c: &mut Criterion) {
     let mut f = plain(0.001);
-    let u = SVector::<f64, 2>::new(1e-3, -1e-3);
+    let u = SVector::<f64, 2>::zeros(); // about upright: the estimate stays with the readings
     let mut k = 0u32;
     c.bench_function("plain_kalman_on_time_cycle", |bench| {
         bench.iter(|| {
@@ -180,6 +218,7 @@ fn bench(c: &mut Criterion) {
     // 200 Hz: 10 cycles of lag, a 16-cycle buffer; 1 kHz: 50 cycles, a 64-cycle buffer.
     bench_delayed::<16>(c, 200.0, "200hz");
     bench_delayed::<64>(c, 1000.0, "1khz");
+    bench_controller(c);
     bench_augmented::<16>(c, 200.0, "200hz_16_states");
     bench_augmented::<56>(c, 1000.0, "1khz_56_states");
 }
