@@ -108,7 +108,9 @@ where
     /// taken in (at most `now()` after this step begins, i.e. the old `now() + 1`).
     ///
     /// Bad input (a non-finite input or value, an unknown channel, a stamp after the cycle)
-    /// is refused before anything changes.
+    /// is refused before anything changes. A failed update ([`DelayError::Kalman`], a
+    /// covariance gone bad) stops the re-propagation where it failed: the estimate is then
+    /// not to be trusted, as with the plain filter's failed update (the controller trips).
     pub fn step(
         &mut self,
         input: &OVector<f64, Const<NU>>,
