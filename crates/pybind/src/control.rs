@@ -341,6 +341,54 @@ impl PyGainCheck {
             .map(|(a, b)| (to_py_matrix(py, a), to_py_matrix(py, b)))
     }
 
+    /// The verdict as an HTML table (Jupyter shows it for a `GainCheck` at the end of a cell).
+    fn _repr_html_(&self) -> String {
+        let opt = |v: Option<f64>| v.map_or("—".to_string(), number);
+        let yes = |b: bool| if b { "yes" } else { "no" };
+        let poles: Vec<String> = self
+            .poles
+            .iter()
+            .map(|z| {
+                if z.im == 0.0 {
+                    number(z.re)
+                } else {
+                    let sign = if z.im < 0.0 { "−" } else { "+" };
+                    format!("{}{sign}{}j", number(z.re), number(z.im.abs()))
+                }
+            })
+            .collect();
+        let radius = match self.domain {
+            "discrete" => "spectral radius of A − BK",
+            _ => "spectral abscissa of A − BK (1/s)",
+        };
+        let mut rows = vec![
+            ("domain", self.domain.to_string()),
+            ("stable (u = −Kx)", yes(self.stable).to_string()),
+            (
+                "stable with the opposite sign (u = +Kx)",
+                yes(self.stable_with_opposite_sign).to_string(),
+            ),
+            (radius, number(self.stability)),
+            ("cost ratio trace(P_K) / trace(P*)", opt(self.cost_ratio)),
+            (
+                "distance to the optimal gain ‖K − K*‖ / ‖K*‖",
+                opt(self.distance_to_optimal),
+            ),
+            ("closed-loop poles", poles.join(", ")),
+        ];
+        if let Some(dt) = self.dt {
+            rows.insert(1, ("sample time (s)", number(dt)));
+        }
+        if let Some(why) = &self.optimal_error {
+            rows.push(("no optimum", escape_html(why)));
+        }
+        let body: String = rows
+            .iter()
+            .map(|(k, v)| format!("<tr><th style=\"text-align:left\">{k}</th><td>{v}</td></tr>"))
+            .collect();
+        format!("<table><caption>upright.GainCheck</caption>{body}</table>")
+    }
+
     fn __repr__(&self) -> String {
         let opt = |v: Option<f64>| v.map_or("None".to_string(), number);
         format!(
@@ -358,6 +406,14 @@ impl PyGainCheck {
             opt(self.distance_to_optimal),
         )
     }
+}
+
+/// `text` with HTML's special characters escaped.
+fn escape_html(text: &str) -> String {
+    text.replace('&', "&amp;")
+        .replace('<', "&lt;")
+        .replace('>', "&gt;")
+        .replace('"', "&quot;")
 }
 
 /// Checks a gain someone hands you: `check_gain(A, B, K, Q=None, R=None, dt=None, discrete=False)`.
