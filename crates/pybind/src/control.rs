@@ -6,6 +6,7 @@ use nalgebra::{DMatrix, Dyn};
 use numpy::{Complex64, PyArray1, PyArray2};
 use pyo3::exceptions::PyOverflowError;
 use pyo3::prelude::*;
+use pyo3::types::PyTuple;
 use upright_core::{Cancel, Discretization, Domain, LqrError, LqrSolution};
 
 use crate::convert::{
@@ -27,6 +28,7 @@ type RiccatiTriple<'py> = (
 );
 
 /// The matrices of an LQR problem, shape-checked: `A` n×n, `B` n×m, `Q` n×n, `R` m×m.
+#[derive(Clone)]
 pub(crate) struct LqrProblem {
     pub a: DMatrix<f64>,
     pub b: DMatrix<f64>,
@@ -305,6 +307,8 @@ pub(crate) struct PyGainCheck {
     cost: Option<DMatrix<f64>>,
     optimal: Option<(DMatrix<f64>, DMatrix<f64>)>,
     discrete_model: Option<(DMatrix<f64>, DMatrix<f64>)>,
+    /// `(A, B, K, Q, R)` as given (`Q`, `R` resolved) and `discrete`: pickling checks again.
+    inputs: (LqrProblem, DMatrix<f64>, bool),
 }
 
 #[pymethods]
@@ -339,6 +343,23 @@ impl PyGainCheck {
         self.discrete_model
             .as_ref()
             .map(|(a, b)| (to_py_matrix(py, a), to_py_matrix(py, b)))
+    }
+
+    /// Pickling and copying: `check_gain` run again on the same arguments (bit for bit the
+    /// same verdict).
+    fn __reduce__<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyTuple>> {
+        let check = py.import("upright._upright")?.getattr("check_gain")?;
+        let (p, k, discrete) = &self.inputs;
+        let args = (
+            to_py_matrix(py, &p.a),
+            to_py_matrix(py, &p.b),
+            to_py_matrix(py, k),
+            to_py_matrix(py, &p.q),
+            to_py_matrix(py, &p.r),
+            self.dt,
+            *discrete,
+        );
+        PyTuple::new(py, [check, args.into_pyobject(py)?.into_any()])
     }
 
     /// The verdict as an HTML table (Jupyter shows it for a `GainCheck` at the end of a cell).
@@ -444,6 +465,7 @@ pub(crate) fn check_gain(
     let (n, m) = p.b.shape();
     let k = matrix("K", K)?;
     expect_shape("K", &k, m, n, "inputs × states")?;
+    let inputs = (p.clone(), k.clone(), discrete);
     let (domain, discrete_model) = match (discrete, dt) {
         (true, _) => (Domain::Discrete, None),
         (false, None) => (Domain::Continuous, None),
@@ -478,5 +500,6 @@ pub(crate) fn check_gain(
         cost: check.cost,
         optimal,
         discrete_model,
+        inputs,
     })
 }

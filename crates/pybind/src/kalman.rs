@@ -6,7 +6,7 @@ use nalgebra::{DMatrix, DVector, Dyn};
 use numpy::{Complex64, PyArray1, PyArray2};
 use pyo3::exceptions::{PyTypeError, PyValueError};
 use pyo3::prelude::*;
-use pyo3::types::{PyDict, PyString, PyTuple};
+use pyo3::types::{PyDict, PyList, PyString, PyTuple};
 use upright_core::kalman::{CHI2_1DOF_999, CHI2_999, DEFAULT_RESYNC_AFTER, MAX_OUTPUTS};
 use upright_core::{Gate, Kalman, KalmanGains};
 
@@ -18,6 +18,7 @@ use crate::convert::{
 use crate::errors::{compute, compute_cancellable, guard, kalman_error, lqr_error, Problem};
 
 /// The model and covariances of a filter, shape-checked: `A` n×n, `C` p×n, `Qn` n×n, `Rn` p×p.
+#[derive(Clone)]
 struct NoiseModel {
     a: DMatrix<f64>,
     c: DMatrix<f64>,
@@ -111,6 +112,8 @@ fn numpy_matrix<'py>(py: Python<'py>, m: &DMatrix<f64>) -> Bound<'py, PyAny> {
 #[pyclass(name = "KalmanGains", module = "upright", frozen)]
 pub(crate) struct PyKalmanGains {
     gains: KalmanGains<Dyn, Dyn>,
+    /// `(A, C, Qn, Rn)` as solved (`Qn` the state noise `G Qn Gᵀ`): pickling solves again.
+    inputs: NoiseModel,
 }
 
 #[pymethods]
@@ -141,6 +144,20 @@ impl PyKalmanGains {
         to_py_matrix(py, &self.gains.p_post)
     }
 
+    /// Pickling and copying: `kalman_gain` solved again on the same matrices (bit for bit the
+    /// same gains).
+    fn __reduce__<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyTuple>> {
+        let solve = py.import("upright._upright")?.getattr("kalman_gain")?;
+        let m = &self.inputs;
+        let args = (
+            to_py_matrix(py, &m.a),
+            to_py_matrix(py, &m.c),
+            to_py_matrix(py, &m.qn),
+            to_py_matrix(py, &m.rn),
+        );
+        PyTuple::new(py, [solve, args.into_pyobject(py)?.into_any()])
+    }
+
     fn __repr__(&self) -> String {
         let (n, p) = self.gains.filter_gain.shape();
         format!("KalmanGains(states={n}, outputs={p})")
@@ -169,11 +186,12 @@ pub(crate) fn kalman_gain(
     G: Option<&Bound<'_, PyAny>>,
 ) -> PyResult<PyKalmanGains> {
     let (m, _) = NoiseModel::read_with_g(A, G, C, Qn, Rn, ("Qn", "Rn"))?;
+    let inputs = m.clone();
     let gains = compute_cancellable(py, move |cancel| {
         upright_core::kalman_gain_with(&m.a, &m.c, &m.qn, &m.rn, cancel)
     })?
     .map_err(|e| lqr_error(py, e, Problem::Estimator))?;
-    Ok(PyKalmanGains { gains })
+    Ok(PyKalmanGains { gains, inputs })
 }
 
 /// `(L, P, E)`: what `dlqe` returns.
@@ -306,12 +324,50 @@ fn read_gate(gate: Option<&Bound<'_, PyAny>>, outputs: usize) -> PyResult<Gate> 
 /// >>> kf.update([float("nan")])
 /// {'used': 0, 'rejected': 0, 'missing': 1}
 #[pyclass(name = "Kalman", module = "upright")]
+#[derive(Clone)]
 pub(crate) struct PyKalman {
     inner: Kalman<Dyn, Dyn, Dyn>,
     gate: Gate,
     steady: bool,
     inputs: usize,
     outputs: usize,
+    /// How it was built and what was done to it since: a pickled filter is built again and
+    /// does it again (the core's filter is deterministic), which gives the same filter bit for
+    /// bit, rejection and re-admission counters included.
+    origin: Origin,
+    history: Vec<FilterOp>,
+}
+
+/// A filter's construction arguments, as read.
+#[derive(Clone)]
+struct Origin {
+    model: NoiseModel,
+    b: DMatrix<f64>,
+    x0: DVector<f64>,
+    /// `None` for a steady-state filter.
+    p0: Option<DMatrix<f64>>,
+    resync_after: u32,
+}
+
+/// A call that changed a filter.
+#[derive(Clone)]
+enum FilterOp {
+    Predict(DVector<f64>),
+    Update(DVector<f64>, Vec<bool>),
+    SetX(DVector<f64>),
+}
+
+impl FilterOp {
+    fn to_py<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        let list = |v: &DVector<f64>| v.as_slice().to_vec();
+        Ok(match self {
+            FilterOp::Predict(u) => ("predict", list(u)).into_pyobject(py)?.into_any(),
+            FilterOp::Update(y, mask) => ("update", list(y), mask.clone())
+                .into_pyobject(py)?
+                .into_any(),
+            FilterOp::SetX(x) => ("x", list(x)).into_pyobject(py)?.into_any(),
+        })
+    }
 }
 
 /// Everything `Kalman(...)` and `Kalman.steady_state(...)` read, checked.
@@ -341,6 +397,7 @@ impl FilterArgs {
 }
 
 impl PyKalman {
+    #[allow(clippy::too_many_arguments)]
     fn finish(
         py: Python<'_>,
         filter: Result<Kalman<Dyn, Dyn, Dyn>, upright_core::KalmanError>,
@@ -349,6 +406,7 @@ impl PyKalman {
         steady: bool,
         inputs: usize,
         outputs: usize,
+        origin: Origin,
     ) -> PyResult<Self> {
         let gate = read_gate(gate, outputs)?;
         let inner = filter
@@ -361,6 +419,8 @@ impl PyKalman {
             steady,
             inputs,
             outputs,
+            origin,
+            history: Vec::new(),
         })
     }
 }
@@ -390,11 +450,27 @@ impl PyKalman {
         let p0 = matrix("P0", P0)?;
         expect_shape("P0", &p0, n, n, "states × states")?;
         let (inputs, outputs) = (args.b.ncols(), args.model.c.nrows());
+        let origin = Origin {
+            model: args.model.clone(),
+            b: args.b.clone(),
+            x0: args.x0.clone(),
+            p0: Some(p0.clone()),
+            resync_after,
+        };
         let m = args.model;
         let filter = compute(py, move || {
             Kalman::new(m.a, args.b, m.c, m.qn, m.rn, args.x0, p0)
         })?;
-        Self::finish(py, filter, gate, resync_after, false, inputs, outputs)
+        Self::finish(
+            py,
+            filter,
+            gate,
+            resync_after,
+            false,
+            inputs,
+            outputs,
+            origin,
+        )
     }
 
     /// A filter with the fixed steady-state gain `M` of `kalman_gain(A, C, Q, R)` (no covariance
@@ -416,11 +492,27 @@ impl PyKalman {
     ) -> PyResult<Self> {
         let args = FilterArgs::read(A, B, C, Q, R, x0)?;
         let (inputs, outputs) = (args.b.ncols(), args.model.c.nrows());
+        let origin = Origin {
+            model: args.model.clone(),
+            b: args.b.clone(),
+            x0: args.x0.clone(),
+            p0: None,
+            resync_after,
+        };
         let m = args.model;
         let filter = compute(py, move || {
             Kalman::steady_state(m.a, args.b, m.c, m.qn, m.rn, args.x0)
         })?;
-        Self::finish(py, filter, gate, resync_after, true, inputs, outputs)
+        Self::finish(
+            py,
+            filter,
+            gate,
+            resync_after,
+            true,
+            inputs,
+            outputs,
+            origin,
+        )
     }
 
     /// Time update with the input applied over the last period (`None`: zero input).
@@ -431,6 +523,7 @@ impl PyKalman {
             None => DVector::zeros(self.inputs),
         };
         expect_len("u", &u, self.inputs, "one entry per input = columns of B")?;
+        self.history.push(FilterOp::Predict(u.clone()));
         guard(|| {
             self.inner.predict(&u);
             Ok(())
@@ -457,6 +550,8 @@ impl PyKalman {
                 self.outputs
             )));
         }
+        self.history
+            .push(FilterOp::Update(y.clone(), fresh.clone()));
         let report = guard(|| {
             self.inner
                 .update(&y, &fresh)
@@ -479,7 +574,72 @@ impl PyKalman {
     fn set_x(&mut self, x: &Bound<'_, PyAny>) -> PyResult<()> {
         let x = vector("x", x, Finite::Required)?;
         expect_len("x", &x, self.inner.state().len(), "one entry per state")?;
+        self.history.push(FilterOp::SetX(x.clone()));
         self.inner.set_state(x);
+        Ok(())
+    }
+
+    /// A copy with the same state (`copy.copy`).
+    fn __copy__(&self) -> Self {
+        self.clone()
+    }
+
+    /// A copy with the same state (`copy.deepcopy`): nothing is shared.
+    fn __deepcopy__(&self, _memo: &Bound<'_, PyAny>) -> Self {
+        self.clone()
+    }
+
+    /// Pickling: the filter is built again from its construction arguments and its history
+    /// since (predictions, updates, state assignments) is replayed, which gives the same filter
+    /// bit for bit; a filter that ran long pickles long.
+    fn __reduce__<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyTuple>> {
+        let rebuild = py.import("upright._pickle")?.getattr("kalman")?;
+        let o = &self.origin;
+        let history = PyList::empty(py);
+        for op in &self.history {
+            history.append(op.to_py(py)?)?;
+        }
+        let args = (
+            self.steady,
+            to_py_matrix(py, &o.model.a),
+            to_py_matrix(py, &o.b),
+            to_py_matrix(py, &o.model.c),
+            to_py_matrix(py, &o.model.qn),
+            to_py_matrix(py, &o.model.rn),
+            to_py_vector(py, &o.x0),
+            o.p0.as_ref().map(|p| to_py_matrix(py, p)),
+            self.gate(),
+            o.resync_after,
+            history,
+        );
+        PyTuple::new(py, [rebuild, args.into_pyobject(py)?.into_any()])
+    }
+
+    /// Replays a pickled history (see `__reduce__`); for `upright._pickle.kalman`. An update
+    /// that failed when it was made fails again and is passed over.
+    fn _replay(&mut self, py: Python<'_>, history: &Bound<'_, PyAny>) -> PyResult<()> {
+        for item in history.try_iter()? {
+            let item = item?;
+            let kind: String = item.get_item(0)?.extract()?;
+            let first = item.get_item(1)?;
+            match kind.as_str() {
+                "predict" => self.predict(Some(&first))?,
+                "update" => {
+                    let mask: Vec<bool> = item.get_item(2)?.extract()?;
+                    if let Err(e) = self.update(py, &first, Some(mask)) {
+                        if !e.is_instance_of::<crate::errors::UprightError>(py) {
+                            return Err(e);
+                        }
+                    }
+                }
+                "x" => self.set_x(&first)?,
+                other => {
+                    return Err(PyValueError::new_err(format!(
+                        "a filter's history holds predict, update and x entries, not {other:?}"
+                    )))
+                }
+            }
+        }
         Ok(())
     }
 

@@ -11,7 +11,7 @@
 use numpy::PyArray1;
 use pyo3::exceptions::{PyTypeError, PyValueError};
 use pyo3::prelude::*;
-use pyo3::types::PyDict;
+use pyo3::types::{PyDict, PyList, PyTuple};
 use upright_core::{Safety, SafetyLimits, SensorFrame, TripReason, Window};
 
 use crate::convert::{expect_len, vector, Finite};
@@ -124,6 +124,31 @@ pub(crate) struct PySafety {
     inner: CoreSafety,
     sensors: usize,
     actuators: usize,
+    /// The construction arguments (a deep copy) and every call that changed the layer since:
+    /// a pickled layer is built again and does them again (the core's layer is deterministic),
+    /// which gives the same layer bit for bit (rate limiter, watchdog counters, latched trip).
+    args: Py<PyTuple>,
+    history: Vec<SafetyOp>,
+}
+
+/// A call that changed a safety layer.
+#[derive(Clone)]
+enum SafetyOp {
+    Check(Vec<f64>, Vec<f64>, Vec<bool>),
+    Estop,
+    Rearm,
+}
+
+impl SafetyOp {
+    fn to_py<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        Ok(match self {
+            SafetyOp::Check(y, u, fresh) => ("check", y.clone(), u.clone(), fresh.clone())
+                .into_pyobject(py)?
+                .into_any(),
+            SafetyOp::Estop => ("estop",).into_pyobject(py)?.into_any(),
+            SafetyOp::Rearm => ("rearm",).into_pyobject(py)?.into_any(),
+        })
+    }
 }
 
 #[pymethods]
@@ -140,12 +165,19 @@ impl PySafety {
     #[new]
     #[pyo3(signature = (command, sensors, rate = None, tilt = None, max_stale_cycles = None))]
     fn new(
+        py: Python<'_>,
         command: Vec<Bound<'_, PyAny>>,
         sensors: &Bound<'_, PyAny>,
         rate: Option<&Bound<'_, PyAny>>,
         tilt: Option<(usize, f64)>,
         max_stale_cycles: Option<&Bound<'_, PyAny>>,
     ) -> PyResult<Self> {
+        let given = (command.clone(), sensors, rate, tilt, max_stale_cycles).into_pyobject(py)?;
+        let args = py
+            .import("copy")?
+            .call_method1("deepcopy", (given,))?
+            .cast_into::<PyTuple>()?
+            .unbind();
         let actuators = command.len();
         if actuators == 0 || actuators > MAX_ACTUATORS {
             return Err(PyValueError::new_err(format!(
@@ -197,6 +229,8 @@ impl PySafety {
             inner,
             sensors: count,
             actuators,
+            args,
+            history: Vec::new(),
         })
     }
 
@@ -236,6 +270,11 @@ impl PySafety {
         frame.fresh[..self.sensors].copy_from_slice(&fresh);
         let mut cmd = [0.0; MAX_ACTUATORS];
         cmd[..self.actuators].copy_from_slice(u.as_slice());
+        self.history.push(SafetyOp::Check(
+            y.as_slice().to_vec(),
+            u.as_slice().to_vec(),
+            fresh.clone(),
+        ));
         let (out, status) = guard(|| Ok(self.inner.check(&frame, &cmd)))?;
         let status_dict = PyDict::new(py);
         status_dict.set_item("tripped", self.tripped(py)?)?;
@@ -249,12 +288,62 @@ impl PySafety {
 
     /// Trips the layer by hand (latched until `rearm`).
     fn estop(&mut self) {
+        self.history.push(SafetyOp::Estop);
         self.inner.estop();
     }
 
     /// Clears a latched trip; the next `check` trips again if the cause persists.
     fn rearm(&mut self) {
+        self.history.push(SafetyOp::Rearm);
         self.inner.rearm();
+    }
+
+    /// A copy in the same state (`copy.copy`).
+    fn __copy__(&self, py: Python<'_>) -> Self {
+        Self {
+            inner: self.inner.clone(),
+            sensors: self.sensors,
+            actuators: self.actuators,
+            args: self.args.clone_ref(py),
+            history: self.history.clone(),
+        }
+    }
+
+    /// A copy in the same state (`copy.deepcopy`): the layer shares nothing mutable.
+    fn __deepcopy__(&self, py: Python<'_>, _memo: &Bound<'_, PyAny>) -> Self {
+        self.__copy__(py)
+    }
+
+    /// Pickling: the layer is built again from its arguments and its history since (checks,
+    /// e-stops, re-arms) replayed, which gives the same layer bit for bit.
+    fn __reduce__<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyTuple>> {
+        let rebuild = py.import("upright._pickle")?.getattr("safety")?;
+        let history = PyList::empty(py);
+        for op in &self.history {
+            history.append(op.to_py(py)?)?;
+        }
+        let state = (self.args.bind(py).clone(), history).into_pyobject(py)?;
+        PyTuple::new(py, [rebuild, state.into_any()])
+    }
+
+    /// Replays a pickled history (see `__reduce__`); for `upright._pickle.safety`.
+    fn _replay(&mut self, py: Python<'_>, history: &Bound<'_, PyAny>) -> PyResult<()> {
+        for item in history.try_iter()? {
+            let item = item?;
+            let kind: String = item.get_item(0)?.extract()?;
+            match kind.as_str() {
+                "check" => {
+                    let fresh: Vec<bool> = item.get_item(3)?.extract()?;
+                    self.check(py, &item.get_item(1)?, &item.get_item(2)?, Some(fresh))?;
+                }
+                "estop" => self.estop(),
+                "rearm" => self.rearm(),
+                other => return Err(PyValueError::new_err(format!(
+                    "a safety layer's history holds check, estop and rearm entries, not {other:?}"
+                ))),
+            }
+        }
+        Ok(())
     }
 
     /// The latched trip reason as a dict (`{"kind": ..., ...}`), or `None` while armed.

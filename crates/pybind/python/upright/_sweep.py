@@ -113,7 +113,7 @@ class Sweep(dict):
     def frame(self) -> Any:
         """A ``pandas.DataFrame`` with a row per case: its keys (arrays summarized by shape),
         ``steps``, ``fell``, ``fall_time`` and the largest |state| of each state entry."""
-        import pandas as pd  # only when a table is asked for
+        import pandas as pd  # type: ignore  # only when a table is asked for
 
         rows = []
         for i, case in enumerate(self["cases"]):

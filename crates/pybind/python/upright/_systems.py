@@ -61,11 +61,12 @@ def _check_dt(dt: Any) -> Union[None, float, bool]:
         return dt
     if isinstance(dt, bool) or not isinstance(dt, numbers.Real):
         raise TypeError(f"dt must be None, True or a positive number, got {dt!r}")
-    if dt == 0:
+    value = float(dt)
+    if value == 0:
         return None
-    if not (dt > 0 and np.isfinite(dt)):
+    if not (value > 0 and np.isfinite(value)):
         raise ValueError(f"dt must be positive and finite (or None: continuous), got {dt!r}")
-    return float(dt)
+    return value
 
 
 def ss(
@@ -138,7 +139,7 @@ def _state_space_of(obj: Any) -> Any:
     if origin == "scipy" and hasattr(obj, "to_ss"):
         return obj.to_ss()
     if origin == "control":
-        import control  # only for python-control's own objects
+        import control  # type: ignore  # only for python-control's own objects
 
         return control.ss(obj)
     raise TypeError(f"cannot read {type(obj).__name__} as a state-space system")
@@ -207,7 +208,7 @@ def rebuild(like: Any, a: np.ndarray, b: np.ndarray, c: np.ndarray, d: np.ndarra
     ``upright.StateSpace``) holding the sampled matrices."""
     origin = _origin(like)
     if origin == "control":
-        import control
+        import control  # type: ignore
 
         kwargs = {}
         for label in ("inputs", "outputs", "states"):
@@ -217,7 +218,7 @@ def rebuild(like: Any, a: np.ndarray, b: np.ndarray, c: np.ndarray, d: np.ndarra
         out = control.ss(a, b, c, d, dt, **kwargs)
         return out if hasattr(like, "A") else control.tf(out)
     if origin == "scipy":
-        from scipy import signal
+        from scipy import signal  # type: ignore
 
         out = signal.StateSpace(a, b, c, d, dt=dt)
         name = type(like).__name__

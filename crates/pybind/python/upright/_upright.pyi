@@ -5,7 +5,7 @@ nested lists, scalars for 1x1); results are new float64 (or complex128) arrays.
 """
 
 import types
-from typing import Literal, Optional, Sequence, Tuple, TypedDict, Union
+from typing import Any, List, Literal, Optional, Sequence, Tuple, TypedDict, Union
 
 import numpy as np
 from typing_extensions import final
@@ -200,6 +200,8 @@ class GainCheck:
         """The Riccati solution ``P*``."""
     def _repr_html_(self) -> str:
         """The verdict as an HTML table (shown by Jupyter)."""
+    def __reduce__(self) -> Tuple[Any, Tuple[Any, ...]]:
+        """Pickling and copying: ``check_gain`` run again on the same arguments."""
     @property
     def discrete_model(self) -> Optional[Tuple[_F64, _F64]]:
         """``(Ad, Bd)`` when the check discretized the model (``dt`` given)."""
@@ -243,6 +245,8 @@ class KalmanGains:
     @property
     def p_prior(self) -> _F64:
         """Prior covariance, the filter DARE solution."""
+    def __reduce__(self) -> Tuple[Any, Tuple[Any, ...]]:
+        """Pickling and copying: ``kalman_gain`` solved again on the same matrices."""
     @property
     def p_post(self) -> _F64:
         """Posterior covariance ``(I - M C) P_prior``."""
@@ -327,6 +331,14 @@ class Kalman:
         resync_after: int = 3,
     ) -> "Kalman":
         """A filter on the fixed steady-state gain ``kalman_gain(A, C, Q, R).filter_gain``."""
+    def __copy__(self) -> "Kalman": ...
+    def __deepcopy__(self, memo: Any) -> "Kalman":
+        """A copy in the same state; nothing is shared."""
+    def __reduce__(self) -> Tuple[Any, Tuple[Any, ...]]:
+        """Pickling: built again from the construction arguments, then the history since
+        (predictions, updates, state assignments) replayed: the same filter bit for bit, gate
+        counters included; a filter that ran long pickles long."""
+    def _replay(self, history: List[Tuple[Any, ...]]) -> None: ...
     def predict(self, u: Optional[_ArrayLike] = None) -> None:
         """Time update with the applied input (``None``: zero input)."""
     def update(self, y: _ArrayLike, mask: Optional[Sequence[bool]] = None) -> UpdateReport:
@@ -404,6 +416,13 @@ class Safety:
         """Screens one command: returns ``(command_out, enable, status)``."""
     def estop(self) -> None: ...
     def rearm(self) -> None: ...
+    def __copy__(self) -> "Safety": ...
+    def __deepcopy__(self, memo: Any) -> "Safety":
+        """A copy in the same state (rate limiter, watchdog counters, latched trip)."""
+    def __reduce__(self) -> Tuple[Any, Tuple[Any, ...]]:
+        """Pickling: built again from the construction arguments, the checks, e-stops and
+        re-arms since replayed: the same layer bit for bit."""
+    def _replay(self, history: List[Tuple[Any, ...]]) -> None: ...
     @property
     def tripped(self) -> Optional[TripReason]: ...
     @property
