@@ -16,6 +16,7 @@ use crate::convert::{
     to_py_matrix, to_py_vector, vector, Finite,
 };
 use crate::errors::{compute, compute_cancellable, guard, kalman_error, lqr_error, Problem};
+use crate::tape::Tape;
 
 /// The model and covariances of a filter, shape-checked: `A` n×n, `C` p×n, `Qn` n×n, `Rn` p×p.
 #[derive(Clone)]
@@ -335,7 +336,7 @@ pub(crate) struct PyKalman {
     /// does it again (the core's filter is deterministic), which gives the same filter bit for
     /// bit, rejection and re-admission counters included.
     origin: Origin,
-    history: Vec<FilterOp>,
+    history: Tape,
 }
 
 /// A filter's construction arguments, as read.
@@ -349,26 +350,10 @@ struct Origin {
     resync_after: u32,
 }
 
-/// A call that changed a filter.
-#[derive(Clone)]
-enum FilterOp {
-    Predict(DVector<f64>),
-    Update(DVector<f64>, Vec<bool>),
-    SetX(DVector<f64>),
-}
-
-impl FilterOp {
-    fn to_py<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
-        let list = |v: &DVector<f64>| v.as_slice().to_vec();
-        Ok(match self {
-            FilterOp::Predict(u) => ("predict", list(u)).into_pyobject(py)?.into_any(),
-            FilterOp::Update(y, mask) => ("update", list(y), mask.clone())
-                .into_pyobject(py)?
-                .into_any(),
-            FilterOp::SetX(x) => ("x", list(x)).into_pyobject(py)?.into_any(),
-        })
-    }
-}
+/// The kinds of call a filter's [`Tape`] holds.
+const PREDICT: u8 = 0;
+const UPDATE: u8 = 1;
+const SET_X: u8 = 2;
 
 /// Everything `Kalman(...)` and `Kalman.steady_state(...)` read, checked.
 struct FilterArgs {
@@ -420,7 +405,7 @@ impl PyKalman {
             inputs,
             outputs,
             origin,
-            history: Vec::new(),
+            history: Tape::default(),
         })
     }
 }
@@ -523,7 +508,7 @@ impl PyKalman {
             None => DVector::zeros(self.inputs),
         };
         expect_len("u", &u, self.inputs, "one entry per input = columns of B")?;
-        self.history.push(FilterOp::Predict(u.clone()));
+        self.history.record(PREDICT, u.as_slice(), &[]);
         guard(|| {
             self.inner.predict(&u);
             Ok(())
@@ -550,8 +535,7 @@ impl PyKalman {
                 self.outputs
             )));
         }
-        self.history
-            .push(FilterOp::Update(y.clone(), fresh.clone()));
+        self.history.record(UPDATE, y.as_slice(), &fresh);
         let report = guard(|| {
             self.inner
                 .update(&y, &fresh)
@@ -574,7 +558,7 @@ impl PyKalman {
     fn set_x(&mut self, x: &Bound<'_, PyAny>) -> PyResult<()> {
         let x = vector("x", x, Finite::Required)?;
         expect_len("x", &x, self.inner.state().len(), "one entry per state")?;
-        self.history.push(FilterOp::SetX(x.clone()));
+        self.history.record(SET_X, x.as_slice(), &[]);
         self.inner.set_state(x);
         Ok(())
     }
@@ -591,13 +575,23 @@ impl PyKalman {
 
     /// Pickling: the filter is built again from its construction arguments and its history
     /// since (predictions, updates, state assignments) is replayed, which gives the same filter
-    /// bit for bit; a filter that ran long pickles long.
+    /// bit for bit; a filter that ran long pickles long, and one whose history passed the
+    /// tape's bound (2²² numbers: about 400,000 predict-and-update cycles of Doggo's filter)
+    /// no longer pickles (`TypeError`; `copy.deepcopy` still copies it).
     fn __reduce__<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyTuple>> {
+        self.history.complete("Kalman filter")?;
         let rebuild = py.import("upright._pickle")?.getattr("kalman")?;
         let o = &self.origin;
         let history = PyList::empty(py);
-        for op in &self.history {
-            history.append(op.to_py(py)?)?;
+        for (kind, values, flags) in self.history.iter() {
+            let item = match kind {
+                PREDICT => ("predict", values.to_vec()).into_pyobject(py)?.into_any(),
+                UPDATE => ("update", values.to_vec(), flags.to_vec())
+                    .into_pyobject(py)?
+                    .into_any(),
+                _ => ("x", values.to_vec()).into_pyobject(py)?.into_any(),
+            };
+            history.append(item)?;
         }
         let args = (
             self.steady,

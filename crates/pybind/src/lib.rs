@@ -31,6 +31,7 @@ pub mod mpc;
 pub mod safety;
 pub mod sim;
 pub mod sysid;
+pub mod tape;
 
 /// Control design, estimation and safety for balancing robots (Rust core, numpy arrays).
 #[pyo3::pymodule(name = "_upright")]

@@ -16,6 +16,7 @@ use upright_core::{Safety, SafetyLimits, SensorFrame, TripReason, Window};
 
 use crate::convert::{expect_len, vector, Finite};
 use crate::errors::{guard, limits_error};
+use crate::tape::Tape;
 
 /// Most sensor channels a Python `Safety` can watch.
 pub(crate) const MAX_SENSORS: usize = 64;
@@ -128,28 +129,13 @@ pub(crate) struct PySafety {
     /// a pickled layer is built again and does them again (the core's layer is deterministic),
     /// which gives the same layer bit for bit (rate limiter, watchdog counters, latched trip).
     args: Py<PyTuple>,
-    history: Vec<SafetyOp>,
+    history: Tape,
 }
 
-/// A call that changed a safety layer.
-#[derive(Clone)]
-enum SafetyOp {
-    Check(Vec<f64>, Vec<f64>, Vec<bool>),
-    Estop,
-    Rearm,
-}
-
-impl SafetyOp {
-    fn to_py<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
-        Ok(match self {
-            SafetyOp::Check(y, u, fresh) => ("check", y.clone(), u.clone(), fresh.clone())
-                .into_pyobject(py)?
-                .into_any(),
-            SafetyOp::Estop => ("estop",).into_pyobject(py)?.into_any(),
-            SafetyOp::Rearm => ("rearm",).into_pyobject(py)?.into_any(),
-        })
-    }
-}
+/// The kinds of call a layer's [`Tape`] holds (a check's numbers: sensors, then command).
+const CHECK: u8 = 0;
+const ESTOP: u8 = 1;
+const REARM: u8 = 2;
 
 #[pymethods]
 impl PySafety {
@@ -230,7 +216,7 @@ impl PySafety {
             sensors: count,
             actuators,
             args,
-            history: Vec::new(),
+            history: Tape::default(),
         })
     }
 
@@ -270,11 +256,8 @@ impl PySafety {
         frame.fresh[..self.sensors].copy_from_slice(&fresh);
         let mut cmd = [0.0; MAX_ACTUATORS];
         cmd[..self.actuators].copy_from_slice(u.as_slice());
-        self.history.push(SafetyOp::Check(
-            y.as_slice().to_vec(),
-            u.as_slice().to_vec(),
-            fresh.clone(),
-        ));
+        let numbers: Vec<f64> = y.iter().chain(u.iter()).copied().collect();
+        self.history.record(CHECK, &numbers, &fresh);
         let (out, status) = guard(|| Ok(self.inner.check(&frame, &cmd)))?;
         let status_dict = PyDict::new(py);
         status_dict.set_item("tripped", self.tripped(py)?)?;
@@ -288,13 +271,13 @@ impl PySafety {
 
     /// Trips the layer by hand (latched until `rearm`).
     fn estop(&mut self) {
-        self.history.push(SafetyOp::Estop);
+        self.history.record(ESTOP, &[], &[]);
         self.inner.estop();
     }
 
     /// Clears a latched trip; the next `check` trips again if the cause persists.
     fn rearm(&mut self) {
-        self.history.push(SafetyOp::Rearm);
+        self.history.record(REARM, &[], &[]);
         self.inner.rearm();
     }
 
@@ -317,10 +300,21 @@ impl PySafety {
     /// Pickling: the layer is built again from its arguments and its history since (checks,
     /// e-stops, re-arms) replayed, which gives the same layer bit for bit.
     fn __reduce__<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyTuple>> {
+        self.history.complete("safety layer")?;
         let rebuild = py.import("upright._pickle")?.getattr("safety")?;
         let history = PyList::empty(py);
-        for op in &self.history {
-            history.append(op.to_py(py)?)?;
+        for (kind, values, flags) in self.history.iter() {
+            let item = match kind {
+                CHECK => {
+                    let (y, u) = values.split_at(self.sensors);
+                    ("check", y.to_vec(), u.to_vec(), flags.to_vec())
+                        .into_pyobject(py)?
+                        .into_any()
+                }
+                ESTOP => ("estop",).into_pyobject(py)?.into_any(),
+                _ => ("rearm",).into_pyobject(py)?.into_any(),
+            };
+            history.append(item)?;
         }
         let state = (self.args.bind(py).clone(), history).into_pyobject(py)?;
         PyTuple::new(py, [rebuild, state.into_any()])
@@ -338,9 +332,11 @@ impl PySafety {
                 }
                 "estop" => self.estop(),
                 "rearm" => self.rearm(),
-                other => return Err(PyValueError::new_err(format!(
+                other => {
+                    return Err(PyValueError::new_err(format!(
                     "a safety layer's history holds check, estop and rearm entries, not {other:?}"
-                ))),
+                )))
+                }
             }
         }
         Ok(())

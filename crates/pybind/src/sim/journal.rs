@@ -5,11 +5,15 @@
 //! The physics (rapier3d) and the effects' random streams have no serializable state, but they
 //! are deterministic: the same construction followed by the same steps, pushes, state
 //! assignments and linearizations gives the same run, bit for bit. The price is time: a copy
-//! replays its original's history (about one second per 10⁴–10⁵ control periods).
+//! replays its original's history (about one second per 10⁴–10⁵ control periods); and the
+//! history is bounded (a Bbot step takes 29 bytes, and past 2²² numbers, two million Bbot steps,
+//! it stops and the robot no longer pickles: [`crate::tape`]).
 
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::{PyList, PyTuple};
+
+use crate::tape::Tape;
 
 /// One thing done to a robot.
 #[derive(Clone, Debug, PartialEq)]
@@ -30,38 +34,46 @@ pub(crate) enum Op {
     Linearize(bool),
 }
 
-/// The history of a robot since its construction.
+/// The history of a robot since its construction, on a bounded [`Tape`].
 #[derive(Clone, Debug, Default)]
 pub(crate) struct Journal {
-    ops: Vec<Op>,
+    tape: Tape,
 }
+
+const STEP: u8 = 0;
+const PUSH: u8 = 1;
+const STATE: u8 = 2;
+const LINEARIZE: u8 = 3;
 
 impl Journal {
     /// Records `op`.
     pub(crate) fn record(&mut self, op: Op) {
-        self.ops.push(op);
+        match op {
+            Op::Step { command, enable } => self.step(&command, enable),
+            Op::Push(impulse) => self.tape.record(PUSH, &[impulse], &[]),
+            Op::State(x) => self.tape.record(STATE, &x, &[]),
+            Op::Linearize(discrete) => self.tape.record(LINEARIZE, &[], &[discrete]),
+        }
     }
 
     /// Records one control period.
     pub(crate) fn step(&mut self, command: &[f64], enable: bool) {
-        self.ops.push(Op::Step {
-            command: command.to_vec(),
-            enable,
-        });
+        self.tape.record(STEP, command, &[enable]);
     }
 
     /// The history as a list of tuples: `("step", [commands], enable)`, `("push", impulse)`,
-    /// `("state", [x])`, `("linearize", discrete)`.
+    /// `("state", [x])`, `("linearize", discrete)`; `TypeError` if it grew past the tape.
     pub(crate) fn to_py<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyList>> {
+        self.tape.complete("robot")?;
         let list = PyList::empty(py);
-        for op in &self.ops {
-            let item = match op {
-                Op::Step { command, enable } => {
-                    ("step", command.clone(), *enable).into_pyobject(py)?
-                }
-                Op::Push(impulse) => ("push", *impulse).into_pyobject(py)?,
-                Op::State(x) => ("state", x.clone()).into_pyobject(py)?,
-                Op::Linearize(discrete) => ("linearize", *discrete).into_pyobject(py)?,
+        for (kind, values, flags) in self.tape.iter() {
+            let item = match kind {
+                STEP => ("step", values.to_vec(), flags[0])
+                    .into_pyobject(py)?
+                    .into_any(),
+                PUSH => ("push", values[0]).into_pyobject(py)?.into_any(),
+                STATE => ("state", values.to_vec()).into_pyobject(py)?.into_any(),
+                _ => ("linearize", flags[0]).into_pyobject(py)?.into_any(),
             };
             list.append(item)?;
         }
