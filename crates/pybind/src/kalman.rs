@@ -500,6 +500,52 @@ impl PyKalman {
         )
     }
 
+    /// A filter for a discrete-time system: `Kalman.from_system(sys, Q, R, x0, P0=None, ...)`
+    /// takes `A`, `B`, `C` from a python-control `StateSpace`, a `scipy.signal.dlti`, an
+    /// `upright.ss(..., dt=...)` model or an `(A, B, C, D[, dt])` tuple (a continuous-time one
+    /// is a `ValueError`, and so is a nonzero `D`: the filter's outputs have no feedthrough);
+    /// with `P0` it is `Kalman(A, B, C, Q, R, x0, P0, ...)`, without it
+    /// `Kalman.steady_state(A, B, C, Q, R, x0, ...)`.
+    #[staticmethod]
+    #[pyo3(signature = (sys, Q, R, x0, P0 = None, gate = None, resync_after = DEFAULT_RESYNC_AFTER))]
+    #[pyo3(text_signature = "(sys, Q, R, x0, P0=None, gate=None, resync_after=3)")]
+    #[allow(clippy::too_many_arguments)]
+    fn from_system(
+        py: Python<'_>,
+        sys: &Bound<'_, PyAny>,
+        Q: &Bound<'_, PyAny>,
+        R: &Bound<'_, PyAny>,
+        x0: &Bound<'_, PyAny>,
+        P0: Option<&Bound<'_, PyAny>>,
+        gate: Option<&Bound<'_, PyAny>>,
+        resync_after: u32,
+    ) -> PyResult<Self> {
+        let systems = py.import("upright._systems")?;
+        let caller = "Kalman.from_system";
+        let unpacked = systems.getattr("unpack")?.call1((sys, caller))?;
+        let (a, b, c, d, kind, dt) = unpacked.extract::<(
+            Bound<'_, PyAny>,
+            Bound<'_, PyAny>,
+            Bound<'_, PyAny>,
+            Bound<'_, PyAny>,
+            Bound<'_, PyAny>,
+            Bound<'_, PyAny>,
+        )>()?;
+        systems
+            .getattr("require")?
+            .call1((kind, dt, "discrete", caller))?;
+        if matrix("D", &d)?.iter().any(|v| *v != 0.0) {
+            return Err(PyValueError::new_err(format!(
+                "{caller}: the system's D is not zero; the filter's model y = C x + v has no \
+                 feedthrough (subtract D u from y and pass the system with D = 0)"
+            )));
+        }
+        match P0 {
+            Some(p0) => Self::new(py, &a, &b, &c, Q, R, x0, p0, gate, resync_after),
+            None => Self::steady_state(py, &a, &b, &c, Q, R, x0, gate, resync_after),
+        }
+    }
+
     /// Time update with the input applied over the last period (`None`: zero input).
     #[pyo3(signature = (u = None))]
     fn predict(&mut self, u: Option<&Bound<'_, PyAny>>) -> PyResult<()> {

@@ -305,3 +305,28 @@ def test_neither_control_nor_scipy_is_imported_for_arrays():
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "[]", out.stdout + out.stderr
+
+
+@pytest.mark.parametrize("kind", ["control", "scipy", "upright", "tuple"])
+def test_a_kalman_filter_from_a_system_is_the_arrays_filter(kind):
+    rng = np.random.default_rng(1609)
+    A = 0.9 * np.eye(3) + 0.05 * rng.standard_normal((3, 3))
+    B, C = rng.standard_normal((3, 1)), rng.standard_normal((2, 3))
+    sys = _systems(A, B, C, np.zeros((2, 1)), 0.01)[kind]
+    Q, R, x0 = 1e-3 * np.eye(3), 1e-2 * np.eye(2), np.zeros(3)
+    pairs = [
+        (upright.Kalman.from_system(sys, Q, R, x0, np.eye(3)), upright.Kalman(A, B, C, Q, R, x0, np.eye(3))),
+        (upright.Kalman.from_system(sys, Q, R, x0, gate="channel"), upright.Kalman.steady_state(A, B, C, Q, R, x0, gate="channel")),
+    ]
+    for got, want in pairs:
+        for k in range(20):
+            u, y = [0.1 * k], rng.standard_normal(2)
+            got.predict(u), want.predict(u)
+            assert got.update(y) == want.update(y)
+        assert np.array_equal(got.x, want.x) and np.array_equal(got.P, want.P)
+    if kind != "tuple":
+        continuous = _systems(A, B, C, np.zeros((2, 1)), 0)[kind]
+        with pytest.raises(ValueError, match="Kalman.from_system needs a discrete-time system"):
+            upright.Kalman.from_system(continuous, Q, R, x0)
+    with pytest.raises(ValueError, match="D is not zero"):
+        upright.Kalman.from_system(upright.ss(A, B, C, np.ones((2, 1)), dt=0.01), Q, R, x0)

@@ -331,6 +331,24 @@ class Kalman:
         resync_after: int = 3,
     ) -> "Kalman":
         """A filter on the fixed steady-state gain ``kalman_gain(A, C, Q, R).filter_gain``."""
+    @staticmethod
+    def from_system(
+        sys: Any,
+        Q: _ArrayLike,
+        R: _ArrayLike,
+        x0: _ArrayLike,
+        P0: Optional[_ArrayLike] = None,
+        gate: _Gate = None,
+        resync_after: int = 3,
+    ) -> "Kalman":
+        """A filter for a discrete-time system (python-control, scipy ``dlti``, ``upright.ss``,
+        a tuple): ``Kalman(A, B, C, ...)`` with ``P0``, ``Kalman.steady_state`` without; a
+        continuous-time system or a nonzero ``D`` is a ``ValueError``.
+
+        >>> kf = upright.Kalman.from_system(upright.ss([[1.0]], [[0.0]], [[1.0]], dt=0.01), [[1e-4]], [[1e-2]], [0.0])
+        >>> kf.steady
+        True
+        """
     def __copy__(self) -> "Kalman": ...
     def __deepcopy__(self, memo: Any) -> "Kalman":
         """A copy in the same state; nothing is shared."""
