@@ -2,7 +2,7 @@
 # Builds the `upright` wheel, installs it into a private virtualenv and runs the Python tests.
 #
 # Needs only cargo and python3 (with venv/ensurepip). Everything else (maturin, numpy, scipy,
-# python-control, mpmath, pytest, the official mcap reader with zstandard, pandas, osqp, gymnasium, mypy) is pip-installed into the virtualenv, which is created once
+# python-control, mpmath, pytest, the official mcap reader with zstandard, pandas, osqp, gymnasium, mypy, ray) is pip-installed into the virtualenv, which is created once
 # and then reused: $PYBIND_VENV, default <repo>/target/pybind-venv (gitignored).
 # The Rust build uses its own target dir, $PYBIND_TARGET_DIR (default <repo>/target/pybind), so
 # it does not rebuild pyo3 back and forth with plain `cargo test` (maturin builds pyo3 as an
@@ -19,7 +19,7 @@ VENV="${PYBIND_VENV:-$REPO/target/pybind-venv}"
 TARGET_DIR="${PYBIND_TARGET_DIR:-$REPO/target/pybind}"
 PROFILE="${PYBIND_PROFILE:-release}"
 WHEELS="$TARGET_DIR/wheels"
-REQUIREMENTS=("maturin>=1.9.4,<2" "numpy>=1.21" "scipy>=1.10" "control>=0.10" "mpmath>=1.3" "pytest>=7" "mcap>=1.1" "zstandard>=0.21" "pandas>=1.5" "osqp>=0.6.3" "gymnasium>=1.0" "mypy>=1.18")
+REQUIREMENTS=("maturin>=1.9.4,<2" "numpy>=1.21" "scipy>=1.10" "control>=0.10" "mpmath>=1.3" "pytest>=7" "mcap>=1.1" "zstandard>=0.21" "pandas>=1.5" "osqp>=0.6.3" "gymnasium>=1.0" "mypy>=1.18" "ray>=2.9")
 
 step() { printf '\n==> %s\n' "$*"; }
 

@@ -99,3 +99,17 @@ def test_bad_sweeps():
         upright.sim.sweep([{"seed": 1}], 1.0)
     with pytest.raises(TypeError, match="executor"):
         upright.sim.sweep([{"K": np.zeros((1, 5))}], 1.0, executor=3)
+
+
+def test_the_same_sweep_runs_on_ray():
+    ray = pytest.importorskip("ray")
+    from ray.util.multiprocessing import Pool
+
+    cases = _cases()[:16]
+    serial = upright.sim.sweep(cases, 1.0, executor="serial")
+    ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
+    try:
+        with Pool(2) as pool:
+            _same(serial, upright.sim.sweep(cases, 1.0, executor=pool))
+    finally:
+        ray.shutdown()
