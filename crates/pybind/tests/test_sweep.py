@@ -113,3 +113,26 @@ def test_the_same_sweep_runs_on_ray():
             _same(serial, upright.sim.sweep(cases, 1.0, executor=pool))
     finally:
         ray.shutdown()
+
+
+@pytest.mark.skipif(not hasattr(__import__("signal"), "SIGINT"), reason="needs SIGINT")
+def test_ctrl_c_cancels_a_threaded_sweep():
+    import os
+    import signal
+    import threading
+
+    calls = []
+    lock = threading.Lock()
+
+    def controller(sensors):
+        with lock:
+            calls.append(1)
+            if len(calls) == 1:
+                os.kill(os.getpid(), signal.SIGINT)
+        return [0.0, 0.0]
+
+    cases = [{"controller": controller, "initial_pitch": 0.0} for _ in range(100)]
+    with pytest.raises(KeyboardInterrupt):
+        upright.sim.sweep(cases, 1.0, max_workers=2, stop_on_fall=False)
+    # The cases not started were cancelled: far fewer than the 100 x 80 periods ran.
+    assert len(calls) < 100 * 80

@@ -85,6 +85,19 @@ def _run_star(job: tuple) -> Dict[str, Any]:
     return run_case(*job)
 
 
+def _on_threads(jobs: List[tuple], workers: int) -> List[Dict[str, Any]]:
+    """The jobs on a thread pool. Ctrl-C (or any exception) cancels the jobs not yet started and
+    is raised at once; the rollouts already running end on their own, in the background."""
+    pool = ThreadPoolExecutor(max_workers=workers)
+    try:
+        runs = list(pool.map(_run_star, jobs))
+    except BaseException:
+        pool.shutdown(wait=False, cancel_futures=True)
+        raise
+    pool.shutdown(wait=True)
+    return runs
+
+
 def _stack(runs: Sequence[Mapping[str, Any]], key: str) -> np.ndarray:
     """``(cases, rows, ...)``, shorter runs (a fall) padded with NaN (False for ``fresh``)."""
     rows = max(len(r["t"]) for r in runs)
@@ -165,9 +178,7 @@ def sweep(
     if executor == "serial":
         runs = [_run_star(j) for j in jobs]
     elif executor is None:
-        workers = max_workers or os.cpu_count() or 1
-        with ThreadPoolExecutor(max_workers=workers) as pool:
-            runs = list(pool.map(_run_star, jobs))
+        runs = _on_threads(jobs, max_workers or os.cpu_count() or 1)
     elif hasattr(executor, "map"):
         runs = list(executor.map(_run_star, jobs))
     else:
