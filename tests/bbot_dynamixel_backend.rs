@@ -167,7 +167,12 @@ fn configs_the_bus_cannot_serve_are_typed_errors() {
     let twice = config_from(&BBOT_TOML.replace("leg_ids = [3, 4]", "leg_ids = [3, 2]"));
     let error = BbotBusConfig::from_robot(&twice).unwrap_err();
     assert!(error.to_string().contains("ID 2 is used twice"), "{error}");
-    let current = config_from(&BBOT_TOML.replacen("kind = \"pwm\"", "kind = \"current\"", 1));
+    let current = config_from(
+        &BBOT_TOML
+            .replacen("kind = \"pwm\"", "kind = \"current\"", 1)
+            .replacen("motor = \"xm430_pwm\"", "motor = \"xm430_current\"", 1)
+            .replacen("[\"pwm_left\", \"pwm_right\"]", "[\"pwm_right\"]", 1),
+    );
     assert!(matches!(
         BbotBusConfig::from_robot(&current),
         Err(BbotBusError::Config {

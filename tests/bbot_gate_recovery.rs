@@ -51,6 +51,8 @@ fn upright_run_recovers_the_configs_push_with_the_gate_on_at_80_and_200_hz() {
     let dir = std::env::temp_dir().join(format!("upright-gate-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
     std::fs::create_dir_all(&dir).expect("scratch dir");
+    // The robot file names its URDF beside it.
+    std::fs::copy(root().join("robots/bbot.urdf"), dir.join("bbot.urdf")).expect("copy URDF");
     for rate in [80.0, 200.0] {
         let robot = dir.join(format!("bbot_{rate}.toml"));
         std::fs::write(&robot, config_text(rate, 1)).expect("write config");

@@ -31,6 +31,8 @@ fn edited_bbot(name: &str, edits: &[(&str, &str)]) -> PathBuf {
         assert!(toml.contains(from), "bbot.toml has no `{from}`");
         toml = toml.replacen(from, to, 1);
     }
+    // The robot file names its URDF beside it.
+    std::fs::copy(root().join("robots/bbot.urdf"), dir.join("bbot.urdf")).expect("copy URDF");
     let path = dir.join("robot.toml");
     std::fs::write(&path, toml).expect("write robot.toml");
     path

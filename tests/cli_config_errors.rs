@@ -48,10 +48,19 @@ fn text(bytes: &[u8]) -> String {
     String::from_utf8_lossy(bytes).into_owned()
 }
 
+/// The line (from 1) of robots/bbot.toml where `text` first appears.
+fn bbot_line(text: &str) -> usize {
+    let good = std::fs::read_to_string(root().join("robots/bbot.toml")).expect("bbot.toml");
+    let at = good.find(text).expect("in bbot.toml");
+    good[..at].lines().count() + usize::from(good[..at].ends_with('\n'))
+}
+
 /// `robots/bbot.toml` with its first `from` replaced by `to`, written into `dir`.
 fn edited_bbot(dir: &Path, from: &str, to: &str) -> String {
     let good = std::fs::read_to_string(root().join("robots/bbot.toml")).expect("bbot.toml");
     assert!(good.contains(from), "bbot.toml has no {from:?}");
+    // The robot file names its URDF beside it.
+    std::fs::copy(root().join("robots/bbot.urdf"), dir.join("bbot.urdf")).expect("copy URDF");
     let path = dir.join("edited.toml");
     std::fs::write(&path, good.replacen(from, to, 1)).expect("write config");
     path.display().to_string()
@@ -67,7 +76,10 @@ fn a_rate_too_high_to_simulate_is_refused_at_its_line_instead_of_settling_for_ho
         let stderr = text(&out.stderr);
         assert_eq!(out.status.code(), Some(1), "{rate}: {stderr}");
         assert!(
-            stderr.contains(&format!("{robot}:9: key `loop.rate_hz` = {rate}: expected")),
+            stderr.contains(&format!(
+                "{robot}:{}: key `loop.rate_hz` = {rate}: expected",
+                bbot_line("rate_hz = 1000.0")
+            )),
             "{rate}: {stderr}"
         );
     }
@@ -79,21 +91,12 @@ fn unusable_limits_are_named_by_file_line_and_key_not_by_debug_text() {
     let dir = scratch("limits");
     let log = dir.join("log").display().to_string();
     let cases = [
-        (
-            "limit = 885.0",
-            "limit = nan",
-            63,
-            "actuators.pwm_left.limit",
-        ),
-        (
-            "tilt_limit = 0.6",
-            "tilt_limit = -0.6",
-            75,
-            "safety.tilt_limit",
-        ),
-        ("scale = 1.0", "scale = nan", 61, "actuators.pwm_left.scale"),
+        ("limit = 885.0", "limit = nan", "actuators.pwm_left.limit"),
+        ("tilt_limit = 0.6", "tilt_limit = -0.6", "safety.tilt_limit"),
+        ("scale = 1.0", "scale = nan", "actuators.pwm_left.scale"),
     ];
-    for (from, to, line, key) in cases {
+    for (from, to, key) in cases {
+        let line = bbot_line(from);
         let robot = edited_bbot(&dir, from, to);
         let out = run(&["run", "--robot", &robot, "--log", &log]);
         let stderr = text(&out.stderr);

@@ -120,6 +120,8 @@ fn inproc_and_shm_lockstep_runs_follow_the_same_trajectory() {
     let dir = scratch("same-other");
     let text = std::fs::read_to_string(root().join("robots/bbot.toml")).expect("bbot.toml");
     let tilted = dir.join("tilted.toml");
+    // The robot file names its URDF beside it.
+    std::fs::copy(root().join("robots/bbot.urdf"), dir.join("bbot.urdf")).expect("copy URDF");
     std::fs::write(
         &tilted,
         text.replace("initial_pitch = 0.05", "initial_pitch = 0.0501"),

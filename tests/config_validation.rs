@@ -219,15 +219,21 @@ fn a_range_error_says_the_value_as_written_and_what_is_allowed() {
     let good = std::fs::read_to_string(robots().join("bbot.toml")).expect("bbot.toml");
     let text = good.replacen("limit = 885.0", "limit = -885.0", 1);
     let e = RobotConfig::from_str_at(&text, Path::new("b.toml")).unwrap_err();
+    let line = line_of(&good, "limit = 885.0");
     assert_eq!(
         e.to_string(),
-        "b.toml:63: key `actuators.pwm_left.limit` = -885.0: expected a finite number > 0"
+        format!(
+            "b.toml:{line}: key `actuators.pwm_left.limit` = -885.0: expected a finite number > 0"
+        )
     );
     let text = good.replacen("rate_hz = 1000.0", "rate_hz = 1e9", 1);
     let e = RobotConfig::from_str_at(&text, Path::new("b.toml")).unwrap_err();
+    let line = line_of(&good, "rate_hz = 1000.0");
     assert_eq!(
         e.to_string(),
-        "b.toml:9: key `loop.rate_hz` = 1e9: expected a finite number in (0, 100000] (Hz)"
+        format!(
+            "b.toml:{line}: key `loop.rate_hz` = 1e9: expected a finite number in (0, 100000] (Hz)"
+        )
     );
     let text = good.replacen("window = [-0.8, 0.8]", "window = [-0.8, 0.8, 3.0]", 1);
     let e = RobotConfig::from_str_at(&text, Path::new("b.toml")).unwrap_err();

@@ -517,3 +517,58 @@ fn two_motors_on_one_odrive_axis_are_refused_naming_both() {
     );
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// Bbot's own robot file under another name, so that only its data is used: the floating base on
+/// two wheels is built from bbot.urdf by the generic simulation, the gain designed on that
+/// simulation's sampled model; no Bbot code runs.
+fn bbot_as_data(dir: &Path) -> PathBuf {
+    let text = std::fs::read_to_string(root().join("robots/bbot.toml")).unwrap();
+    let urdf = root().join("robots/bbot.urdf");
+    let text = text
+        .replacen("name = \"bbot\"", "name = \"wheelbot\"", 1)
+        .replacen(
+            "urdf = \"bbot.urdf\"",
+            &format!("urdf = {:?}", urdf.display().to_string()),
+            1,
+        );
+    let path = dir.join("wheelbot.toml");
+    std::fs::write(&path, text).unwrap();
+    path
+}
+
+#[test]
+fn bbot_as_data_balances_through_its_push_as_the_dedicated_bbot_does() {
+    let dir = scratch("bbot-data");
+    let path = bbot_as_data(&dir);
+    let files = run(&path, &dir);
+    let dedicated = run(&root().join("robots/bbot.toml"), &dir);
+    for (what, s) in [("files", &files), ("dedicated", &dedicated)] {
+        println!(
+            "{what}: peak after the push {:.4} rad, last second {:.5} rad",
+            s.balance.peak_after_push, s.balance.tail_peak
+        );
+    }
+    assert!(files.recovered);
+    assert_eq!(files.tripped_cycles, 0);
+    assert!(files.balance.after_push > 0, "the push came");
+    assert!(
+        files.balance.tail_peak < 0.001,
+        "{}",
+        files.balance.tail_peak
+    );
+    // The gain differs a little: the files' model samples the simulation, the dedicated one adds
+    // the back-EMF analytically (crates/sim/tests/robot_files.rs): 0.0829 against 0.0737 rad.
+    let ratio = files.balance.peak_after_push / dedicated.balance.peak_after_push;
+    assert!((0.8..1.25).contains(&ratio), "{ratio}");
+    // Over iceoryx2, the same loop on the same simulation: the same figures.
+    let (file, log) = (path.display().to_string(), dir.display().to_string());
+    let out = upright(&["run", "--robot", &file, "--transport", "shm", "--log", &log]);
+    let stdout = text(&out.stdout);
+    assert_eq!(out.status.code(), Some(0), "{stdout}{}", text(&out.stderr));
+    let line = format!(
+        "peak after the push  {:.4} rad",
+        files.balance.peak_after_push
+    );
+    assert!(stdout.contains(&line), "expected `{line}` in\n{stdout}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}

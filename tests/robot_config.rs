@@ -37,6 +37,13 @@ fn doggo_config_designs_the_reported_lqr() {
     );
 }
 
+/// 1-based line of the first `needle` in robots/bbot.toml.
+fn line_of_bbot(needle: &str) -> usize {
+    let text = std::fs::read_to_string(robots().join("bbot.toml")).unwrap();
+    let at = text.find(needle).expect("in bbot.toml");
+    text[..at].matches('\n').count() + 1
+}
+
 fn bad(name: &str, edit: impl Fn(String) -> String) -> ConfigError {
     let text = std::fs::read_to_string(robots().join("bbot.toml")).unwrap();
     RobotConfig::from_str_at(&edit(text), Path::new(name)).unwrap_err()
@@ -50,7 +57,8 @@ fn unknown_key_is_rejected_with_file_and_line() {
     let msg = e.to_string();
     assert!(msg.contains("typo.toml"), "{msg}");
     assert!(msg.contains("unknown field `duraton`"), "{msg}");
-    assert!(msg.contains("line 11"), "{msg}");
+    let line = line_of_bbot("duration_s = 10.0") + 1;
+    assert!(msg.contains(&format!("line {line}")), "{msg}");
 }
 
 #[test]
@@ -67,7 +75,11 @@ fn wrong_type_and_bad_values_name_the_key() {
         t.replace("rate_hz = 1000.0", "rate_hz = -1.0")
     })
     .to_string();
-    assert!(msg.contains("rate.toml:9: key `loop.rate_hz`"), "{msg}");
+    let line = line_of_bbot("rate_hz = 1000.0");
+    assert!(
+        msg.contains(&format!("rate.toml:{line}: key `loop.rate_hz`")),
+        "{msg}"
+    );
     let e = bad("dir.toml", |t| {
         t.replacen("direction = 1 ", "direction = 2 ", 1)
     });

@@ -228,8 +228,13 @@ mod tests {
     const BBOT: &str = include_str!("../../robots/bbot.toml");
     const DOGGO: &str = include_str!("../../robots/doggo.toml");
 
+    /// `text` as a file of robots/ (Bbot's names its URDF beside it).
     fn load(text: &str) -> Result<LoadedRobot, AppError> {
-        LoadedRobot::from_text(text, Path::new("robot.toml"), &RunSettings::default())
+        LoadedRobot::from_text(
+            text,
+            Path::new("robots/robot.toml"),
+            &RunSettings::default(),
+        )
     }
 
     #[test]
@@ -243,7 +248,10 @@ mod tests {
         let text = DOGGO.replacen("name = \"doggo\"", "name = \"cart\"", 1);
         assert_ne!(text, DOGGO);
         let message = load(&text).err().map(|e| e.to_string()).unwrap_or_default();
-        assert!(message.starts_with("robot.toml: robot `cart`"), "{message}");
+        assert!(
+            message.starts_with("robots/robot.toml: robot `cart`"),
+            "{message}"
+        );
         assert!(message.contains("Doggo (name = \"doggo\")"), "{message}");
     }
 
@@ -254,7 +262,7 @@ mod tests {
                 duration_s: Some(bad),
                 ..RunSettings::default()
             };
-            let message = LoadedRobot::from_text(BBOT, Path::new("b.toml"), &settings)
+            let message = LoadedRobot::from_text(BBOT, Path::new("robots/b.toml"), &settings)
                 .err()
                 .map(|e| e.to_string())
                 .unwrap_or_default();
@@ -267,7 +275,7 @@ mod tests {
             duration_s: Some(0.001),
             ..RunSettings::default()
         };
-        let robot = LoadedRobot::from_text(BBOT, Path::new("b.toml"), &one);
+        let robot = LoadedRobot::from_text(BBOT, Path::new("robots/b.toml"), &one);
         assert_eq!(robot.map(|r| r.cycles()).ok(), Some(1));
     }
 }

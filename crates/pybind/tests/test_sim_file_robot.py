@@ -201,5 +201,13 @@ def test_a_copied_file_runs_and_bad_files_raise_with_file_and_key(tmp_path):
     assert "cartpole.toml:" in str(e.value)   # with its line
     with pytest.raises(FileNotFoundError, match="nothing.toml"):
         upright.sim.Robot(tmp_path / "nothing.toml")
-    with pytest.raises(ValueError, match=r"bbot\.toml: robot `bbot` names no `urdf`"):
-        upright.sim.Robot(ROBOTS / "bbot.toml")
+
+
+def test_bbot_from_its_files_is_a_floating_base_on_two_wheels():
+    # robots/bbot.toml names its URDF and states: the generic simulation builds the floating base
+    # on its two wheels, with one unstable tilt mode (6.32 1/s with the servos' back-EMF).
+    bot = upright.sim.Robot(ROBOTS / "bbot.toml")
+    a, b = bot.linearize(discrete=True)
+    assert a.shape == (5, 5) and b.shape == (5, 1)
+    growth = np.log(np.abs(np.linalg.eigvals(a))).max() * 1000.0
+    assert 6.0 < growth < 6.7, growth

@@ -193,6 +193,30 @@ pub struct SensorConfig {
     pub latency_s: Option<f64>,
     /// Fraction of samples that never arrive, [0, 1); absent: 0.
     pub loss: Option<f64>,
+    /// A gyro that measures no state: the URDF link it is fixed to (with `gyro_axis`). The
+    /// simulation reads that link's angular rate (rad/s) in its own frame, as an IMU does.
+    pub link: Option<String>,
+    /// The axis of the link's frame the gyro measures about.
+    pub gyro_axis: Option<GyroAxis>,
+}
+
+/// An axis of a link's own frame.
+#[derive(Clone, Copy, Debug, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum GyroAxis {
+    /// Roll (the link's x axis).
+    X,
+    /// Pitch (y).
+    Y,
+    /// Yaw (z).
+    Z,
+}
+
+impl GyroAxis {
+    /// The axis's index in a vector (x = 0).
+    pub fn index(self) -> usize {
+        self as usize
+    }
 }
 
 /// What an actuator takes.
@@ -468,7 +492,8 @@ impl RobotConfig {
         sections::check_safety(c, self)?;
         sections::check_backend(c, self)?;
         let bbot_sim = self.name == "bbot" && matches!(self.model, ModelConfig::Sim);
-        sections::check_sim(c, &self.sim, bbot_sim)?;
+        let floating_file = self.urdf.is_some() && self.base == Base::Floating;
+        sections::check_sim(c, &self.sim, bbot_sim || floating_file)?;
         states::check_states(c, self)?;
         bus::check_bus(c, self)
     }

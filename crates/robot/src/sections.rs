@@ -292,11 +292,11 @@ pub(crate) fn check_backend(c: &Checker<'_>, config: &RobotConfig) -> Result<(),
 /// `[sim]`: a starting tilt within ±[`MAX_TILT_RAD`], a push at a time >= 0 of at most
 /// ±[`MAX_PUSH_IMPULSE`], a deadband >= 0, each centre-of-mass offset component within
 /// ±[`MAX_COM_OFFSET_M`].
-/// `bbot_sim`: the config is Bbot's simulation, the one sim that applies `com_offset`.
+/// `shifts_com`: the config's simulation applies `com_offset` (to a floating base's root link).
 pub(crate) fn check_sim(
     c: &Checker<'_>,
     sim: &SimScenario,
-    bbot_sim: bool,
+    shifts_com: bool,
 ) -> Result<(), ConfigError> {
     c.number(
         &[Key("sim"), Key("initial_pitch")],
@@ -326,9 +326,10 @@ pub(crate) fn check_sim(
         Interval::NON_NEGATIVE,
     )?;
     let offset = [Key("sim"), Key("com_offset")];
-    if sim.com_offset.is_some() && !bbot_sim {
-        let message = "only Bbot's simulation (name = \"bbot\", model.source = \"sim\") can shift \
-                       its centre of mass; remove the key"
+    if sim.com_offset.is_some() && !shifts_com {
+        let message = "only Bbot's simulation and those of floating-base robot files (`urdf` \
+                       with base = \"floating\") can shift the centre of mass (of the root \
+                       link); remove the key"
             .to_string();
         return Err(c.invalid(&offset, "sim.com_offset", message));
     }

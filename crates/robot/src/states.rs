@@ -22,9 +22,9 @@ pub enum Base {
 #[derive(Clone, Copy, Debug, Deserialize, PartialEq, Eq)]
 #[serde(rename_all = "snake_case")]
 pub enum Quantity {
-    /// A joint's coordinate (rad, or m for a prismatic joint).
+    /// A joint's coordinate (rad, or m for a prismatic joint), or a link's pitch (rad).
     Position,
-    /// A joint's rate (rad/s, or m/s).
+    /// A joint's rate (rad/s, or m/s), or a link's pitch rate (rad/s).
     Velocity,
     /// A servo's applied voltage (V), the lagged state of an XM430 in PWM mode.
     Voltage,
@@ -48,10 +48,36 @@ pub struct StateConfig {
     pub name: String,
     /// The URDF joint whose position or velocity this is.
     pub joint: Option<String>,
+    /// Several URDF joints that move together, this state being their mean (two wheels on one
+    /// axle driven by the same model input).
+    pub joints: Option<Vec<String>>,
+    /// The URDF link whose pitch (rad, its tilt about the world's y axis, positive when its z
+    /// axis leans toward +x) or pitch rate this is: the root link of a floating base.
+    pub link: Option<String>,
     /// The actuator whose internal state this is (`quantity = "voltage"`).
     pub actuator: Option<String>,
+    /// Several actuators driven together, this state being their mean voltage.
+    pub actuators: Option<Vec<String>>,
     /// What the state is.
     pub quantity: Quantity,
+}
+
+impl StateConfig {
+    /// The joints this state reads (`joint` or `joints`; empty for a link or voltage state).
+    pub fn joint_names(&self) -> Vec<&str> {
+        names(&self.joint, &self.joints)
+    }
+
+    /// The actuators this state reads (`actuator` or `actuators`).
+    pub fn actuator_names(&self) -> Vec<&str> {
+        names(&self.actuator, &self.actuators)
+    }
+}
+
+fn names<'a>(one: &'a Option<String>, many: &'a Option<Vec<String>>) -> Vec<&'a str> {
+    let mut all: Vec<&str> = one.iter().map(String::as_str).collect();
+    all.extend(many.iter().flatten().map(String::as_str));
+    all
 }
 
 /// The motor behind an actuator's command, as the simulation models it.
@@ -136,7 +162,6 @@ pub(crate) fn check_states(c: &Checker<'_>, config: &RobotConfig) -> Result<(), 
     }
     for (i, s) in states.iter().enumerate() {
         let at = |f| [Key("states"), Item(i), Key(f)];
-        let key = |f: &str| format!("states.{}.{f}", s.name);
         if s.name.is_empty() {
             return Err(c.invalid(&at("name"), &format!("states[{i}].name"), "is empty".into()));
         }
@@ -145,35 +170,91 @@ pub(crate) fn check_states(c: &Checker<'_>, config: &RobotConfig) -> Result<(), 
             return Err(c.invalid(&at("name"), &format!("states[{i}].name"), message));
         }
         match s.quantity {
-            Quantity::Position | Quantity::Velocity if s.joint.is_none() => {
-                let message = "a position or velocity state names its URDF `joint`".into();
-                return Err(c.invalid(&at("quantity"), &key("joint"), message));
-            }
+            Quantity::Position | Quantity::Velocity => check_motion_state(c, s, i)?,
             Quantity::Voltage => check_voltage_state(c, config, i)?,
-            _ => {}
         }
     }
     Ok(())
 }
 
-/// A voltage state belongs to an actuator of the file whose motor is `xm430_pwm`.
+/// A position or velocity state reads exactly one of: a `joint`, a list of `joints` (their
+/// mean, each named once), or a `link`'s pitch.
+fn check_motion_state(c: &Checker<'_>, s: &StateConfig, i: usize) -> Result<(), ConfigError> {
+    let at = |f| [Key("states"), Item(i), Key(f)];
+    let key = |f: &str| format!("states.{}.{f}", s.name);
+    let given = [s.joint.is_some(), s.joints.is_some(), s.link.is_some()];
+    if given.iter().filter(|&&g| g).count() != 1 {
+        let message = "a position or velocity state names exactly one of its URDF `joint`, \
+                       the `joints` it is the mean of, or the `link` whose pitch it is"
+            .into();
+        return Err(c.invalid(&at("quantity"), &key("joint"), message));
+    }
+    if s.actuator.is_some() || s.actuators.is_some() {
+        let message = "only a voltage state belongs to an actuator".into();
+        return Err(c.invalid(&at("quantity"), &key("actuator"), message));
+    }
+    if let Some(list) = &s.joints {
+        check_list(c, list, &at("joints"), &key("joints"))?;
+    }
+    Ok(())
+}
+
+/// A list of names is not empty and names each entry once.
+fn check_list(
+    c: &Checker<'_>,
+    list: &[String],
+    at: &[super::spans::Step<'_>],
+    key: &str,
+) -> Result<(), ConfigError> {
+    if list.is_empty() {
+        return Err(c.invalid(at, key, "is empty".into()));
+    }
+    for (j, name) in list.iter().enumerate() {
+        if list[..j].contains(name) {
+            return Err(c.invalid(at, key, format!("names `{name}` twice")));
+        }
+    }
+    Ok(())
+}
+
+/// A voltage state belongs to one or more actuators of the file whose motor is `xm430_pwm`.
 fn check_voltage_state(c: &Checker<'_>, config: &RobotConfig, i: usize) -> Result<(), ConfigError> {
     let s = &config.states[i];
-    let at = [Key("states"), Item(i), Key("actuator")];
-    let key = format!("states.{}.actuator", s.name);
-    let Some(name) = &s.actuator else {
-        let message = "a voltage state names the `actuator` it belongs to".into();
-        return Err(c.invalid(&[Key("states"), Item(i), Key("quantity")], &key, message));
+    let field = if s.actuators.is_some() {
+        "actuators"
+    } else {
+        "actuator"
     };
-    match config.actuators.iter().find(|a| &a.name == name) {
-        None => Err(c.invalid(&at, &key, format!("`{name}` is not an actuator"))),
-        Some(a) if a.motor != Some(MotorModel::Xm430Pwm) => {
-            let message =
-                format!("`{name}` has no voltage state: only `motor = \"xm430_pwm\"` has");
-            Err(c.invalid(&at, &key, message))
-        }
-        Some(_) => Ok(()),
+    let at = [Key("states"), Item(i), Key(field)];
+    let key = format!("states.{}.{field}", s.name);
+    if s.joint.is_some() || s.joints.is_some() || s.link.is_some() {
+        let message = "a voltage state names the `actuator` it belongs to, not a joint or link";
+        return Err(c.invalid(
+            &[Key("states"), Item(i), Key("quantity")],
+            &key,
+            message.into(),
+        ));
     }
+    let names = s.actuator_names();
+    if names.is_empty() || (s.actuator.is_some() && s.actuators.is_some()) {
+        let message = "a voltage state names the `actuator` (or `actuators`) it belongs to".into();
+        return Err(c.invalid(&[Key("states"), Item(i), Key("quantity")], &key, message));
+    }
+    if let Some(list) = &s.actuators {
+        check_list(c, list, &at, &key)?;
+    }
+    for name in names {
+        match config.actuators.iter().find(|a| a.name == name) {
+            None => return Err(c.invalid(&at, &key, format!("`{name}` is not an actuator"))),
+            Some(a) if a.motor != Some(MotorModel::Xm430Pwm) => {
+                let message =
+                    format!("`{name}` has no voltage state: only `motor = \"xm430_pwm\"` has");
+                return Err(c.invalid(&at, &key, message));
+            }
+            Some(_) => {}
+        }
+    }
+    Ok(())
 }
 
 /// Each actuator's motor matches its `kind`; pulley radius and torque constant are in range.

@@ -4,7 +4,7 @@
 
 use super::checker::Checker;
 use super::spans::Step::{Item, Key};
-use super::{ConfigError, MotorModel, Quantity, RobotConfig};
+use super::{Base, ConfigError, MotorModel, Quantity, RobotConfig};
 use urdf_rs::JointType;
 
 /// Checks `config` against the URDF it names (nothing to check without `urdf`).
@@ -49,11 +49,20 @@ pub(crate) fn check_urdf(c: &Checker<'_>, config: &RobotConfig) -> Result<(), Co
         return Err(c.invalid(&[urdf], "states", message));
     }
     for (i, s) in config.states.iter().enumerate() {
-        if let Some(joint) = &s.joint {
-            let at = [Key("states"), Item(i), Key("joint")];
-            movable(joint).map_err(|m| c.invalid(&at, &format!("states.{}.joint", s.name), m))?;
+        let field = if s.joints.is_some() {
+            "joints"
+        } else {
+            "joint"
+        };
+        let at = [Key("states"), Item(i), Key(field)];
+        for joint in s.joint_names() {
+            movable(joint).map_err(|m| c.invalid(&at, &format!("states.{}.{field}", s.name), m))?;
+        }
+        if let Some(link) = &s.link {
+            check_link_state(c, config, &robot, i, link)?;
         }
     }
+    check_gyros(c, config, &robot)?;
     for (i, a) in config.actuators.iter().enumerate() {
         let Some(joint) = &a.joint else { continue };
         let at = [Key("actuators"), Item(i), Key("joint")];
@@ -80,7 +89,7 @@ fn check_coverage(
         config
             .states
             .iter()
-            .any(|s| s.quantity == q && s.joint.as_deref() == Some(joint))
+            .any(|s| s.quantity == q && s.joint_names().contains(&joint))
     };
     for j in robot.joints.iter().filter(|j| one_dof(&j.joint_type)) {
         for (q, what) in [
@@ -97,9 +106,20 @@ fn check_coverage(
             }
         }
     }
+    let pitch = config.states.iter().any(|s| s.link.is_some());
+    if config.base == Base::Floating && !pitch {
+        let message = format!(
+            "base = \"floating\" (the default): the model needs the pitch of the root link{} \
+             as a state (`link = ...`, position and velocity), or the file says base = \"fixed\"",
+            root_link(robot)
+                .map(|r| format!(" `{r}`"))
+                .unwrap_or_default()
+        );
+        return Err(c.invalid(&[Key("states")], "states", message));
+    }
     for a in &config.actuators {
         let voltage = config.states.iter().any(|s| {
-            s.quantity == Quantity::Voltage && s.actuator.as_deref() == Some(a.name.as_str())
+            s.quantity == Quantity::Voltage && s.actuator_names().contains(&a.name.as_str())
         });
         if a.motor == Some(MotorModel::Xm430Pwm) && !voltage {
             let message = format!(
@@ -111,6 +131,84 @@ fn check_coverage(
         }
     }
     Ok(())
+}
+
+/// A link state is the pitch (or pitch rate) of a floating base's root link, which then needs
+/// both; a fixed base's links move only through its joints.
+fn check_link_state(
+    c: &Checker<'_>,
+    config: &RobotConfig,
+    robot: &urdf_rs::Robot,
+    i: usize,
+    link: &str,
+) -> Result<(), ConfigError> {
+    let at = [Key("states"), Item(i), Key("link")];
+    let key = format!("states.{}.link", config.states[i].name);
+    let root = root_link(robot);
+    if config.base != Base::Floating {
+        let message = format!(
+            "`{link}`: a link's pitch is a state of a floating base (base = \"floating\"); a \
+             fixed base's links move through its joints' states"
+        );
+        return Err(c.invalid(&at, &key, message));
+    }
+    if root != Some(link) {
+        let message = format!(
+            "`{link}` is not the URDF's root link{}: a floating base's pitch is its root's",
+            root.map(|r| format!(" (`{r}`)")).unwrap_or_default()
+        );
+        return Err(c.invalid(&at, &key, message));
+    }
+    for q in [Quantity::Position, Quantity::Velocity] {
+        let both = config
+            .states
+            .iter()
+            .any(|s| s.quantity == q && s.link.as_deref() == Some(link));
+        if !both {
+            let message = format!("the base `{link}` needs both a pitch and a pitch-rate state");
+            return Err(c.invalid(&at, &key, message));
+        }
+    }
+    Ok(())
+}
+
+/// A gyro sensor names a link of the URDF and an axis, and measures no state besides.
+fn check_gyros(
+    c: &Checker<'_>,
+    config: &RobotConfig,
+    robot: &urdf_rs::Robot,
+) -> Result<(), ConfigError> {
+    for (i, s) in config.sensors.iter().enumerate() {
+        let at = |f| [Key("sensors"), Item(i), Key(f)];
+        let key = |f: &str| format!("sensors.{}.{f}", s.name);
+        match (&s.link, s.gyro_axis) {
+            (None, None) => continue,
+            (Some(_), None) | (None, Some(_)) => {
+                let message = "a gyro names both its `link` and its `gyro_axis`".into();
+                return Err(c.invalid(&at("name"), &key("gyro_axis"), message));
+            }
+            (Some(link), Some(_)) => {
+                if !robot.links.iter().any(|l| &l.name == link) {
+                    let message = format!("`{link}` is not a link of the URDF");
+                    return Err(c.invalid(&at("link"), &key("link"), message));
+                }
+                if s.state.is_some() {
+                    let message = "a gyro measures its link's rate, not a state: drop one".into();
+                    return Err(c.invalid(&at("state"), &key("state"), message));
+                }
+            }
+        }
+    }
+    Ok(())
+}
+
+/// The link no joint has as its child.
+fn root_link(robot: &urdf_rs::Robot) -> Option<&str> {
+    robot
+        .links
+        .iter()
+        .map(|l| l.name.as_str())
+        .find(|l| !robot.joints.iter().any(|j| j.child.link == *l))
 }
 
 /// A joint with one degree of freedom.

@@ -424,6 +424,52 @@ impl RobotWorld {
     }
 }
 
+/// A copy of a world's bodies, joints and contacts (with the solver's cached impulses), to
+/// return to: a sampled linearization starts every evaluation from the same resting contacts
+/// instead of from the impulses the previous evaluation left.
+#[derive(Clone)]
+pub struct WorldSnapshot {
+    bodies: rapier3d::prelude::RigidBodySet,
+    colliders: rapier3d::prelude::ColliderSet,
+    impulse_joints: rapier3d::prelude::ImpulseJointSet,
+    multibody_joints: rapier3d::prelude::MultibodyJointSet,
+    islands: rapier3d::prelude::IslandManager,
+    broad_phase: rapier3d::prelude::BroadPhaseBvh,
+    narrow_phase: rapier3d::prelude::NarrowPhase,
+}
+
+impl RobotWorld {
+    /// The world as it is now.
+    pub fn snapshot(&self) -> WorldSnapshot {
+        let p = &self.physics;
+        WorldSnapshot {
+            bodies: p.bodies.clone(),
+            colliders: p.colliders.clone(),
+            impulse_joints: p.impulse_joints.clone(),
+            multibody_joints: p.multibody_joints.clone(),
+            islands: p.islands.clone(),
+            broad_phase: p.broad_phase.clone(),
+            narrow_phase: p.narrow_phase.clone(),
+        }
+    }
+
+    /// Puts the world back as it was at `snapshot` (taken of this world).
+    pub fn restore(&mut self, snapshot: &WorldSnapshot) {
+        let p = &mut self.physics;
+        p.bodies.clone_from(&snapshot.bodies);
+        p.colliders.clone_from(&snapshot.colliders);
+        p.impulse_joints.clone_from(&snapshot.impulse_joints);
+        p.multibody_joints.clone_from(&snapshot.multibody_joints);
+        p.islands.clone_from(&snapshot.islands);
+        p.broad_phase.clone_from(&snapshot.broad_phase);
+        p.narrow_phase.clone_from(&snapshot.narrow_phase);
+        // The pipeline caches solver assemblies by the joint sets' epoch counters, which the
+        // copies have wound back: a fresh pipeline rebuilds them from the restored joints (a
+        // stale one ignored every motor set after the restore).
+        p.physics_pipeline = rapier3d::prelude::PhysicsPipeline::new();
+    }
+}
+
 /// Wraps an angle into (-π, π].
 pub fn wrap_angle(a: f64) -> f64 {
     let tau = core::f64::consts::TAU;

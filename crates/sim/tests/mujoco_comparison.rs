@@ -111,8 +111,8 @@ fn unstable_eigenvalue(model: &LinearModel) -> f64 {
         .fold(f64::NEG_INFINITY, f64::max)
 }
 
-/// upright's figures, named as compare.py names MuJoCo's.
-fn upright_figures() -> Vec<(&'static str, f64)> {
+/// upright's figures, each with the name compare.py gives MuJoCo's.
+fn upright_figures() -> Vec<(&'static str, &'static str, f64)> {
     let mut bbot = Bbot::bbot(&BbotConfig::default()).expect("default Bbot builds");
     let free = unstable_eigenvalue(&bbot_mechanics(bbot.plant_mut()));
     let damped = unstable_eigenvalue(&bbot_linear_model(bbot.plant_mut()));
@@ -120,16 +120,20 @@ fn upright_figures() -> Vec<(&'static str, f64)> {
     let doggo_free = unstable_eigenvalue(&doggo_linearization(doggo.plant_mut()));
     let (wheel_growth, wheel_fall) = file_robot_figures("reaction_wheel.toml");
     let (cart_growth, cart_fall) = file_robot_figures("cartpole.toml");
+    // Bbot from its files alone (the generic floating base): its fall with the torque off.
+    let (_, bbot_files_fall) = file_robot_figures("bbot.toml");
+    let same = |name: &'static str, value: f64| (name, name, value);
     vec![
-        ("reaction_wheel.eigenvalue_free", wheel_growth),
-        ("reaction_wheel.fall_time", wheel_fall),
-        ("cartpole.eigenvalue_free", cart_growth),
-        ("cartpole.fall_time", cart_fall),
-        ("bbot.eigenvalue_free", free),
-        ("bbot.eigenvalue_back_emf", damped),
-        ("bbot.fall_time", bbot_fall_time()),
-        ("doggo.eigenvalue_free", doggo_free),
-        ("doggo.fall_time", doggo_fall_time(DoggoAngle::Leg)),
+        same("reaction_wheel.eigenvalue_free", wheel_growth),
+        same("reaction_wheel.fall_time", wheel_fall),
+        same("cartpole.eigenvalue_free", cart_growth),
+        same("cartpole.fall_time", cart_fall),
+        same("bbot.eigenvalue_free", free),
+        same("bbot.eigenvalue_back_emf", damped),
+        same("bbot.fall_time", bbot_fall_time()),
+        ("bbot_files.fall_time", "bbot.fall_time", bbot_files_fall),
+        same("doggo.eigenvalue_free", doggo_free),
+        same("doggo.fall_time", doggo_fall_time(DoggoAngle::Leg)),
     ]
 }
 
@@ -151,8 +155,8 @@ fn upright_agrees_with_mujoco_on_the_same_urdf() {
         "compare.py falls over another range"
     );
     let mut disagree = Vec::new();
-    for (name, ours) in upright_figures() {
-        let theirs = figure(&mujoco, name);
+    for (name, theirs_name, ours) in upright_figures() {
+        let theirs = figure(&mujoco, theirs_name);
         let err = (ours - theirs).abs() / theirs.abs();
         println!(
             "{name:<26} upright {ours:9.4}  MuJoCo {theirs:9.4}  ({:+.2} %)",

@@ -154,3 +154,106 @@ fn a_sensor_samples_at_its_own_rate_and_delivers_after_its_latency() {
     // The other sensors stay at the loop's rate with no delay.
     assert!(fresh[1] && fresh[2] && fresh[3]);
 }
+
+/// Bbot from its files alone: the floating base on two wheels built from bbot.urdf by the
+/// generic simulation, against the dedicated Bbot plant's model (whose eigenvalues MuJoCo
+/// confirms, see mujoco_comparison.rs).
+#[test]
+fn bbot_from_its_files_has_the_dedicated_plants_dynamics() {
+    let config = robot("bbot.toml");
+    let mut sim = RobotSim::new(&config).unwrap();
+    let model = sim.linearize();
+    let mut eig: Vec<f64> = model
+        .ad
+        .complex_eigenvalues()
+        .iter()
+        .map(|l| l.norm().ln() / model.dt)
+        .collect();
+    eig.sort_by(f64::total_cmp);
+    let mut bbot = upright_sim::Bbot::bbot(&upright_sim::BbotConfig {
+        control_hz: 1000.0,
+        ..Default::default()
+    })
+    .unwrap();
+    let reference = upright_sim::bbot_linear_model(bbot.plant_mut());
+    let mut want: Vec<f64> = reference
+        .a
+        .complex_eigenvalues()
+        .iter()
+        .map(|l| l.re)
+        .collect();
+    want.sort_by(f64::total_cmp);
+    println!("files: {eig:?}\ndedicated: {want:?}");
+    // The dedicated model adds the servo's back-EMF as a continuous damping to the sampled
+    // mechanics; the files' model samples the simulation as it runs, where rapier applies that
+    // damping implicitly once per 1 ms step (its fast electrical mode is -1364 against -1591
+    // 1/s). The tilt mode they share: 6.32 against 6.49 1/s.
+    let (files, dedicated) = (eig[eig.len() - 1], want[want.len() - 1]);
+    assert!(
+        (files / dedicated - 1.0).abs() < 0.03,
+        "{files} vs {dedicated}"
+    );
+    assert!(
+        eig.iter().filter(|&&l| l > 1e-3).count() == 1,
+        "one unstable mode: {eig:?}"
+    );
+}
+
+/// The same plant, not only the same model: from a tilt, under the same PWM on both wheels, the
+/// floating base built from bbot.urdf follows the dedicated Bbot plant's trajectory (to the
+/// physics engine's single-precision rounding) for 0.4 s.
+#[test]
+fn bbot_from_its_files_moves_as_the_dedicated_plant() {
+    use upright_core::CommandFrame;
+    let mut config = robot("bbot.toml");
+    config.sim.initial_pitch = 0.05;
+    let mut files = RobotSim::new(&config).unwrap();
+    let mut dedicated = upright_sim::Bbot::bbot(&upright_sim::BbotConfig {
+        control_hz: 1000.0,
+        initial_pitch: 0.05,
+        ..Default::default()
+    })
+    .unwrap();
+    let mut worst = 0.0_f64;
+    for k in 0..400 {
+        let pwm = if k < 200 { 300.0 } else { -200.0 };
+        let a = files.plant().state();
+        let b = dedicated.plant().planar_state();
+        let b = [b.wheel_angle, b.pitch, b.wheel_rate, b.pitch_rate];
+        for (x, y) in a.iter().zip(b) {
+            worst = worst.max((x - y).abs());
+        }
+        files.advance(&[pwm, pwm], true).unwrap();
+        let command = CommandFrame {
+            values: [pwm; 2],
+            enable: true,
+        };
+        dedicated.advance(&command).unwrap();
+    }
+    println!("largest difference over 0.4 s: {worst:e}");
+    assert!(worst < 1e-4, "{worst}");
+}
+
+/// Bbot from its files balances through its push under full-state LQR on the sampled model
+/// (the true state fed back: its wheel angle has no sensor).
+#[test]
+fn bbot_from_its_files_balances_through_its_push() {
+    let config = robot("bbot.toml");
+    let mut sim = RobotSim::new(&config).unwrap();
+    let k = gain(&config, &mut sim);
+    let rate = *config.loop_.rate_hz.get_ref();
+    let push = (config.sim.push_at_s.unwrap() * rate) as usize;
+    let mut peak = 0.0_f64;
+    for cycle in 0..(10.0 * rate) as usize {
+        let x = DVector::from_vec(sim.plant().state());
+        if cycle >= push {
+            peak = peak.max(x[1].abs());
+        }
+        let u = (-&k * x)[0].clamp(-885.0, 885.0);
+        sim.advance(&[u, u], true).unwrap();
+    }
+    let end = sim.plant().state()[1].abs();
+    println!("bbot from files: peak {peak:.4} rad after the push, {end:.5} rad at 10 s");
+    assert!(peak > 0.005 && peak < 0.3, "{peak}");
+    assert!(end < 0.005, "{end}");
+}

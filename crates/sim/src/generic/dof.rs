@@ -70,11 +70,6 @@ impl Dofs {
         Ok(Self { handle, list })
     }
 
-    /// The joint called `name`.
-    pub fn get(&self, name: &str) -> Option<&Dof> {
-        self.list.iter().find(|(n, _)| n == name).map(|(_, d)| d)
-    }
-
     /// Joint `i`, in the order given to [`Self::new`].
     pub fn at(&self, i: usize) -> &Dof {
         &self.list[i].1

@@ -6,6 +6,7 @@ mod dof;
 mod motor;
 mod plant;
 mod sim;
+mod wheels;
 
 pub use plant::FilePlant;
 pub use sim::RobotSim;

@@ -25,6 +25,15 @@ enum Drive {
     Xm430Pwm(Xm430),
 }
 
+/// A DC motor as a joint drive: torque = damping · (free_speed − joint rate).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) struct DcDrive {
+    /// Joint rate at which the motor gives no torque (rad/s or m/s).
+    pub free_speed: f64,
+    /// Torque per unit of rate below the free speed (N·m·s/rad or N·s/m).
+    pub damping: f64,
+}
+
 /// One actuator's motor and transmission.
 #[derive(Clone, Copy, Debug)]
 pub(crate) struct Motor {
@@ -107,6 +116,34 @@ impl Motor {
         };
         self.effort = self.direction * torque / self.radius;
         self.effort
+    }
+
+    /// For an XM430 in PWM mode on a joint that can carry rapier's implicit motor: advances the
+    /// voltage over `dt` and returns the joint's drive, `Some(None)` with the torque off (the
+    /// H-bridge floats: no drive, no back-EMF braking). `None` for every other motor, whose
+    /// [`Self::effort`] is applied as an explicit torque.
+    pub fn implicit(
+        &mut self,
+        command: Option<f64>,
+        rate: f64,
+        dt: f64,
+    ) -> Option<Option<DcDrive>> {
+        let Drive::Xm430Pwm(servo) = &mut self.drive else {
+            return None;
+        };
+        let Some(pwm) = command else {
+            servo.set_voltage(0.0);
+            self.effort = 0.0;
+            return Some(None);
+        };
+        let v = servo.advance(pwm, dt);
+        let p = *servo.params();
+        let omega = self.direction * rate / self.radius;
+        self.effort = self.direction * p.torque(v, omega) / self.radius;
+        Some(Some(DcDrive {
+            free_speed: self.direction * p.free_speed(v) * self.radius,
+            damping: p.electrical_damping() / (self.radius * self.radius),
+        }))
     }
 
     /// The last effort applied (N·m or N).

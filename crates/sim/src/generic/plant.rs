@@ -1,5 +1,5 @@
-//! The physics of a robot file: its URDF as a fixed-root multibody, a motor on each actuated
-//! joint, and the state vector the file declares by name.
+//! The physics of a robot file: its URDF as a fixed-root multibody or a floating base on wheels,
+//! a motor on each actuated joint, and the state vector the file declares by name.
 
 use rapier3d::math::{Real, Vector};
 use rapier3d::prelude::RigidBodyHandle;
@@ -7,51 +7,64 @@ use upright_robot::{Base, Quantity, RobotConfig};
 
 use super::dof::Dofs;
 use super::motor::Motor;
-use crate::robot_world::{RobotWorld, WorldOptions};
+use super::wheels::{body_rate, root_link, Wheels};
+use crate::effects::ComOffset;
+use crate::robot_world::{RobotWorld, RotaryJoint, WorldOptions, WorldSnapshot};
 use crate::urdf_model::RobotDescription;
 use crate::{Result, SimError};
 
 /// What one entry of the state vector reads.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Debug, PartialEq, Eq)]
 enum Slot {
-    /// Position of joint `i` of the plant's joints.
-    Position(usize),
-    /// Rate of joint `i`.
-    Velocity(usize),
-    /// Voltage of actuator `i`'s motor.
-    Voltage(usize),
+    /// Mean position of the plant's joints `i…` (one joint, or wheels driven together).
+    Position(Vec<usize>),
+    /// Mean rate of the joints.
+    Velocity(Vec<usize>),
+    /// Pitch of the floating base (rad).
+    Pitch,
+    /// Pitch rate of the floating base (rad/s).
+    PitchRate,
+    /// Mean voltage of the actuators' motors.
+    Voltage(Vec<usize>),
+}
+
+/// How the plant's joints are generalized coordinates.
+enum Frame {
+    /// A fixed-root multibody: each joint's coordinate read from the multibody.
+    Chain(Dofs),
+    /// A floating base on wheels: its pitch, and each wheel's angle relative to it.
+    Wheeled(Wheels),
 }
 
 /// A robot built from its files.
 pub struct FilePlant {
     world: RobotWorld,
-    dofs: Dofs,
+    frame: Frame,
     joint_names: Vec<String>,
     slots: Vec<Slot>,
     /// Per actuator: the joint it drives (index into the joints) and its motor.
     motors: Vec<(usize, Motor)>,
     command: Option<Vec<f64>>,
     push: Option<(RigidBodyHandle, f64)>,
+    /// Per gyro sensor (by sensor index): the link's body and the axis it reads.
+    gyros: Vec<Option<(RigidBodyHandle, usize)>>,
 }
 
 impl FilePlant {
     /// Builds the robot `config` describes from the URDF it names, at rest in the URDF's zero
-    /// configuration; `dt` is the physics step (s).
+    /// configuration (a floating base settled upright onto its wheels); `dt` is the physics
+    /// step (s).
     pub fn new(config: &RobotConfig, dt: f64) -> Result<Self> {
         let urdf = config.urdf_path().ok_or_else(|| SimError::RobotFile {
             file: config.dir.clone(),
             message: format!("robot `{}` names no `urdf`", config.name),
         })?;
-        if config.base == Base::Floating {
-            return Err(SimError::RobotFile {
-                file: urdf,
-                message: "base = \"floating\": robots are simulated from their files with a \
-                          fixed base only (a pivot, a rail, a pinned foot); Bbot's wheeled base \
-                          has its own plant"
-                    .into(),
-            });
+        let mut description = RobotDescription::load(&urdf)?;
+        let floating = config.base == Base::Floating;
+        if let Some([x, y, z]) = config.sim.com_offset {
+            let root = root_link(&description.robot).unwrap_or_default();
+            ComOffset { x, y, z }.apply(&mut description, &root)?;
         }
-        let description = RobotDescription::load(&urdf)?;
         let joint_names: Vec<String> = description
             .robot
             .joints
@@ -60,12 +73,17 @@ impl FilePlant {
             .map(|j| j.name.clone())
             .collect();
         let options = WorldOptions {
-            fixed_root: true,
-            multibody: true,
+            fixed_root: !floating,
+            multibody: !floating,
+            ground: floating,
             ..WorldOptions::default()
         };
-        let world = RobotWorld::build(description, options, dt)?;
-        let dofs = Dofs::new(&world, &joint_names)?;
+        let mut world = RobotWorld::build(description, options, dt)?;
+        let frame = if floating {
+            Frame::Wheeled(Wheels::new(&mut world, &joint_names)?)
+        } else {
+            Frame::Chain(Dofs::new(&world, &joint_names)?)
+        };
         let joint_index = |name: &str| joint_names.iter().position(|n| n == name);
         let slots = slots_of(config, &joint_index, &urdf)?;
         let motors = config
@@ -77,18 +95,27 @@ impl FilePlant {
                     file: urdf.clone(),
                     joint: name.to_string(),
                 })?;
-                let prismatic = dofs.get(name).is_some_and(|d| d.prismatic);
+                let prismatic = matches!(&frame, Frame::Chain(d) if d.at(i).prismatic);
                 Ok((i, Motor::new(a, prismatic)?))
+            })
+            .collect::<Result<Vec<_>>>()?;
+        let gyros = config
+            .sensors
+            .iter()
+            .map(|s| match (&s.link, s.gyro_axis) {
+                (Some(link), Some(axis)) => Ok(Some((world.link(link)?, axis.index()))),
+                _ => Ok(None),
             })
             .collect::<Result<Vec<_>>>()?;
         Ok(Self {
             world,
-            dofs,
+            frame,
             joint_names,
             slots,
             motors,
             command: None,
             push: None,
+            gyros,
         })
     }
 
@@ -104,35 +131,74 @@ impl FilePlant {
 
     /// The true state, in the order of the file's `[[states]]`.
     pub fn state(&self) -> Vec<f64> {
-        self.slots
-            .iter()
-            .map(|slot| match *slot {
-                Slot::Position(j) => self.dofs.position(&self.world, self.dofs.at(j)),
-                Slot::Velocity(j) => self.dofs.velocity(&self.world, self.dofs.at(j)),
-                Slot::Voltage(a) => self.motors[a].1.voltage(),
-            })
-            .collect()
+        self.slots.iter().map(|slot| self.read(slot)).collect()
+    }
+
+    /// What gyro sensor `sensor` reads (rad/s), `None` for a sensor that measures a state.
+    pub fn gyro(&self, sensor: usize) -> Option<f64> {
+        let (body, axis) = (*self.gyros.get(sensor)?)?;
+        Some(body_rate(self.world.body(body))[axis])
+    }
+
+    fn read(&self, slot: &Slot) -> f64 {
+        let mean = |list: &[usize], f: &dyn Fn(usize) -> f64| {
+            list.iter().map(|&i| f(i)).sum::<f64>() / list.len().max(1) as f64
+        };
+        match slot {
+            Slot::Position(js) => mean(js, &|j| self.position(j)),
+            Slot::Velocity(js) => mean(js, &|j| self.velocity(j)),
+            Slot::Voltage(a) => mean(a, &|i| self.motors[i].1.voltage()),
+            Slot::Pitch => match &self.frame {
+                Frame::Wheeled(w) => w.pitch(&self.world),
+                Frame::Chain(_) => 0.0,
+            },
+            Slot::PitchRate => match &self.frame {
+                Frame::Wheeled(w) => w.pitch_rate(&self.world),
+                Frame::Chain(_) => 0.0,
+            },
+        }
+    }
+
+    fn position(&self, j: usize) -> f64 {
+        match &self.frame {
+            Frame::Chain(d) => d.position(&self.world, d.at(j)),
+            Frame::Wheeled(w) => w.position(j),
+        }
+    }
+
+    fn velocity(&self, j: usize) -> f64 {
+        match &self.frame {
+            Frame::Chain(d) => d.velocity(&self.world, d.at(j)),
+            Frame::Wheeled(w) => w.velocity(&self.world, j),
+        }
+    }
+
+    fn joint(&self, j: usize) -> RotaryJoint {
+        match &self.frame {
+            Frame::Chain(d) => d.at(j).joint,
+            Frame::Wheeled(w) => *w.joint(j),
+        }
     }
 
     /// Sets the state (in `[[states]]` order); joints the states do not name keep theirs.
     pub fn set_state(&mut self, x: &[f64]) {
-        let dofs: Vec<_> = self.dofs.iter().copied().collect();
-        let mut q: Vec<f64> = dofs
-            .iter()
-            .map(|d| self.dofs.position(&self.world, d))
-            .collect();
-        let mut qd: Vec<f64> = dofs
-            .iter()
-            .map(|d| self.dofs.velocity(&self.world, d))
-            .collect();
+        let n = self.joint_names.len();
+        let mut q: Vec<f64> = (0..n).map(|j| self.position(j)).collect();
+        let mut qd: Vec<f64> = (0..n).map(|j| self.velocity(j)).collect();
+        let mut pitch = [self.read(&Slot::Pitch), self.read(&Slot::PitchRate)];
         for (slot, &v) in self.slots.iter().zip(x) {
-            match *slot {
-                Slot::Position(j) => q[j] = v,
-                Slot::Velocity(j) => qd[j] = v,
-                Slot::Voltage(a) => self.motors[a].1.set_voltage(v),
+            match slot {
+                Slot::Position(js) => js.iter().for_each(|&j| q[j] = v),
+                Slot::Velocity(js) => js.iter().for_each(|&j| qd[j] = v),
+                Slot::Pitch => pitch[0] = v,
+                Slot::PitchRate => pitch[1] = v,
+                Slot::Voltage(a) => a.iter().for_each(|&i| self.motors[i].1.set_voltage(v)),
             }
         }
-        self.dofs.set(&mut self.world, &q, &qd);
+        match &mut self.frame {
+            Frame::Chain(d) => d.set(&mut self.world, &q, &qd),
+            Frame::Wheeled(w) => w.place(&mut self.world, pitch, &q, &qd),
+        }
     }
 
     /// Latches one command per actuator (actuator units) until the next call; `None` turns
@@ -146,30 +212,50 @@ impl FilePlant {
         self.motors.iter().map(|(_, m)| m.last_effort()).collect()
     }
 
-    /// Pushes the link carried by the joint of state `state` horizontally (+x) with `impulse`
-    /// N·s, spread over the next physics step.
+    /// Pushes horizontally (+x) with `impulse` N·s, spread over the next physics step, the link
+    /// state `state` belongs to: the child of its joint, or the floating base.
     pub fn push(&mut self, state: usize, impulse: f64) {
-        let joint = match self.slots.get(state) {
-            Some(Slot::Position(j) | Slot::Velocity(j)) => *j,
-            _ => return,
+        let body = match (self.slots.get(state), &self.frame) {
+            (Some(Slot::Position(js) | Slot::Velocity(js)), _) if !js.is_empty() => {
+                Some(self.joint(js[0]).child)
+            }
+            (Some(Slot::Pitch | Slot::PitchRate), Frame::Wheeled(w)) => Some(w.base()),
+            _ => None,
         };
-        if let Some(d) = self.dofs.iter().nth(joint) {
-            self.push = Some((d.joint.child, impulse));
+        if let Some(body) = body {
+            self.push = Some((body, impulse));
         }
     }
 
     /// Applies every motor's effort (and a pending push) and advances the physics by its step.
     pub fn substep(&mut self) {
         let dt = self.world.dt();
-        for (i, (j, motor)) in self.motors.iter_mut().enumerate() {
-            let dof = *self.dofs.at(*j);
-            let rate = self.dofs.velocity(&self.world, &dof);
+        let implicit = matches!(self.frame, Frame::Wheeled(_));
+        for i in 0..self.motors.len() {
+            let j = self.motors[i].0;
+            let joint = self.joint(j);
+            let rate = self.velocity(j);
             let command = self.command.as_ref().map(|c| c[i]);
-            let effort = motor.effort(command, rate, dt);
-            if dof.prismatic {
-                self.world.apply_joint_force(&dof.joint, effort);
-            } else {
-                self.world.apply_joint_torque(&dof.joint, effort);
+            let prismatic = matches!(&self.frame, Frame::Chain(d) if d.at(j).prismatic);
+            let motor = &mut self.motors[i].1;
+            match implicit
+                .then(|| motor.implicit(command, rate, dt))
+                .flatten()
+            {
+                Some(Some(drive)) => {
+                    let cap = joint.limits.effort;
+                    self.world
+                        .set_dc_motor(&joint, drive.free_speed, drive.damping, cap);
+                }
+                Some(None) => self.world.release_motor(&joint),
+                None if prismatic => {
+                    let effort = motor.effort(command, rate, dt);
+                    self.world.apply_joint_force(&joint, effort);
+                }
+                None => {
+                    let effort = motor.effort(command, rate, dt);
+                    self.world.apply_joint_torque(&joint, effort);
+                }
             }
         }
         if let Some((body, impulse)) = self.push.take() {
@@ -177,11 +263,25 @@ impl FilePlant {
             self.world.body_mut(body).add_force(force, true);
         }
         self.world.step();
+        if let Frame::Wheeled(w) = &mut self.frame {
+            w.track(&self.world);
+        }
     }
 
     /// Whether the physics produced a non-finite state.
     pub fn diverged(&self) -> bool {
         self.world.diverged()
+    }
+
+    /// The physics as it is now (bodies, joints, contacts), to [`Self::restore`].
+    pub(crate) fn snapshot(&self) -> WorldSnapshot {
+        self.world.snapshot()
+    }
+
+    /// Returns the physics to `snapshot`, and the state vector with it.
+    pub(crate) fn restore(&mut self, snapshot: &WorldSnapshot, state: &[f64]) {
+        self.world.restore(snapshot);
+        self.set_state(state);
     }
 }
 
@@ -200,19 +300,44 @@ fn slots_of(
                 message: format!("state `{}`: `{name}` is not a movable joint", s.name),
             };
             match s.quantity {
-                Quantity::Position | Quantity::Velocity => {
-                    let name = s.joint.as_deref().unwrap_or_default();
-                    let j = joint_index(name).ok_or_else(|| unknown(name))?;
+                Quantity::Position | Quantity::Velocity if s.link.is_some() => {
+                    if config.base != Base::Floating {
+                        return Err(SimError::RobotFile {
+                            file: urdf.to_path_buf(),
+                            message: format!(
+                                "state `{}`: a link's pitch is a state of a floating base",
+                                s.name
+                            ),
+                        });
+                    }
                     Ok(if s.quantity == Quantity::Position {
-                        Slot::Position(j)
+                        Slot::Pitch
                     } else {
-                        Slot::Velocity(j)
+                        Slot::PitchRate
+                    })
+                }
+                Quantity::Position | Quantity::Velocity => {
+                    let joints = s
+                        .joint_names()
+                        .into_iter()
+                        .map(|name| joint_index(name).ok_or_else(|| unknown(name)))
+                        .collect::<Result<Vec<_>>>()?;
+                    Ok(if s.quantity == Quantity::Position {
+                        Slot::Position(joints)
+                    } else {
+                        Slot::Velocity(joints)
                     })
                 }
                 Quantity::Voltage => {
-                    let name = s.actuator.as_deref().unwrap_or_default();
-                    let a = config.actuators.iter().position(|a| a.name == name);
-                    a.map(Slot::Voltage).ok_or_else(|| unknown(name))
+                    let actuators = s
+                        .actuator_names()
+                        .into_iter()
+                        .map(|name| {
+                            let a = config.actuators.iter().position(|a| a.name == name);
+                            a.ok_or_else(|| unknown(name))
+                        })
+                        .collect::<Result<Vec<_>>>()?;
+                    Ok(Slot::Voltage(actuators))
                 }
             }
         })

@@ -20,11 +20,14 @@ const MAX_PHYSICS_DT: f64 = 1e-3;
 /// A simulated robot built from its robot file.
 pub struct RobotSim {
     plant: FilePlant,
+    /// The robot as its files describe it, when `[sim] com_offset` shifts the simulated one:
+    /// the controller designs on what it was told, the offset is a disturbance it must reject.
+    nominal: Option<FilePlant>,
     timing: Timing,
     inputs: Vec<InputChain>,
     channels: Vec<SensorChannel>,
-    /// The state each sensor measures.
-    measured: Vec<usize>,
+    /// The state each sensor measures (`None`: a gyro, read from its link).
+    measured: Vec<Option<usize>>,
     /// Per actuator: (model input, direction × scale), the controller's map from model inputs.
     input_map: Vec<(usize, f64)>,
     inputs_count: usize,
@@ -41,17 +44,28 @@ impl RobotSim {
         let rate = *config.loop_.rate_hz.get_ref();
         let timing = Timing::new(rate, MAX_PHYSICS_DT)?;
         let mut plant = FilePlant::new(config, timing.physics_dt)?;
+        let nominal = match config.sim.com_offset {
+            Some(_) => {
+                let mut described = config.clone();
+                described.sim.com_offset = None;
+                Some(FilePlant::new(&described, timing.physics_dt)?)
+            }
+            None => None,
+        };
         let measured = config
             .sensors
             .iter()
-            .map(|s| {
-                s.state.ok_or_else(|| SimError::RobotFile {
+            .map(|s| match (s.state, &s.link) {
+                (Some(state), _) => Ok(Some(state)),
+                (None, Some(_)) => Ok(None),
+                (None, None) => Err(SimError::RobotFile {
                     file: config.dir.clone(),
                     message: format!(
-                        "sensor `{}` measures no state: the simulation of a robot file needs one",
+                        "sensor `{}` measures no state and is no gyro (`link`, `gyro_axis`): \
+                         the simulation of a robot file has nothing to give it",
                         s.name
                     ),
-                })
+                }),
             })
             .collect::<Result<Vec<_>>>()?;
         let channels = config
@@ -89,6 +103,7 @@ impl RobotSim {
         };
         let mut sim = Self {
             plant,
+            nominal,
             timing,
             inputs,
             channels,
@@ -183,16 +198,18 @@ impl RobotSim {
 
     /// The sampled linear model over one control period about the zero state with zero input:
     /// x⁺ = Ad x + Bd u with x in `[[states]]` order and u the model inputs (`model_input`,
-    /// mapped to each actuator by its scale and direction, as the controller does). The plant is
-    /// left in the state it was in, with the motors off until the next command.
+    /// mapped to each actuator by its scale and direction, as the controller does), of the robot
+    /// as its files describe it (without `[sim] com_offset`). The plant is left in the state it
+    /// was in, with the motors off until the next command.
     pub fn linearize(&mut self) -> DiscreteLinearModel {
-        let before = self.plant.state();
+        let plant = self.nominal.as_mut().unwrap_or(&mut self.plant);
+        let before = plant.state();
+        let rest = plant.snapshot();
         let n = before.len();
         let hx = vec![1e-3; n];
         let dt = self.timing.control_period;
         let substeps = self.timing.substeps;
         let map = self.input_map.clone();
-        let plant = &mut self.plant;
         let model = linearize_discrete(
             &vec![0.0; n],
             &vec![0.0; self.inputs_count],
@@ -200,7 +217,8 @@ impl RobotSim {
             1e-2,
             dt,
             |x, u| {
-                plant.set_state(x);
+                // Every evaluation from the same contacts and cached solver impulses.
+                plant.restore(&rest, x);
                 let command: Vec<f64> = map.iter().map(|&(j, k)| k * u[j]).collect();
                 plant.latch(Some(&command));
                 for _ in 0..substeps {
@@ -209,8 +227,8 @@ impl RobotSim {
                 plant.state()
             },
         );
-        self.plant.set_state(&before);
-        self.plant.latch(None);
+        plant.restore(&rest, &before);
+        plant.latch(None);
         model
     }
 
@@ -233,9 +251,13 @@ impl RobotSim {
             return;
         }
         let truth = self.plant.state();
-        for (channel, &state) in self.channels.iter_mut().zip(&self.measured) {
+        for (i, (channel, state)) in self.channels.iter_mut().zip(&self.measured).enumerate() {
             if channel.due(self.time) {
-                channel.sample(self.time, truth[state]);
+                let value = match state {
+                    Some(s) => truth[*s],
+                    None => self.plant.gyro(i).unwrap_or(0.0),
+                };
+                channel.sample(self.time, value);
             }
         }
     }
