@@ -3,7 +3,7 @@
 
 use super::bbot_setup::bbot_with_controller;
 use super::error::AppError;
-use super::file_robot_run::file_controller;
+use super::file_controller::file_controller;
 use super::robot_size::with_robot_size;
 use super::settings::{LoadedRobot, RobotKind};
 use crate::runner::{realtime, RealtimeOptions, RealtimeReport};

@@ -7,6 +7,7 @@ use super::balance_run::run_balancing;
 use super::check_command::check_input;
 use super::dynamixel_run::{DEFAULT_BAUD, LOCKSTEP_REPLY_MARGIN, REPLY_MARGIN};
 use super::error::AppError;
+use super::file_controller::{file_controller, FileController};
 use super::robot_size::with_robot_size;
 use super::run_log::start_run_log;
 use super::settings::PaceKind;
@@ -14,12 +15,11 @@ use super::settings::{Backend, LoadedRobot, RunSettings};
 use super::summary::InprocSummary;
 use crate::backend::{FileBus, FileDynamixel};
 use crate::check::check;
-use crate::robot::{build_controller_discrete, Design};
-use nalgebra::Dyn;
+use crate::robot::Design;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::AtomicBool;
 use std::time::Duration;
-use upright_core::{Controller, Hardware};
+use upright_core::Hardware;
 use upright_drivers::dynamixel::{Master, SerialTransport};
 use upright_sim::RobotSim;
 
@@ -82,27 +82,13 @@ fn run_sized<const NY: usize, const NU: usize>(
     run_on(robot, settings, &mut sim, design, "simulated".into(), stop)
 }
 
-/// The controller of a robot file, designed on `sim`'s sampled model at the loop rate (also
-/// when the run is on the hardware: the file's robot is its simulation's).
-pub(crate) fn file_controller<const NY: usize, const NU: usize>(
-    robot: &LoadedRobot,
-    sim: &mut RobotSim,
-) -> Result<(Controller<Dyn, NU, NY>, Design), AppError> {
-    let model = sim.linearize();
-    Ok(build_controller_discrete::<Dyn, NU, NY>(
-        &robot.config,
-        model.ad,
-        model.bd,
-    )?)
-}
-
 /// The loop over `hardware` with `controller`, its log named after the file's states, and the
 /// summary (`backend` says where it ran).
 fn run_on<H, const NY: usize, const NU: usize>(
     robot: &LoadedRobot,
     settings: &RunSettings,
     hardware: &mut H,
-    (mut controller, design): (Controller<Dyn, NU, NY>, Design),
+    (mut controller, design): (FileController<NY, NU>, Design),
     backend: String,
     stop: &AtomicBool,
 ) -> Result<InprocSummary, AppError>

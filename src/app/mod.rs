@@ -16,6 +16,7 @@ pub mod dynamixel_tools;
 pub mod emulate;
 pub mod emulate_robot;
 pub mod error;
+pub mod file_controller;
 pub mod file_robot_run;
 pub mod hardware;
 pub mod inproc;

@@ -4,7 +4,7 @@ use crate::log::record::{fill, MAX_CHANNELS};
 use nalgebra::{Const, DefaultAllocator};
 use upright_core::dims::SquareDim;
 use upright_core::kalman::KalmanAlloc;
-use upright_core::{CommandFrame, Controller, SensorFrame, StepOutput, TripReason};
+use upright_core::{CommandFrame, Controller, Estimator, SensorFrame, StepOutput, TripReason};
 
 /// One cycle's output.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -31,10 +31,13 @@ pub trait LoopController<const NY: usize, const NU: usize> {
     fn cycle(&mut self, sensors: &SensorFrame<NY>) -> Result<CycleOutput<NU>, String>;
 }
 
-impl<NX: SquareDim, const NU: usize, const NY: usize> LoopController<NY, NU>
-    for Controller<NX, NU, NY>
+/// Any core controller, whatever its estimator (the plain Kalman filter, or the delayed one for
+/// sensors that arrive late).
+impl<NX: SquareDim, const NU: usize, const NY: usize, E> LoopController<NY, NU>
+    for Controller<NX, NU, NY, E>
 where
     DefaultAllocator: KalmanAlloc<NX, Const<NU>, Const<NY>>,
+    E: Estimator<NX, NU, NY>,
 {
     fn cycle(&mut self, sensors: &SensorFrame<NY>) -> Result<CycleOutput<NU>, String> {
         let out = self.step(sensors).map_err(|e| e.to_string())?;

@@ -92,6 +92,27 @@ where
         &self.estimator
     }
 
+    /// The same controller (gain, maps, references, safety layer, last applied input) on the
+    /// estimator `wrap` makes of this one's, e.g. its Kalman filter inside a
+    /// [`crate::DelayedKalman`] for sensors that arrive late; `wrap`'s error is returned as is.
+    pub fn map_estimator<E2, X>(
+        self,
+        wrap: impl FnOnce(E) -> Result<E2, X>,
+    ) -> Result<Controller<NX, NU, NY, E2>, X>
+    where
+        E2: Estimator<NX, NU, NY>,
+    {
+        Ok(Controller {
+            estimator: wrap(self.estimator)?,
+            gain: self.gain,
+            x_ref: self.x_ref,
+            u_ref: self.u_ref,
+            maps: self.maps,
+            safety: self.safety,
+            applied: self.applied,
+        })
+    }
+
     /// One cycle: predict with last cycle's applied input, update with `sensors`, regulate, map,
     /// screen. A failed estimator update (covariance gone bad) is returned as an error after the
     /// safety layer has been tripped, so the caller can log it while the actuators are safe.
