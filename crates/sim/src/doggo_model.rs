@@ -40,7 +40,15 @@ const STEPS: Steps = Steps {
 
 /// Linearizes the pinned-foot plant about upright (all zero) with torque inputs.
 pub fn doggo_linearization(plant: &mut DoggoPlant) -> LinearModel {
-    let model = linearize(&[0.0; 3], &[0.0; 2], STEPS, |q, qd, u| {
+    doggo_linearization_at(plant, [0.0; 2])
+}
+
+/// Linearizes the plant about the zero state (the URDF's posture) under the constant motor
+/// torques `torque` (N·m): about a bent leg's equilibrium, `torque` is the holding torque of
+/// [`doggo_holding_torque`] (the Jacobian depends on it through the configuration-dependent
+/// mass matrix, so linearizing a bent leg about zero torque would be wrong).
+pub fn doggo_linearization_at(plant: &mut DoggoPlant, torque: [f64; 2]) -> LinearModel {
+    let model = linearize(&[0.0; 3], &torque, STEPS, |q, qd, u| {
         let state = DoggoState {
             theta: [q[0], q[1]],
             phi: q[2],
@@ -53,6 +61,42 @@ pub fn doggo_linearization(plant: &mut DoggoPlant) -> LinearModel {
     model
 }
 
+/// Torque step of the holding-torque solve (N·m): the accelerations are affine in the torques,
+/// so any step well above f32 round-off and below the effort limit gives the same slope.
+const HOLD_STEP: f64 = 0.05;
+
+/// Newton iterations of the holding-torque solve; the second already lands on f32 round-off.
+const HOLD_ITERATIONS: usize = 4;
+
+/// The knee and hip torques (N·m) that hold the plant at rest in its zero state (the URDF's
+/// posture), and the accelerations [θ̈1, θ̈2, φ̈] left at them (rad/s²).
+///
+/// A straight leg needs none; a bent knee carries the weight above it. With two motors for three
+/// accelerations the solve is least squares: the residual is zero only if the posture is an
+/// equilibrium at all (the centre of mass over the foot), so a caller checks it.
+pub fn doggo_holding_torque(plant: &mut DoggoPlant) -> ([f64; 2], [f64; 3]) {
+    let rest = DoggoState::default();
+    let mut torque = [0.0; 2];
+    for _ in 0..HOLD_ITERATIONS {
+        let base = plant.accelerations(&rest, torque);
+        let slope = DMatrix::from_fn(3, 2, |i, j| {
+            let mut probe = torque;
+            probe[j] += HOLD_STEP;
+            (plant.accelerations(&rest, probe)[i] - base[i]) / HOLD_STEP
+        });
+        let rhs = nalgebra::DVector::from_fn(3, |i, _| -base[i]);
+        let normal = slope.transpose() * &slope;
+        let Some(inverse) = normal.try_inverse() else {
+            break;
+        };
+        let step = inverse * slope.transpose() * rhs;
+        torque = [torque[0] + step[0], torque[1] + step[1]];
+    }
+    let residual = plant.accelerations(&rest, torque);
+    plant.set_state(&rest);
+    (torque, residual)
+}
+
 /// The sampled model over one control period `dt`, inputs in current (A): what a controller at
 /// that rate sees, solver substeps included. x as in [`doggo_linearization`].
 pub fn doggo_discrete_model(
@@ -60,8 +104,20 @@ pub fn doggo_discrete_model(
     dt: f64,
     amps_per_nm: f64,
 ) -> DiscreteLinearModel {
+    doggo_discrete_model_at(plant, dt, amps_per_nm, [0.0; 2])
+}
+
+/// [`doggo_discrete_model`] about the zero state under the constant torques `hold` (N·m), a
+/// bent leg's [`doggo_holding_torque`]: B is the response to currents on top of `hold`.
+pub fn doggo_discrete_model_at(
+    plant: &mut DoggoPlant,
+    dt: f64,
+    amps_per_nm: f64,
+    hold: [f64; 2],
+) -> DiscreteLinearModel {
     let hx = [1e-3, 1e-3, 1e-3, 1e-2, 1e-2, 1e-2];
-    let model = linearize_discrete(&[0.0; 6], &[0.0; 2], &hx, 0.1, dt, |x, u| {
+    let u0 = [hold[0] * amps_per_nm, hold[1] * amps_per_nm];
+    let model = linearize_discrete(&[0.0; 6], &u0, &hx, 0.1, dt, |x, u| {
         let state = DoggoState {
             theta: [x[0], x[1]],
             phi: x[2],
