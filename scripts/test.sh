@@ -47,6 +47,10 @@ export UPRIGHT_DXL_PYTHON UPRIGHT_ODRIVE_PYTHON="$UPRIGHT_ODRIVE_VENV/bin/python
 export UPRIGHT_MUJOCO_VENV="${UPRIGHT_MUJOCO_VENV:-$PWD/target/venv-mujoco}"
 UPRIGHT_MUJOCO_PYTHON="$(crates/sim/tests/mujoco/run.sh)"
 export UPRIGHT_MUJOCO_PYTHON
+# The live view's independent Foxglove WebSocket client (tests/live_view.rs) runs on `websockets`.
+export UPRIGHT_LIVE_VENV="${UPRIGHT_LIVE_VENV:-$PWD/target/venv-live}"
+UPRIGHT_LIVE_PYTHON="$(tests/live/run.sh)"
+export UPRIGHT_LIVE_PYTHON
 export UPRIGHT_REQUIRE_PEERS=1
 
 step "cargo test (workspace)"

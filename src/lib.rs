@@ -11,6 +11,7 @@ pub mod check;
 pub mod closed_loop_demo;
 pub use upright_robot as config;
 pub mod demo;
+pub mod live;
 pub mod log;
 pub mod lqr_file;
 pub mod lqr_report;

@@ -80,6 +80,15 @@ enum Command {
     ///
     /// Exit status: 0 can run; 2 cannot run as configured (each failure on stderr); 1 bad input.
     Check(upright::app::check_command::CheckArgs),
+    /// How much the robot as configured survives: for a starting tilt, a push, the centre of
+    /// mass shifted forward (floating-base robot files) and the tilt sensor's latency (robot
+    /// files), the largest value it recovers from on every seed, by bisection on whole lockstep
+    /// runs of the configured controller in the simulation.
+    ///
+    /// Example: upright robustness --robot robots/cartpole.toml --seeds 3
+    ///
+    /// Exit status: 0 done; 1 bad input; 130 stopped by a signal.
+    Robustness(upright::app::robustness::RobustnessArgs),
     /// One node of a two-process run (started by `upright run --transport shm`, or by hand).
     ///
     /// Example: upright node hardware --robot robots/bbot.toml --session s1 &
@@ -238,6 +247,9 @@ fn main() -> ExitCode {
             ExitCode::from(2)
         }
         Some(Command::Check(args)) => upright::app::check_command::check_command(&args),
+        Some(Command::Robustness(args)) => {
+            upright::app::robustness::robustness_command(&args, &stop_on_signal())
+        }
         Some(Command::Run(args)) => upright::app::commands::run_command(&args, &stop_on_signal()),
         Some(Command::Node {
             role: NodeRole::Hardware(args),

@@ -93,6 +93,55 @@ pub struct RunCommon {
     /// Real-time priority, idle CPUs, pinning.
     #[command(flatten)]
     pub realtime: RealtimeArgs,
+    /// The live view: `--live`, `--live-wait`, `--live-backlog`.
+    #[command(flatten)]
+    pub live: LiveArgs,
+}
+
+/// `--live [ADDR:PORT]` and its options.
+#[derive(Clone, Debug, Default, PartialEq, Eq, clap::Args)]
+pub struct LiveArgs {
+    /// Serve every logged channel live over the Foxglove WebSocket protocol on ADDR:PORT
+    /// (default 127.0.0.1:8765, this machine only; 0.0.0.0:8765 opens it to the network; port 0
+    /// picks a free one). Read-only: clients can watch, not steer.
+    ///
+    /// Example: --live, --live 0.0.0.0:8765
+    #[arg(long, value_name = "ADDR:PORT", num_args = 0..=1,
+          default_missing_value = crate::live::DEFAULT_LIVE_ADDR)]
+    pub live: Option<String>,
+    /// With --live: wait until N clients have subscribed before the loop starts.
+    #[arg(long, value_name = "N", default_value_t = 0)]
+    pub live_wait: usize,
+    /// With --live: each client's queue, in cycles of messages; a client that falls further
+    /// behind loses messages (counted in the summary), the loop never waits for it.
+    #[arg(long, value_name = "CYCLES", default_value_t = crate::live::DEFAULT_LIVE_BACKLOG)]
+    pub live_backlog: usize,
+}
+
+impl LiveArgs {
+    /// The live view these flags ask for (`None` without `--live`).
+    pub fn options(&self) -> Result<Option<crate::live::LiveOptions>, AppError> {
+        let Some(addr) = &self.live else {
+            if self.live_wait > 0 {
+                return Err(flag_error("live-wait", "needs --live"));
+            }
+            return Ok(None);
+        };
+        let addr = addr.parse().map_err(|e| {
+            flag_error(
+                "live",
+                &format!("{addr}: {e}; expected ADDR:PORT such as 127.0.0.1:8765"),
+            )
+        })?;
+        if self.live_backlog == 0 {
+            return Err(flag_error("live-backlog", "0: expected at least 1 cycle"));
+        }
+        Ok(Some(crate::live::LiveOptions {
+            addr,
+            wait_clients: self.live_wait,
+            backlog: self.live_backlog,
+        }))
+    }
 }
 
 /// `--rt`, `--cpus-awake` and `--cpu`, for every command that runs a loop.
@@ -132,6 +181,7 @@ impl RunCommon {
             log_dir: self.log.clone(),
             backend: self.backend_settings()?,
             realtime: self.realtime.options(),
+            live: self.live.options()?,
         })
     }
 

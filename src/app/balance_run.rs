@@ -6,6 +6,7 @@ use super::error::AppError;
 use super::progress::RunProgress;
 use super::settings::{LoadedRobot, RunSettings};
 use crate::config::RobotConfig;
+use crate::live::{attach_live, LiveServer, LiveSummary};
 use crate::log::{LogHandle, LogSummary};
 use crate::robot::BalanceStats;
 use crate::runner::{run_loop, LoopController, RunOptions, RunOutcome};
@@ -22,6 +23,8 @@ pub struct BalanceRunOutcome {
     pub balance: BalanceStats,
     /// The finished log.
     pub log: LogSummary,
+    /// What the live view did (`--live`).
+    pub live: Option<LiveSummary>,
 }
 
 /// Runs `hardware` with `controller` for `robot` and `settings` until done or `stop` is raised,
@@ -50,6 +53,7 @@ where
     let counter = Arc::new(AtomicU64::new(0));
     let progress = RunProgress::watch(robot.config.name.clone(), options.cycles, counter.clone());
     let mut balance = BalanceStats::default();
+    let live = attach_live(settings.live.as_ref(), &mut log, stop, "upright run")?;
     let outcome = run_loop(
         hardware,
         controller,
@@ -63,11 +67,13 @@ where
     );
     progress.finish();
     let log = log.finish()?;
+    let live = live.map(LiveServer::finish);
     let outcome = outcome.map_err(|e| AppError::Run(e.to_string()))?;
     Ok(BalanceRunOutcome {
         outcome,
         balance,
         log,
+        live,
     })
 }
 

@@ -41,6 +41,9 @@ pub enum AppError {
         /// The path in the way: `dir` itself or one of its parents.
         file: PathBuf,
     },
+    /// The live view could not start.
+    #[error(transparent)]
+    Live(#[from] crate::live::LiveError),
     /// The loop stopped on an error.
     #[error("loop: {0}")]
     Run(String),

@@ -43,6 +43,8 @@ pub struct HardwareSummary {
     pub balance: BalanceStats,
     /// The log.
     pub log: LogSummary,
+    /// What the live view did (`--live`).
+    pub live: Option<crate::live::LiveSummary>,
     /// Real-time priority, pinning and idle CPUs as granted for the node's loop.
     pub realtime: RealtimeReport,
 }
@@ -132,6 +134,12 @@ where
         lockstep_command_timeout: settings.command_timeout,
         stop_after_trip: Some((settings.linger_after_trip.as_secs_f64() * robot.rate_hz()) as u64),
     };
+    let live = crate::live::attach_live(
+        settings.run.live.as_ref(),
+        &mut log,
+        stop,
+        "upright node hardware",
+    )?;
     // On this thread, which runs the node's loop; held until the loop is done.
     let (realtime, _hold) = realtime::apply(settings.run.realtime);
     let progress = RunProgress::watch(robot.config.name.clone(), options.cycles, bot.counter());
@@ -145,11 +153,13 @@ where
     );
     progress.finish();
     let log = log.finish()?;
+    let live = live.map(crate::live::LiveServer::finish);
     let outcome = outcome.map_err(|e| AppError::HardwareNode(e.to_string()))?;
     Ok(HardwareSummary {
         outcome,
         balance: bot.stats(),
         log,
+        live,
         realtime,
     })
 }
@@ -192,6 +202,10 @@ impl std::fmt::Display for HardwareSummary {
             self.log.records,
             self.log.dropped,
             self.log.size_text()
-        )
+        )?;
+        match &self.live {
+            Some(live) => write!(f, "\nlive: {live}"),
+            None => Ok(()),
+        }
     }
 }

@@ -30,6 +30,7 @@ pub mod odrive_values;
 pub mod probe_robot;
 pub mod progress;
 pub mod robot_size;
+pub mod robustness;
 pub mod run_log;
 pub mod settings;
 pub mod spawn;

@@ -42,6 +42,8 @@ pub struct RunSettings {
     pub backend: Backend,
     /// Real-time priority and CPU pinning of the loop thread, and idle CPUs held awake.
     pub realtime: crate::runner::RealtimeOptions,
+    /// The live view (`--live`), if asked for.
+    pub live: Option<crate::live::LiveOptions>,
 }
 
 impl Default for RunSettings {
@@ -53,6 +55,7 @@ impl Default for RunSettings {
             log_dir: PathBuf::from("runs"),
             backend: Backend::Sim,
             realtime: crate::runner::RealtimeOptions::default(),
+            live: None,
         }
     }
 }

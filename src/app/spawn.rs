@@ -51,6 +51,17 @@ pub fn hardware_args(robot: &Path, session: &str, settings: &RunSettings) -> Vec
     }
     args.extend(["--log".into(), settings.log_dir.display().to_string()]);
     push_realtime(&mut args, settings, true);
+    // The hardware node logs every cycle, so it is the one that serves them live.
+    if let Some(live) = &settings.live {
+        args.extend([
+            "--live".into(),
+            live.addr.to_string(),
+            "--live-wait".into(),
+            live.wait_clients.to_string(),
+            "--live-backlog".into(),
+            live.backlog.to_string(),
+        ]);
+    }
     args
 }
 
@@ -238,6 +249,30 @@ mod tests {
         let got = node.args.realtime.options();
         assert!(got.priority && got.cpus_awake, "{got:?}");
         assert_eq!(got.cpu, None);
+    }
+
+    #[test]
+    fn the_hardware_node_serves_the_runs_live_view() {
+        for live in [
+            None,
+            Some(crate::live::LiveOptions {
+                addr: "0.0.0.0:9000".parse().expect("addr"),
+                wait_clients: 2,
+                backlog: 64,
+            }),
+        ] {
+            let settings = RunSettings {
+                live,
+                ..RunSettings::default()
+            };
+            let args = hardware_args(Path::new("robots/bbot.toml"), "s", &settings);
+            let node = Node::try_parse_from(
+                std::iter::once("upright").chain(args[2..].iter().map(String::as_str)),
+            )
+            .unwrap_or_else(|e| panic!("{args:?}: {e}"));
+            let got = node.args.common.settings().map(|s| s.live);
+            assert_eq!(got.ok(), Some(live));
+        }
     }
 
     #[test]

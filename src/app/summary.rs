@@ -30,6 +30,8 @@ pub struct InprocSummary {
     pub readmitted: u64,
     /// The log.
     pub log: LogSummary,
+    /// What the live view did (`--live`).
+    pub live: Option<crate::live::LiveSummary>,
     /// Closed-loop spectral radius of the design.
     pub spectral_radius: f64,
     /// What ran the robot ("simulated", "on the Dynamixel bus at /dev/ttyUSB0").
@@ -52,6 +54,7 @@ impl InprocSummary {
             outcome,
             balance,
             log,
+            live,
         } = run;
         Self {
             robot: robot.title(),
@@ -64,6 +67,7 @@ impl InprocSummary {
             rejected: outcome.rejected,
             readmitted: outcome.readmitted,
             log,
+            live,
             spectral_radius,
             backend,
             realtime: outcome.realtime,
@@ -159,6 +163,9 @@ impl std::fmt::Display for InprocSummary {
             self.log.dropped,
             self.log.size_text()
         )?;
+        if let Some(live) = &self.live {
+            write!(f, "\n  live                 {live}")?;
+        }
         match self.log.warning() {
             Some(warning) => write!(f, "\n  warning              {warning}"),
             None => Ok(()),

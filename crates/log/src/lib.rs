@@ -20,6 +20,7 @@
 #![forbid(unsafe_code)]
 #![warn(missing_docs)]
 
+pub mod channels;
 mod completeness;
 mod crc32;
 mod damage;
@@ -34,13 +35,14 @@ pub mod summary;
 mod walk;
 mod writer;
 
+pub use channels::{channel_schema, ChannelSchema, RecordJson, TOPICS};
 pub use completeness::{warnings, LogWarning};
 pub use damage::{Cut, Damage, Truncation};
 pub use dataset::{channel_list, is_mcap, log_dataset, DatasetError};
 pub use layout::{LayoutError, LogLayout};
 pub use reader::{parse_log, read_log, LogContents, LogReadError};
 pub use record::{CycleRecord, MAX_ACTUATORS, MAX_CHANNELS};
-pub use writer::{LogHandle, LogSummary, LogWriterError};
+pub use writer::{LogHandle, LogSummary, LogWriterError, RecordTee};
 
 /// How often the writer closes a chunk (the most a hard kill can lose, plus the queue).
 pub const FLUSH_INTERVAL: std::time::Duration = std::time::Duration::from_millis(100);

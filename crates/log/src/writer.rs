@@ -1,10 +1,11 @@
 //! The writer thread: drains the queue into an MCAP file, closing a chunk every
 //! [`super::FLUSH_INTERVAL`].
 
+use super::channels::{channel_schema, RecordJson, TOPICS};
 use super::layout::{LayoutError, LogLayout};
-use super::record::{trip_name, CycleRecord};
+use super::record::CycleRecord;
 use mcap::records::{MessageHeader, Metadata};
-use serde_json::{json, Map, Value};
+use serde_json::{json, Value};
 use std::collections::BTreeMap;
 use std::fs::File;
 use std::io::BufWriter;
@@ -16,9 +17,6 @@ use std::time::{Duration, Instant};
 
 /// Records the queue holds: 4 s at 1 kHz.
 pub(crate) const QUEUE_CAPACITY: usize = 4096;
-
-/// The topics, in channel-id order.
-const TOPICS: [&str; 5] = ["/sensors", "/estimate", "/command", "/timing", "/safety"];
 
 /// Why a log could not be written.
 #[derive(Debug, thiserror::Error)]
@@ -82,12 +80,21 @@ impl LogSummary {
     }
 }
 
+/// A second taker of every record the loop logs (a live view): offered each record right
+/// after it is queued for the file, on the loop's thread, so it must never block.
+pub trait RecordTee: Send {
+    /// Takes `record` or drops it; never waits.
+    fn offer(&mut self, record: &CycleRecord);
+}
+
 /// The loop's end of the log: push records, never block.
 pub struct LogHandle {
     producer: rtrb::Producer<CycleRecord>,
     dropped: Arc<AtomicU64>,
     stop: Arc<AtomicBool>,
     thread: Option<JoinHandle<Result<LogSummary, LogWriterError>>>,
+    layout: LogLayout,
+    tee: Option<Box<dyn RecordTee>>,
 }
 
 impl LogHandle {
@@ -116,6 +123,7 @@ impl LogHandle {
             "upright.effects",
             [("effects.json", effects_json.to_string())],
         )?;
+        let kept = layout.clone();
         let (producer, consumer) = rtrb::RingBuffer::new(capacity.max(1));
         let dropped = Arc::new(AtomicU64::new(0));
         let stop = Arc::new(AtomicBool::new(false));
@@ -132,11 +140,26 @@ impl LogHandle {
             dropped,
             stop,
             thread: Some(thread),
+            layout: kept,
+            tee: None,
         })
+    }
+
+    /// The channel names the log was started with.
+    pub fn layout(&self) -> &LogLayout {
+        &self.layout
+    }
+
+    /// Offers every record pushed from now on to `tee` as well (replacing any earlier one).
+    pub fn set_tee(&mut self, tee: Box<dyn RecordTee>) {
+        self.tee = Some(tee);
     }
 
     /// Queues a record; returns `false` (and counts it) when the queue is full. Never blocks.
     pub fn push(&mut self, record: CycleRecord) -> bool {
+        if let Some(tee) = self.tee.as_mut() {
+            tee.offer(&record);
+        }
         match self.producer.push(record) {
             Ok(()) => true,
             Err(_) => {
@@ -199,13 +222,11 @@ fn drain(
 struct McapSink {
     path: PathBuf,
     writer: mcap::Writer<BufWriter<File>>,
-    layout: LogLayout,
+    json: RecordJson,
     channels: [u16; TOPICS.len()],
     stats_channel: u16,
     sequence: u32,
     records: u64,
-    /// The safety state last logged (`None` before the first record: that one always logs).
-    last_trip: Option<Option<String>>,
     last_t: u64,
 }
 
@@ -246,12 +267,11 @@ impl McapSink {
         Ok(Self {
             path: path.to_path_buf(),
             writer,
-            layout: layout.clone(),
+            json: RecordJson::new(layout.clone()),
             channels,
             stats_channel,
             sequence: 0,
             records: 0,
-            last_trip: None,
             last_t: 0,
         })
     }
@@ -291,38 +311,11 @@ impl McapSink {
     }
 
     fn record(&mut self, r: &CycleRecord) -> Result<(), LogWriterError> {
-        let t = r.t_ns as f64 * 1e-9;
-        let l = &self.layout;
-        let mut sensors = object(t);
-        for (i, name) in l.sensors.iter().enumerate() {
-            sensors.insert(name.clone(), json!(r.sensors[i]));
-            sensors.insert(format!("{name}_fresh"), json!(r.fresh[i]));
-        }
-        let mut estimate = object(t);
-        for (i, name) in l.states.iter().enumerate() {
-            estimate.insert(name.clone(), json!(r.estimate[i]));
-        }
-        let mut command = object(t);
-        for (i, name) in l.actuators.iter().enumerate() {
-            command.insert(format!("requested_{name}"), json!(r.requested[i]));
-            command.insert(format!("applied_{name}"), json!(r.applied[i]));
-        }
-        command.insert("enabled".into(), json!(r.enabled));
-        let timing = json!({
-            "t": t, "cycle": r.cycle, "period_ns": r.period_ns, "compute_ns": r.compute_ns,
-            "overrun": r.overrun, "rejected": r.rejected, "readmitted": r.readmitted,
-        });
+        let mut json = std::mem::replace(&mut self.json, RecordJson::new(LogLayout::default()));
         let ch = self.channels;
-        self.write(ch[0], r.t_ns, &Value::Object(sensors))?;
-        self.write(ch[1], r.t_ns, &Value::Object(estimate))?;
-        self.write(ch[2], r.t_ns, &Value::Object(command))?;
-        self.write(ch[3], r.t_ns, &timing)?;
-        let trip = r.trip.as_ref().map(trip_name);
-        if self.last_trip.as_ref() != Some(&trip) {
-            let event = json!({"t": t, "cycle": r.cycle, "tripped": trip.is_some(), "reason": trip.clone().unwrap_or_default()});
-            self.write(ch[4], r.t_ns, &event)?;
-            self.last_trip = Some(trip);
-        }
+        let written = json.encode(r, |topic, value| self.write(ch[topic], r.t_ns, value));
+        self.json = json;
+        written?;
         self.records += 1;
         self.last_t = r.t_ns;
         Ok(())
@@ -359,12 +352,6 @@ impl McapSink {
     }
 }
 
-fn object(t: f64) -> Map<String, Value> {
-    let mut m = Map::new();
-    m.insert("t".into(), json!(t));
-    m
-}
-
 fn mcap_err(path: &Path, e: mcap::McapError) -> LogWriterError {
     LogWriterError::Mcap {
         path: path.to_path_buf(),
@@ -379,28 +366,13 @@ fn add_json_channel(
     fields: &[String],
     path: &Path,
 ) -> Result<u16, LogWriterError> {
-    let properties: Map<String, Value> = fields
-        .iter()
-        .map(|f| (f.clone(), json!({ "type": field_type(f) })))
-        .collect();
-    let schema = json!({"type": "object", "properties": properties});
-    let name = format!("upright{}", topic.replace('/', "."));
+    let schema = channel_schema(topic, fields);
     let schema_id = writer
-        .add_schema(&name, "jsonschema", schema.to_string().as_bytes())
+        .add_schema(&schema.name, "jsonschema", schema.text.as_bytes())
         .map_err(|e| mcap_err(path, e))?;
     writer
         .add_channel(schema_id, topic, "json", &BTreeMap::new())
         .map_err(|e| mcap_err(path, e))
-}
-
-fn field_type(field: &str) -> &'static str {
-    if field.ends_with("_fresh") || matches!(field, "enabled" | "overrun" | "tripped") {
-        "boolean"
-    } else if field == "reason" {
-        "string"
-    } else {
-        "number"
-    }
 }
 
 /// `bytes` in B, kB, MB or GB (powers of 1000), three significant figures.

@@ -1,0 +1,199 @@
+//! One live client: the handshake, its subscriptions, and the writer that empties its own
+//! bounded queue into its socket.
+
+use super::protocol::{request, Request, SUBPROTOCOL};
+use super::summary::ClientReport;
+use futures_util::{SinkExt, StreamExt};
+use std::collections::HashMap;
+use std::net::SocketAddr;
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::sync::{Arc, Mutex, MutexGuard, PoisonError};
+use tokio::net::TcpStream;
+use tokio::sync::mpsc;
+use tokio_tungstenite::tungstenite::handshake::server::{ErrorResponse, Request as Http, Response};
+use tokio_tungstenite::tungstenite::http::{HeaderValue, StatusCode};
+use tokio_tungstenite::tungstenite::Message;
+use tokio_tungstenite::WebSocketStream;
+
+/// What the server sends every client on arrival.
+pub(crate) struct Greeting {
+    /// The `serverInfo` message.
+    pub(crate) server_info: String,
+    /// The `advertise` message.
+    pub(crate) advertise: String,
+}
+
+/// What the server and a client's task share about that client.
+pub(crate) struct ClientState {
+    addr: SocketAddr,
+    /// Channel id -> the client's subscription id.
+    subscriptions: Mutex<HashMap<u64, u32>>,
+    subscribed: AtomicBool,
+    offered: AtomicU64,
+    written: AtomicU64,
+}
+
+impl ClientState {
+    pub(crate) fn new(addr: SocketAddr) -> Self {
+        Self {
+            addr,
+            subscriptions: Mutex::new(HashMap::new()),
+            subscribed: AtomicBool::new(false),
+            offered: AtomicU64::new(0),
+            written: AtomicU64::new(0),
+        }
+    }
+
+    /// The client's subscription to `channel`, if it has one.
+    pub(crate) fn subscription(&self, channel: u64) -> Option<u32> {
+        lock(&self.subscriptions).get(&channel).copied()
+    }
+
+    /// Whether the client has ever subscribed to a channel.
+    pub(crate) fn has_subscribed(&self) -> bool {
+        self.subscribed.load(Ordering::Acquire)
+    }
+
+    /// One more message of its subscriptions was there for it.
+    pub(crate) fn count_offered(&self) {
+        self.offered.fetch_add(1, Ordering::Relaxed);
+    }
+
+    /// Messages written to its socket so far.
+    pub(crate) fn written(&self) -> u64 {
+        self.written.load(Ordering::Relaxed)
+    }
+
+    pub(crate) fn report(&self) -> ClientReport {
+        ClientReport {
+            addr: self.addr,
+            offered: self.offered.load(Ordering::Relaxed),
+            written: self.written(),
+        }
+    }
+
+    fn subscribe(&self, list: &[(u32, u64)], channels: u64) {
+        let mut subs = lock(&self.subscriptions);
+        for &(id, channel) in list.iter().filter(|(_, c)| (1..=channels).contains(c)) {
+            subs.insert(channel, id);
+        }
+        drop(subs);
+        self.subscribed.store(true, Ordering::Release);
+    }
+
+    fn unsubscribe(&self, ids: &[u32]) {
+        lock(&self.subscriptions).retain(|_, id| !ids.contains(id));
+    }
+
+    fn leave(&self) {
+        lock(&self.subscriptions).clear();
+    }
+}
+
+/// Locks `m`, also after a panic elsewhere (the data are counters and maps, always whole).
+pub(crate) fn lock<T>(m: &Mutex<T>) -> MutexGuard<'_, T> {
+    m.lock().unwrap_or_else(PoisonError::into_inner)
+}
+
+/// Serves one client until it leaves or its queue is closed and written out.
+pub(crate) async fn serve(
+    stream: TcpStream,
+    state: Arc<ClientState>,
+    greeting: Arc<Greeting>,
+    queue: mpsc::Receiver<Message>,
+    channels: u64,
+) {
+    if let Ok(ws) = tokio_tungstenite::accept_hdr_async(stream, negotiate).await {
+        converse(ws, &state, &greeting, queue, channels).await;
+    }
+    state.leave();
+}
+
+async fn converse(
+    ws: WebSocketStream<TcpStream>,
+    state: &ClientState,
+    greeting: &Greeting,
+    queue: mpsc::Receiver<Message>,
+    channels: u64,
+) {
+    let (mut sink, mut source) = ws.split();
+    for text in [&greeting.server_info, &greeting.advertise] {
+        if sink.send(Message::text(text.as_str())).await.is_err() {
+            return;
+        }
+    }
+    let written_out = tokio::select! {
+        () = write_queue(&mut sink, queue, state) => true,
+        () = read_requests(&mut source, state, channels) => false,
+    };
+    if written_out {
+        let _ = sink.close().await;
+    }
+}
+
+/// Writes queued messages, flushing whenever the queue is empty; counts what reached the
+/// socket.
+async fn write_queue<S>(sink: &mut S, mut queue: mpsc::Receiver<Message>, state: &ClientState)
+where
+    S: futures_util::Sink<Message> + Unpin,
+{
+    let mut pending = 0u64;
+    while let Some(message) = queue.recv().await {
+        if sink.feed(message).await.is_err() {
+            return;
+        }
+        pending += 1;
+        if queue.is_empty() {
+            if sink.flush().await.is_err() {
+                return;
+            }
+            state.written.fetch_add(pending, Ordering::Relaxed);
+            pending = 0;
+        }
+    }
+    if sink.flush().await.is_ok() {
+        state.written.fetch_add(pending, Ordering::Relaxed);
+    }
+}
+
+/// Reads subscribe and unsubscribe requests until the client leaves; anything else is ignored.
+async fn read_requests<S>(source: &mut S, state: &ClientState, channels: u64)
+where
+    S: futures_util::Stream<Item = Result<Message, tokio_tungstenite::tungstenite::Error>> + Unpin,
+{
+    while let Some(Ok(message)) = source.next().await {
+        if message.is_close() {
+            return;
+        }
+        match request(&message) {
+            Request::Subscribe(list) => state.subscribe(&list, channels),
+            Request::Unsubscribe(ids) => state.unsubscribe(&ids),
+            Request::Other => {}
+        }
+    }
+}
+
+/// Accepts the handshake of a client that offers the Foxglove subprotocol, and names it in the
+/// response; refuses any other with 400 saying why.
+#[allow(clippy::result_large_err)]
+fn negotiate(request: &Http, mut response: Response) -> Result<Response, ErrorResponse> {
+    let offered = request
+        .headers()
+        .get_all("sec-websocket-protocol")
+        .iter()
+        .filter_map(|v| v.to_str().ok())
+        .flat_map(|v| v.split(','))
+        .any(|p| p.trim() == SUBPROTOCOL);
+    if !offered {
+        let mut refusal = ErrorResponse::new(Some(format!(
+            "this server speaks the {SUBPROTOCOL} subprotocol only"
+        )));
+        *refusal.status_mut() = StatusCode::BAD_REQUEST;
+        return Err(refusal);
+    }
+    response.headers_mut().insert(
+        "sec-websocket-protocol",
+        HeaderValue::from_static(SUBPROTOCOL),
+    );
+    Ok(response)
+}

@@ -1,0 +1,22 @@
+//! What `--live` asks for: where to serve, how many clients to wait for, how much to buffer.
+
+use std::net::SocketAddr;
+
+/// Where `--live` serves when given no address: this machine only.
+pub const DEFAULT_LIVE_ADDR: &str = "127.0.0.1:8765";
+/// Cycles of messages each client's queue holds unless `--live-backlog` says otherwise: about
+/// 4 s at 1 kHz.
+pub const DEFAULT_LIVE_BACKLOG: usize = 4096;
+/// Cycle records the loop's queue to the server thread holds: 4 s at 1 kHz, as the log's.
+pub(crate) const LOOP_QUEUE: usize = 4096;
+
+/// The live view's settings.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct LiveOptions {
+    /// The address to listen on (port 0: any free port, printed at start).
+    pub addr: SocketAddr,
+    /// Clients that must have subscribed before the loop starts (0: start at once).
+    pub wait_clients: usize,
+    /// Each client's queue, in cycles of messages (see [`DEFAULT_LIVE_BACKLOG`]).
+    pub backlog: usize,
+}

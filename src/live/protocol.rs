@@ -1,0 +1,73 @@
+//! The Foxglove WebSocket protocol messages the live server sends and reads, built with the
+//! official `foxglove` crate's v1 protocol types.
+
+use crate::log::{channel_schema, LogLayout, TOPICS};
+use foxglove::ws_protocol::client::ClientMessage;
+use foxglove::ws_protocol::schema::Schema;
+use foxglove::ws_protocol::server::{Advertise, Channel, MessageData, ServerInfo};
+use foxglove::ws_protocol::{BinaryMessage, JsonMessage};
+use tokio_tungstenite::tungstenite::Message;
+
+/// The subprotocol a client asks for in its handshake.
+pub(crate) const SUBPROTOCOL: &str = "foxglove.websocket.v1";
+
+/// The channel id of `TOPICS[index]` (ids start at 1).
+pub(crate) fn channel_id(index: usize) -> u64 {
+    index as u64 + 1
+}
+
+/// The `serverInfo` message: the server's name, no capabilities (read-only).
+pub(crate) fn server_info(robot: &str) -> String {
+    ServerInfo::new(format!("upright {robot}")).to_string()
+}
+
+/// The `advertise` message: every logged channel with the log's JSON schema.
+pub(crate) fn advertise(layout: &LogLayout) -> Result<String, String> {
+    let mut channels = Vec::with_capacity(TOPICS.len());
+    for (index, topic) in TOPICS.iter().enumerate() {
+        let schema = channel_schema(topic, &layout.fields(topic));
+        let channel = Channel::builder(channel_id(index), *topic, "json")
+            .with_schema(Schema::new(
+                schema.name,
+                "jsonschema",
+                schema.text.into_bytes(),
+            ))
+            .build()
+            .map_err(|e| format!("{topic}: {e}"))?;
+        channels.push(channel);
+    }
+    Ok(Advertise::new(channels).to_string())
+}
+
+/// A binary `messageData` frame for subscription `subscription` stamped `t_ns`.
+pub(crate) fn message_data(subscription: u32, t_ns: u64, payload: &[u8]) -> Message {
+    Message::Binary(
+        MessageData::new(subscription, t_ns, payload)
+            .to_bytes()
+            .into(),
+    )
+}
+
+/// What a client asked for.
+pub(crate) enum Request {
+    /// Subscriptions (id, channel id) to add.
+    Subscribe(Vec<(u32, u64)>),
+    /// Subscription ids to end.
+    Unsubscribe(Vec<u32>),
+    /// Anything else: ignored (the server is read-only).
+    Other,
+}
+
+/// Reads a client's message.
+pub(crate) fn request(message: &Message) -> Request {
+    match ClientMessage::try_from(message) {
+        Ok(ClientMessage::Subscribe(s)) => Request::Subscribe(
+            s.subscriptions
+                .iter()
+                .map(|s| (s.id, s.channel_id))
+                .collect(),
+        ),
+        Ok(ClientMessage::Unsubscribe(u)) => Request::Unsubscribe(u.subscription_ids),
+        _ => Request::Other,
+    }
+}

@@ -1,0 +1,280 @@
+//! The live server: one thread running a single-threaded tokio runtime that accepts clients,
+//! drains the loop's queue and fans each message out to the subscribed clients' queues.
+
+use super::client::{self, lock, ClientState, Greeting};
+use super::options::{LiveOptions, LOOP_QUEUE};
+use super::protocol::{advertise, channel_id, message_data, server_info};
+use super::summary::LiveSummary;
+use super::tap::LiveTap;
+use crate::log::{CycleRecord, LogLayout, RecordJson, TOPICS};
+use std::net::SocketAddr;
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant};
+use tokio::net::TcpListener;
+use tokio::sync::mpsc;
+use tokio_tungstenite::tungstenite::Message;
+
+/// How often the server looks for new records (the loop never wakes it: that would cost the
+/// loop a system call).
+const POLL: Duration = Duration::from_millis(1);
+/// After the run, how long a client that takes nothing keeps its connection before it is cut
+/// (its queued messages count as lost); a client that keeps reading gets everything.
+const LINGER: Duration = Duration::from_secs(5);
+/// Kernel send buffer of a client's socket: what a stalled client holds beyond its queue.
+const SEND_BUFFER: usize = 64 * 1024;
+
+/// Why the live server did not start.
+#[derive(Debug, thiserror::Error)]
+pub enum LiveError {
+    /// The address could not be listened on.
+    #[error("--live {addr}: cannot listen there: {source}")]
+    Bind {
+        /// The address asked for.
+        addr: SocketAddr,
+        /// The OS error.
+        source: std::io::Error,
+    },
+    /// The server's runtime or thread could not start.
+    #[error("--live: cannot start the server's {what}: {source}")]
+    Start {
+        /// `"runtime"` or `"thread"`.
+        what: &'static str,
+        /// The OS error.
+        source: std::io::Error,
+    },
+    /// A channel could not be advertised.
+    #[error("--live: cannot advertise {0}")]
+    Advertise(String),
+}
+
+/// A client the server fans out to.
+struct ClientSlot {
+    state: Arc<ClientState>,
+    /// `None` once the run is over (the client's writer then ends after its last message).
+    queue: Option<mpsc::Sender<Message>>,
+    task: tokio::task::JoinHandle<()>,
+}
+
+/// What the server thread and the handle share.
+struct Shared {
+    clients: Mutex<Vec<ClientSlot>>,
+    greeting: Arc<Greeting>,
+    client_backlog: usize,
+    stop: AtomicBool,
+}
+
+/// The running live server; [`LiveServer::finish`] ends it and says what it did.
+pub struct LiveServer {
+    addr: SocketAddr,
+    shared: Arc<Shared>,
+    dropped: Arc<AtomicU64>,
+    thread: Option<std::thread::JoinHandle<u64>>,
+}
+
+impl LiveServer {
+    /// Listens on `options.addr` and serves the channels of `layout`; the returned tap is the
+    /// loop's end of the queue.
+    pub fn start(options: &LiveOptions, layout: &LogLayout) -> Result<(Self, LiveTap), LiveError> {
+        let bind = |source| LiveError::Bind {
+            addr: options.addr,
+            source,
+        };
+        let listener = std::net::TcpListener::bind(options.addr).map_err(bind)?;
+        let addr = listener.local_addr().map_err(bind)?;
+        listener.set_nonblocking(true).map_err(bind)?;
+        let start = |what| move |source| LiveError::Start { what, source };
+        let runtime = tokio::runtime::Builder::new_current_thread()
+            .enable_all()
+            .build()
+            .map_err(start("runtime"))?;
+        let listener = {
+            let _context = runtime.enter();
+            TcpListener::from_std(listener).map_err(bind)?
+        };
+        let backlog = options.backlog.max(1);
+        let shared = Arc::new(Shared {
+            clients: Mutex::new(Vec::new()),
+            greeting: Arc::new(Greeting {
+                server_info: server_info(&layout.robot),
+                advertise: advertise(layout).map_err(LiveError::Advertise)?,
+            }),
+            // tokio's bound (and memory) cap it; it grows as used, it is not allocated upfront.
+            client_backlog: backlog.saturating_mul(TOPICS.len()).min(1 << 24),
+            stop: AtomicBool::new(false),
+        });
+        let (producer, consumer) = rtrb::RingBuffer::new(LOOP_QUEUE);
+        let dropped = Arc::new(AtomicU64::new(0));
+        let (s, json) = (shared.clone(), RecordJson::new(layout.clone()));
+        let thread = std::thread::Builder::new()
+            .name("upright-live".into())
+            .spawn(move || runtime.block_on(serve(listener, consumer, json, s)))
+            .map_err(start("thread"))?;
+        let server = Self {
+            addr,
+            shared,
+            dropped: dropped.clone(),
+            thread: Some(thread),
+        };
+        Ok((server, LiveTap::new(producer, dropped)))
+    }
+
+    /// The address it listens on (the port the OS chose for port 0).
+    pub fn addr(&self) -> SocketAddr {
+        self.addr
+    }
+
+    /// Blocks until `count` clients have subscribed to a channel, or `stop` is raised (then
+    /// `false`).
+    pub fn wait_for_clients(&self, count: usize, stop: &AtomicBool) -> bool {
+        loop {
+            let ready = lock(&self.shared.clients)
+                .iter()
+                .filter(|c| c.state.has_subscribed())
+                .count();
+            if ready >= count {
+                return true;
+            }
+            if stop.load(Ordering::Relaxed) {
+                return false;
+            }
+            std::thread::sleep(Duration::from_millis(5));
+        }
+    }
+
+    /// Sends what is queued, lets the clients take it (cutting one that takes nothing for
+    /// [`LINGER`]) and reports.
+    pub fn finish(mut self) -> LiveSummary {
+        let records = self.stop_thread();
+        LiveSummary {
+            addr: self.addr,
+            records,
+            dropped: self.dropped.load(Ordering::Relaxed),
+            clients: lock(&self.shared.clients)
+                .iter()
+                .map(|c| c.state.report())
+                .collect(),
+        }
+    }
+
+    fn stop_thread(&mut self) -> u64 {
+        self.shared.stop.store(true, Ordering::Release);
+        self.thread
+            .take()
+            .map_or(0, |t| t.join().unwrap_or_default())
+    }
+}
+
+impl Drop for LiveServer {
+    fn drop(&mut self) {
+        self.stop_thread();
+    }
+}
+
+/// The server thread's body; returns the records it took from the loop.
+async fn serve(
+    listener: TcpListener,
+    mut records: rtrb::Consumer<CycleRecord>,
+    mut json: RecordJson,
+    shared: Arc<Shared>,
+) -> u64 {
+    let acceptor = tokio::spawn(accept(listener, shared.clone()));
+    let mut taken = 0u64;
+    loop {
+        let stopping = shared.stop.load(Ordering::Acquire);
+        while let Ok(record) = records.pop() {
+            fan_out(&mut json, &record, &shared.clients);
+            taken += 1;
+        }
+        if stopping {
+            break;
+        }
+        tokio::time::sleep(POLL).await;
+    }
+    acceptor.abort();
+    for slot in lock(&shared.clients).iter_mut() {
+        slot.queue = None;
+    }
+    linger(&shared.clients).await;
+    taken
+}
+
+/// Accepts clients for as long as the run lasts.
+async fn accept(listener: TcpListener, shared: Arc<Shared>) {
+    loop {
+        let (stream, addr) = match listener.accept().await {
+            Ok(accepted) => accepted,
+            Err(_) => {
+                // Out of file descriptors or similar: try again shortly rather than spin.
+                tokio::time::sleep(Duration::from_millis(10)).await;
+                continue;
+            }
+        };
+        let _ = stream.set_nodelay(true);
+        let _ = socket2::SockRef::from(&stream).set_send_buffer_size(SEND_BUFFER);
+        let state = Arc::new(ClientState::new(addr));
+        let (queue, rx) = mpsc::channel(shared.client_backlog);
+        let task = tokio::spawn(client::serve(
+            stream,
+            state.clone(),
+            shared.greeting.clone(),
+            rx,
+            TOPICS.len() as u64,
+        ));
+        lock(&shared.clients).push(ClientSlot {
+            state,
+            queue: Some(queue),
+            task,
+        });
+    }
+}
+
+/// Encodes `record` as the log does and offers each message to every client subscribed to its
+/// channel; a full queue loses the message for that client only (counted as offered, never
+/// written).
+fn fan_out(json: &mut RecordJson, record: &CycleRecord, clients: &Mutex<Vec<ClientSlot>>) {
+    let clients = lock(clients);
+    let _ = json.encode(record, |topic, value| -> Result<(), ()> {
+        let channel = channel_id(topic);
+        let mut payload: Option<Vec<u8>> = None;
+        for slot in clients.iter() {
+            let (Some(queue), Some(subscription)) =
+                (slot.queue.as_ref(), slot.state.subscription(channel))
+            else {
+                continue;
+            };
+            let payload =
+                payload.get_or_insert_with(|| serde_json::to_vec(value).unwrap_or_default());
+            slot.state.count_offered();
+            let _ = queue.try_send(message_data(subscription, record.t_ns, payload));
+        }
+        Ok(())
+    });
+}
+
+/// Waits for every client's writer to finish, cutting any that writes nothing for [`LINGER`].
+async fn linger(clients: &Mutex<Vec<ClientSlot>>) {
+    let mut progress: Vec<(u64, Instant)> = Vec::new();
+    loop {
+        let mut open = false;
+        for (i, slot) in lock(clients).iter().enumerate() {
+            if i == progress.len() {
+                progress.push((slot.state.written(), Instant::now()));
+            }
+            if slot.task.is_finished() {
+                continue;
+            }
+            open = true;
+            let written = slot.state.written();
+            if written != progress[i].0 {
+                progress[i] = (written, Instant::now());
+            } else if progress[i].1.elapsed() >= LINGER {
+                slot.task.abort();
+            }
+        }
+        if !open {
+            return;
+        }
+        tokio::time::sleep(Duration::from_millis(20)).await;
+    }
+}
