@@ -1,11 +1,14 @@
 //! The controller of a robot file: the core controller designed on the simulation's sampled
 //! model, its estimator the plain Kalman filter when every sensor is on time, or the
 //! delayed-measurement filter when a sensor declares a `latency_s` (MoCap over a radio): each
-//! late sample is then fused against the cycle it was taken in, not the one it arrived in.
+//! late sample is then fused against the cycle it was taken in, not the one it arrived in. With
+//! `[controller] kind = "mpc"`, the constrained MPC in place of the LQR gain.
 
 use super::error::AppError;
 use super::settings::LoadedRobot;
+use crate::config::ControllerKind;
 use crate::robot::controller_builder::build_controller_discrete;
+use crate::robot::mpc_builder::{build_mpc, FileMpc};
 use crate::robot::Design;
 use crate::runner::{CycleOutput, LoopController};
 use nalgebra::Dyn;
@@ -25,6 +28,8 @@ pub enum FileController<const NY: usize, const NU: usize> {
     OnTime(Controller<Dyn, NU, NY>),
     /// A sensor declares a latency: the delayed-measurement filter.
     Delayed(Controller<Dyn, NU, NY, DelayedKalman<Dyn, NU, NY, LAG>>),
+    /// `[controller] kind = "mpc"`: the constrained MPC on the plain filter.
+    Mpc(FileMpc<NU, NY>),
 }
 
 impl<const NY: usize, const NU: usize> LoopController<NY, NU> for FileController<NY, NU> {
@@ -32,6 +37,7 @@ impl<const NY: usize, const NU: usize> LoopController<NY, NU> for FileController
         match self {
             Self::OnTime(c) => c.cycle(sensors),
             Self::Delayed(c) => c.cycle(sensors),
+            Self::Mpc(c) => c.cycle(sensors),
         }
     }
 }
@@ -43,13 +49,25 @@ pub fn file_controller<const NY: usize, const NU: usize>(
     sim: &mut RobotSim,
 ) -> Result<(FileController<NY, NU>, Design), AppError> {
     let model = sim.linearize();
-    let (controller, design) =
-        build_controller_discrete::<Dyn, NU, NY>(&robot.config, model.ad, model.bd)?;
     let late = robot
         .config
         .sensors
         .iter()
         .any(|s| s.latency_s.is_some_and(|l| l > 0.0));
+    if robot.config.controller.kind == ControllerKind::Mpc {
+        if late {
+            return Err(AppError::Unsupported {
+                path: robot.path.clone(),
+                message: "controller.kind = \"mpc\" runs on the plain Kalman filter: a sensor \
+                          with latency_s needs the LQR (the delayed filter) for now"
+                    .into(),
+            });
+        }
+        let (mpc, design) = build_mpc::<NU, NY>(&robot.config, model.ad, model.bd)?;
+        return Ok((FileController::Mpc(mpc), design));
+    }
+    let (controller, design) =
+        build_controller_discrete::<Dyn, NU, NY>(&robot.config, model.ad, model.bd)?;
     if !late {
         return Ok((FileController::OnTime(controller), design));
     }

@@ -43,6 +43,9 @@ pub enum BuildError {
     /// The integral action (`[lqr] integral`) could not be built, or the run path has none.
     #[error("lqr.integral: {0}")]
     Integral(String),
+    /// The MPC (`[controller] kind = "mpc"`) could not be built.
+    #[error("controller: MPC: {0}")]
+    Mpc(String),
     /// `[estimator] reading_offset` on a run path without it.
     #[error(
         "estimator.reading_offset: this robot's run path has no offset state yet (only Bbot's \
@@ -166,6 +169,29 @@ where
     Ok((regulator, design))
 }
 
+/// What a controller is assembled from, designed on `(ad, bd)`: the Kalman filter, the gain and
+/// the estimator's input matrix in actuator space, the actuator maps, the safety layer, the
+/// integrator (if the config asks for one) and the design.
+pub struct Parts<NX: SquareDim, const NU: usize, const NY: usize>
+where
+    DefaultAllocator: KalmanAlloc<NX, Const<NU>, Const<NY>>,
+{
+    /// The estimator.
+    pub kalman: Kalman<NX, Const<NU>, Const<NY>>,
+    /// The LQR gain per actuator.
+    pub gain: OMatrix<f64, Const<NU>, NX>,
+    /// Each actuator's column of the model's input matrix (its share of its model input).
+    pub b_act: OMatrix<f64, NX, Const<NU>>,
+    /// Model units to each actuator's command.
+    pub maps: [ActuatorMap; NU],
+    /// The safety layer.
+    pub safety: Safety<NY, NU>,
+    /// The integrator `[lqr] integral` asks for.
+    pub integral: Option<IntegralAction<NU>>,
+    /// The design behind the gain.
+    pub design: Design,
+}
+
 /// The controller, its integrator (if the config asks for one) and the design, on `(ad, bd)`.
 #[allow(clippy::type_complexity)]
 fn design_discrete<NX, const NU: usize, const NY: usize>(
@@ -173,6 +199,21 @@ fn design_discrete<NX, const NU: usize, const NY: usize>(
     ad: DMatrix<f64>,
     bd: DMatrix<f64>,
 ) -> Result<(Controller<NX, NU, NY>, Option<IntegralAction<NU>>, Design), BuildError>
+where
+    NX: SquareDim,
+    DefaultAllocator: KalmanAlloc<NX, Const<NU>, Const<NY>>,
+{
+    let p = design_parts(config, ad, bd)?;
+    let controller = Controller::new(p.kalman, p.gain, p.maps, p.safety);
+    Ok((controller, p.integral, p.design))
+}
+
+/// The parts of the controller for `config` on `(ad, bd)`.
+pub fn design_parts<NX, const NU: usize, const NY: usize>(
+    config: &RobotConfig,
+    ad: DMatrix<f64>,
+    bd: DMatrix<f64>,
+) -> Result<Parts<NX, NU, NY>, BuildError>
 where
     NX: SquareDim,
     DefaultAllocator: KalmanAlloc<NX, Const<NU>, Const<NY>>,
@@ -231,11 +272,18 @@ where
         }
         None => None,
     };
-    let kalman = estimator::<NX, NU, NY>(config, &ad, b_act)?;
+    let kalman = estimator::<NX, NU, NY>(config, &ad, b_act.clone())?;
     let maps: [ActuatorMap; NU] = core::array::from_fn(|i| actuator_map(config, i));
     let safety = Safety::new(safety_limits::<NY, NU>(config)).map_err(BuildError::Limits)?;
-    let controller = Controller::new(kalman, k_act, maps, safety);
-    Ok((controller, integral, Design { ad, bd, lqr }))
+    Ok(Parts {
+        kalman,
+        gain: k_act,
+        b_act,
+        maps,
+        safety,
+        integral,
+        design: Design { ad, bd, lqr },
+    })
 }
 
 /// The LQR on `(ad, bd)` with the config's weights; with `[lqr] integral`, on the model

@@ -45,6 +45,21 @@ where
     }
 }
 
+/// The constrained MPC controller, driven as the LQR one is.
+impl<NX: SquareDim, const NU: usize, const NY: usize, S> LoopController<NY, NU>
+    for upright_core::mpc::MpcController<NX, NU, NY, S>
+where
+    DefaultAllocator:
+        KalmanAlloc<NX, Const<NU>, Const<NY>> + upright_core::dims::Alloc<NX, Const<NU>>,
+    S: AsRef<[upright_core::mpc::Stage<NX, Const<NU>>]>
+        + AsMut<[upright_core::mpc::Stage<NX, Const<NU>>]>,
+{
+    fn cycle(&mut self, sensors: &SensorFrame<NY>) -> Result<CycleOutput<NU>, String> {
+        let out = self.step(sensors).map_err(|e| e.to_string())?;
+        Ok(CycleOutput::from_step(&out))
+    }
+}
+
 impl<const NU: usize> CycleOutput<NU> {
     /// What the runner takes from one step of a core controller (plain or with integral
     /// action): the estimate copied into the fixed-size frame.

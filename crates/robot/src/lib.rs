@@ -11,6 +11,7 @@
 mod bus;
 mod channels;
 mod checker;
+mod controller_section;
 mod range;
 mod sections;
 mod spans;
@@ -24,6 +25,7 @@ use std::path::{Path, PathBuf};
 use toml::Spanned;
 
 pub use bus::EncoderConfig;
+pub use controller_section::{ControllerConfig, ControllerKind, MAX_HORIZON};
 pub use sections::{MAX_COM_OFFSET_M, MAX_PUSH_IMPULSE, MAX_TILT_RAD};
 pub use states::{Base, MotorModel, Quantity, StateConfig, StateRef};
 
@@ -77,6 +79,9 @@ pub struct RobotConfig {
     /// The model's state vector by name, in order (`[[states]]`); empty: states by index only.
     #[serde(default)]
     pub states: Vec<StateConfig>,
+    /// Which regulator runs the loop (`[controller]`; absent: the LQR gain).
+    #[serde(default)]
+    pub controller: ControllerConfig,
     /// The folder of the file this config was read from (URDF paths are relative to it).
     #[serde(skip)]
     pub dir: PathBuf,
@@ -495,6 +500,7 @@ impl RobotConfig {
         let floating_file = self.urdf.is_some() && self.base == Base::Floating;
         sections::check_sim(c, &self.sim, bbot_sim || floating_file)?;
         states::check_states(c, self)?;
+        controller_section::check_controller(c, &self.controller)?;
         bus::check_bus(c, self)
     }
 
