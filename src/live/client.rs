@@ -12,8 +12,12 @@ use tokio::net::TcpStream;
 use tokio::sync::mpsc;
 use tokio_tungstenite::tungstenite::handshake::server::{ErrorResponse, Request as Http, Response};
 use tokio_tungstenite::tungstenite::http::{HeaderValue, StatusCode};
+use tokio_tungstenite::tungstenite::protocol::WebSocketConfig;
 use tokio_tungstenite::tungstenite::Message;
 use tokio_tungstenite::WebSocketStream;
+
+/// Bytes the websocket gathers before writing to the socket.
+const WRITE_BUFFER: usize = 16 * 1024;
 
 /// What the server sends every client on arrival.
 pub(crate) struct Greeting {
@@ -47,6 +51,11 @@ impl ClientState {
     /// The client's subscription to `channel`, if it has one.
     pub(crate) fn subscription(&self, channel: u64) -> Option<u32> {
         lock(&self.subscriptions).get(&channel).copied()
+    }
+
+    /// Whether the client is subscribed to a channel now.
+    pub(crate) fn subscribes(&self) -> bool {
+        !lock(&self.subscriptions).is_empty()
     }
 
     /// Whether the client has ever subscribed to a channel.
@@ -103,7 +112,11 @@ pub(crate) async fn serve(
     queue: mpsc::Receiver<Message>,
     channels: u64,
 ) {
-    if let Ok(ws) = tokio_tungstenite::accept_hdr_async(stream, negotiate).await {
+    // A small write buffer: what a cut-off client leaves unsent there is counted as written.
+    let config = WebSocketConfig::default().write_buffer_size(WRITE_BUFFER);
+    if let Ok(ws) =
+        tokio_tungstenite::accept_hdr_async_with_config(stream, negotiate, Some(config)).await
+    {
         converse(ws, &state, &greeting, queue, channels).await;
     }
     state.leave();
@@ -131,29 +144,23 @@ async fn converse(
     }
 }
 
-/// Writes queued messages, flushing whenever the queue is empty; counts what reached the
-/// socket.
+/// Writes queued messages, flushing whenever the queue is empty; counts each message handed to
+/// the connection (the websocket writes its buffer out before taking more than
+/// [`WRITE_BUFFER`]).
 async fn write_queue<S>(sink: &mut S, mut queue: mpsc::Receiver<Message>, state: &ClientState)
 where
     S: futures_util::Sink<Message> + Unpin,
 {
-    let mut pending = 0u64;
     while let Some(message) = queue.recv().await {
         if sink.feed(message).await.is_err() {
             return;
         }
-        pending += 1;
-        if queue.is_empty() {
-            if sink.flush().await.is_err() {
-                return;
-            }
-            state.written.fetch_add(pending, Ordering::Relaxed);
-            pending = 0;
+        state.written.fetch_add(1, Ordering::Relaxed);
+        if queue.is_empty() && sink.flush().await.is_err() {
+            return;
         }
     }
-    if sink.flush().await.is_ok() {
-        state.written.fetch_add(pending, Ordering::Relaxed);
-    }
+    let _ = sink.flush().await;
 }
 
 /// Reads subscribe and unsubscribe requests until the client leaves; anything else is ignored.

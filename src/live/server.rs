@@ -21,6 +21,9 @@ const POLL: Duration = Duration::from_millis(1);
 /// After the run, how long a client that takes nothing keeps its connection before it is cut
 /// (its queued messages count as lost); a client that keeps reading gets everything.
 const LINGER: Duration = Duration::from_secs(5);
+/// Clients served at once; more are refused (their connection closed at once), which bounds
+/// the memory and the server thread's time that connections can take.
+const MAX_CLIENTS: usize = 8;
 /// Kernel send buffer of a client's socket: what a stalled client holds beyond its queue.
 const SEND_BUFFER: usize = 64 * 1024;
 
@@ -210,6 +213,14 @@ async fn accept(listener: TcpListener, shared: Arc<Shared>) {
                 continue;
             }
         };
+        let serving = lock(&shared.clients)
+            .iter()
+            .filter(|c| !c.task.is_finished())
+            .count();
+        if serving >= MAX_CLIENTS {
+            drop(stream);
+            continue;
+        }
         let _ = stream.set_nodelay(true);
         let _ = socket2::SockRef::from(&stream).set_send_buffer_size(SEND_BUFFER);
         let state = Arc::new(ClientState::new(addr));
@@ -231,9 +242,17 @@ async fn accept(listener: TcpListener, shared: Arc<Shared>) {
 
 /// Encodes `record` as the log does and offers each message to every client subscribed to its
 /// channel; a full queue loses the message for that client only (counted as offered, never
-/// written).
+/// written). With no subscriber nothing is encoded, and the next subscriber's first record
+/// carries the current safety state.
 fn fan_out(json: &mut RecordJson, record: &CycleRecord, clients: &Mutex<Vec<ClientSlot>>) {
     let clients = lock(clients);
+    if !clients
+        .iter()
+        .any(|c| c.queue.is_some() && c.state.subscribes())
+    {
+        json.restart_safety();
+        return;
+    }
     let _ = json.encode(record, |topic, value| -> Result<(), ()> {
         let channel = channel_id(topic);
         let mut payload: Option<Vec<u8>> = None;

@@ -64,6 +64,12 @@ impl RecordJson {
         &self.layout
     }
 
+    /// Forgets the safety state last encoded: the next record gives a `/safety` message whatever
+    /// its state (for a viewer that was not there for the last change).
+    pub fn restart_safety(&mut self) {
+        self.last_trip = None;
+    }
+
     /// Calls `emit(index into TOPICS, message)` for each message of `r`, in topic order.
     pub fn encode<E>(
         &mut self,
@@ -109,4 +115,50 @@ fn object(t: f64) -> Map<String, Value> {
     let mut m = Map::new();
     m.insert("t".into(), json!(t));
     m
+}
+
+#[cfg(test)]
+mod tests {
+    use super::{channel_schema, RecordJson, TOPICS};
+    use crate::{CycleRecord, LogLayout};
+    use upright_core::TripReason;
+
+    fn topics_of(json: &mut RecordJson, r: &CycleRecord) -> Vec<&'static str> {
+        let mut topics = Vec::new();
+        let _ = json.encode(r, |i, _| -> Result<(), ()> {
+            topics.push(TOPICS[i]);
+            Ok(())
+        });
+        topics
+    }
+
+    #[test]
+    fn safety_is_encoded_on_the_first_record_on_each_change_and_after_a_restart() {
+        let mut json = RecordJson::new(LogLayout::default());
+        let calm = CycleRecord::default();
+        let tripped = CycleRecord {
+            trip: Some(TripReason::EStop),
+            ..calm
+        };
+        let safety = |t: &[&str]| t.contains(&"/safety");
+        assert!(safety(&topics_of(&mut json, &calm)));
+        assert!(!safety(&topics_of(&mut json, &calm)));
+        assert!(safety(&topics_of(&mut json, &tripped)));
+        assert!(!safety(&topics_of(&mut json, &tripped)));
+        json.restart_safety();
+        assert_eq!(topics_of(&mut json, &tripped), TOPICS);
+    }
+
+    #[test]
+    fn a_schema_names_every_field_with_its_type() {
+        let fields = ["t", "pitch_fresh", "reason", "cycle"].map(String::from);
+        let s = channel_schema("/safety", &fields);
+        assert_eq!(s.name, "upright.safety");
+        let v: serde_json::Value = serde_json::from_str(&s.text).expect("json");
+        let p = &v["properties"];
+        assert_eq!(p["t"]["type"], "number");
+        assert_eq!(p["pitch_fresh"]["type"], "boolean");
+        assert_eq!(p["reason"]["type"], "string");
+        assert_eq!(p["cycle"]["type"], "number");
+    }
 }
