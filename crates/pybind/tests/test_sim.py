@@ -177,7 +177,8 @@ def test_doggo_push_tips_the_body_forward():
     b.push(0.05)
     a.step([0.0, 0.0])
     b.step([0.0, 0.0])
-    assert a.state[5] == pytest.approx(0.0, abs=1e-9)
+    # Unpushed it stays at rest, held by the knee's holding current to f32 round-off.
+    assert a.state[5] == pytest.approx(0.0, abs=1e-7)
     assert b.state[5] > 1e-4
 
 

@@ -146,7 +146,7 @@ def _interrupt_once_running(robot):
 
 @pytest.mark.skipif(os.name != "posix", reason="SIGINT from a thread needs POSIX")
 def test_ctrl_c_stops_a_gain_rollout_and_keeps_its_rows():
-    dog = upright.sim.Doggo(initial_pitch=0.01)
+    dog = upright.sim.Doggo(initial_pitch=0.005)
     K = _doggo_gain(dog)
     seconds = 3600.0
     watcher = _interrupt_once_running(dog)
@@ -159,7 +159,7 @@ def test_ctrl_c_stops_a_gain_rollout_and_keeps_its_rows():
     # The robot is where the loop stopped, and the rows are the run up to there.
     assert dog.time == pytest.approx(n * dog.dt)
     assert partial["state"].shape == (n, 6) and partial["command"].shape == (n, 2)
-    replay = upright.sim.Doggo(initial_pitch=0.01)
+    replay = upright.sim.Doggo(initial_pitch=0.005)
     replay.linearize(discrete=True)
     np.testing.assert_array_equal(replay.rollout(K, n * dog.dt)["state"], partial["state"])
 

@@ -62,7 +62,7 @@ def test_each_case_is_the_rollout_it_names():
 
 def test_falls_are_padded_and_robot_variants_run():
     K = _gains()[1]
-    dog = upright.sim.Doggo(initial_pitch=0.01)
+    dog = upright.sim.Doggo(initial_pitch=0.005)
     Ad, Bd = dog.linearize(discrete=True)
     Kd = upright.dlqr(Ad, Bd, np.diag([1000.0, 1, 1, 1, 1, 1]), np.diag([100.0, 100.0]))[0]
     out = upright.sim.sweep(
@@ -75,7 +75,7 @@ def test_falls_are_padded_and_robot_variants_run():
     assert n < 400 and out["fall_time"][1] == pytest.approx(n * 0.0125)
     assert np.isnan(out["state"][1, n:]).all() and not out["fresh"][1, n:].any()
     # A robot object is copied (the original stays at t = 0) and a robot file runs by its path.
-    dogs = upright.sim.sweep([{"robot": dog, "K": Kd}, {"robot": "Doggo", "K": Kd, "initial_pitch": 0.01}], 0.5)
+    dogs = upright.sim.sweep([{"robot": dog, "K": Kd}, {"robot": "Doggo", "K": Kd, "initial_pitch": 0.005}], 0.5)
     assert dog.time == 0.0 and dogs["state"].shape == (2, 100, 6)
     # dog was linearized before the sweep copied it: its copy replays that, the fresh one not.
     assert not dogs["fell"].any()

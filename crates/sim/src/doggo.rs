@@ -6,10 +6,13 @@
 //! (encoders, rad), θ̇1, θ̇2 (encoder velocities, rad/s). Command frame (NU = 2): current on
 //! the knee and hip axes (A).
 //!
-//! Doggo's real leg is a five-bar whose motors carry the body's weight through the leg length;
-//! the report's model has no such static load (its equilibrium is at u = 0). The lumped serial
-//! leg here keeps that property: straight and vertical, it needs no torque, so the 0.0241 A
-//! deadband acts where the report saw it, on commands that cross zero.
+//! Doggo's real leg is a five-bar whose motors carry the body's weight. The lumped serial leg
+//! here is one side of it (0.162 m shank, 0.09 m thigh) bent at the knee, so the standing
+//! posture (zero joint angles, the bend being in the URDF's joint origins) needs a holding
+//! torque at the knee; the report's model has none (its equilibrium is at u = 0). The plant
+//! adds that holding current to every enabled command ([`DoggoPlant::holding_current`], the
+//! feed-forward of the sim's own equilibrium), so a controller commands currents about it, as
+//! the linearizations in [`crate::doggo_model`] are taken about it.
 
 use std::path::PathBuf;
 
@@ -148,6 +151,8 @@ pub struct DoggoPlant {
     friction: [Option<Friction>; 2],
     current: [f64; 2],
     torque: [f64; 2],
+    /// Feed-forward current holding the standing posture (A), added to enabled commands.
+    hold: [f64; 2],
 }
 
 /// A Doggo run: the plant in lockstep with a controller; implements `Hardware<5, 2>`.
@@ -227,7 +232,11 @@ impl DoggoPlant {
             friction: config.motor_friction.map(|f| f.map(|e| e.params)),
             current: [0.0; 2],
             torque: [0.0; 2],
+            hold: [0.0; 2],
         };
+        // The equilibrium's torques under this mount's gravity (none on the stand).
+        let (torque, _) = crate::doggo_model::doggo_holding_torque(&mut plant);
+        plant.hold = torque.map(|t| t * plant.odrive.amps_per_nm);
         plant.set_state(&config.initial);
         Ok(plant)
     }
@@ -242,9 +251,21 @@ impl DoggoPlant {
         &mut self.world
     }
 
-    /// The leg's lengths (from the URDF).
+    /// The leg's lengths and standing bend (from the URDF).
     pub fn chain(&self) -> &LegChain {
         &self.chain
+    }
+
+    /// The feed-forward current (A) holding the standing posture, added to every enabled
+    /// command: the least-squares torques that cancel the accelerations at rest in the zero
+    /// state (exact when the URDF's posture is an equilibrium, as Doggo's is), in current.
+    pub fn holding_current(&self) -> [f64; 2] {
+        self.hold
+    }
+
+    /// [`Self::holding_current`] as joint torques (N·m).
+    pub fn holding_torque(&self) -> [f64; 2] {
+        self.hold.map(|a| a / self.odrive.amps_per_nm)
     }
 
     /// The torque each motor applied over the last physics step (N·m), after the drive.
@@ -370,8 +391,12 @@ impl DoggoPlant {
 
 impl Plant<5, 2> for DoggoPlant {
     fn latch(&mut self, command: Option<[f64; 2]>) {
-        // Disabled: the ODrive axes go idle, zero current.
-        self.current = command.unwrap_or([0.0; 2]);
+        // Enabled: the command is a current about the holding current. Disabled: the ODrive
+        // axes go idle, zero current.
+        self.current = match command {
+            Some(c) => [c[0] + self.hold[0], c[1] + self.hold[1]],
+            None => [0.0; 2],
+        };
     }
 
     fn substep(&mut self, _dt: f64) {
@@ -403,8 +428,10 @@ impl Plant<5, 2> for DoggoPlant {
     }
 }
 
-/// The leg's lengths from the URDF: the knee and hip joint origins along z.
+/// The leg's lengths and bend from the URDF: the knee and hip joint origins along z, and the
+/// foot, knee and hip origins' pitch.
 fn chain_of(description: &RobotDescription) -> Result<LegChain> {
+    let pitch = |name: &str| -> Result<f64> { Ok(description.find_joint(name)?.origin.rpy.0[1]) };
     let length = |name: &str| -> Result<f64> {
         let xyz = description.find_joint(name)?.origin.xyz.0;
         if xyz[2] > 0.0 && xyz[0] == 0.0 {
@@ -417,8 +444,20 @@ fn chain_of(description: &RobotDescription) -> Result<LegChain> {
             })
         }
     };
+    let bend = [pitch(FOOT)?, pitch(MOTORS[0])?, pitch(MOTORS[1])?];
+    // φ is the body's pitch and the state's joint angles are measured from the URDF's posture,
+    // so φ = foot + knee + hip holds only if that posture has the body upright.
+    let body = bend.iter().sum::<f64>();
+    if body.abs() > 1e-5 {
+        return Err(SimError::InvalidConfig {
+            field: "doggo foot + knee + hip joint origin pitch",
+            value: body,
+            reason: "the body must be upright at zero joint angles (pitches summing to 0)",
+        });
+    }
     Ok(LegChain {
         shank: length(MOTORS[0])?,
         thigh: length(MOTORS[1])?,
+        pitch: bend,
     })
 }

@@ -1,5 +1,5 @@
-//! Doggo's linearization about upright, from finite differences on the simulation, beside the
-//! report's printed A and B.
+//! Doggo's linearization about its standing posture, from finite differences on the
+//! simulation, beside the report's printed A and B.
 //!
 //! x = [θ1, θ2, φ, θ̇1, θ̇2, φ̇] as in the report; u = knee and hip torques (N·m). Multiply B by
 //! 1/39.5388 (see [`per_amp`]) for current inputs.
@@ -38,9 +38,11 @@ const STEPS: Steps = Steps {
     input: 1e-2,
 };
 
-/// Linearizes the pinned-foot plant about upright (all zero) with torque inputs.
+/// Linearizes the pinned-foot plant about its standing posture (the zero state) under its
+/// holding torque ([`DoggoPlant::holding_torque`]), with torque inputs on top of it.
 pub fn doggo_linearization(plant: &mut DoggoPlant) -> LinearModel {
-    doggo_linearization_at(plant, [0.0; 2])
+    let hold = plant.holding_torque();
+    doggo_linearization_at(plant, hold)
 }
 
 /// Linearizes the plant about the zero state (the URDF's posture) under the constant motor
@@ -98,13 +100,15 @@ pub fn doggo_holding_torque(plant: &mut DoggoPlant) -> ([f64; 2], [f64; 3]) {
 }
 
 /// The sampled model over one control period `dt`, inputs in current (A): what a controller at
-/// that rate sees, solver substeps included. x as in [`doggo_linearization`].
+/// that rate sees, solver substeps included, about the plant's holding current (which the plant
+/// adds to every command itself). x as in [`doggo_linearization`].
 pub fn doggo_discrete_model(
     plant: &mut DoggoPlant,
     dt: f64,
     amps_per_nm: f64,
 ) -> DiscreteLinearModel {
-    doggo_discrete_model_at(plant, dt, amps_per_nm, [0.0; 2])
+    let hold = plant.holding_torque();
+    doggo_discrete_model_at(plant, dt, amps_per_nm, hold)
 }
 
 /// [`doggo_discrete_model`] about the zero state under the constant torques `hold` (N·m), a

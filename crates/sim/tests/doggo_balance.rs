@@ -41,8 +41,9 @@ fn gain() -> DMatrix<f64> {
 fn run(k: &DMatrix<f64>, deadband: bool, backlash: Option<f64>) -> Outcome {
     let mut config = DoggoConfig {
         control_hz: HZ,
+        // The LQR on exact state recovers 0.0051 rad within the 20 A limit (doggo_bent_leg.rs).
         initial: DoggoState {
-            phi: 0.005,
+            phi: 0.004,
             ..DoggoState::default()
         },
         ..DoggoConfig::default()

@@ -272,3 +272,45 @@ fn a_knee_bent_past_what_the_current_limit_holds_cannot_stand_and_none_recovers_
         assert!(tilts.iter().all(|t| *t < 0.05), "{tilts:?}");
     }
 }
+
+#[test]
+fn the_shipped_doggo_is_the_ten_degree_bend_and_its_poles_print_beside_the_reports() {
+    // robots/doggo.urdf: the shank leans 0.060170 rad, the knee 9.74 mm ahead of the foot.
+    let knee_x = LENGTHS[0] * 0.060170_f64.sin();
+    let mut doggo = Doggo::doggo(&DoggoConfig::default()).expect("default Doggo builds");
+    let plant = doggo.plant_mut();
+    let hold = plant.holding_torque();
+    let poles = unstable(&upright_sim::doggo_linearization(plant).a);
+    let (knee_truth, truth) = lagrangian(knee_x);
+    let report = unstable(&DMatrix::from_fn(6, 6, |i, j| REPORT_A[i][j]));
+    println!(
+        "robots/doggo.urdf: hold {:.4} N·m = {:.2} A (Lagrangian {knee_truth:.4} N·m); \
+         unstable poles {poles:.2?} rad/s (Lagrangian {truth:.2?}); report's {report:.2?}",
+        hold[0],
+        plant.holding_current()[0],
+    );
+    assert!((hold[0] - knee_truth).abs() < 0.005 * knee_truth);
+    assert_eq!((poles.len(), report.len()), (3, 2));
+    for (s, t) in poles.iter().zip(&truth) {
+        assert!((s - t).abs() < 0.01 * t, "sim {s} against Lagrangian {t}");
+    }
+}
+
+#[test]
+fn a_urdf_whose_posture_tilts_the_body_is_refused_by_name() {
+    let tilted =
+        upright_sim::doggo::DOGGO_URDF.replace(r#"rpy="0 0.114363 0""#, r#"rpy="0 0.2 0""#);
+    assert_ne!(
+        tilted,
+        upright_sim::doggo::DOGGO_URDF,
+        "the hip origin's pitch was found"
+    );
+    let path = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join("doggo_tilted.urdf");
+    std::fs::write(&path, tilted).expect("write the tilted URDF");
+    let config = DoggoConfig {
+        urdf: Some(path),
+        ..DoggoConfig::default()
+    };
+    let err = Doggo::doggo(&config).err().expect("refused");
+    assert!(err.to_string().contains("pitch"), "{err}");
+}

@@ -1,6 +1,7 @@
-//! Doggo with its ODrive axes idle (zero current) is a free triple pendulum pinned at the foot:
-//! its linearization about upright must grow at the rate that pendulum's equations give from
-//! the URDF alone, and its fall must neither gain nor lose mechanical energy.
+//! Doggo is a triple pendulum pinned at the foot: held in its standing posture by the motors'
+//! constant holding torques (which do not change its stiffness in absolute link angles), its
+//! linearization must grow at the rate that pendulum's equations give from the URDF alone; with
+//! its ODrive axes idle (zero current) its fall must neither gain nor lose mechanical energy.
 
 use nalgebra::{DMatrix, DVector};
 use upright_core::CommandFrame;
@@ -9,15 +10,24 @@ use upright_sim::{doggo_linearization, Doggo, DoggoConfig, DoggoState, RobotDesc
 const URDF: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../../robots/doggo.urdf");
 const G: f64 = 9.81;
 
-/// The chain from the foot up: each link's mass, centre-of-mass height above its joint, pitch
-/// inertia about its centre of mass, and the height of the next joint above its own.
-fn chain() -> Vec<(f64, f64, f64, f64)> {
+/// The chain from the foot up: each link's mass, centre-of-mass height above its joint along
+/// the link, pitch inertia about its centre of mass, the height of the next joint above its own,
+/// and the link's absolute angle from vertical in the standing posture (the joint origins'
+/// pitches summed from the foot: the bent knee is in them).
+fn chain() -> Vec<(f64, f64, f64, f64, f64)> {
     let d = RobotDescription::load(URDF).expect("robots/doggo.urdf is valid");
     let joint_height = |name: &str| d.find_joint(name).expect("joint").origin.xyz.0[2];
-    let links = [("shank", "knee"), ("thigh", "hip"), ("body", "")];
+    let pitch = |name: &str| d.find_joint(name).expect("joint").origin.rpy.0[1];
+    let links = [
+        ("shank", "foot", "knee"),
+        ("thigh", "knee", "hip"),
+        ("body", "hip", ""),
+    ];
+    let mut angle = 0.0;
     links
         .iter()
-        .map(|(link, next)| {
+        .map(|(link, own, next)| {
+            angle += pitch(own);
             let l = d
                 .robot
                 .links
@@ -30,15 +40,22 @@ fn chain() -> Vec<(f64, f64, f64, f64)> {
                 joint_height(next)
             };
             let i = &l.inertial;
-            (i.mass.value, i.origin.xyz.0[2], i.inertia.iyy, height)
+            (
+                i.mass.value,
+                i.origin.xyz.0[2],
+                i.inertia.iyy,
+                height,
+                angle,
+            )
         })
         .collect()
 }
 
-/// λ of the fastest mode of M a'' = K a about upright, in absolute link angles a: to first
-/// order link i's centre of mass moves sideways by Σ_k r_ik a_k, with r_ik the height of the
-/// centre of mass above joint i for k = i and link k's length for k < i, and rises by
-/// −½ Σ_k r_ik a_k², so K = diag(g Σ_i m_i r_ik).
+/// λ of the fastest mode of M a'' = K a about the standing posture, in absolute link angles a:
+/// to first order link k's rotation moves link i's centre of mass by r_ik a_k across link k
+/// (at link k's posture angle α_k), with r_ik the distance of the centre of mass from joint i
+/// for k = i and link k's length for k < i, and lowers it by ½ r_ik cos α_k a_k², so
+/// M_ab = Σ_i m_i r_ia r_ib cos(α_a − α_b) (+ the inertias) and K = diag(g cos α_k Σ_i m_i r_ik).
 fn triple_pendulum_growth_rate() -> f64 {
     let links = chain();
     let n = links.len();
@@ -52,9 +69,9 @@ fn triple_pendulum_growth_rate() -> f64 {
     for (i, link) in links.iter().enumerate() {
         m[(i, i)] += link.2;
         for a in 0..n {
-            k[a] += G * link.0 * r(i, a);
+            k[a] += G * link.0 * r(i, a) * links[a].4.cos();
             for b in 0..n {
-                m[(a, b)] += link.0 * r(i, a) * r(i, b);
+                m[(a, b)] += link.0 * r(i, a) * r(i, b) * (links[a].4 - links[b].4).cos();
             }
         }
     }

@@ -3,7 +3,9 @@
 //! and the cart-pole that are files only) with the motors off its open-loop
 //! unstable eigenvalue about upright and its fall time from 0.05 to 0.5 rad must agree with
 //! upright's within 2 %. Bbot's eigenvalue is also compared with the servos' back-EMF damping on
-//! the wheels (torque on, zero PWM). Doggo's fall is its leg's tilt at the foot, which reaches
+//! the wheels (torque on, zero PWM). Doggo's eigenvalue is its standing posture's (the knee bent
+//! by the URDF), held by the motors' holding torques, and the knee's holding torque is compared
+//! too (MuJoCo's inverse dynamics at rest). Doggo's fall is its leg's tilt at the foot, which reaches
 //! 0.5 rad before any joint stop; the body angle's fall, which ends against the knee's stop, is
 //! printed beside MuJoCo's but not compared (see `compare.py`).
 //!
@@ -117,7 +119,9 @@ fn upright_figures() -> Vec<(&'static str, &'static str, f64)> {
     let free = unstable_eigenvalue(&bbot_mechanics(bbot.plant_mut()));
     let damped = unstable_eigenvalue(&bbot_linear_model(bbot.plant_mut()));
     let mut doggo = Doggo::doggo(&DoggoConfig::default()).expect("default Doggo builds");
+    // In its standing posture, held by the motors' holding torques (compare.py's mj_inverse).
     let doggo_free = unstable_eigenvalue(&doggo_linearization(doggo.plant_mut()));
+    let doggo_hold = doggo.plant().holding_torque()[0];
     let (wheel_growth, wheel_fall) = file_robot_figures("reaction_wheel.toml");
     let (cart_growth, cart_fall) = file_robot_figures("cartpole.toml");
     // Bbot from its files alone (the generic floating base): its fall with the torque off.
@@ -133,6 +137,7 @@ fn upright_figures() -> Vec<(&'static str, &'static str, f64)> {
         same("bbot.fall_time", bbot_fall_time()),
         ("bbot_files.fall_time", "bbot.fall_time", bbot_files_fall),
         same("doggo.eigenvalue_free", doggo_free),
+        same("doggo.holding_torque_knee", doggo_hold),
         same("doggo.fall_time", doggo_fall_time(DoggoAngle::Leg)),
     ]
 }

@@ -116,7 +116,7 @@ def bbot_figures(urdf, dt, wheel_damping):
 
 
 def tilted_doggo(model):
-    """The whole straight leg and body tilted at the foot by START, at rest (theta = 0)."""
+    """The whole leg and body tilted at the foot by START, at rest (theta = 0), motors off."""
     data = mujoco.MjData(model)
     data.qpos[model.joint("foot").qposadr[0]] = START
     mujoco.mj_forward(model, data)
@@ -126,21 +126,37 @@ def tilted_doggo(model):
 def doggo_figures(urdf, dt):
     """Doggo's growth rate and two falls: the leg's tilt at the foot, and the body angle phi.
 
-    The leg buckles faster than the body tips: the knee reaches its -2 rad stop about 0.22 s in,
-    while phi is still under 0.1 rad, so phi's fall to 0.5 rad mostly happens against the joint
-    stops, whose impact the URDF does not describe (MuJoCo's default limit is a 20 ms spring
-    the knee overshoots by 0.4 rad). The leg's tilt reaches 0.5 rad at about 0.15 s, before
-    any stop: the fall that the URDF alone determines.
+    The growth rate is taken in the standing posture (zero joint angles, the knee bent by the
+    URDF's joint origins) held by the constant generalized forces that keep it at rest
+    (mj_inverse at zero acceleration: the motors' holding torques, upright's
+    `DoggoPlant::holding_torque`); the knee's is printed as `doggo.holding_torque_knee` (N m).
+
+    The falls are with the motors off. The leg buckles faster than the body tips: the knee
+    reaches its stop while phi is still small, so phi's fall to 0.5 rad mostly happens against
+    the joint stops, whose impact the URDF does not describe (MuJoCo's default limit is a 20 ms
+    spring the knee overshoots). The leg's tilt at the foot reaches 0.5 rad before any stop:
+    the fall that the URDF alone determines.
     """
     model = doggo_model(urdf, dt)
     data = mujoco.MjData(model)
     mujoco.mj_forward(model, data)
+    data.qacc[:] = 0.0
+    mujoco.mj_inverse(model, data)
+    hold = data.qfrc_inverse.copy()
+    data.qfrc_applied[:] = hold
+    mujoco.mj_forward(model, data)
     eig = unstable_eigenvalue(model, data)
+    knee = model.joint("knee").dofadr[0]
     foot = model.joint("foot").qposadr[0]
     leg = fall_time(model, tilted_doggo(model), lambda d: d.qpos[foot])
     body = model.body("body").id
     phi = fall_time(model, tilted_doggo(model), lambda d: pitch(d, body))
-    return {"eigenvalue_free": eig, "fall_time": leg, "body_fall_time": phi}
+    return {
+        "eigenvalue_free": eig,
+        "holding_torque_knee": float(hold[knee]),
+        "fall_time": leg,
+        "body_fall_time": phi,
+    }
 
 
 def file_robot_figures(urdf, tilt_joint, dt):
