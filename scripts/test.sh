@@ -34,6 +34,28 @@ if [ -n "$forbidden" ]; then
     exit 1
 fi
 
+step "cargo package: each library crate packages, with both licence texts and its README"
+# Fast (--no-verify: no build of the packaged sources) and run before the tests, which may write
+# proptest regression files into the tree. Packaged together, the crates resolve each other's
+# path dependencies through cargo's local overlay instead of crates.io, where none is published yet.
+library_crates=(upright-core upright-drivers upright-sim upright-sysid upright-log upright-robot)
+cargo package --no-verify --quiet "${library_crates[@]/#/-p}"
+cargo metadata --no-deps --format-version 1 | python3 -c '
+import json, sys, tarfile
+meta = json.load(sys.stdin)
+versions = {p["name"]: p["version"] for p in meta["packages"]}
+package_dir = meta["target_directory"] + "/package"
+for crate in sys.argv[1:]:
+    stem = f"{crate}-{versions[crate]}"
+    with tarfile.open(f"{package_dir}/{stem}.crate") as archive:
+        names = set(archive.getnames())
+    missing = [f for f in ("LICENSE-MIT", "LICENSE-APACHE", "README.md", "Cargo.toml")
+               if f"{stem}/{f}" not in names]
+    if missing:
+        sys.exit(f"{stem}.crate lacks {missing}")
+' "${library_crates[@]}"
+echo "ok: ${library_crates[*]} package"
+
 step "Python peers: the official DynamixelSDK, odrive==0.4.12 and MuJoCo (venvs under target/)"
 # The driver tests run these independent clients against the emulated devices; with
 # UPRIGHT_REQUIRE_PEERS set, a peer that cannot run fails the test instead of skipping it.
