@@ -237,9 +237,10 @@ fn a_range_error_says_the_value_as_written_and_what_is_allowed() {
     );
     let text = good.replacen("window = [-0.8, 0.8]", "window = [-0.8, 0.8, 3.0]", 1);
     let e = RobotConfig::from_str_at(&text, Path::new("b.toml")).unwrap_err();
+    let line = line_of(&good, "window = [-0.8, 0.8]");
     assert_eq!(
         e.to_string(),
-        "b.toml:32: key `sensors.pitch.window` = [-0.8, 0.8, 3.0]: expected [min, max], two finite numbers with min < max"
+        format!("b.toml:{line}: key `sensors.pitch.window` = [-0.8, 0.8, 3.0]: expected [min, max], two finite numbers with min < max")
     );
 }
 
