@@ -38,6 +38,7 @@ pub(crate) struct ClientState {
 }
 
 impl ClientState {
+    /// A client at `addr` that has subscribed to nothing yet.
     pub(crate) fn new(addr: SocketAddr) -> Self {
         Self {
             addr,
@@ -73,6 +74,7 @@ impl ClientState {
         self.written.load(Ordering::Relaxed)
     }
 
+    /// Its deliveries so far.
     pub(crate) fn report(&self) -> ClientReport {
         ClientReport {
             addr: self.addr,

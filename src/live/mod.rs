@@ -16,6 +16,8 @@ mod protocol;
 mod server;
 mod summary;
 mod tap;
+#[cfg(test)]
+mod tests;
 
 pub use attach::attach_live;
 pub use options::{LiveOptions, DEFAULT_LIVE_ADDR, DEFAULT_LIVE_BACKLOG};

@@ -65,6 +65,8 @@ struct Shared {
     greeting: Arc<Greeting>,
     client_backlog: usize,
     stop: AtomicBool,
+    /// Cycle records taken from the loop's queue so far.
+    taken: AtomicU64,
 }
 
 /// The running live server; [`LiveServer::finish`] ends it and says what it did.
@@ -72,7 +74,7 @@ pub struct LiveServer {
     addr: SocketAddr,
     shared: Arc<Shared>,
     dropped: Arc<AtomicU64>,
-    thread: Option<std::thread::JoinHandle<u64>>,
+    thread: Option<std::thread::JoinHandle<()>>,
 }
 
 impl LiveServer {
@@ -105,6 +107,7 @@ impl LiveServer {
             // tokio's bound (and memory) cap it; it grows as used, it is not allocated upfront.
             client_backlog: backlog.saturating_mul(TOPICS.len()).min(1 << 24),
             stop: AtomicBool::new(false),
+            taken: AtomicU64::new(0),
         });
         let (producer, consumer) = rtrb::RingBuffer::new(LOOP_QUEUE);
         let dropped = Arc::new(AtomicU64::new(0));
@@ -125,6 +128,11 @@ impl LiveServer {
     /// The address it listens on (the port the OS chose for port 0).
     pub fn addr(&self) -> SocketAddr {
         self.addr
+    }
+
+    /// Cycle records the server has taken from the loop's queue so far.
+    pub fn records(&self) -> u64 {
+        self.shared.taken.load(Ordering::Acquire)
     }
 
     /// Blocks until `count` clients have subscribed to a channel, or `stop` is raised (then
@@ -148,10 +156,10 @@ impl LiveServer {
     /// Sends what is queued, lets the clients take it (cutting one that takes nothing for
     /// [`LINGER`]) and reports.
     pub fn finish(mut self) -> LiveSummary {
-        let records = self.stop_thread();
+        self.stop_thread();
         LiveSummary {
             addr: self.addr,
-            records,
+            records: self.records(),
             dropped: self.dropped.load(Ordering::Relaxed),
             clients: lock(&self.shared.clients)
                 .iter()
@@ -160,11 +168,11 @@ impl LiveServer {
         }
     }
 
-    fn stop_thread(&mut self) -> u64 {
+    fn stop_thread(&mut self) {
         self.shared.stop.store(true, Ordering::Release);
-        self.thread
-            .take()
-            .map_or(0, |t| t.join().unwrap_or_default())
+        if let Some(t) = self.thread.take() {
+            let _ = t.join();
+        }
     }
 }
 
@@ -174,20 +182,19 @@ impl Drop for LiveServer {
     }
 }
 
-/// The server thread's body; returns the records it took from the loop.
+/// The server thread's body.
 async fn serve(
     listener: TcpListener,
     mut records: rtrb::Consumer<CycleRecord>,
     mut json: RecordJson,
     shared: Arc<Shared>,
-) -> u64 {
+) {
     let acceptor = tokio::spawn(accept(listener, shared.clone()));
-    let mut taken = 0u64;
     loop {
         let stopping = shared.stop.load(Ordering::Acquire);
         while let Ok(record) = records.pop() {
             fan_out(&mut json, &record, &shared.clients);
-            taken += 1;
+            shared.taken.fetch_add(1, Ordering::Release);
         }
         if stopping {
             break;
@@ -199,7 +206,6 @@ async fn serve(
         slot.queue = None;
     }
     linger(&shared.clients).await;
-    taken
 }
 
 /// Accepts clients for as long as the run lasts.
