@@ -67,7 +67,7 @@ pub(crate) fn check_bus(c: &Checker<'_>, config: &RobotConfig) -> Result<(), Con
         if !config
             .states
             .iter()
-            .any(|s| s.joint.as_deref() == Some(e.joint.as_str()))
+            .any(|s| s.joint_names().contains(&e.joint.as_str()))
         {
             let message = format!("`{}` is not the joint of any state", e.joint);
             return Err(c.invalid(&at("joint"), &key("joint"), message));

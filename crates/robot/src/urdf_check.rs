@@ -85,11 +85,21 @@ fn check_coverage(
     config: &RobotConfig,
     robot: &urdf_rs::Robot,
 ) -> Result<(), ConfigError> {
-    let has = |joint: &str, q: Quantity| {
-        config
+    let by_link: Vec<&str> = match config.base {
+        Base::Fixed => config
             .states
             .iter()
-            .any(|s| s.quantity == q && s.joint_names().contains(&joint))
+            .filter_map(|s| s.link.as_deref())
+            .filter_map(|l| path_joint(config, robot, l).ok())
+            .collect(),
+        Base::Floating => Vec::new(),
+    };
+    let has = |joint: &str, q: Quantity| {
+        by_link.contains(&joint)
+            || config
+                .states
+                .iter()
+                .any(|s| s.quantity == q && s.joint_names().contains(&joint))
     };
     for j in robot.joints.iter().filter(|j| one_dof(&j.joint_type)) {
         for (q, what) in [
@@ -145,14 +155,20 @@ fn check_link_state(
     let at = [Key("states"), Item(i), Key("link")];
     let key = format!("states.{}.link", config.states[i].name);
     let root = root_link(robot);
-    if config.base != Base::Floating {
-        let message = format!(
-            "`{link}`: a link's pitch is a state of a floating base (base = \"floating\"); a \
-             fixed base's links move through its joints' states"
-        );
+    if !robot.links.iter().any(|l| l.name == link) {
+        return Err(c.invalid(&at, &key, format!("`{link}` is not a link of the URDF")));
+    }
+    if let Some(other) = config
+        .states
+        .iter()
+        .find_map(|s| s.link.as_deref().filter(|l| *l != link))
+    {
+        let message = format!("`{link}` and `{other}`: the states name one link's pitch at most");
         return Err(c.invalid(&at, &key, message));
     }
-    if root != Some(link) {
+    if config.base == Base::Fixed {
+        path_joint(config, robot, link).map_err(|m| c.invalid(&at, &key, m))?;
+    } else if root != Some(link) {
         let message = format!(
             "`{link}` is not the URDF's root link{}: a floating base's pitch is its root's",
             root.map(|r| format!(" (`{r}`)")).unwrap_or_default()
@@ -200,6 +216,53 @@ fn check_gyros(
         }
     }
     Ok(())
+}
+
+/// On a fixed base, the one movable joint between the root and `link` that no position state
+/// names: the link's pitch determines it (every joint on the way turns about y, so the pitch is
+/// their sum). Errors say why the pitch cannot be a state.
+pub(crate) fn path_joint<'r>(
+    config: &RobotConfig,
+    robot: &'r urdf_rs::Robot,
+    link: &str,
+) -> Result<&'r str, String> {
+    let mut free = Vec::new();
+    let mut at = link;
+    while let Some(j) = robot.joints.iter().find(|j| j.child.link == at) {
+        let [roll, _, yaw] = j.origin.rpy.0;
+        if roll.abs() > 1e-9 || yaw.abs() > 1e-9 {
+            return Err(format!(
+                "`{link}`: joint `{}` turns its origin out of the x-z plane: a link's pitch is a \
+                 state of a planar chain",
+                j.name
+            ));
+        }
+        if one_dof(&j.joint_type) {
+            let axis = j.axis.xyz.0;
+            if axis[0].abs() > 1e-9 || axis[2].abs() > 1e-9 {
+                return Err(format!(
+                    "`{link}`: joint `{}` does not turn about y",
+                    j.name
+                ));
+            }
+            let named = config.states.iter().any(|s| {
+                s.quantity == Quantity::Position && s.joint_names().contains(&j.name.as_str())
+            });
+            if !named {
+                free.push(j.name.as_str());
+            }
+        }
+        at = &j.parent.link;
+    }
+    match free[..] {
+        [one] => Ok(one),
+        _ => Err(format!(
+            "`{link}`: its pitch stands for the one joint between the root and it that no state \
+             names; {} are unnamed ({})",
+            free.len(),
+            free.join(", ")
+        )),
+    }
 }
 
 /// The link no joint has as its child.

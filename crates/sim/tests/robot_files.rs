@@ -257,3 +257,45 @@ fn bbot_from_its_files_balances_through_its_push() {
     assert!(peak > 0.005 && peak < 0.3, "{peak}");
     assert!(end < 0.005, "{end}");
 }
+
+/// The reaction wheel with its pendulum's angle written as the pitch of the `pendulum` link
+/// instead of the `pivot` joint's coordinate: on a fixed planar chain the two are the same
+/// state, so the sampled models are equal.
+#[test]
+fn a_links_pitch_on_a_fixed_chain_stands_for_its_unnamed_joint() {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../robots/reaction_wheel.toml");
+    let text = std::fs::read_to_string(&path).unwrap();
+    let joint = |q: &str| format!("name = \"pendulum_{q}\"\njoint = \"pivot\"\n");
+    let link = |q: &str| format!("name = \"pendulum_{q}\"\nlink = \"pendulum\"\n");
+    assert!(text.contains(&joint("angle")) && text.contains(&joint("rate")));
+    // The pivot's encoder binds a joint state on the hardware; this is about the simulation.
+    let encoder =
+        "[[backend.encoders]]\nname = \"pivot_encoder\"\njoint = \"pivot\"\nboard = 0\naxis = 1\n";
+    assert!(text.contains(encoder));
+    let edited = text
+        .replacen(encoder, "", 1)
+        .replacen(&joint("angle"), &link("angle"), 1)
+        .replacen(&joint("rate"), &link("rate"), 1);
+    let by_link = RobotConfig::from_str_at(&edited, &path).unwrap_or_else(|e| panic!("{e}"));
+    let by_joint = robot("reaction_wheel.toml");
+    let a = RobotSim::new(&by_joint).unwrap().linearize();
+    let b = RobotSim::new(&by_link).unwrap().linearize();
+    let worst = (&a.ad - &b.ad).abs().max().max((&a.bd - &b.bd).abs().max());
+    println!("largest difference between the models: {worst:e}");
+    assert!(worst < 1e-9, "{worst}");
+    // With the wheel's angle given as the pendulum's pitch as well, the wheel joint has no
+    // position state: refused, naming it.
+    let two = edited.replacen(
+        "joint = \"wheel\"\nquantity = \"position\"",
+        "link = \"pendulum\"\nquantity = \"position\"",
+        1,
+    );
+    assert_ne!(two, edited);
+    let e = RobotConfig::from_str_at(&two, &path)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("reaction_wheel.toml:") && e.contains("joint `wheel` has no position state"),
+        "{e}"
+    );
+}

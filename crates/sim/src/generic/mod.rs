@@ -3,6 +3,7 @@
 //! sampled linearization a controller at the loop rate designs on.
 
 mod dof;
+mod link_path;
 mod motor;
 mod plant;
 mod sim;

@@ -6,6 +6,7 @@ use rapier3d::prelude::RigidBodyHandle;
 use upright_robot::{Base, Quantity, RobotConfig};
 
 use super::dof::Dofs;
+use super::link_path::LinkPath;
 use super::motor::Motor;
 use super::wheels::{body_rate, root_link, Wheels};
 use crate::effects::ComOffset;
@@ -48,6 +49,8 @@ pub struct FilePlant {
     push: Option<(RigidBodyHandle, f64)>,
     /// Per gyro sensor (by sensor index): the link's body and the axis it reads.
     gyros: Vec<Option<(RigidBodyHandle, usize)>>,
+    /// On a fixed base, the chain to the link whose pitch is a state.
+    link_path: Option<LinkPath>,
 }
 
 impl FilePlant {
@@ -85,7 +88,11 @@ impl FilePlant {
             Frame::Chain(Dofs::new(&world, &joint_names)?)
         };
         let joint_index = |name: &str| joint_names.iter().position(|n| n == name);
-        let slots = slots_of(config, &joint_index, &urdf)?;
+        let slots = slots_of(config, &joint_index)?;
+        let link_path = match frame {
+            Frame::Chain(_) => LinkPath::of(config, &world, &joint_index)?,
+            Frame::Wheeled(_) => None,
+        };
         let motors = config
             .actuators
             .iter()
@@ -116,6 +123,7 @@ impl FilePlant {
             command: None,
             push: None,
             gyros,
+            link_path,
         })
     }
 
@@ -148,13 +156,15 @@ impl FilePlant {
             Slot::Position(js) => mean(js, &|j| self.position(j)),
             Slot::Velocity(js) => mean(js, &|j| self.velocity(j)),
             Slot::Voltage(a) => mean(a, &|i| self.motors[i].1.voltage()),
-            Slot::Pitch => match &self.frame {
-                Frame::Wheeled(w) => w.pitch(&self.world),
-                Frame::Chain(_) => 0.0,
+            Slot::Pitch => match (&self.frame, &self.link_path) {
+                (Frame::Wheeled(w), _) => w.pitch(&self.world),
+                (Frame::Chain(_), Some(path)) => path.pitch(&|j| self.position(j), true),
+                (Frame::Chain(_), None) => 0.0,
             },
-            Slot::PitchRate => match &self.frame {
-                Frame::Wheeled(w) => w.pitch_rate(&self.world),
-                Frame::Chain(_) => 0.0,
+            Slot::PitchRate => match (&self.frame, &self.link_path) {
+                (Frame::Wheeled(w), _) => w.pitch_rate(&self.world),
+                (Frame::Chain(_), Some(path)) => path.pitch(&|j| self.velocity(j), false),
+                (Frame::Chain(_), None) => 0.0,
             },
         }
     }
@@ -195,6 +205,10 @@ impl FilePlant {
                 Slot::Voltage(a) => a.iter().for_each(|&i| self.motors[i].1.set_voltage(v)),
             }
         }
+        if let Some(path) = &self.link_path {
+            q[path.solved] = path.solve(&q, pitch[0], true);
+            qd[path.solved] = path.solve(&qd, pitch[1], false);
+        }
         match &mut self.frame {
             Frame::Chain(d) => d.set(&mut self.world, &q, &qd),
             Frame::Wheeled(w) => w.place(&mut self.world, pitch, &q, &qd),
@@ -220,6 +234,9 @@ impl FilePlant {
                 Some(self.joint(js[0]).child)
             }
             (Some(Slot::Pitch | Slot::PitchRate), Frame::Wheeled(w)) => Some(w.base()),
+            (Some(Slot::Pitch | Slot::PitchRate), Frame::Chain(_)) => {
+                self.link_path.as_ref().map(|p| p.body)
+            }
             _ => None,
         };
         if let Some(body) = body {
@@ -289,8 +306,8 @@ impl FilePlant {
 fn slots_of(
     config: &RobotConfig,
     joint_index: &dyn Fn(&str) -> Option<usize>,
-    urdf: &std::path::Path,
 ) -> Result<Vec<Slot>> {
+    let urdf = config.urdf_path().unwrap_or_default();
     config
         .states
         .iter()
@@ -301,15 +318,6 @@ fn slots_of(
             };
             match s.quantity {
                 Quantity::Position | Quantity::Velocity if s.link.is_some() => {
-                    if config.base != Base::Floating {
-                        return Err(SimError::RobotFile {
-                            file: urdf.to_path_buf(),
-                            message: format!(
-                                "state `{}`: a link's pitch is a state of a floating base",
-                                s.name
-                            ),
-                        });
-                    }
                     Ok(if s.quantity == Quantity::Position {
                         Slot::Pitch
                     } else {
