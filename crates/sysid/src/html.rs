@@ -1,7 +1,8 @@
 //! A self-contained HTML report with inline SVG plots, written by hand (no plotting crate).
 
-use crate::report::{EffectReport, Report};
+use crate::report::{EffectReport, PlotAxis, PlotData, Report};
 use crate::text::fmt_number as fmt;
+use crate::units::label;
 use std::fmt::Write;
 
 const WIDTH: f64 = 720.0;
@@ -17,6 +18,8 @@ const BLUE: &str = "#1f77b4";
 const ORANGE: &str = "#e8710a";
 const GREEN: &str = "#2a9d3f";
 const GREY: &str = "#777";
+/// The measured trace: near black, drawn over the models.
+const INK: &str = "#111";
 
 /// Renders the report.
 pub fn render(r: &Report) -> String {
@@ -34,15 +37,18 @@ pub fn render(r: &Report) -> String {
     body.push_str(&parameters_table(r));
     let p = &r.plots;
     let t: Vec<f64> = (0..p.measured.len()).map(|k| k as f64 * p.dt).collect();
+    // The measured trace is drawn last, dark and thin, over the wider pale model lines: where
+    // a model fits, the measurement still shows on top of it.
     body.push_str(&figure(
         "Validation: measured and predicted (free run)",
         &chart(
             &[
-                Series::line("measured", &t, &p.measured, GREY),
-                Series::line("declared model", &t, &p.predicted_before, ORANGE),
-                Series::line("with identified effects", &t, &p.predicted_after, BLUE),
+                Series::model("declared model", &t, &p.predicted_before, ORANGE),
+                Series::model("with identified effects", &t, &p.predicted_after, BLUE),
+                Series::measured("measured", &t, &p.measured),
             ],
-            "time (s)",
+            &axis_label(p, PlotAxis::Time, None),
+            &axis_label(p, PlotAxis::Output, None),
         ),
     ));
     body.push_str(&figure(
@@ -67,17 +73,20 @@ pub fn render(r: &Report) -> String {
                     &p.residual_before[..n],
                     ORANGE,
                 )],
-                &p.probe_label,
+                &axis_label(p, p.probe_x, None),
+                &axis_label(p, PlotAxis::Output, Some("residual")),
             ),
         ));
     }
     if !p.effect_curve.is_empty() {
         let (x, y): (Vec<f64>, Vec<f64>) = p.effect_curve.iter().copied().unzip();
+        let (y_axis, y_name) = &p.effect_y;
         body.push_str(&figure(
             &escape(&p.effect_label),
             &chart(
                 &[Series::line("identified term", &x, &y, GREEN)],
-                p.effect_x_label(),
+                &axis_label(p, p.effect_x, None),
+                &axis_label(p, *y_axis, Some(y_name)),
             ),
         ));
     }
@@ -198,6 +207,26 @@ fn effects_table(effects: &[EffectReport], unexplained: bool) -> String {
     s
 }
 
+/// An axis's label with its unit: seconds for time, the caller's units for the signals.
+fn axis_label(p: &PlotData, axis: PlotAxis, quantity: Option<&str>) -> String {
+    let (input, output) = (&p.input, &p.output);
+    match axis {
+        PlotAxis::Time => label(quantity.unwrap_or("time"), "s"),
+        PlotAxis::Input => label(quantity.unwrap_or(&input.name), &input.unit_text()),
+        // The inverse model predicts the force, the effort column times the spec's gain.
+        PlotAxis::Output if p.inverse_model => {
+            label(quantity.unwrap_or("force"), &output.unit_text())
+        }
+        PlotAxis::Output => label(quantity.unwrap_or(&output.name), &output.unit_text()),
+        // The inverse model's velocity is the position's (the input's) rate; ARX models a
+        // velocity output, whose own previous value the friction term's sign is taken of.
+        PlotAxis::Velocity if p.inverse_model => {
+            label(quantity.unwrap_or("velocity"), &input.rate_unit_text())
+        }
+        PlotAxis::Velocity => label(quantity.unwrap_or(&output.name), &output.unit_text()),
+    }
+}
+
 fn figure(caption: &str, svg: &str) -> String {
     format!("<figure><figcaption>{caption}</figcaption>{svg}</figure>")
 }
@@ -209,6 +238,9 @@ struct Series<'a> {
     y: &'a [f64],
     colour: &'a str,
     dots: bool,
+    /// Line width and opacity: models wide and pale, the measurement thin and dark on top.
+    width: f64,
+    opacity: f64,
 }
 
 impl<'a> Series<'a> {
@@ -219,15 +251,27 @@ impl<'a> Series<'a> {
             y,
             colour,
             dots: false,
+            width: 1.3,
+            opacity: 1.0,
+        }
+    }
+    fn model(label: &'a str, x: &'a [f64], y: &'a [f64], colour: &'a str) -> Self {
+        Self {
+            width: 2.6,
+            opacity: 0.55,
+            ..Self::line(label, x, y, colour)
+        }
+    }
+    fn measured(label: &'a str, x: &'a [f64], y: &'a [f64]) -> Self {
+        Self {
+            width: 1.0,
+            ..Self::line(label, x, y, INK)
         }
     }
     fn scatter(label: &'a str, x: &'a [f64], y: &'a [f64], colour: &'a str) -> Self {
         Self {
-            label,
-            x,
-            y,
-            colour,
             dots: true,
+            ..Self::line(label, x, y, colour)
         }
     }
 }
@@ -271,17 +315,18 @@ impl Frame {
     }
 }
 
-fn chart(series: &[Series<'_>], x_label: &str) -> String {
+fn chart(series: &[Series<'_>], x_label: &str, y_label: &str) -> String {
     let f = Frame::fit(series);
     let mut s = svg_open();
-    s.push_str(&axes(&f, x_label));
+    s.push_str(&axes(&f, x_label, y_label));
     for (i, ser) in series.iter().enumerate() {
         let points = thin(ser.x, ser.y);
         if ser.dots {
             for (x, y) in &points {
                 let _ = write!(
                     s,
-                    "<circle cx='{:.1}' cy='{:.1}' r='1.6' fill='{}' fill-opacity='.45'/>",
+                    "<circle class='series' data-series='{}' cx='{:.1}' cy='{:.1}' r='1.6' fill='{}' fill-opacity='.45'/>",
+                    escape(ser.label),
                     f.px(*x),
                     f.py(*y),
                     ser.colour
@@ -294,8 +339,12 @@ fn chart(series: &[Series<'_>], x_label: &str) -> String {
                 .collect();
             let _ = write!(
                 s,
-                "<polyline fill='none' stroke='{}' stroke-width='1.3' points='{}'/>",
+                "<polyline class='series' data-series='{}' fill='none' stroke='{}' stroke-width='{}' \
+                 stroke-opacity='{}' points='{}'/>",
+                escape(ser.label),
                 ser.colour,
+                ser.width,
+                ser.opacity,
                 path.join(" ")
             );
         }
@@ -316,7 +365,11 @@ fn acf_chart(before: &[f64], after: &[f64], bound: f64) -> String {
         y1: 1.05,
     };
     let mut s = svg_open();
-    s.push_str(&axes(&f, "lag (samples)"));
+    s.push_str(&axes(
+        &f,
+        &label("lag", "samples"),
+        &label("autocorrelation", "dimensionless"),
+    ));
     for b in [bound, -bound] {
         let _ = write!(
             s,
@@ -347,7 +400,7 @@ fn svg_open() -> String {
     format!("<svg xmlns='http://www.w3.org/2000/svg' viewBox='0 0 {WIDTH} {HEIGHT}' width='100%' font-size='11'>")
 }
 
-fn axes(f: &Frame, x_label: &str) -> String {
+fn axes(f: &Frame, x_label: &str, y_label: &str) -> String {
     let mut s = String::new();
     for y in nice_ticks(f.y0, f.y1) {
         let _ = write!(
@@ -377,12 +430,20 @@ fn axes(f: &Frame, x_label: &str) -> String {
     let _ = write!(
         s,
         "<rect x='{LEFT}' y='{TOP}' width='{:.1}' height='{:.1}' fill='none' stroke='#ccc'/>\
-         <text x='{:.1}' y='{:.1}' text-anchor='middle' fill='#444'>{}</text>",
+         <text class='x-label' x='{:.1}' y='{:.1}' text-anchor='middle' fill='#444'>{}</text>",
         WIDTH - LEFT - RIGHT,
         HEIGHT - TOP - BOTTOM,
         LEFT + 0.5 * (WIDTH - LEFT - RIGHT),
         HEIGHT - 4.0,
         escape(x_label)
+    );
+    // The y label runs up the left edge, left of the tick labels.
+    let (x, y) = (12.0, TOP + 0.5 * (HEIGHT - TOP - BOTTOM));
+    let _ = write!(
+        s,
+        "<text class='y-label' x='{x:.1}' y='{y:.1}' transform='rotate(-90 {x:.1} {y:.1})' \
+         text-anchor='middle' fill='#444'>{}</text>",
+        escape(y_label)
     );
     s
 }

@@ -50,6 +50,7 @@ pub mod terms;
 mod text;
 pub mod trace;
 pub mod unexplained;
+pub mod units;
 
 pub use data::Dataset;
 pub use error::SysidError;

@@ -12,6 +12,7 @@ use crate::structure::{Evaluation, FittedModel, Prepared};
 use crate::tails::TailVerdict;
 use crate::trace::{Implausible, Trace, TraceStep, BIC_MARGIN};
 use crate::unexplained::Unexplained;
+use crate::units::Signal;
 use serde::Serialize;
 use serde_json::{json, Map, Value};
 use std::collections::BTreeMap;
@@ -66,6 +67,33 @@ pub struct PlotData {
     pub effect_curve: Vec<(f64, f64)>,
     /// Label of the effect curve.
     pub effect_label: String,
+    /// The input signal: its column name and unit.
+    pub input: Signal,
+    /// The output signal: its column name and unit.
+    pub output: Signal,
+    /// The declared model is the inverse dynamic model (its velocity is the input's rate).
+    pub inverse_model: bool,
+    /// What the probe plot's x axis carries.
+    pub probe_x: PlotAxis,
+    /// What the effect curve's x axis carries.
+    pub effect_x: PlotAxis,
+    /// What the effect curve's y axis carries, and its name (`"effective input"`).
+    pub effect_y: (PlotAxis, String),
+}
+
+/// The signal a plot axis carries, which gives it its unit.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub enum PlotAxis {
+    /// Time from the start of the validation data, seconds.
+    #[default]
+    Time,
+    /// The input, in its units.
+    Input,
+    /// The output, in its units.
+    Output,
+    /// The velocity friction acts on: the output itself for ARX (a velocity model), the
+    /// position's rate for the inverse model.
+    Velocity,
 }
 
 /// The full report.
@@ -99,17 +127,6 @@ pub struct Report {
     /// Series for the HTML report.
     #[serde(skip)]
     pub plots: PlotData,
-}
-
-impl PlotData {
-    /// The x axis of the effect curve: velocity for friction, the command otherwise.
-    pub fn effect_x_label(&self) -> &'static str {
-        if self.effect_label.starts_with("friction") {
-            "velocity"
-        } else {
-            "command"
-        }
-    }
 }
 
 impl Report {
@@ -169,13 +186,27 @@ impl Report {
             noise: trace.noise.clone(),
             implausible: trace.implausible.clone(),
             unexplained,
-            plots: plot_data(data, prepared, trace),
+            plots: plot_data(data, options, prepared, trace),
         }
     }
 
     /// The report as pretty-printed JSON.
     pub fn to_json(&self) -> String {
         serde_json::to_string_pretty(self).unwrap_or_else(|e| format!("{{\"error\": \"{e}\"}}"))
+    }
+
+    /// Sets the units the HTML report's axes print for the input and the output (overriding a
+    /// unit read from the column name; `None` keeps it). For the inverse model the output's
+    /// unit is the force's (the effort column times the spec's gain).
+    pub fn set_units(&mut self, input: Option<&str>, output: Option<&str>) {
+        for (signal, unit) in [
+            (&mut self.plots.input, input),
+            (&mut self.plots.output, output),
+        ] {
+            if let Some(unit) = unit {
+                signal.unit = Some(unit.to_string());
+            }
+        }
     }
 
     /// The report as a self-contained HTML page with inline SVG plots.
@@ -403,7 +434,12 @@ fn tail(x: &[f64], n: usize) -> Vec<f64> {
     x[x.len().saturating_sub(n)..].to_vec()
 }
 
-fn plot_data(data: &Dataset, prepared: &Prepared, trace: &Trace) -> PlotData {
+fn plot_data(
+    data: &Dataset,
+    options: &IdentifyOptions,
+    prepared: &Prepared,
+    trace: &Trace,
+) -> PlotData {
     let (d, l) = (&trace.declared, &trace.last);
     let n = d.val_measured.len().min(l.val_measured.len());
     let dt = model_dt(data, prepared);
@@ -413,26 +449,44 @@ fn plot_data(data: &Dataset, prepared: &Prepared, trace: &Trace) -> PlotData {
         predicted_before: tail(&d.val_simulated, n),
         predicted_after: tail(&l.val_simulated, n),
         residual_before: d.val_residual.clone(),
+        input: Signal::from_column(&options.input),
+        output: Signal::from_column(&options.output),
+        inverse_model: matches!(prepared, Prepared::Idim { .. }),
         ..PlotData::default()
     };
     if let Some(step) = trace.steps.first() {
-        let (axis, label) = match step.kind {
-            EffectKind::CoulombFriction => (d.val_velocity.clone(), "velocity"),
-            EffectKind::Deadband | EffectKind::Saturation | EffectKind::Backlash => {
-                (d.val_input.clone().unwrap_or_default(), "input")
-            }
+        let (axis, x, label) = match step.kind {
+            EffectKind::CoulombFriction => (d.val_velocity.clone(), PlotAxis::Velocity, "velocity"),
+            EffectKind::Deadband | EffectKind::Saturation | EffectKind::Backlash => (
+                d.val_input.clone().unwrap_or_default(),
+                PlotAxis::Input,
+                "input",
+            ),
             _ => (
-                (0..d.val_residual.len()).map(|k| k as f64).collect(),
-                "sample",
+                (0..d.val_residual.len()).map(|k| k as f64 * dt).collect(),
+                PlotAxis::Time,
+                "time",
             ),
         };
         plots.probe_axis = axis;
+        plots.probe_x = x;
         plots.probe_label = label.to_string();
         let (curve, label) = effect_curve(step, l);
         plots.effect_curve = curve;
         plots.effect_label = label;
+        (plots.effect_x, plots.effect_y) = effect_axes(step.kind);
     }
     plots
+}
+
+/// The axes of the effect curve: command against what reaches the plant, or velocity against
+/// friction (a force for the inverse model, a change of the output per sample for ARX).
+fn effect_axes(kind: EffectKind) -> (PlotAxis, (PlotAxis, String)) {
+    match kind {
+        EffectKind::CoulombFriction => (PlotAxis::Velocity, (PlotAxis::Output, "friction".into())),
+        EffectKind::Backlash => (PlotAxis::Input, (PlotAxis::Input, "drive".into())),
+        _ => (PlotAxis::Input, (PlotAxis::Input, "effective input".into())),
+    }
 }
 
 /// The identified nonlinearity as a curve: input → effective input for input effects, velocity
