@@ -62,9 +62,10 @@ shopt -u nullglob
 "$PY" -m pip install --quiet --force-reinstall --no-deps "${built[0]}"
 
 step "pytest crates/pybind/tests"
+# UPRIGHT_WHEEL: the wheel file itself, whose METADATA tests/test_metadata.py reads.
 # Run from outside the source tree so that `import upright` is the installed wheel.
 set +e
-(cd "$TARGET_DIR" && "$PY" -m pytest "$HERE/tests" -q -p no:cacheprovider "$@")
+(cd "$TARGET_DIR" && UPRIGHT_WHEEL="${built[0]}" "$PY" -m pytest "$HERE/tests" -q -p no:cacheprovider "$@")
 status=$?
 set -e
 if [ "$status" -eq 5 ]; then

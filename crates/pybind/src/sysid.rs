@@ -245,7 +245,9 @@ fn candidates(names: Vec<String>) -> PyResult<Vec<EffectKind>> {
 /// pandas DataFrame with `input=` / `output=` naming its columns (and its `t` column giving
 /// time when `dt` is omitted). `validation`: a separate `(u, y)` pair or DataFrame; without it
 /// the last `1 - estimation_fraction` of the data validate. `candidates`: effect kinds to try
-/// (default all), `max_effects`: how many to accept. At most 1,000,000 samples (`ValueError`
+/// (default all), `max_effects`: how many to accept. `input_unit` / `output_unit`: the units
+/// the HTML report's axes print (`"V"`, `"rad/s"`; default: a trailing `(unit)` or `[unit]` of
+/// the column name, else "units of <column>"; time axes are in s). At most 1,000,000 samples (`ValueError`
 /// beyond); Ctrl-C raises `KeyboardInterrupt` at once.
 ///
 /// >>> rng = np.random.default_rng(0)
@@ -258,7 +260,8 @@ fn candidates(names: Vec<String>) -> PyResult<Vec<EffectKind>> {
 /// True
 #[pyfunction]
 #[pyo3(signature = (u, y = None, dt = None, model = "arx", *, input = "u", output = "y",
-    validation = None, estimation_fraction = 0.7, candidates = None, max_effects = 4))]
+    validation = None, estimation_fraction = 0.7, candidates = None, max_effects = 4,
+    input_unit = None, output_unit = None))]
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn identify(
     py: Python<'_>,
@@ -272,6 +275,8 @@ pub(crate) fn identify(
     estimation_fraction: f64,
     candidates: Option<Vec<String>>,
     max_effects: usize,
+    input_unit: Option<&str>,
+    output_unit: Option<&str>,
 ) -> PyResult<PyReport> {
     if let Some(dt) = dt {
         if !(dt.is_finite() && dt > 0.0) {
@@ -311,6 +316,8 @@ pub(crate) fn identify(
         upright_sysid::identify_cancellable(&data, &options, &mut |_, _| {}, cancel)
     })?
     .map_err(|e| sysid_error(py, e))?;
+    let mut report = report;
+    report.set_units(input_unit, output_unit);
     Ok(PyReport { report })
 }
 

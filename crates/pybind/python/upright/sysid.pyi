@@ -83,6 +83,8 @@ def identify(
     estimation_fraction: float = 0.7,
     candidates: Optional[Sequence[str]] = None,
     max_effects: int = 4,
+    input_unit: Optional[str] = None,
+    output_unit: Optional[str] = None,
 ) -> Report:
     """Fits ``model`` (``"arx"``, ``"arx:na=2,nb=2,nk=1"``, ``"idim:gain=G"``...) from input
     ``u`` to output ``y`` sampled every ``dt`` s, traces what it lacks, reports before/after.
@@ -92,7 +94,9 @@ def identify(
     (``str`` or ``os.PathLike``, read as ``upright sysid`` reads it) or as the dict
     ``upright.log.read`` returns, with ``input=`` / ``output=`` naming ``channel.field`` columns
     (``"command.applied_pwm_left"``; resampled to ``dt`` when given). ``validation``: a
-    ``(u, y)`` pair or a DataFrame; without it the last 30 % validate.
+    ``(u, y)`` pair or a DataFrame; without it the last 30 % validate. ``input_unit`` /
+    ``output_unit``: the units the HTML report's axes print (default: a trailing ``(unit)`` or
+    ``[unit]`` of the column name, else "units of <column>"; time axes are in s).
 
     >>> u = np.repeat(np.random.default_rng(0).uniform(-1, 1, 300), 7)
     >>> drive = np.where(abs(u) <= 0.2, 0, u - 0.2 * np.sign(u))
