@@ -68,7 +68,11 @@ impl LinkPath {
                     && s.joint_names().iter().any(|n| joint_index(n) == Some(i))
             })
         };
-        let free: Vec<usize> = joints.iter().map(|&(i, _)| i).filter(|&i| !named(i)).collect();
+        let free: Vec<usize> = joints
+            .iter()
+            .map(|&(i, _)| i)
+            .filter(|&i| !named(i))
+            .collect();
         let [solved] = free[..] else {
             return Err(fail(format!(
                 "link `{link}`: its pitch determines one joint of its chain that no state names; \
