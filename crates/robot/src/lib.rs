@@ -9,6 +9,7 @@
 #![warn(missing_docs)]
 
 mod bus;
+mod chain;
 mod channels;
 mod checker;
 mod controller_section;
@@ -25,6 +26,7 @@ use std::path::{Path, PathBuf};
 use toml::Spanned;
 
 pub use bus::EncoderConfig;
+pub use chain::{link_chain, root_link, ChainJoint, LinkChain};
 pub use controller_section::{ControllerConfig, ControllerKind, MAX_HORIZON};
 pub use sections::{MAX_COM_OFFSET_M, MAX_PUSH_IMPULSE, MAX_TILT_RAD};
 pub use states::{Base, MotorModel, Quantity, StateConfig, StateRef};

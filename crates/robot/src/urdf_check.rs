@@ -2,6 +2,7 @@
 //! movable joint of the URDF, and the state vector covers every movable joint's position and
 //! velocity (the simulation's linearization needs the whole state).
 
+use super::chain::{link_chain, root_link};
 use super::checker::Checker;
 use super::spans::Step::{Item, Key};
 use super::{Base, ConfigError, MotorModel, Quantity, RobotConfig};
@@ -90,7 +91,8 @@ fn check_coverage(
             .states
             .iter()
             .filter_map(|s| s.link.as_deref())
-            .filter_map(|l| path_joint(config, robot, l).ok())
+            .filter_map(|l| link_chain(config, robot, l).ok())
+            .map(|chain| chain.solved)
             .collect(),
         Base::Floating => Vec::new(),
     };
@@ -167,7 +169,7 @@ fn check_link_state(
         return Err(c.invalid(&at, &key, message));
     }
     if config.base == Base::Fixed {
-        path_joint(config, robot, link).map_err(|m| c.invalid(&at, &key, m))?;
+        link_chain(config, robot, link).map_err(|m| c.invalid(&at, &key, m))?;
     } else if root != Some(link) {
         let message = format!(
             "`{link}` is not the URDF's root link{}: a floating base's pitch is its root's",
@@ -218,64 +220,8 @@ fn check_gyros(
     Ok(())
 }
 
-/// On a fixed base, the one movable joint between the root and `link` that no position state
-/// names: the link's pitch determines it (every joint on the way turns about y, so the pitch is
-/// their sum). Errors say why the pitch cannot be a state.
-pub(crate) fn path_joint<'r>(
-    config: &RobotConfig,
-    robot: &'r urdf_rs::Robot,
-    link: &str,
-) -> Result<&'r str, String> {
-    let mut free = Vec::new();
-    let mut at = link;
-    while let Some(j) = robot.joints.iter().find(|j| j.child.link == at) {
-        let [roll, _, yaw] = j.origin.rpy.0;
-        if roll.abs() > 1e-9 || yaw.abs() > 1e-9 {
-            return Err(format!(
-                "`{link}`: joint `{}` turns its origin out of the x-z plane: a link's pitch is a \
-                 state of a planar chain",
-                j.name
-            ));
-        }
-        if one_dof(&j.joint_type) {
-            let axis = j.axis.xyz.0;
-            if axis[0].abs() > 1e-9 || axis[2].abs() > 1e-9 {
-                return Err(format!(
-                    "`{link}`: joint `{}` does not turn about y",
-                    j.name
-                ));
-            }
-            let named = config.states.iter().any(|s| {
-                s.quantity == Quantity::Position && s.joint_names().contains(&j.name.as_str())
-            });
-            if !named {
-                free.push(j.name.as_str());
-            }
-        }
-        at = &j.parent.link;
-    }
-    match free[..] {
-        [one] => Ok(one),
-        _ => Err(format!(
-            "`{link}`: its pitch stands for the one joint between the root and it that no state \
-             names; {} are unnamed ({})",
-            free.len(),
-            free.join(", ")
-        )),
-    }
-}
-
-/// The link no joint has as its child.
-fn root_link(robot: &urdf_rs::Robot) -> Option<&str> {
-    robot
-        .links
-        .iter()
-        .map(|l| l.name.as_str())
-        .find(|l| !robot.joints.iter().any(|j| j.child.link == *l))
-}
-
 /// A joint with one degree of freedom.
-fn one_dof(t: &JointType) -> bool {
+pub(crate) fn one_dof(t: &JointType) -> bool {
     matches!(
         t,
         JointType::Revolute | JointType::Continuous | JointType::Prismatic

@@ -13,7 +13,7 @@ use crate::effects::{record, ComOffset, Effect, Friction};
 use crate::input_chain::InputEffects;
 use crate::lockstep::{ChannelNames, Lockstep, Plant};
 use crate::motor_xm430::{Xm430, Xm430Params};
-use crate::robot_world::{wrap_angle, RobotWorld, RotaryJoint, WorldOptions};
+use crate::robot_world::{body_rate, pitch_of, wrap_angle, RobotWorld, RotaryJoint, WorldOptions};
 use crate::sensor_channel::{ChannelSpec, SensorEffects};
 use crate::timing::Timing;
 use crate::urdf_model::RobotDescription;
@@ -379,18 +379,6 @@ impl Plant<5, 2> for BbotPlant {
     fn diverged(&self) -> bool {
         self.world.diverged()
     }
-}
-
-/// Pitch of a body about y: the tilt of its z axis toward +x.
-pub(crate) fn pitch_of(rotation: &Rotation) -> f64 {
-    let z = *rotation * Vector::Z;
-    (z.x as f64).atan2(z.z as f64)
-}
-
-/// Angular velocity in the body frame (what an IMU's gyro measures).
-fn body_rate(body: &rapier3d::prelude::RigidBody) -> [f64; 3] {
-    let w = body.rotation().inverse() * body.angvel();
-    [w.x as f64, w.y as f64, w.z as f64]
 }
 
 fn sphere_radius(description: &RobotDescription, link: &str) -> Result<f64> {

@@ -19,13 +19,12 @@ use std::path::PathBuf;
 use rapier3d::math::{Real, Vector};
 use rapier3d::prelude::RigidBodyHandle;
 
-use crate::bbot::pitch_of;
 use crate::doggo_kinematics::LegChain;
 use crate::effects::{record, ComOffset, Deadband, Effect, Friction, Spikes, Transport};
 use crate::input_chain::InputEffects;
 use crate::lockstep::{ChannelNames, Lockstep, Plant};
 use crate::motor_odrive::{OdriveParams, ODRIVE_DEADBAND_A};
-use crate::robot_world::{JointRef, RobotWorld, RotaryJoint, WorldOptions};
+use crate::robot_world::{pitch_of, JointRef, RobotWorld, RotaryJoint, WorldOptions};
 use crate::sensor_channel::{ChannelSpec, SensorEffects};
 use crate::timing::Timing;
 use crate::urdf_model::RobotDescription;

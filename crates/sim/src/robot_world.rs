@@ -470,6 +470,18 @@ impl RobotWorld {
     }
 }
 
+/// Pitch of a body about y: the tilt of its z axis toward +x.
+pub(crate) fn pitch_of(rotation: &Rotation) -> f64 {
+    let z = *rotation * Vector::Z;
+    (z.x as f64).atan2(z.z as f64)
+}
+
+/// Angular velocity in the body frame (what a gyro fixed to it measures).
+pub(crate) fn body_rate(body: &RigidBody) -> [f64; 3] {
+    let w = body.rotation().inverse() * body.angvel();
+    [w.x as f64, w.y as f64, w.z as f64]
+}
+
 /// Wraps an angle into (-π, π].
 pub fn wrap_angle(a: f64) -> f64 {
     let tau = core::f64::consts::TAU;

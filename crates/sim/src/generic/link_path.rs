@@ -5,7 +5,7 @@
 //! passive foot): setting the state then solves for that joint.
 
 use rapier3d::prelude::RigidBodyHandle;
-use upright_robot::{Quantity, RobotConfig};
+use upright_robot::RobotConfig;
 
 use crate::robot_world::RobotWorld;
 use crate::{Result, SimError};
@@ -24,8 +24,9 @@ pub(crate) struct LinkPath {
 }
 
 impl LinkPath {
-    /// The path to the link `config`'s link states name, if any; `joint_index` gives a movable
-    /// joint's index among the plant's joints.
+    /// The path to the link `config`'s link states name, if any ([`upright_robot::link_chain`],
+    /// the chain the file's checker accepted); `joint_index` gives a movable joint's index
+    /// among the plant's joints.
     pub fn of(
         config: &RobotConfig,
         world: &RobotWorld,
@@ -34,57 +35,25 @@ impl LinkPath {
         let Some(link) = config.states.iter().find_map(|s| s.link.clone()) else {
             return Ok(None);
         };
-        let robot = &world.description().robot;
         let fail = |message: String| SimError::RobotFile {
             file: world.description().file.clone(),
             message,
         };
-        let (mut joints, mut offset, mut at) = (Vec::new(), 0.0, link.clone());
-        while let Some(j) = robot.joints.iter().find(|j| j.child.link == at) {
-            let [roll, pitch, yaw] = j.origin.rpy.0;
-            let axis = j.axis.xyz.0;
-            let planar = roll.abs() < 1e-9 && yaw.abs() < 1e-9;
-            if !planar {
-                return Err(fail(format!(
-                    "link `{link}`: joint `{}` turns its origin out of the x-z plane",
-                    j.name
-                )));
-            }
-            offset += pitch;
-            if let Some(i) = joint_index(&j.name) {
-                if axis[0].abs() > 1e-9 || axis[2].abs() > 1e-9 {
-                    return Err(fail(format!(
-                        "link `{link}`: joint `{}` does not turn about y",
-                        j.name
-                    )));
-                }
-                joints.push((i, axis[1].signum()));
-            }
-            at = j.parent.link.clone();
-        }
-        let named = |i: usize| {
-            config.states.iter().any(|s| {
-                s.quantity == Quantity::Position
-                    && s.joint_names().iter().any(|n| joint_index(n) == Some(i))
-            })
+        let chain =
+            upright_robot::link_chain(config, &world.description().robot, &link).map_err(&fail)?;
+        let index = |name: &str| {
+            joint_index(name).ok_or_else(|| fail(format!("`{name}` is not a movable joint")))
         };
-        let free: Vec<usize> = joints
+        let joints = chain
+            .joints
             .iter()
-            .map(|&(i, _)| i)
-            .filter(|&i| !named(i))
-            .collect();
-        let [solved] = free[..] else {
-            return Err(fail(format!(
-                "link `{link}`: its pitch determines one joint of its chain that no state names; \
-                 {} are unnamed",
-                free.len()
-            )));
-        };
+            .map(|j| Ok((index(j.name)?, j.sign)))
+            .collect::<Result<Vec<_>>>()?;
         Ok(Some(Self {
             body: world.link(&link)?,
             joints,
-            solved,
-            offset,
+            solved: index(chain.solved)?,
+            offset: chain.offset,
         }))
     }
 

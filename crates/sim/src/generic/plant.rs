@@ -8,9 +8,9 @@ use upright_robot::{Base, Quantity, RobotConfig};
 use super::dof::Dofs;
 use super::link_path::LinkPath;
 use super::motor::Motor;
-use super::wheels::{body_rate, root_link, Wheels};
+use super::wheels::Wheels;
 use crate::effects::ComOffset;
-use crate::robot_world::{RobotWorld, RotaryJoint, WorldOptions, WorldSnapshot};
+use crate::robot_world::{body_rate, RobotWorld, RotaryJoint, WorldOptions, WorldSnapshot};
 use crate::urdf_model::RobotDescription;
 use crate::{Result, SimError};
 
@@ -65,7 +65,9 @@ impl FilePlant {
         let mut description = RobotDescription::load(&urdf)?;
         let floating = config.base == Base::Floating;
         if let Some([x, y, z]) = config.sim.com_offset {
-            let root = root_link(&description.robot).unwrap_or_default();
+            let root = upright_robot::root_link(&description.robot)
+                .unwrap_or_default()
+                .to_string();
             ComOffset { x, y, z }.apply(&mut description, &root)?;
         }
         let joint_names: Vec<String> = description

@@ -7,10 +7,11 @@
 //! a large electrical damping is stiff, and an explicit torque would need a far finer step.
 
 use rapier3d::math::{Pose, Real, Rotation, Vector};
-use rapier3d::prelude::{RigidBody, RigidBodyHandle};
+use rapier3d::prelude::RigidBodyHandle;
+use upright_robot::root_link;
 use urdf_rs::{Geometry, JointType};
 
-use crate::robot_world::{wrap_angle, RobotWorld, RotaryJoint};
+use crate::robot_world::{body_rate, pitch_of, wrap_angle, RobotWorld, RotaryJoint};
 use crate::{Result, SimError};
 
 /// Simulated time the base settles onto its wheels when built (s).
@@ -39,7 +40,9 @@ impl Wheels {
     /// ground upright so that states placed later start in contact equilibrium.
     pub fn new(world: &mut RobotWorld, names: &[String]) -> Result<Self> {
         let description = world.description().clone();
-        let root = root_link(&description.robot).ok_or_else(|| file_error(world, "no root"))?;
+        let root = root_link(&description.robot)
+            .ok_or_else(|| file_error(world, "no root"))?
+            .to_string();
         let base = world.link(&root)?;
         let (mut joints, mut signs, mut lateral) = (Vec::new(), Vec::new(), Vec::new());
         let (mut axle, mut radius) = (None::<[f64; 2]>, None::<f64>);
@@ -94,8 +97,7 @@ impl Wheels {
 
     /// The base's pitch (rad): the tilt of its z axis toward +x.
     pub fn pitch(&self, world: &RobotWorld) -> f64 {
-        let z = *world.body(self.base).rotation() * Vector::Z;
-        (z.x as f64).atan2(z.z as f64)
+        pitch_of(world.body(self.base).rotation())
     }
 
     /// The base's pitch rate (rad/s), in its own frame as a gyro reads it.
@@ -219,21 +221,6 @@ impl WheelJoint {
             radius: *radius,
         })
     }
-}
-
-/// The link no joint has as its child.
-pub(crate) fn root_link(robot: &urdf_rs::Robot) -> Option<String> {
-    robot
-        .links
-        .iter()
-        .find(|l| !robot.joints.iter().any(|j| j.child.link == l.name))
-        .map(|l| l.name.clone())
-}
-
-/// Angular velocity in the body frame (what a gyro fixed to it measures).
-pub(crate) fn body_rate(body: &RigidBody) -> [f64; 3] {
-    let w = body.rotation().inverse() * body.angvel();
-    [w.x as f64, w.y as f64, w.z as f64]
 }
 
 fn file_error(world: &RobotWorld, message: &str) -> SimError {
