@@ -23,16 +23,11 @@ pub fn build_mpc<const NU: usize, const NY: usize>(
 ) -> Result<(FileMpc<NU, NY>, Design), BuildError> {
     let parts = design_parts::<Dyn, NU, NY>(config, ad.clone(), bd)?;
     let n = ad.nrows();
-    let a = OMatrix::<f64, Dyn, Dyn>::from_fn(n, n, |i, j| ad[(i, j)]);
-    let b = OMatrix::<f64, Dyn, Const<NU>>::from_fn_generic(Dyn(n), Const::<NU>, |i, j| {
-        parts.b_act[(i, j)]
-    });
+    let b = parts.b_act.clone();
     let q = DMatrix::from_diagonal(&DVector::from_vec(config.lqr.q_diag.get_ref().clone()));
     let r = actuator_weights::<NU>(config);
     // The terminal cost is the cost-to-go of the LQR on the same actuator-space problem.
-    let b_dyn = DMatrix::from_fn(n, NU, |i, j| b[(i, j)]);
-    let r_dyn = DMatrix::from_fn(NU, NU, |i, j| r[(i, j)]);
-    let p = dlqr::<Dyn, Dyn>(&a, &b_dyn, &q, &r_dyn)
+    let p = dlqr::<Dyn, Const<NU>>(&ad, &b, &q, &r)
         .map_err(BuildError::Lqr)?
         .p;
     let limit = OVector::<f64, Const<NU>>::from_fn(|i, _| {
@@ -47,7 +42,7 @@ pub fn build_mpc<const NU: usize, const NY: usize>(
     let horizon = config.controller.horizon;
     let stages = vec![Stage::zeros(Dyn(n), Const::<NU>); horizon];
     let model = MpcModel {
-        a: &a,
+        a: &ad,
         b: &b,
         q: &q,
         r: &r,
