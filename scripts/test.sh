@@ -18,6 +18,12 @@ cargo fmt --all -- --check
 step "cargo clippy (all targets, warnings are errors)"
 cargo clippy --workspace --all-targets -- -D warnings
 
+step "no Rust identifier names a robot (robots are data: robots/*.toml)"
+# Issue #12: the core, drivers, log, robot and sysid crates name none; the runtime, the
+# simulation and the wheel may not gain any while their remaining ones become data.
+python3 scripts/robot_names.py --self-test
+python3 scripts/robot_names.py
+
 step "the wheel's dependencies: never the runtime (upright), iceoryx2, clap or serialport"
 # crates/pybind links core, sim, sysid and log only; the runtime would bring its transport, CLI
 # and serial ports into every `pip install` (issue #16).

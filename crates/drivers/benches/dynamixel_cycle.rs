@@ -35,7 +35,7 @@ use criterion::{criterion_group, criterion_main, BenchmarkGroup, Criterion};
 use dynamixel2::instructions::SyncWriteData;
 use upright_drivers::cpu_wake_latency::CpuWakeLatency;
 use upright_drivers::dynamixel::device::{EmulatedBus, PresentState};
-use upright_drivers::dynamixel::wire_time::{bbot_cycle, LinkTiming};
+use upright_drivers::dynamixel::wire_time::{pwm_cycle, LinkTiming};
 use upright_drivers::dynamixel::{
     EmulatedTransport, Master, PtyServer, RunningServer, SerialTransport, StateRead, Transport,
     Xm430Setup,
@@ -369,7 +369,7 @@ fn bench_floor(c: &mut Group<'_>, group: &str, servos: usize) {
         latency_timer: Duration::ZERO,
         return_delay: Duration::ZERO,
     };
-    let bytes = bbot_cycle(servos as u8, &link).expect("cycle bytes");
+    let bytes = pwm_cycle(servos as u8, &link).expect("cycle bytes");
     let path = serve_floor(bytes.bytes_out, bytes.bytes_back);
     let mut port = SerialTransport::open(&path.to_string_lossy(), BAUD).expect("open");
     let (request, mut reply) = (vec![0u8; bytes.bytes_out], vec![0u8; bytes.bytes_back]);

@@ -7,7 +7,7 @@
 
 use std::process::ExitCode;
 use std::time::Duration;
-use upright_drivers::dynamixel::wire_time::bbot_cycle_table;
+use upright_drivers::dynamixel::wire_time::pwm_cycle_table;
 
 fn main() -> ExitCode {
     let arg = std::env::args().nth(1);
@@ -19,7 +19,7 @@ fn main() -> ExitCode {
             return ExitCode::from(2);
         }
     };
-    let rows = match bbot_cycle_table(Duration::from_micros(return_delay_us)) {
+    let rows = match pwm_cycle_table(Duration::from_micros(return_delay_us)) {
         Ok(rows) => rows,
         Err(e) => {
             eprintln!("dynamixel_wire_time: {e}");

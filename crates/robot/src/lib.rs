@@ -498,9 +498,11 @@ impl RobotConfig {
         channels::check_actuators(c, &self.actuators, inputs)?;
         sections::check_safety(c, self)?;
         sections::check_backend(c, self)?;
-        let bbot_sim = self.name == "bbot" && matches!(self.model, ModelConfig::Sim);
+        // A centre-of-mass offset needs a body to shift: a floating base, or the built-in
+        // wheeled plant a `name = "bbot"` file without a URDF still selects.
+        let builtin_wheeled = self.name == "bbot" && matches!(self.model, ModelConfig::Sim);
         let floating_file = self.urdf.is_some() && self.base == Base::Floating;
-        sections::check_sim(c, &self.sim, bbot_sim || floating_file)?;
+        sections::check_sim(c, &self.sim, builtin_wheeled || floating_file)?;
         states::check_states(c, self)?;
         controller_section::check_controller(c, &self.controller)?;
         bus::check_bus(c, self)

@@ -143,9 +143,10 @@ pub fn predict_cycle(link: &LinkTiming, transactions: &[Transaction]) -> CycleTi
     }
 }
 
-/// Bbot's cycle on `servos` servos with IDs 1..=servos: a Sync Write of Goal PWM (100, 2 bytes)
+/// The cycle of a PWM-driven robot on `servos` servos with IDs 1..=servos (a wheeled balancer:
+/// two wheels, or the wheels and four leg servos): a Sync Write of Goal PWM (100, 2 bytes)
 /// and a Fast Sync Read of Present PWM, Current, Velocity and Position (124, 12 bytes).
-pub fn bbot_cycle(servos: u8, link: &LinkTiming) -> Result<CycleTime, Error> {
+pub fn pwm_cycle(servos: u8, link: &LinkTiming) -> Result<CycleTime, Error> {
     let ids: Vec<u8> = (1..=servos).collect();
     let zero_pwm = [0u8; 2];
     let records: Vec<SyncWriteRecord<'_>> = ids
@@ -172,9 +173,9 @@ pub fn bbot_cycle(servos: u8, link: &LinkTiming) -> Result<CycleTime, Error> {
     Ok(predict_cycle(link, &transactions))
 }
 
-/// One configuration of [`bbot_cycle_table`].
+/// One configuration of [`pwm_cycle_table`].
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct BbotCycleRow {
+pub struct PwmCycleRow {
     /// Servos on the bus (2 = the wheels, 6 = wheels and legs).
     pub servos: u8,
     /// The link.
@@ -183,9 +184,9 @@ pub struct BbotCycleRow {
     pub cycle: CycleTime,
 }
 
-/// Bbot's cycle for the two wheels and for all six servos, at 57,600, 1,000,000 and
+/// [`pwm_cycle`] for two and for six servos, at 57,600, 1,000,000 and
 /// 4,000,000 baud, with the latency timer at 16 ms and 1 ms, for one Return Delay Time.
-pub fn bbot_cycle_table(return_delay: Duration) -> Result<Vec<BbotCycleRow>, Error> {
+pub fn pwm_cycle_table(return_delay: Duration) -> Result<Vec<PwmCycleRow>, Error> {
     let mut rows = Vec::new();
     for servos in [2u8, 6] {
         for baud in [57_600u32, 1_000_000, 4_000_000] {
@@ -195,10 +196,10 @@ pub fn bbot_cycle_table(return_delay: Duration) -> Result<Vec<BbotCycleRow>, Err
                     latency_timer: Duration::from_millis(latency_ms),
                     return_delay,
                 };
-                rows.push(BbotCycleRow {
+                rows.push(PwmCycleRow {
                     servos,
                     link,
-                    cycle: bbot_cycle(servos, &link)?,
+                    cycle: pwm_cycle(servos, &link)?,
                 });
             }
         }
@@ -231,13 +232,13 @@ mod tests {
     // reply = 8 + 2 × (4 + 12) = 40 bytes. 76 bytes in all, one reply, two responders.
     #[test]
     fn two_wheels_by_hand() {
-        let at_1m = bbot_cycle(2, &link(1_000_000, 1, 0)).unwrap();
+        let at_1m = pwm_cycle(2, &link(1_000_000, 1, 0)).unwrap();
         assert_eq!((at_1m.bytes_out, at_1m.bytes_back), (36, 40));
         assert_eq!(at_1m.wire, Duration::from_micros(760));
         assert_eq!(at_1m.total, Duration::from_micros(1_760));
 
         // 57,600 baud, 16 ms, default Return Delay 500 µs: 13.194 ms + 2 × 0.5 ms + 16 ms.
-        let slow = bbot_cycle(2, &link(57_600, 16, 500)).unwrap();
+        let slow = pwm_cycle(2, &link(57_600, 16, 500)).unwrap();
         assert_eq!(slow.wire, Duration::from_nanos(13_194_444));
         assert_eq!(slow.return_delays, Duration::from_millis(1));
         assert_eq!(slow.total, Duration::from_nanos(30_194_444));
@@ -248,10 +249,10 @@ mod tests {
     // 20 bytes; reply 8 + 6 × 16 = 104 bytes; 156 bytes.
     #[test]
     fn six_servos_by_hand() {
-        let fast = bbot_cycle(6, &link(4_000_000, 1, 0)).unwrap();
+        let fast = pwm_cycle(6, &link(4_000_000, 1, 0)).unwrap();
         assert_eq!((fast.bytes_out, fast.bytes_back), (52, 104));
         assert_eq!(fast.total, Duration::from_micros(1_390));
-        let slow = bbot_cycle(6, &link(57_600, 16, 0)).unwrap();
+        let slow = pwm_cycle(6, &link(57_600, 16, 0)).unwrap();
         assert_eq!(slow.total, Duration::from_nanos(43_083_333));
     }
 
@@ -272,7 +273,7 @@ mod tests {
 
     #[test]
     fn table_has_every_configuration() {
-        let rows = bbot_cycle_table(Duration::ZERO).unwrap();
+        let rows = pwm_cycle_table(Duration::ZERO).unwrap();
         assert_eq!(rows.len(), 12);
         let at = |servos, baud, latency_ms| {
             rows.iter()
