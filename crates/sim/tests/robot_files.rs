@@ -184,10 +184,10 @@ fn bbot_from_its_files_has_the_dedicated_plants_dynamics() {
         .collect();
     want.sort_by(f64::total_cmp);
     println!("files: {eig:?}\ndedicated: {want:?}");
-    // The dedicated model adds the servo's back-EMF as a continuous damping to the sampled
-    // mechanics; the files' model samples the simulation as it runs, where rapier applies that
-    // damping implicitly once per 1 ms step (its fast electrical mode is -1364 against -1591
-    // 1/s). The tilt mode they share: 6.32 against 6.49 1/s.
+    // Both models add the servo's back-EMF and voltage lag analytically to the mechanics probed
+    // on the simulation (rapier's implicit motor, sampled as it runs, would read -1364 1/s for
+    // the electrical mode and 6.32 for the tilt mode; see the sim's design_model.rs), so the
+    // tilt mode is 6.485 both ways; the test below holds every eigenvalue to 0.5 %.
     let (files, dedicated) = (eig[eig.len() - 1], want[want.len() - 1]);
     assert!(
         (files / dedicated - 1.0).abs() < 0.03,
@@ -298,4 +298,57 @@ fn a_links_pitch_on_a_fixed_chain_stands_for_its_unnamed_joint() {
         e.contains("reaction_wheel.toml:") && e.contains("joint `wheel` has no position state"),
         "{e}"
     );
+}
+
+/// The design model Bbot's files give is the dedicated Bbot model's, held over the same 1 ms
+/// period: every mode of the sampled model within 0.5 % (the wheel angle's integrator, at zero,
+/// within 1e-3 1/s). The dedicated model's back-EMF-damped tilt mode is MuJoCo's (6.48 1/s, see
+/// mujoco_comparison.rs).
+#[test]
+fn bbot_from_its_files_designs_on_the_dedicated_model() {
+    let config = robot("bbot.toml");
+    let mut sim = RobotSim::new(&config).unwrap();
+    let model = sim.linearize();
+    let rates = |ad: &DMatrix<f64>| {
+        let mut e: Vec<f64> = ad
+            .complex_eigenvalues()
+            .iter()
+            .map(|l| l.norm().ln() / model.dt)
+            .collect();
+        e.sort_by(f64::total_cmp);
+        e
+    };
+    let files = rates(&model.ad);
+    let mut bbot = upright_sim::Bbot::bbot(&upright_sim::BbotConfig {
+        control_hz: 1000.0,
+        ..Default::default()
+    })
+    .unwrap();
+    let reference = upright_sim::bbot_linear_model(bbot.plant_mut());
+    let (ad, _) =
+        upright_core::zoh::<nalgebra::Dyn, nalgebra::Dyn>(&reference.a, &reference.b, model.dt)
+            .unwrap();
+    let dedicated = rates(&ad);
+    println!("files: {files:?}\ndedicated: {dedicated:?}");
+    assert_eq!(files.len(), dedicated.len());
+    for (f, d) in files.iter().zip(&dedicated) {
+        let close = if d.abs() < 1e-2 {
+            (f - d).abs() < 1e-3
+        } else {
+            (f / d - 1.0).abs() < 0.005
+        };
+        assert!(close, "{f} vs {d}: {files:?} against {dedicated:?}");
+    }
+    // The input matrices agree too (the controller's gain depends on both).
+    let (_, bd) =
+        upright_core::zoh::<nalgebra::Dyn, nalgebra::Dyn>(&reference.a, &reference.b, model.dt)
+            .unwrap();
+    for (f, d) in model.bd.iter().zip(bd.iter()) {
+        assert!(
+            (f - d).abs() <= 0.005 * bd.abs().max(),
+            "{} vs {}",
+            model.bd,
+            bd
+        );
+    }
 }

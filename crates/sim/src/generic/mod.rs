@@ -2,6 +2,7 @@
 //! actuator's motor model on its joint, sensors mapped to the states they measure, and the
 //! sampled linearization a controller at the loop rate designs on.
 
+mod design_model;
 mod dof;
 mod link_path;
 mod motor;

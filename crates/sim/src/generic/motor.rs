@@ -4,7 +4,7 @@
 use upright_robot::{ActuatorConfig, MotorModel};
 
 use crate::motor_odrive::AMPS_PER_NM;
-use crate::motor_xm430::{Xm430, Xm430Params};
+use crate::motor_xm430::{Xm430, Xm430Params, PWM_FULL_SCALE};
 use crate::Result;
 
 /// How the command becomes shaft torque.
@@ -32,6 +32,23 @@ pub(crate) struct DcDrive {
     pub free_speed: f64,
     /// Torque per unit of rate below the free speed (N·m·s/rad or N·s/m).
     pub damping: f64,
+}
+
+/// A motor about rest, linearized in joint units: effort = `per_internal`·s + `per_rate`·(joint
+/// rate) + `per_command`·command, with its internal state (an XM430's lagged voltage)
+/// ṡ = `pole`·s + `lag_gain`·command.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) struct LinearDrive {
+    /// Effort per unit of the internal state (N·m/V).
+    pub per_internal: f64,
+    /// Effort per unit of joint rate: minus the back-EMF damping (N·m·s/rad or N·s/m).
+    pub per_rate: f64,
+    /// Effort per unit of command, directly (N·m per command unit).
+    pub per_command: f64,
+    /// The internal state's pole (1/s); `None`: the motor has none.
+    pub pole: Option<f64>,
+    /// The internal state's rate per unit of command.
+    pub lag_gain: f64,
 }
 
 /// One actuator's motor and transmission.
@@ -144,6 +161,42 @@ impl Motor {
             free_speed: self.direction * p.free_speed(v) * self.radius,
             damping: p.electrical_damping() / (self.radius * self.radius),
         }))
+    }
+
+    /// The motor about rest (zero command, zero rate, inside every limit) as a linear map from
+    /// command, joint rate and internal state to joint effort.
+    pub fn linear(&self) -> LinearDrive {
+        let joint = self.direction / self.radius;
+        let direct = |per_command: f64| LinearDrive {
+            per_internal: 0.0,
+            per_rate: 0.0,
+            per_command: joint * per_command,
+            pole: None,
+            lag_gain: 0.0,
+        };
+        match &self.drive {
+            Drive::Ideal => direct(1.0),
+            Drive::Odrive { torque_per_amp, .. } => direct(*torque_per_amp),
+            // Inside its voltage bounds the current loop hides the back-EMF.
+            Drive::Xm430Current { torque_per_amp, .. } => direct(*torque_per_amp),
+            Drive::Xm430Pwm(servo) => {
+                let p = servo.params();
+                LinearDrive {
+                    per_internal: joint * p.torque_per_volt(),
+                    // τ = k(V − k_e·ω) with ω = direction·rate/radius, effort = direction·τ/radius.
+                    per_rate: -p.electrical_damping() / (self.radius * self.radius),
+                    per_command: 0.0,
+                    pole: Some(-1.0 / p.time_constant),
+                    lag_gain: p.bus_voltage / (PWM_FULL_SCALE * p.time_constant),
+                }
+            }
+        }
+    }
+
+    /// Whether this motor has an implicit form ([`Self::implicit`]), which the plant runs on a
+    /// floating base's wheels.
+    pub fn has_implicit_form(&self) -> bool {
+        matches!(self.drive, Drive::Xm430Pwm(_))
     }
 
     /// The last effort applied (N·m or N).

@@ -7,10 +7,12 @@ use upright_robot::{Base, Quantity, RobotConfig};
 
 use super::dof::Dofs;
 use super::link_path::LinkPath;
-use super::motor::Motor;
+use super::motor::{LinearDrive, Motor};
 use super::wheels::Wheels;
 use crate::effects::ComOffset;
-use crate::robot_world::{body_rate, RobotWorld, RotaryJoint, WorldOptions, WorldSnapshot};
+use crate::robot_world::{
+    body_rate, pitch_of, RobotWorld, RotaryJoint, WorldOptions, WorldSnapshot,
+};
 use crate::urdf_model::RobotDescription;
 use crate::{Result, SimError};
 
@@ -27,6 +29,17 @@ enum Slot {
     PitchRate,
     /// Mean voltage of the actuators' motors.
     Voltage(Vec<usize>),
+}
+
+/// What one entry of the state vector is to a continuous model.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub(crate) enum Role {
+    /// A position (a joint's, or the base's pitch): its rate is a function of the velocities.
+    Position,
+    /// A velocity: its rate is the mechanics' acceleration.
+    Velocity,
+    /// The internal state of the actuators listed (their motors' voltage).
+    Internal(Vec<usize>),
 }
 
 /// How the plant's joints are generalized coordinates.
@@ -148,6 +161,20 @@ impl FilePlant {
     pub fn gyro(&self, sensor: usize) -> Option<f64> {
         let (body, axis) = (*self.gyros.get(sensor)?)?;
         Some(body_rate(self.world.body(body))[axis])
+    }
+
+    /// Joint `name`'s position (rad, or m) and rate, as its own encoder reads them (a wheel's
+    /// relative to the base); `None` for a joint the plant does not move.
+    pub fn joint_motion(&self, name: &str) -> Option<(f64, f64)> {
+        let j = self.joint_names.iter().position(|n| n == name)?;
+        Some((self.position(j), self.velocity(j)))
+    }
+
+    /// Link `name`'s pitch (rad) and angular rate about its own x, y and z axes (rad/s): what
+    /// an IMU fixed to it reads. `None`: no such link.
+    pub fn link_motion(&self, name: &str) -> Option<(f64, [f64; 3])> {
+        let body = self.world.body(self.world.link(name).ok()?);
+        Some((pitch_of(body.rotation()), body_rate(body)))
     }
 
     fn read(&self, slot: &Slot) -> f64 {
@@ -280,6 +307,65 @@ impl FilePlant {
         if let Some((body, impulse)) = self.push.take() {
             let force = Vector::new((impulse / dt) as Real, 0.0, 0.0);
             self.world.body_mut(body).add_force(force, true);
+        }
+        self.world.step();
+        if let Frame::Wheeled(w) = &mut self.frame {
+            w.track(&self.world);
+        }
+    }
+
+    /// What each entry of the state vector is, in `[[states]]` order.
+    pub(crate) fn roles(&self) -> Vec<Role> {
+        let role = |slot: &Slot| match slot {
+            Slot::Position(_) | Slot::Pitch => Role::Position,
+            Slot::Velocity(_) | Slot::PitchRate => Role::Velocity,
+            Slot::Voltage(a) => Role::Internal(a.clone()),
+        };
+        self.slots.iter().map(role).collect()
+    }
+
+    /// The rate of each position entry of the state vector as the velocities now give it (0 for
+    /// the other entries): each joint position's mean joint rate, the pitch's pitch rate.
+    pub(crate) fn position_rates(&self) -> Vec<f64> {
+        let rate = |slot: &Slot| match slot {
+            Slot::Position(js) => self.read(&Slot::Velocity(js.clone())),
+            Slot::Pitch => self.read(&Slot::PitchRate),
+            _ => 0.0,
+        };
+        self.slots.iter().map(rate).collect()
+    }
+
+    /// The rate of each actuator's joint now (rad/s or m/s).
+    pub(crate) fn actuator_rates(&self) -> Vec<f64> {
+        self.motors.iter().map(|&(j, _)| self.velocity(j)).collect()
+    }
+
+    /// Each actuator's motor about rest, linearized.
+    pub(crate) fn linear_drives(&self) -> Vec<LinearDrive> {
+        self.motors.iter().map(|(_, m)| m.linear()).collect()
+    }
+
+    /// Whether a motor runs as rapier's implicit joint motor, solved inside the physics step:
+    /// then a sampled period holds the solver's discretization of the motor's damping rather
+    /// than the motor's own (see [`super::design_model`]).
+    pub(crate) fn runs_motors_implicitly(&self) -> bool {
+        matches!(self.frame, Frame::Wheeled(_))
+            && self.motors.iter().any(|(_, m)| m.has_implicit_form())
+    }
+
+    /// One physics step with `efforts` (one per actuator, N·m or N) applied on the actuators'
+    /// joints as explicit efforts and every motor off: the mechanics alone.
+    pub(crate) fn step_with_efforts(&mut self, efforts: &[f64]) {
+        for (i, &effort) in efforts.iter().enumerate() {
+            let j = self.motors[i].0;
+            let joint = self.joint(j);
+            self.world.release_motor(&joint);
+            match &self.frame {
+                Frame::Chain(d) if d.at(j).prismatic => {
+                    self.world.apply_joint_force(&joint, effort);
+                }
+                _ => self.world.apply_joint_torque(&joint, effort),
+            }
         }
         self.world.step();
         if let Frame::Wheeled(w) = &mut self.frame {

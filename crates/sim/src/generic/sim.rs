@@ -6,6 +6,7 @@
 use upright_core::{CommandFrame, Hardware, SensorFrame};
 use upright_robot::RobotConfig;
 
+use super::design_model::{continuous_model, sampled};
 use super::plant::FilePlant;
 use crate::effects::{Effect, GaussianNoise, Transport};
 use crate::input_chain::{InputChain, InputEffects};
@@ -201,6 +202,11 @@ impl RobotSim {
     /// mapped to each actuator by its scale and direction, as the controller does), of the robot
     /// as its files describe it (without `[sim] com_offset`). The plant is left in the state it
     /// was in, with the motors off until the next command.
+    ///
+    /// Each period is sampled from the physics as it runs, except where rapier solves a motor
+    /// implicitly (an XM430 in PWM on a floating base's wheel): there the continuous mechanics
+    /// with the motors' analytic models are held over the period instead
+    /// ([`super::design_model`]).
     pub fn linearize(&mut self) -> DiscreteLinearModel {
         let plant = self.nominal.as_mut().unwrap_or(&mut self.plant);
         let before = plant.state();
@@ -210,6 +216,12 @@ impl RobotSim {
         let dt = self.timing.control_period;
         let substeps = self.timing.substeps;
         let map = self.input_map.clone();
+        if plant.runs_motors_implicitly() {
+            let continuous = continuous_model(plant, &rest, &map, self.inputs_count);
+            plant.restore(&rest, &before);
+            plant.latch(None);
+            return sampled(&continuous, dt);
+        }
         let model = linearize_discrete(
             &vec![0.0; n],
             &vec![0.0; self.inputs_count],
