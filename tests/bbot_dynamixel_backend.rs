@@ -164,9 +164,13 @@ fn configs_the_bus_cannot_serve_are_typed_errors() {
             ..
         })
     ));
-    let twice = config_from(&BBOT_TOML.replace("leg_ids = [3, 4]", "leg_ids = [3, 2]"));
-    let error = BbotBusConfig::from_robot(&twice).unwrap_err();
-    assert!(error.to_string().contains("ID 2 is used twice"), "{error}");
+    // An ID used twice is refused when the file is read, naming the key.
+    let twice = BBOT_TOML.replace("leg_ids = [3, 4]", "leg_ids = [3, 2]");
+    let error = RobotConfig::from_str_at(&twice, Path::new("robots/bbot.toml")).unwrap_err();
+    assert!(
+        error.to_string().contains("Dynamixel ID 2 is also"),
+        "{error}"
+    );
     let current = config_from(
         &BBOT_TOML
             .replacen("kind = \"pwm\"", "kind = \"current\"", 1)

@@ -302,7 +302,10 @@ fn dynamixel_encoder_keys(
 ) -> Vec<Option<(String, i8)>> {
     bus.sensors
         .iter()
-        .map(|&(servo, _)| {
+        .map(|source| {
+            let crate::backend::file_bus::Source::Servo { servo, .. } = *source else {
+                return None;
+            };
             let s = bus.servos.get(servo).filter(|s| s.actuator.is_none())?;
             let e = config
                 .backend

@@ -1,6 +1,7 @@
 //! A robot file's Dynamixel bus as plain data: which servo drives which actuator (in which
-//! operating mode), which servos with their torque off are encoders, and which servo and
-//! register each sensor reads. Built once from the file; the backend and the emulator both use
+//! operating mode), which servos with their torque off are encoders, which are held in place
+//! (`backend.leg_ids`), the IMU (`backend.imu_id`), and which servo register or IMU reading
+//! each sensor reads. Built once from the file; the backend and the emulator both use
 //! it, so they agree on IDs, directions and units.
 
 use crate::config::{MotorModel, Quantity, RobotConfig};
@@ -9,6 +10,8 @@ use crate::config::{MotorModel, Quantity, RobotConfig};
 pub const CURRENT_MODE: u8 = 0;
 /// Operating Mode value of PWM control (Goal PWM).
 pub const PWM_MODE: u8 = 16;
+/// Operating Mode value of position control (Goal Position): the held servos.
+pub const POSITION_MODE: u8 = 3;
 
 /// How the loop commands the bus's driving servos (one mode for all: one Sync Write a cycle).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -44,7 +47,7 @@ pub struct BusServo {
     pub actuator: Option<usize>,
 }
 
-/// What a sensor reads.
+/// What a servo sensor reads.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Register {
     /// Present Position, as the joint's position.
@@ -53,17 +56,59 @@ pub enum Register {
     Velocity,
 }
 
+/// What an IMU sensor reads.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ImuReading {
+    /// The pitch of the link it is fixed to (rad).
+    Pitch,
+    /// The gyro about axis `0` (x, roll), `1` (y, pitch) or `2` (z, yaw) of the link's frame
+    /// (rad/s).
+    Gyro(usize),
+}
+
+/// Where one sensor channel comes from.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Source {
+    /// A register of a servo (index into [`FileBus::servos`]).
+    Servo {
+        /// The servo.
+        servo: usize,
+        /// The register.
+        register: Register,
+    },
+    /// The IMU's state block.
+    Imu(ImuReading),
+}
+
+/// The IMU on the bus.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct BusImu {
+    /// Its ID.
+    pub id: u8,
+    /// The URDF link it is fixed to (the link every IMU sensor names); `None`: no sensor reads
+    /// it (it is still set up and read every cycle, as the bus's budget counts it).
+    pub link: Option<String>,
+}
+
 /// A robot file's Dynamixel bus.
 #[derive(Clone, Debug, PartialEq)]
 pub struct FileBus {
     /// Driving servos in actuator order, then encoders.
     pub servos: Vec<BusServo>,
+    /// Servos no actuator drives and no sensor reads, held in position mode where they are at
+    /// start and read every cycle (`backend.leg_ids`).
+    pub held: Vec<u8>,
+    /// The IMU (`backend.imu_id`).
+    pub imu: Option<BusImu>,
     /// The drivers' mode.
     pub goal: Goal,
-    /// Per sensor: the servo (index into `servos`) and the register it reads.
-    pub sensors: Vec<(usize, Register)>,
+    /// Per sensor: where its reading comes from.
+    pub sensors: Vec<Source>,
     /// Per actuator: its limit (actuator units).
     pub limits: Vec<f64>,
+    /// Consecutive cycles with a lost reply after which the backend takes the bus for gone
+    /// ([`super::lost_reply_limit`]).
+    pub lost_reply_limit: u32,
 }
 
 impl FileBus {
@@ -73,7 +118,7 @@ impl FileBus {
         let mut servos = Vec::new();
         for (i, a) in config.actuators.iter().enumerate() {
             let key = format!("actuators.{}", a.name);
-            let id = a.dynamixel_id.ok_or(format!("{key}.dynamixel_id: the Dynamixel backend drives each actuator through its servo's ID"))?;
+            let id = config.actuator_servo_id(i).ok_or(format!("{key}.dynamixel_id: the Dynamixel backend drives each actuator through its servo's ID (or backend.ids, in actuator order)"))?;
             let joint = a
                 .joint
                 .clone()
@@ -105,18 +150,27 @@ impl FileBus {
             .sensors
             .iter()
             .map(|s| sensor_source(config, &servos, s))
-            .collect::<Result<_, _>>()?;
+            .collect::<Result<Vec<_>, _>>()?;
+        let imu = imu_of(config, &sensors)?;
         Ok(Self {
             servos,
+            held: config.backend.leg_ids.clone(),
+            imu,
             goal,
             sensors,
             limits: config.actuators.iter().map(|a| a.limit).collect(),
+            lost_reply_limit: super::lost_reply_limit(config),
         })
     }
 
-    /// Every servo's ID, in bus order.
+    /// Every servo's ID, in the order of the cycle's state read: [`Self::servos`], then the
+    /// held ones.
     pub fn ids(&self) -> Vec<u8> {
-        self.servos.iter().map(|s| s.id).collect()
+        self.servos
+            .iter()
+            .map(|s| s.id)
+            .chain(self.held.iter().copied())
+            .collect()
     }
 
     /// The driving servos' IDs, in actuator order.
@@ -136,6 +190,44 @@ impl FileBus {
             .map(|s| s.id)
             .collect()
     }
+}
+
+/// The IMU of `backend.imu_id`, fixed to the one link its sensors name.
+fn imu_of(config: &RobotConfig, sensors: &[Source]) -> Result<Option<BusImu>, String> {
+    let mut link: Option<&str> = None;
+    for (s, source) in config.sensors.iter().zip(sensors) {
+        if !matches!(source, Source::Imu(_)) {
+            continue;
+        }
+        let this = imu_link(config, s).unwrap_or_default();
+        match link {
+            Some(first) if first != this => {
+                return Err(format!(
+                    "sensors.{}: reads link `{this}`, another sensor link `{first}`: the bus has one IMU (backend.imu_id), fixed to one link",
+                    s.name
+                ))
+            }
+            _ => link = Some(this),
+        }
+        if config.backend.imu_id.is_none() {
+            return Err(format!(
+                "backend.imu_id: sensor `{}` reads link `{this}`, which only the IMU on the bus measures; give its ID",
+                s.name
+            ));
+        }
+    }
+    Ok(config.backend.imu_id.map(|id| BusImu {
+        id,
+        link: link.map(str::to_string),
+    }))
+}
+
+/// The link an IMU sensor reads: its own `link` (a gyro), else its state's.
+fn imu_link<'c>(config: &'c RobotConfig, s: &'c crate::config::SensorConfig) -> Option<&'c str> {
+    s.link.as_deref().or_else(|| {
+        let state = config.states.get(s.state?)?;
+        state.link.as_deref()
+    })
 }
 
 /// One mode for every driving servo: PWM for `xm430_pwm`, current for `xm430_current`.
@@ -161,26 +253,49 @@ fn goal_of(config: &RobotConfig) -> Result<Goal, String> {
     goal.ok_or_else(|| "actuators: none".to_string())
 }
 
-/// The servo and register behind sensor `s`: the servo on the joint of the state it measures.
+/// Where sensor `s` reads: the IMU for a gyro or a link's pitch state, else the servo on the
+/// joint of the state it measures (the sensor's own `joint` among a mean state's `joints`).
 fn sensor_source(
     config: &RobotConfig,
     servos: &[BusServo],
     s: &crate::config::SensorConfig,
-) -> Result<(usize, Register), String> {
+) -> Result<Source, String> {
+    if let (Some(_), Some(axis)) = (&s.link, s.gyro_axis) {
+        return Ok(Source::Imu(ImuReading::Gyro(axis.index())));
+    }
     let key = format!("sensors.{}.state", s.name);
     let state = s.state.and_then(|i| config.states.get(i)).ok_or(format!(
-        "{key}: the Dynamixel backend reads each sensor from the joint of a named state"
+        "{key}: the Dynamixel backend reads each sensor from the joint or link of a named state, or is a gyro (`link`, `gyro_axis`)"
     ))?;
+    if state.link.is_some() {
+        return match state.quantity {
+            Quantity::Position => Ok(Source::Imu(ImuReading::Pitch)),
+            Quantity::Velocity => Ok(Source::Imu(ImuReading::Gyro(1))),
+            Quantity::Voltage => Err(format!("{key}: no IMU register holds a voltage")),
+        };
+    }
     let register = match state.quantity {
         Quantity::Position => Register::Position,
         Quantity::Velocity => Register::Velocity,
         Quantity::Voltage => return Err(format!("{key}: no servo register holds a voltage state")),
     };
-    let joint = state.joint.as_deref().unwrap_or_default();
+    let joints = state.joint_names();
+    let joint = match (&s.joint, joints.as_slice()) {
+        (Some(own), _) => own.as_str(),
+        (None, [only]) => only,
+        (None, _) => {
+            return Err(format!(
+                "sensors.{}.joint: state `{}` is the mean of joints {}; name the one whose servo gives this reading",
+                s.name,
+                state.name,
+                joints.join(", ")
+            ))
+        }
+    };
     let servo = servos.iter().position(|v| v.joint == joint).ok_or(format!(
         "{key}: no servo on joint `{joint}` (an actuator's dynamixel_id or a [[backend.encoders]] entry)"
     ))?;
-    Ok((servo, register))
+    Ok(Source::Servo { servo, register })
 }
 
 /// The indices of joint `joint`'s position and velocity states in `config`'s `[[states]]` (what

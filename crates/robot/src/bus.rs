@@ -1,6 +1,6 @@
-//! Where a robot file's joints meet a bus: the Dynamixel ID of each actuator's servo, and
-//! encoders that drive nothing (a Dynamixel servo with its torque off read as an encoder), each
-//! ID used once on the bus.
+//! Where a robot file's joints meet a bus: the Dynamixel ID of each actuator's servo, servos
+//! held in place and an IMU on the same bus, and encoders that drive nothing (a Dynamixel servo
+//! with its torque off read as an encoder), each ID used once on the bus.
 
 use super::checker::Checker;
 use super::spans::Step::{Item, Key};
@@ -31,12 +31,33 @@ fn plus_one() -> i8 {
     1
 }
 
-/// Every Dynamixel ID a robot file binds appears once (actuators' `dynamixel_id`, encoders');
-/// encoder directions are ±1; an encoder names a joint the states know. (Bbot's `backend.ids`,
-/// `leg_ids` and `imu_id` are checked by its backend when it connects.)
+/// Largest unicast Dynamixel ID (253 to 255 are reserved and broadcast).
+pub const MAX_DYNAMIXEL_ID: u8 = 252;
+
+impl RobotConfig {
+    /// The Dynamixel ID of actuator `i`'s servo: its own `dynamixel_id`, else entry `i` of
+    /// `backend.ids` on a bus without ODrive boards (Bbot's files list the wheels there).
+    pub fn actuator_servo_id(&self, i: usize) -> Option<u8> {
+        let own = self.actuators.get(i)?.dynamixel_id;
+        let listed = || {
+            (self.backend.odrive.is_none())
+                .then(|| self.backend.ids.as_ref()?.get(i).copied())
+                .flatten()
+        };
+        own.or_else(listed)
+    }
+}
+
+/// Every Dynamixel ID a robot file binds is unicast and appears once (actuators' `dynamixel_id`
+/// or `backend.ids`, `backend.leg_ids`, `backend.imu_id`, encoders'); encoder directions are
+/// ±1; an encoder names a joint the states know; a sensor's `joint` is one of its state's.
 pub(crate) fn check_bus(c: &Checker<'_>, config: &RobotConfig) -> Result<(), ConfigError> {
     let mut seen: Vec<(u8, String)> = Vec::new();
     let mut claim = |id: u8, owner: String, at: &[super::spans::Step<'_>], key: &str| {
+        if id > MAX_DYNAMIXEL_ID {
+            let allowed = format!("a unicast Dynamixel ID, 0 to {MAX_DYNAMIXEL_ID}");
+            return Err(c.out_of_range(at, key, id.to_string(), allowed));
+        }
         if let Some((_, first)) = seen.iter().find(|(i, _)| *i == id) {
             let message = format!("Dynamixel ID {id} is also {first}: one device per ID on a bus");
             return Err(c.invalid(at, key, message));
@@ -45,12 +66,31 @@ pub(crate) fn check_bus(c: &Checker<'_>, config: &RobotConfig) -> Result<(), Con
         Ok(())
     };
     let b = &config.backend;
+    check_listed_ids(c, config)?;
     for (i, a) in config.actuators.iter().enumerate() {
-        if let Some(id) = a.dynamixel_id {
-            let at = [Key("actuators"), Item(i), Key("dynamixel_id")];
-            let key = format!("actuators.{}.dynamixel_id", a.name);
-            claim(id, format!("the servo of actuator `{}`", a.name), &at, &key)?;
-        }
+        let Some(id) = config.actuator_servo_id(i) else {
+            continue;
+        };
+        let (at, key) = match a.dynamixel_id {
+            Some(_) => (
+                vec![Key("actuators"), Item(i), Key("dynamixel_id")],
+                format!("actuators.{}.dynamixel_id", a.name),
+            ),
+            None => (
+                vec![Key("backend"), Key("ids"), Item(i)],
+                format!("backend.ids[{i}]"),
+            ),
+        };
+        claim(id, format!("the servo of actuator `{}`", a.name), &at, &key)?;
+    }
+    for (i, &id) in b.leg_ids.iter().enumerate() {
+        let at = [Key("backend"), Key("leg_ids"), Item(i)];
+        let owner = format!("leg servo {i} (backend.leg_ids)");
+        claim(id, owner, &at, &format!("backend.leg_ids[{i}]"))?;
+    }
+    if let Some(id) = b.imu_id {
+        let at = [Key("backend"), Key("imu_id")];
+        claim(id, "the IMU (backend.imu_id)".into(), &at, "backend.imu_id")?;
     }
     for (i, e) in b.encoders.iter().enumerate() {
         let at = |f| [Key("backend"), Key("encoders"), Item(i), Key(f)];
@@ -81,6 +121,69 @@ pub(crate) fn check_bus(c: &Checker<'_>, config: &RobotConfig) -> Result<(), Con
             )?;
         }
         check_encoder_axis(c, config, i)?;
+    }
+    check_sensor_joints(c, config)
+}
+
+/// `backend.ids` on a Dynamixel bus: one ID per actuator at most, and an actuator that also
+/// gives its own `dynamixel_id` gives the same one.
+fn check_listed_ids(c: &Checker<'_>, config: &RobotConfig) -> Result<(), ConfigError> {
+    let b = &config.backend;
+    let (None, Some(ids)) = (&b.odrive, &b.ids) else {
+        return Ok(());
+    };
+    let n = config.actuators.len();
+    if ids.len() > n {
+        let message = format!(
+            "{} IDs for {n} actuator(s): one servo ID per actuator, in actuator order",
+            ids.len()
+        );
+        return Err(c.invalid(&[Key("backend"), Key("ids")], "backend.ids", message));
+    }
+    for (i, (&id, a)) in ids.iter().zip(&config.actuators).enumerate() {
+        if let Some(own) = a.dynamixel_id.filter(|&own| own != id) {
+            let message = format!(
+                "is {id}, but actuator `{}` says dynamixel_id = {own}: give one of them",
+                a.name
+            );
+            let at = [Key("backend"), Key("ids"), Item(i)];
+            return Err(c.invalid(&at, &format!("backend.ids[{i}]"), message));
+        }
+    }
+    Ok(())
+}
+
+/// A sensor's `joint` names one of the joints of the state it measures (a sensor that measures
+/// no state, one of the joints the states know).
+fn check_sensor_joints(c: &Checker<'_>, config: &RobotConfig) -> Result<(), ConfigError> {
+    for (i, s) in config.sensors.iter().enumerate() {
+        let Some(joint) = &s.joint else { continue };
+        let at = [Key("sensors"), Item(i), Key("joint")];
+        let key = format!("sensors.{}.joint", s.name);
+        let message = match s.state.and_then(|j| config.states.get(j)) {
+            Some(state) if !state.joint_names().contains(&joint.as_str()) => {
+                let joints = state.joint_names();
+                if joints.is_empty() {
+                    format!("state `{}` is no joint's: remove the key", state.name)
+                } else {
+                    format!(
+                        "`{joint}` is not one of the joints of state `{}` ({})",
+                        state.name,
+                        joints.join(", ")
+                    )
+                }
+            }
+            Some(_) => continue,
+            None if config
+                .states
+                .iter()
+                .any(|st| st.joint_names().contains(&joint.as_str())) =>
+            {
+                continue
+            }
+            None => format!("`{joint}` is not the joint of any state"),
+        };
+        return Err(c.invalid(&at, &key, message));
     }
     Ok(())
 }

@@ -25,7 +25,7 @@ use serde::Deserialize;
 use std::path::{Path, PathBuf};
 use toml::Spanned;
 
-pub use bus::EncoderConfig;
+pub use bus::{EncoderConfig, MAX_DYNAMIXEL_ID};
 pub use chain::{link_chain, root_link, ChainJoint, LinkChain};
 pub use controller_section::{ControllerConfig, ControllerKind, MAX_HORIZON};
 pub use sections::{MAX_COM_OFFSET_M, MAX_PUSH_IMPULSE, MAX_TILT_RAD};
@@ -205,6 +205,10 @@ pub struct SensorConfig {
     pub link: Option<String>,
     /// The axis of the link's frame the gyro measures about.
     pub gyro_axis: Option<GyroAxis>,
+    /// The one joint of its state's `joints` this reading comes from (each wheel's own encoder
+    /// of a state that is two wheels' mean); absent: the state's only joint. A bus backend reads
+    /// it from the servo on that joint.
+    pub joint: Option<String>,
 }
 
 /// An axis of a link's own frame.
@@ -306,14 +310,15 @@ pub struct BackendConfig {
     /// Dynamixel: every servo's Return Delay Time in µs (0–508, a multiple of 2; absent: the
     /// XM430 default, 500). `upright check` times the bus with it.
     pub return_delay_us: Option<u32>,
-    /// Servo or axis ids, in actuator order.
+    /// Servo or axis ids, in actuator order. Without `[backend.odrive]` they are the actuators'
+    /// Dynamixel IDs (an actuator's own `dynamixel_id`, if given, must agree).
     pub ids: Option<Vec<u8>>,
-    /// Dynamixel: servos read every cycle but not driven by the loop (Bbot's legs, held in
-    /// position mode where they are at start).
+    /// Dynamixel: servos that no actuator drives, read every cycle and held in position mode
+    /// where they are at start (Bbot's legs).
     #[serde(default)]
     pub leg_ids: Vec<u8>,
     /// Dynamixel: ID of the IMU on the servo bus (register map in upright-drivers'
-    /// `dynamixel::imu_registers`).
+    /// `dynamixel::imu_registers`); the sensors that name a `link` read it.
     pub imu_id: Option<u8>,
     /// ODrive: the boards, the motor on each axis, and the MoCap stream (Doggo).
     pub odrive: Option<OdriveBackendConfig>,

@@ -1,29 +1,57 @@
 //! An in-memory transport to an [`EmulatedBus`]: what the master writes is executed at once,
 //! and the replies wait to be read. No pseudo-terminal, no thread, no timing (Return Delay
 //! Times are not waited), so a test or a lockstep simulation can drive the master
-//! deterministically.
+//! deterministically. With a [`BusHook`] ([`EmulatedTransport::with_hook`]) the bus runs it
+//! after every packet, as a [`super::PtyServer`] does: a simulation stepped by the host's
+//! commands, served in the host's own thread.
 
 use std::collections::VecDeque;
 use std::time::Instant;
 
-use super::device::EmulatedBus;
+use super::device::{BusHook, EmulatedBus};
 use super::error::Error;
 use super::transport::Transport;
 
-/// A [`Transport`] straight into an [`EmulatedBus`].
+/// A [`Transport`] straight into an [`EmulatedBus`], running `H` after every packet.
 #[derive(Debug, Clone, Default)]
-pub struct EmulatedTransport {
+pub struct EmulatedTransport<H = ()> {
     bus: EmulatedBus,
     pending: VecDeque<u8>,
+    hook: H,
 }
 
 impl EmulatedTransport {
     /// A transport to `bus`.
     pub fn new(bus: EmulatedBus) -> Self {
+        Self::with_hook(bus, ())
+    }
+}
+
+impl<H: BusHook> EmulatedTransport<H> {
+    /// A transport to `bus` that runs `hook` after every instruction packet the bus executes.
+    /// The transport keeps no time: a hook that does not ([`BusHook::keeps_time`]) leaves the
+    /// servos' clocks stopped.
+    pub fn with_hook(bus: EmulatedBus, hook: H) -> Self {
         Self {
             bus,
             pending: VecDeque::new(),
+            hook,
         }
+    }
+
+    /// The hook (the simulation behind the bus).
+    pub fn hook(&self) -> &H {
+        &self.hook
+    }
+
+    /// The hook, mutably.
+    pub fn hook_mut(&mut self) -> &mut H {
+        &mut self.hook
+    }
+
+    /// The bus and the hook, mutably at once (to publish a simulation's state into the bus).
+    pub fn parts_mut(&mut self) -> (&mut EmulatedBus, &mut H) {
+        (&mut self.bus, &mut self.hook)
     }
 
     /// The bus, to inspect goals and registers.
@@ -47,9 +75,9 @@ impl EmulatedTransport {
     }
 }
 
-impl Transport for EmulatedTransport {
+impl<H: BusHook> Transport for EmulatedTransport<H> {
     fn write_all(&mut self, bytes: &[u8]) -> Result<(), Error> {
-        for reply in self.bus.receive(bytes) {
+        for reply in self.bus.receive_with(bytes, &mut self.hook) {
             self.pending.extend(reply.bytes);
         }
         Ok(())

@@ -104,6 +104,16 @@ impl ImuState {
         }
     }
 
+    /// The block for a body in motion: its pitch (rad) and its angular rate about its own x,
+    /// y and z axes (rad/s), and the sample count; roll and yaw are zero, the accelerometer
+    /// reads 1 g along z.
+    pub fn of_body(pitch: f64, rate_xyz: [f64; 3], sample_count: u16) -> Self {
+        let [x, y, z] = rate_xyz;
+        let mut state = Self::planar(pitch, y, z, sample_count);
+        state.gyro_zyx[2] = to_raw(x, RATE_SCALE);
+        state
+    }
+
     /// Parses the [`Self::LEN`] bytes read from [`Self::ADDRESS`].
     pub fn from_le_bytes(data: &[u8]) -> Result<Self, Error> {
         let block: &[u8; Self::LEN] = data.try_into().map_err(|_| Error::ParameterLength {
