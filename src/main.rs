@@ -67,7 +67,8 @@ enum Command {
     ///          --port /dev/pts/4 --mocap-port /dev/pts/5 --duration 3
     ///
     /// Exit status: 0 done; 1 bad config or setup failure; 3 the hardware node's command watchdog
-    /// tripped; 4 the controller node lost the hardware node; 130 stopped by a signal.
+    /// tripped; 4 the controller node lost the hardware node; 5 a live client set the `stop`
+    /// parameter; 130 stopped by a signal.
     Run(upright::app::args::RunArgs),
     /// The bring-up report to read before a robot's first run: the model's unstable modes,
     /// whether each is reachable by the actuators (controllability) and seen by the declared

@@ -101,11 +101,12 @@ fn finish(child: Child) -> String {
     stdout
 }
 
-/// Per topic: message encoding, schema (name, encoding, text), message count, last message
-/// and its log time, read from the MCAP file with the `mcap` crate.
+/// Per topic: schema name, message count and the last message's log time, read from the MCAP
+/// file with the `mcap` crate; the fields (schema order) and the last message decoded from the
+/// file's protobuf by upright's reader. The live view serves the same fields as JSON.
 struct LogChannel {
-    encoding: String,
-    schema: (String, String, String),
+    schema_name: String,
+    fields: Vec<String>,
     count: u64,
     last: Value,
     last_time: u64,
@@ -118,7 +119,8 @@ fn read_mcap(logs: &Path) -> BTreeMap<String, LogChannel> {
         .map(|e| e.path())
         .find(|p| p.extension().is_some_and(|e| e == "mcap"))
         .expect("one log file");
-    let bytes = std::fs::read(file).expect("read log");
+    let bytes = std::fs::read(&file).expect("read log");
+    let decoded = upright::log::read_log(&file).expect("upright reads its log");
     let mut channels = BTreeMap::new();
     for message in mcap::MessageStream::new(&bytes).expect("mcap") {
         let message = message.expect("message");
@@ -127,19 +129,18 @@ fn read_mcap(logs: &Path) -> BTreeMap<String, LogChannel> {
         let entry = channels
             .entry(c.topic.clone())
             .or_insert_with(|| LogChannel {
-                encoding: c.message_encoding.clone(),
-                schema: (
-                    schema.name.clone(),
-                    schema.encoding.clone(),
-                    String::from_utf8_lossy(&schema.data).into_owned(),
-                ),
+                schema_name: schema.name.clone(),
+                fields: decoded.channels[&c.topic].fields.clone(),
                 count: 0,
                 last: Value::Null,
                 last_time: 0,
             });
         entry.count += 1;
-        entry.last = serde_json::from_slice(&message.data).expect("json message");
         entry.last_time = message.log_time;
+    }
+    for (topic, channel) in channels.iter_mut() {
+        let last = decoded.channels[topic].messages.last().cloned();
+        channel.last = last.map_or(Value::Null, Value::Object);
     }
     channels
 }
@@ -201,10 +202,22 @@ fn a_live_client_receives_every_channel_with_the_logs_schemas_and_counts() {
     assert_eq!(live["server"], "upright cartpole");
     for topic in CYCLE_TOPICS {
         let (got, want) = (&live["channels"][topic], &log[topic]);
-        assert_eq!(got["encoding"], want.encoding.as_str(), "{topic}");
-        assert_eq!(got["schemaName"], want.schema.0.as_str(), "{topic}");
-        assert_eq!(got["schemaEncoding"], want.schema.1.as_str(), "{topic}");
-        assert_eq!(got["schema"], want.schema.2.as_str(), "{topic}");
+        // Live is JSON, the file protobuf: the same schema name and fields, in the same order.
+        assert_eq!(got["encoding"], "json", "{topic}");
+        assert_eq!(got["schemaName"], want.schema_name.as_str(), "{topic}");
+        assert_eq!(got["schemaEncoding"], "jsonschema", "{topic}");
+        let schema: Value =
+            serde_json::from_str(got["schema"].as_str().expect("schema text")).expect("schema");
+        let live_fields: Vec<&String> = schema["properties"]
+            .as_object()
+            .expect("properties")
+            .keys()
+            .collect();
+        assert_eq!(
+            live_fields,
+            want.fields.iter().collect::<Vec<_>>(),
+            "{topic}"
+        );
         let count = got["count"].as_u64().expect("count");
         assert!(
             count.abs_diff(want.count) * 100 <= want.count,
@@ -309,6 +322,7 @@ fn a_bad_live_address_is_refused_naming_the_flag() {
             "--live: localhost: invalid socket address syntax; expected ADDR:PORT",
         ),
         (&["--live-wait", "1"][..], "--live-wait: needs --live"),
+        (&["--live-read-only"][..], "--live-read-only: needs --live"),
         (
             &["--live", "127.0.0.1:0", "--live-backlog", "0"][..],
             "--live-backlog: 0: expected at least 1 cycle",
@@ -324,4 +338,210 @@ fn a_bad_live_address_is_refused_naming_the_flag() {
         assert_eq!(out.status.code(), Some(1), "{flags:?}: {stderr}");
         assert!(stderr.contains(expected), "{flags:?}: {stderr}");
     }
+}
+
+/// Every message of `topic` in the run's log, as JSON, read by upright's log reader (whatever
+/// the encoding of the per-cycle channels).
+fn log_messages(logs: &Path, topic: &str) -> Vec<Value> {
+    let file = std::fs::read_dir(logs)
+        .expect("log dir")
+        .filter_map(Result::ok)
+        .map(|e| e.path())
+        .find(|p| p.extension().is_some_and(|e| e == "mcap"))
+        .expect("one log file");
+    let contents = upright::log::read_log(&file).expect("read log");
+    contents.channels.get(topic).map_or_else(Vec::new, |c| {
+        c.messages.iter().cloned().map(Value::Object).collect()
+    })
+}
+
+/// Runs the client in `mode` against a cart-pole run started with `flags` (the run's
+/// `--live-wait 1` holds the loop until the client subscribed); returns the client's JSON, the
+/// run's exit code and its stdout.
+fn tuning_run(mode: &str, logs: &Path, flags: &[&str]) -> Option<(Value, Option<i32>, String)> {
+    let python = client_ready("live_view")?;
+    let mut args = vec!["--live", "127.0.0.1:0", "--live-wait", "1"];
+    args.extend_from_slice(flags);
+    let (run, port) = start_run(logs, &args);
+    let port = port.expect("upright says where it listens");
+    let client = Command::new(python)
+        .arg(client_script())
+        .args([mode, &port.to_string()])
+        .output()
+        .expect("run the client");
+    let out = run.wait_with_output().expect("wait for upright run");
+    assert!(
+        client.status.success(),
+        "client: {}",
+        String::from_utf8_lossy(&client.stderr)
+    );
+    let json = serde_json::from_slice(&client.stdout).expect("client's JSON");
+    let stdout = String::from_utf8_lossy(&out.stdout).into_owned();
+    Some((json, out.status.code(), stdout))
+}
+
+fn number(v: &Value) -> f64 {
+    v.as_f64().unwrap_or_else(|| panic!("a number: {v}"))
+}
+
+#[test]
+fn a_client_sets_a_weight_and_a_limit_between_cycles_and_the_stop_latch_ends_the_run() {
+    let logs = scratch("tune");
+    // A long run (600,000 cycles): the client's stop ends it long before.
+    let Some((client, code, stdout)) = tuning_run("tune", &logs, &["--duration", "3000"]) else {
+        return;
+    };
+    assert_eq!(client["capabilities"], serde_json::json!(["parameters"]));
+    let names: Vec<&str> = client["parameters"]["parameters"]
+        .as_array()
+        .expect("parameters")
+        .iter()
+        .filter_map(|p| p["name"].as_str())
+        .collect();
+    assert_eq!(
+        names,
+        [
+            "lqr.q_diag[0]",
+            "lqr.q_diag[1]",
+            "lqr.q_diag[2]",
+            "lqr.q_diag[3]",
+            "lqr.r_diag[0]",
+            "safety.tilt_limit",
+            "actuators.belt_current.limit",
+            "stop"
+        ]
+    );
+    // Bad values are refused with what the config key takes; a refused request changes nothing.
+    let refusals: Vec<&str> = client["refusals"]
+        .as_array()
+        .expect("refusals")
+        .iter()
+        .map(|r| {
+            assert_eq!(
+                (&r["op"], &r["level"]),
+                (&"status".into(), &2.into()),
+                "{r}"
+            );
+            r["message"].as_str().expect("message")
+        })
+        .collect();
+    assert_eq!(
+        refusals,
+        [
+            "setParameters refused: lqr.q_diag[0]: -1: expected a finite number >= 0",
+            "setParameters refused: safety.tilt_limit: 2: expected a finite number in (0, 1.5] (rad)",
+            "setParameters refused: no parameter `no.such` (parameters: lqr.q_diag[0], lqr.q_diag[1], lqr.q_diag[2], lqr.q_diag[3], lqr.r_diag[0], safety.tilt_limit, actuators.belt_current.limit, stop)",
+            "setParameters refused: stop: expected true (a boolean)",
+            "setParameters refused: lqr.r_diag[0]: 0: expected a finite number > 0",
+        ]
+    );
+    assert_eq!(
+        client["after_refusals"]["parameters"][0]["value"], 10.0,
+        "{client}"
+    );
+    assert_eq!(client["set"]["id"], "weight");
+    assert_eq!(client["set"]["parameters"][0]["value"], 1000.0);
+    assert_eq!(client["stop"]["parameters"][0]["value"], true);
+
+    // The stop latch: exit 5, the summary says so.
+    assert_eq!(code, Some(5), "{stdout}");
+    assert!(
+        stdout.contains("stopped by the live stop parameter"),
+        "{stdout}"
+    );
+
+    // The log: the starting values at cycle 0, then the client's change at one cycle, the gain
+    // in force with each.
+    let notes = log_messages(&logs, "/parameters");
+    let at = |name: &str, source_config: bool| {
+        notes
+            .iter()
+            .find(|n| n["name"] == name && (n["source"] == "config") == source_config)
+            .unwrap_or_else(|| panic!("a note of {name} in {notes:?}"))
+    };
+    let initial = at("lqr.q_diag[0]", true);
+    assert_eq!(
+        (number(&initial["cycle"]), number(&initial["value"])),
+        (0.0, 10.0)
+    );
+    let changed = at("lqr.q_diag[0]", false);
+    let limit = at("actuators.belt_current.limit", false);
+    let stop = at("stop", false);
+    let c = number(&changed["cycle"]) as usize;
+    assert_eq!(number(&changed["value"]), 1000.0);
+    assert_eq!(number(&changed["previous"]), 10.0);
+    assert_eq!(limit["cycle"], changed["cycle"], "one request, one cycle");
+    assert_eq!(number(&limit["value"]), 0.5);
+    let gain = |n: &Value| -> Vec<f64> {
+        n["gain"]
+            .as_array()
+            .expect("gain")
+            .iter()
+            .map(number)
+            .collect()
+    };
+    let (old, new) = (gain(initial), gain(changed));
+    assert_eq!(old.len(), 4);
+    // A heavier cart-position weight asks for a stronger cart-position feedback.
+    assert!(new[0].abs() > 2.0 * old[0].abs(), "{old:?} -> {new:?}");
+
+    // Every cycle's command is -K x̂ with the gain of its side of the change: before cycle c the
+    // designed gain, from c on the re-designed one (never a mix within a cycle).
+    let estimates = log_messages(&logs, "/estimate");
+    let commands = log_messages(&logs, "/command");
+    let states = ["cart_position", "pole_angle", "cart_velocity", "pole_rate"];
+    let s = number(&stop["cycle"]) as usize;
+    assert!(c >= 1 && s > c, "change at {c}, stop at {s}");
+    assert_eq!(commands.len(), s + 1, "the run ends with the stop's cycle");
+    for (k, (x, u)) in estimates.iter().zip(&commands).enumerate() {
+        let k_in_force = if k < c { &old } else { &new };
+        let expected: f64 = -states
+            .iter()
+            .zip(k_in_force)
+            .map(|(name, g)| g * number(&x[*name]))
+            .sum::<f64>();
+        let requested = number(&u["requested_belt_current"]);
+        assert!(
+            (requested - expected).abs() <= 1e-9 * (1.0 + expected.abs()),
+            "cycle {k} (change at {c}): requested {requested}, -K x = {expected}"
+        );
+        if k >= c {
+            assert!(number(&u["applied_belt_current"]).abs() <= 0.5 + 1e-12);
+        }
+    }
+    // The stop trips the safety layer at its cycle.
+    let safety = log_messages(&logs, "/safety");
+    let last = safety.last().expect("a safety message");
+    assert_eq!(
+        (number(&last["cycle"]) as usize, &last["reason"]),
+        (s, &"estop".into())
+    );
+    let _ = std::fs::remove_dir_all(&logs);
+}
+
+#[test]
+fn a_read_only_live_server_offers_no_parameters_and_refuses_sets() {
+    let logs = scratch("readonly");
+    let Some((client, code, stdout)) = tuning_run("readonly", &logs, &["--live-read-only"]) else {
+        return;
+    };
+    assert_eq!(client["capabilities"], serde_json::json!([]));
+    for reply in [&client["get"], &client["set"]] {
+        assert_eq!(reply["op"], "status", "{reply}");
+        assert_eq!(reply["level"], 2, "{reply}");
+        let message = reply["message"].as_str().expect("message");
+        assert!(message.contains("read-only (--live-read-only"), "{message}");
+    }
+    // The run went its whole length; only the starting values are in the log.
+    assert_eq!(code, Some(0), "{stdout}");
+    assert_eq!(log_messages(&logs, "/timing").len(), 2000);
+    let notes = log_messages(&logs, "/parameters");
+    assert!(!notes.is_empty());
+    assert!(
+        notes
+            .iter()
+            .all(|n| n["source"] == "config" && n["cycle"] == 0),
+        "{notes:?}"
+    );
+    let _ = std::fs::remove_dir_all(&logs);
 }

@@ -103,7 +103,7 @@ pub struct RunCommon {
 pub struct LiveArgs {
     /// Serve every logged channel live over the Foxglove WebSocket protocol on ADDR:PORT
     /// (default 127.0.0.1:8765, this machine only; 0.0.0.0:8765 opens it to the network; port 0
-    /// picks a free one). Read-only: clients can watch, not steer.
+    /// picks a free one). Clients may tune the run's parameters unless --live-read-only.
     ///
     /// Example: --live, --live 0.0.0.0:8765
     #[arg(long, value_name = "ADDR:PORT", num_args = 0..=1,
@@ -116,6 +116,10 @@ pub struct LiveArgs {
     /// behind loses messages (counted in the summary), the loop never waits for it.
     #[arg(long, value_name = "CYCLES", default_value_t = crate::live::DEFAULT_LIVE_BACKLOG)]
     pub live_backlog: usize,
+    /// With --live: clients watch only. Without it they may get and set the run's parameters
+    /// (LQR weights, safety limits, the `stop` latch), applied between cycles and logged.
+    #[arg(long)]
+    pub live_read_only: bool,
 }
 
 impl LiveArgs {
@@ -124,6 +128,9 @@ impl LiveArgs {
         let Some(addr) = &self.live else {
             if self.live_wait > 0 {
                 return Err(flag_error("live-wait", "needs --live"));
+            }
+            if self.live_read_only {
+                return Err(flag_error("live-read-only", "needs --live"));
             }
             return Ok(None);
         };
@@ -140,6 +147,7 @@ impl LiveArgs {
             addr,
             wait_clients: self.live_wait,
             backlog: self.live_backlog,
+            read_only: self.live_read_only,
         }))
     }
 }

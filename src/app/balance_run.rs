@@ -6,7 +6,8 @@ use super::error::AppError;
 use super::progress::RunProgress;
 use super::settings::{LoadedRobot, RunSettings};
 use crate::config::RobotConfig;
-use crate::live::{attach_live, LiveServer, LiveSummary};
+use crate::live::{attach_live_tuned, Designer, LiveSummary, LiveTuned};
+use crate::live::{Tunables, TuneTarget};
 use crate::log::{LogHandle, LogSummary};
 use crate::robot::BalanceStats;
 use crate::runner::{run_loop, LoopController, RunOptions, RunOutcome};
@@ -28,19 +29,38 @@ pub struct BalanceRunOutcome {
 }
 
 /// Runs `hardware` with `controller` for `robot` and `settings` until done or `stop` is raised,
-/// logging to `log` (finished here, also when the loop fails).
+/// logging to `log` (finished here, also when the loop fails). A live view offers the safety
+/// limits and the stop latch as parameters.
 pub fn run_balancing<H, C, const NY: usize, const NU: usize>(
+    robot: &LoadedRobot,
+    settings: &RunSettings,
+    hardware: &mut H,
+    controller: &mut C,
+    log: LogHandle,
+    stop: &AtomicBool,
+) -> Result<BalanceRunOutcome, AppError>
+where
+    H: Hardware<NY, NU>,
+    H::Error: std::fmt::Display,
+    C: LoopController<NY, NU> + TuneTarget,
+{
+    run_balancing_tuned(robot, settings, hardware, controller, log, stop, None)
+}
+
+/// [`run_balancing`] with the LQR weights offered too, `designer` re-designing the gain.
+pub fn run_balancing_tuned<H, C, const NY: usize, const NU: usize>(
     robot: &LoadedRobot,
     settings: &RunSettings,
     hardware: &mut H,
     controller: &mut C,
     mut log: LogHandle,
     stop: &AtomicBool,
+    designer: Option<Designer>,
 ) -> Result<BalanceRunOutcome, AppError>
 where
     H: Hardware<NY, NU>,
     H::Error: std::fmt::Display,
-    C: LoopController<NY, NU>,
+    C: LoopController<NY, NU> + TuneTarget,
 {
     let tilt = tilt_index(robot)?;
     let options = RunOptions {
@@ -53,21 +73,42 @@ where
     let counter = Arc::new(AtomicU64::new(0));
     let progress = RunProgress::watch(robot.config.name.clone(), options.cycles, counter.clone());
     let mut balance = BalanceStats::default();
-    let live = attach_live(settings.live.as_ref(), &mut log, stop, "upright run")?;
-    let outcome = run_loop(
-        hardware,
-        controller,
-        &options,
+    let tunables = Tunables::of(&robot.config, designer);
+    let live = attach_live_tuned(
+        settings.live.as_ref(),
+        &mut log,
         stop,
-        Some(&mut log),
-        |cycle, _, sensors, _| {
-            balance.add(cycle, sensors.values[tilt], push, tail_start);
-            counter.fetch_add(1, Ordering::Relaxed);
-        },
-    );
+        "upright run",
+        Some(tunables),
+    )?;
+    let (server, inbox) = live.unzip();
+    let notes = log.take_notes();
+    let mut observe = |cycle,
+                       _: &mut H,
+                       sensors: &upright_core::SensorFrame<NY>,
+                       _: &upright_core::CommandFrame<NU>| {
+        balance.add(cycle, sensors.values[tilt], push, tail_start);
+        counter.fetch_add(1, Ordering::Relaxed);
+    };
+    let (outcome, stopped_at) = match inbox {
+        Some(inbox) => {
+            let mut tuned = LiveTuned::new(controller, inbox, notes);
+            let log = Some(&mut log);
+            let outcome = run_loop(hardware, &mut tuned, &options, stop, log, &mut observe);
+            (outcome, tuned.stopped_at())
+        }
+        None => {
+            let log = Some(&mut log);
+            let outcome = run_loop(hardware, controller, &options, stop, log, &mut observe);
+            (outcome, None)
+        }
+    };
     progress.finish();
     let log = log.finish()?;
-    let live = live.map(LiveServer::finish);
+    let live = server.map(|s| LiveSummary {
+        stop_latched: stopped_at,
+        ..s.finish()
+    });
     let outcome = outcome.map_err(|e| AppError::Run(e.to_string()))?;
     Ok(BalanceRunOutcome {
         outcome,

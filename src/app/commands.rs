@@ -23,6 +23,8 @@ pub const EXIT_WATCHDOG: u8 = 3;
 pub const EXIT_HARDWARE_LOST: u8 = 4;
 /// Exit status of a run stopped by SIGINT or SIGTERM (its log is finalized).
 pub const EXIT_STOPPED: u8 = 130;
+/// Exit status of a run a live client stopped with the `stop` parameter (its log is finalized).
+pub const EXIT_LIVE_STOP: u8 = 5;
 
 /// `upright run`.
 pub fn run_command(args: &RunArgs, stop: &AtomicBool) -> ExitCode {
@@ -42,6 +44,9 @@ pub fn run_command(args: &RunArgs, stop: &AtomicBool) -> ExitCode {
                 if let Some(why) = summary.failure() {
                     eprintln!("upright run: {why}");
                     return ExitCode::from(EXIT_ERROR);
+                }
+                if let Some(code) = live_stop_exit(&summary) {
+                    return code;
                 }
                 exit_stopped_or_ok(summary.stopped)
             }
@@ -187,6 +192,13 @@ fn seconds(flag: &'static str, s: f64) -> Result<Duration, AppError> {
         flag,
         message: format!("{s}: {e}"),
     })
+}
+
+/// [`EXIT_LIVE_STOP`] if a live client's `stop` parameter ended the run.
+fn live_stop_exit(summary: &super::InprocSummary) -> Option<ExitCode> {
+    let cycle = summary.live.as_ref()?.stop_latched?;
+    eprintln!("upright run: a live client's stop parameter ended the run at cycle {cycle}");
+    Some(ExitCode::from(EXIT_LIVE_STOP))
 }
 
 fn exit_stopped_or_ok(stopped: bool) -> ExitCode {

@@ -3,7 +3,7 @@
 //! Kalman filter designed on its sampled linearization at the loop rate, then the same loop, log
 //! and summary as every other run, for the sensor and actuator counts the file declares.
 
-use super::balance_run::run_balancing;
+use super::balance_run::run_balancing_tuned;
 use super::check_command::check_input;
 use super::dynamixel_run::{DEFAULT_BAUD, LOCKSTEP_REPLY_MARGIN, REPLY_MARGIN};
 use super::error::AppError;
@@ -103,7 +103,22 @@ where
         .map(|s| s.name.as_str())
         .collect();
     let (log, _) = start_run_log(robot, &states, "[]", &settings.log_dir)?;
-    let run = run_balancing(robot, settings, hardware, &mut controller, log, stop)?;
+    // The plain LQR (on time or delayed) takes a re-designed gain; the MPC does not.
+    let lqr = matches!(
+        controller,
+        FileController::OnTime(_) | FileController::Delayed(_)
+    );
+    let designer =
+        lqr.then(|| crate::live::lqr_designer(&robot.config, design.ad.clone(), design.bd.clone()));
+    let run = run_balancing_tuned(
+        robot,
+        settings,
+        hardware,
+        &mut controller,
+        log,
+        stop,
+        designer,
+    )?;
     Ok(InprocSummary::new(
         robot,
         settings,

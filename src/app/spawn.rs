@@ -61,6 +61,9 @@ pub fn hardware_args(robot: &Path, session: &str, settings: &RunSettings) -> Vec
             "--live-backlog".into(),
             live.backlog.to_string(),
         ]);
+        if live.read_only {
+            args.push("--live-read-only".into());
+        }
     }
     args
 }
@@ -259,6 +262,7 @@ mod tests {
                 addr: "0.0.0.0:9000".parse().expect("addr"),
                 wait_clients: 2,
                 backlog: 64,
+                read_only: true,
             }),
         ] {
             let settings = RunSettings {

@@ -134,10 +134,13 @@ impl std::fmt::Display for InprocSummary {
             t.cycles,
             t.wall_s,
             t.cycles as f64 / t.wall_s.max(1e-9),
-            if self.stopped {
-                ", stopped by signal"
-            } else {
-                ""
+            match (
+                self.stopped,
+                self.live.as_ref().and_then(|l| l.stop_latched)
+            ) {
+                (true, Some(_)) => ", stopped by the live stop parameter",
+                (true, None) => ", stopped by signal",
+                (false, _) => "",
             }
         )?;
         writeln!(f, "  compute per cycle    {}", t.compute_us)?;

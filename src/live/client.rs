@@ -1,6 +1,7 @@
-//! One live client: the handshake, its subscriptions, and the writer that empties its own
-//! bounded queue into its socket.
+//! One live client: the handshake, its subscriptions and parameter requests, and the writer
+//! that empties its own bounded queue (and its replies) into its socket.
 
+use super::parameter_service::ParameterService;
 use super::protocol::{request, Request, SUBPROTOCOL};
 use super::summary::ClientReport;
 use futures_util::{SinkExt, StreamExt};
@@ -106,20 +107,29 @@ pub(crate) fn lock<T>(m: &Mutex<T>) -> MutexGuard<'_, T> {
     m.lock().unwrap_or_else(PoisonError::into_inner)
 }
 
+/// What a client's task serves besides its queue.
+pub(crate) struct Service {
+    /// The greeting.
+    pub(crate) greeting: Arc<Greeting>,
+    /// The run's parameters.
+    pub(crate) parameters: Arc<ParameterService>,
+    /// Channels advertised (ids 1 to this).
+    pub(crate) channels: u64,
+}
+
 /// Serves one client until it leaves or its queue is closed and written out.
 pub(crate) async fn serve(
     stream: TcpStream,
     state: Arc<ClientState>,
-    greeting: Arc<Greeting>,
+    service: Service,
     queue: mpsc::Receiver<Message>,
-    channels: u64,
 ) {
     // A small write buffer: what a cut-off client leaves unsent there is counted as written.
     let config = WebSocketConfig::default().write_buffer_size(WRITE_BUFFER);
     if let Ok(ws) =
         tokio_tungstenite::accept_hdr_async_with_config(stream, negotiate, Some(config)).await
     {
-        converse(ws, &state, &greeting, queue, channels).await;
+        converse(ws, &state, &service, queue).await;
     }
     state.leave();
 }
@@ -127,57 +137,92 @@ pub(crate) async fn serve(
 async fn converse(
     ws: WebSocketStream<TcpStream>,
     state: &ClientState,
-    greeting: &Greeting,
+    service: &Service,
     queue: mpsc::Receiver<Message>,
-    channels: u64,
 ) {
     let (mut sink, mut source) = ws.split();
+    let greeting = &service.greeting;
     for text in [&greeting.server_info, &greeting.advertise] {
         if sink.send(Message::text(text.as_str())).await.is_err() {
             return;
         }
     }
+    // Replies to parameter requests: a handful per request, sent before queued data.
+    let (replies, reply_queue) = mpsc::unbounded_channel();
     let written_out = tokio::select! {
-        () = write_queue(&mut sink, queue, state) => true,
-        () = read_requests(&mut source, state, channels) => false,
+        () = write_queue(&mut sink, queue, reply_queue, state) => true,
+        () = read_requests(&mut source, state, service, &replies) => false,
     };
     if written_out {
         let _ = sink.close().await;
     }
 }
 
-/// Writes queued messages, flushing whenever the queue is empty; counts each message handed to
-/// the connection (the websocket writes its buffer out before taking more than
-/// [`WRITE_BUFFER`]).
-async fn write_queue<S>(sink: &mut S, mut queue: mpsc::Receiver<Message>, state: &ClientState)
-where
+/// Writes queued messages and replies, flushing whenever both are empty; counts each queued
+/// message handed to the connection (the websocket writes its buffer out before taking more
+/// than [`WRITE_BUFFER`]).
+async fn write_queue<S>(
+    sink: &mut S,
+    mut queue: mpsc::Receiver<Message>,
+    mut replies: mpsc::UnboundedReceiver<Message>,
+    state: &ClientState,
+) where
     S: futures_util::Sink<Message> + Unpin,
 {
-    while let Some(message) = queue.recv().await {
+    loop {
+        let (message, counted) = tokio::select! {
+            biased;
+            Some(reply) = replies.recv() => (reply, false),
+            data = queue.recv() => match data {
+                Some(message) => (message, true),
+                None => break,
+            },
+        };
         if sink.feed(message).await.is_err() {
             return;
         }
-        state.written.fetch_add(1, Ordering::Relaxed);
-        if queue.is_empty() && sink.flush().await.is_err() {
+        if counted {
+            state.written.fetch_add(1, Ordering::Relaxed);
+        }
+        if queue.is_empty() && replies.is_empty() && sink.flush().await.is_err() {
             return;
         }
     }
     let _ = sink.flush().await;
 }
 
-/// Reads subscribe and unsubscribe requests until the client leaves; anything else is ignored.
-async fn read_requests<S>(source: &mut S, state: &ClientState, channels: u64)
-where
+/// Reads subscriptions and parameter requests until the client leaves (answering the latter
+/// through `replies`); anything else is ignored.
+async fn read_requests<S>(
+    source: &mut S,
+    state: &ClientState,
+    service: &Service,
+    replies: &mpsc::UnboundedSender<Message>,
+) where
     S: futures_util::Stream<Item = Result<Message, tokio_tungstenite::tungstenite::Error>> + Unpin,
 {
+    let source_name = state.addr.to_string();
     while let Some(Ok(message)) = source.next().await {
         if message.is_close() {
             return;
         }
-        match request(&message) {
-            Request::Subscribe(list) => state.subscribe(&list, channels),
-            Request::Unsubscribe(ids) => state.unsubscribe(&ids),
-            Request::Other => {}
+        let reply = match request(&message) {
+            Request::Subscribe(list) => {
+                state.subscribe(&list, service.channels);
+                None
+            }
+            Request::Unsubscribe(ids) => {
+                state.unsubscribe(&ids);
+                None
+            }
+            Request::GetParameters(names, id) => Some(service.parameters.get(&names, id)),
+            Request::SetParameters(values, id) => {
+                Some(service.parameters.set(&values, id, &source_name))
+            }
+            Request::Other => None,
+        };
+        if let Some(reply) = reply {
+            let _ = replies.send(reply);
         }
     }
 }

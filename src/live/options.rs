@@ -19,4 +19,7 @@ pub struct LiveOptions {
     pub wait_clients: usize,
     /// Each client's queue, in cycles of messages (see [`DEFAULT_LIVE_BACKLOG`]).
     pub backlog: usize,
+    /// `--live-read-only`: clients watch only (no parameters capability, every get and set
+    /// refused).
+    pub read_only: bool,
 }

@@ -3,7 +3,9 @@
 
 use crate::log::{channel_schema, LogLayout, TOPICS};
 use foxglove::ws_protocol::client::ClientMessage;
+use foxglove::ws_protocol::parameter::Parameter;
 use foxglove::ws_protocol::schema::Schema;
+use foxglove::ws_protocol::server::server_info::Capability;
 use foxglove::ws_protocol::server::{Advertise, Channel, MessageData, ServerInfo};
 use foxglove::ws_protocol::{BinaryMessage, JsonMessage};
 use tokio_tungstenite::tungstenite::Message;
@@ -16,9 +18,16 @@ pub(crate) fn channel_id(index: usize) -> u64 {
     index as u64 + 1
 }
 
-/// The `serverInfo` message: the server's name, no capabilities (read-only).
-pub(crate) fn server_info(robot: &str) -> String {
-    ServerInfo::new(format!("upright {robot}")).to_string()
+/// The `serverInfo` message: the server's name, and the `parameters` capability unless it is
+/// read-only.
+pub(crate) fn server_info(robot: &str, parameters: bool) -> String {
+    let info = ServerInfo::new(format!("upright {robot}"));
+    let info = if parameters {
+        info.with_capabilities([Capability::Parameters])
+    } else {
+        info
+    };
+    info.to_string()
 }
 
 /// The `advertise` message: every logged channel with the log's JSON schema.
@@ -54,7 +63,11 @@ pub(crate) enum Request {
     Subscribe(Vec<(u32, u64)>),
     /// Subscription ids to end.
     Unsubscribe(Vec<u32>),
-    /// Anything else: ignored (the server is read-only).
+    /// `getParameters`: names (empty: all) and the request id.
+    GetParameters(Vec<String>, Option<String>),
+    /// `setParameters`: the values and the request id.
+    SetParameters(Vec<Parameter>, Option<String>),
+    /// Anything else: ignored (clients cannot publish or call services).
     Other,
 }
 
@@ -68,6 +81,8 @@ pub(crate) fn request(message: &Message) -> Request {
                 .collect(),
         ),
         Ok(ClientMessage::Unsubscribe(u)) => Request::Unsubscribe(u.subscription_ids),
+        Ok(ClientMessage::GetParameters(g)) => Request::GetParameters(g.parameter_names, g.id),
+        Ok(ClientMessage::SetParameters(s)) => Request::SetParameters(s.parameters, s.id),
         _ => Request::Other,
     }
 }

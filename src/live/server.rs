@@ -1,11 +1,13 @@
 //! The live server: one thread running a single-threaded tokio runtime that accepts clients,
 //! drains the loop's queue and fans each message out to the subscribed clients' queues.
 
-use super::client::{self, lock, ClientState, Greeting};
+use super::client::{self, lock, ClientState, Greeting, Service};
 use super::options::{LiveOptions, LOOP_QUEUE};
+use super::parameter_service::ParameterService;
 use super::protocol::{advertise, channel_id, message_data, server_info};
 use super::summary::LiveSummary;
 use super::tap::LiveTap;
+use super::tuning::{Inbox, Tunables};
 use crate::log::{CycleRecord, LogLayout, RecordJson, TOPICS};
 use std::net::SocketAddr;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
@@ -63,6 +65,7 @@ struct ClientSlot {
 struct Shared {
     clients: Mutex<Vec<ClientSlot>>,
     greeting: Arc<Greeting>,
+    parameters: Arc<ParameterService>,
     client_backlog: usize,
     stop: AtomicBool,
     /// Cycle records taken from the loop's queue so far.
@@ -78,9 +81,14 @@ pub struct LiveServer {
 }
 
 impl LiveServer {
-    /// Listens on `options.addr` and serves the channels of `layout`; the returned tap is the
-    /// loop's end of the queue.
-    pub fn start(options: &LiveOptions, layout: &LogLayout) -> Result<(Self, LiveTap), LiveError> {
+    /// Listens on `options.addr` and serves the channels of `layout`, and `tunables` as
+    /// parameters unless the options make it read-only; the returned tap is the loop's end of
+    /// the record queue, the inbox its end of the parameter changes.
+    pub fn start(
+        options: &LiveOptions,
+        layout: &LogLayout,
+        tunables: Option<Tunables>,
+    ) -> Result<(Self, LiveTap, Inbox), LiveError> {
         let bind = |source| LiveError::Bind {
             addr: options.addr,
             source,
@@ -98,12 +106,14 @@ impl LiveServer {
             TcpListener::from_std(listener).map_err(bind)?
         };
         let backlog = options.backlog.max(1);
+        let (parameters, inbox) = ParameterService::new(tunables, options.read_only);
         let shared = Arc::new(Shared {
             clients: Mutex::new(Vec::new()),
             greeting: Arc::new(Greeting {
-                server_info: server_info(&layout.robot),
+                server_info: server_info(&layout.robot, parameters.writable()),
                 advertise: advertise(layout).map_err(LiveError::Advertise)?,
             }),
+            parameters: Arc::new(parameters),
             // tokio's bound (and memory) cap it; it grows as used, it is not allocated upfront.
             client_backlog: backlog.saturating_mul(TOPICS.len()).min(1 << 24),
             stop: AtomicBool::new(false),
@@ -122,7 +132,7 @@ impl LiveServer {
             dropped: dropped.clone(),
             thread: Some(thread),
         };
-        Ok((server, LiveTap::new(producer, dropped)))
+        Ok((server, LiveTap::new(producer, dropped), inbox))
     }
 
     /// The address it listens on (the port the OS chose for port 0).
@@ -165,6 +175,7 @@ impl LiveServer {
                 .iter()
                 .map(|c| c.state.report())
                 .collect(),
+            stop_latched: None,
         }
     }
 
@@ -231,13 +242,12 @@ async fn accept(listener: TcpListener, shared: Arc<Shared>) {
         let _ = socket2::SockRef::from(&stream).set_send_buffer_size(SEND_BUFFER);
         let state = Arc::new(ClientState::new(addr));
         let (queue, rx) = mpsc::channel(shared.client_backlog);
-        let task = tokio::spawn(client::serve(
-            stream,
-            state.clone(),
-            shared.greeting.clone(),
-            rx,
-            TOPICS.len() as u64,
-        ));
+        let service = Service {
+            greeting: shared.greeting.clone(),
+            parameters: shared.parameters.clone(),
+            channels: TOPICS.len() as u64,
+        };
+        let task = tokio::spawn(client::serve(stream, state.clone(), service, rx));
         lock(&shared.clients).push(ClientSlot {
             state,
             queue: Some(queue),

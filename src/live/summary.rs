@@ -30,6 +30,8 @@ pub struct LiveSummary {
     pub dropped: u64,
     /// Every client that connected, in order of arrival.
     pub clients: Vec<ClientReport>,
+    /// The cycle at which a client's `stop` parameter ended the run, if one did.
+    pub stop_latched: Option<u64>,
 }
 
 impl LiveSummary {
@@ -59,6 +61,9 @@ impl std::fmt::Display for LiveSummary {
             .collect();
         if !each.is_empty() {
             write!(f, " ({})", each.join(", "))?;
+        }
+        if let Some(cycle) = self.stop_latched {
+            write!(f, "; stop latched at cycle {cycle}")?;
         }
         Ok(())
     }

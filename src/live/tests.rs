@@ -48,8 +48,10 @@ fn a_late_subscriber_gets_its_channels_only_and_the_current_safety_state_first()
         addr: "127.0.0.1:0".parse().expect("addr"),
         wait_clients: 1,
         backlog: 100,
+        read_only: false,
     };
-    let (server, mut tap) = LiveServer::start(&options, &LogLayout::default()).expect("start");
+    let (server, mut tap, _) =
+        LiveServer::start(&options, &LogLayout::default(), None).expect("start");
     let tripped = CycleRecord {
         trip: Some(TripReason::EStop),
         ..CycleRecord::default()

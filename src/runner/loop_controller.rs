@@ -29,6 +29,12 @@ pub trait LoopController<const NY: usize, const NU: usize> {
     /// One cycle from a sensor frame; an `Err` is a controller fault (the runner stops and puts
     /// the hardware in its safe state).
     fn cycle(&mut self, sensors: &SensorFrame<NY>) -> Result<CycleOutput<NU>, String>;
+
+    /// Whether the run should end before the next cycle, as on the stop flag (a stop latched
+    /// from outside the loop: the live view's `stop` parameter).
+    fn stop_requested(&self) -> bool {
+        false
+    }
 }
 
 /// Any core controller, whatever its estimator (the plain Kalman filter, or the delayed one for

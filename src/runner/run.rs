@@ -91,7 +91,7 @@ where
     let mut last_start = Instant::now();
     let mut stopped = false;
     for cycle in 0..options.cycles {
-        if stop.load(Ordering::Relaxed) {
+        if stop.load(Ordering::Relaxed) || controller.stop_requested() {
             stopped = true;
             break;
         }

@@ -5,6 +5,9 @@ protocol's published specification (ws-protocol, subprotocol foxglove.websocket.
     foxglove_client.py read  PORT   # subscribe to every channel, read until the server closes,
                                     # print a JSON account of what arrived
     foxglove_client.py stall PORT   # subscribe to every channel, then never read again
+    foxglove_client.py tune  PORT   # parameters: read them, ask for bad values, subscribe to
+                                    # /timing, set a weight and a limit, later the stop latch
+    foxglove_client.py readonly PORT  # ask for parameters of a read-only server, then read
 
 `read` checks each binary frame as the spec lays it out (opcode 1 = messageData, then the
 subscription id as u32 little-endian, the log time as u64 little-endian, then the payload) and
@@ -90,6 +93,99 @@ async def stall(port):
     await asyncio.sleep(3600)  # never reads again; the test ends this process
 
 
+async def request(ws, message):
+    """Sends a JSON request and returns the next JSON reply (binary data frames are skipped)."""
+    await ws.send(json.dumps(message))
+    while True:
+        reply = await ws.recv()
+        if isinstance(reply, str):
+            return json.loads(reply)
+
+
+async def timing_frames(ws, count):
+    """Waits until `count` more binary frames arrived (the loop has run that many cycles)."""
+    seen = 0
+    while seen < count:
+        if not isinstance(await ws.recv(), str):
+            seen += 1
+
+
+async def until_closed(ws):
+    """Reads until the server closes; returns the JSON messages that came."""
+    texts = []
+    try:
+        while True:
+            frame = await ws.recv()
+            if isinstance(frame, str):
+                texts.append(json.loads(frame))
+    except websockets.ConnectionClosed:
+        pass
+    return texts
+
+
+def timing_channel(advertise):
+    return next(c["id"] for c in advertise["channels"] if c["topic"] == "/timing")
+
+
+async def tune(port):
+    async with websockets.connect(
+        f"ws://127.0.0.1:{port}", subprotocols=[SUBPROTOCOL], ping_interval=None, max_size=None,
+    ) as ws:
+        info = json.loads(await ws.recv())
+        advertise = json.loads(await ws.recv())
+        out = {"capabilities": info.get("capabilities", [])}
+        got = await request(ws, {"op": "getParameters", "parameterNames": [], "id": "all"})
+        out["parameters"] = got
+        bad = [
+            [{"name": "lqr.q_diag[0]", "value": -1.0}],
+            [{"name": "safety.tilt_limit", "value": 2.0}],
+            [{"name": "no.such", "value": 1.0}],
+            [{"name": "stop", "value": 1}],
+            # One bad value refuses the whole request: the good weight must not be taken.
+            [{"name": "lqr.q_diag[0]", "value": 5.0}, {"name": "lqr.r_diag[0]", "value": 0.0}],
+        ]
+        out["refusals"] = [
+            await request(ws, {"op": "setParameters", "parameters": p, "id": f"bad{i}"})
+            for i, p in enumerate(bad)
+        ]
+        out["after_refusals"] = await request(
+            ws, {"op": "getParameters", "parameterNames": ["lqr.q_diag[0]"], "id": "q0"})
+        await ws.send(json.dumps({
+            "op": "subscribe",
+            "subscriptions": [{"id": SUBSCRIPTION_BASE, "channelId": timing_channel(advertise)}],
+        }))
+        await timing_frames(ws, 20)
+        out["set"] = await request(ws, {"op": "setParameters", "id": "weight", "parameters": [
+            {"name": "lqr.q_diag[0]", "value": 1000.0, "type": "float64"},
+            {"name": "actuators.belt_current.limit", "value": 0.5, "type": "float64"},
+        ]})
+        await timing_frames(ws, 20)
+        out["stop"] = await request(ws, {"op": "setParameters", "id": "stop", "parameters": [
+            {"name": "stop", "value": True},
+        ]})
+        out["after_stop"] = await until_closed(ws)
+    print(json.dumps(out))
+
+
+async def readonly(port):
+    async with websockets.connect(
+        f"ws://127.0.0.1:{port}", subprotocols=[SUBPROTOCOL], ping_interval=None, max_size=None,
+    ) as ws:
+        info = json.loads(await ws.recv())
+        advertise = json.loads(await ws.recv())
+        out = {"capabilities": info.get("capabilities", [])}
+        out["get"] = await request(ws, {"op": "getParameters", "parameterNames": [], "id": "g"})
+        out["set"] = await request(ws, {"op": "setParameters", "id": "s", "parameters": [
+            {"name": "stop", "value": True}]})
+        await ws.send(json.dumps({
+            "op": "subscribe",
+            "subscriptions": [{"id": SUBSCRIPTION_BASE, "channelId": timing_channel(advertise)}],
+        }))
+        out["after"] = await until_closed(ws)
+    print(json.dumps(out))
+
+
 if __name__ == "__main__":
     mode, port = sys.argv[1], int(sys.argv[2])
-    asyncio.run({"read": read, "stall": stall}[mode](port))
+    modes = {"read": read, "stall": stall, "tune": tune, "readonly": readonly}
+    asyncio.run(modes[mode](port))

@@ -82,6 +82,16 @@ where
         self.u_ref = u_ref;
     }
 
+    /// The regulator's gain, per actuator.
+    pub fn gain(&self) -> &OMatrix<f64, Const<NU>, NX> {
+        &self.gain
+    }
+
+    /// Replaces the regulator's gain (a re-design with other weights); call it between steps.
+    pub fn set_gain(&mut self, gain: OMatrix<f64, Const<NU>, NX>) {
+        self.gain = gain;
+    }
+
     /// The safety layer (to re-arm or e-stop).
     pub fn safety_mut(&mut self) -> &mut Safety<NY, NU> {
         &mut self.safety

@@ -122,6 +122,25 @@ pub struct Safety<const NY: usize, const NU: usize> {
 impl<const NY: usize, const NU: usize> Safety<NY, NU> {
     /// A layer enforcing `limits`, armed.
     pub fn new(limits: SafetyLimits<NY, NU>) -> Result<Self, LimitsError> {
+        Self::validate(&limits)?;
+        let last = core::array::from_fn(|i| safe_value(&limits.command[i]));
+        Ok(Self {
+            limits,
+            tripped: None,
+            stale: [0; NY],
+            last,
+        })
+    }
+
+    /// Enforces `limits` from the next check on, keeping the latched trip and the watchdog's
+    /// counts; unusable limits are refused and the current ones kept.
+    pub fn set_limits(&mut self, limits: SafetyLimits<NY, NU>) -> Result<(), LimitsError> {
+        Self::validate(&limits)?;
+        self.limits = limits;
+        Ok(())
+    }
+
+    fn validate(limits: &SafetyLimits<NY, NU>) -> Result<(), LimitsError> {
         for (i, w) in limits.command.iter().enumerate() {
             // NaN bounds fail this test too.
             if w.min.partial_cmp(&w.max).is_none_or(|o| o.is_gt()) {
@@ -138,13 +157,7 @@ impl<const NY: usize, const NU: usize> Safety<NY, NU> {
                 return Err(LimitsError::BadTilt);
             }
         }
-        let last = core::array::from_fn(|i| safe_value(&limits.command[i]));
-        Ok(Self {
-            limits,
-            tripped: None,
-            stale: [0; NY],
-            last,
-        })
+        Ok(())
     }
 
     /// The limits being enforced.

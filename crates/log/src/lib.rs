@@ -29,6 +29,7 @@ mod decode;
 mod fields;
 mod file_end;
 mod layout;
+pub mod parameter_note;
 pub mod reader;
 pub mod record;
 pub mod summary;
@@ -40,9 +41,10 @@ pub use completeness::{warnings, LogWarning};
 pub use damage::{Cut, Damage, Truncation};
 pub use dataset::{channel_list, is_mcap, log_dataset, DatasetError};
 pub use layout::{LayoutError, LogLayout};
+pub use parameter_note::{ParameterNote, PARAMETERS_TOPIC};
 pub use reader::{parse_log, read_log, LogContents, LogReadError};
 pub use record::{CycleRecord, MAX_ACTUATORS, MAX_CHANNELS};
-pub use writer::{LogHandle, LogSummary, LogWriterError, RecordTee};
+pub use writer::{LogHandle, LogSummary, LogWriterError, NoteSender, RecordTee};
 
 /// How often the writer closes a chunk (the most a hard kill can lose, plus the queue).
 pub const FLUSH_INTERVAL: std::time::Duration = std::time::Duration::from_millis(100);

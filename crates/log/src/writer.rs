@@ -3,6 +3,7 @@
 
 use super::channels::{channel_schema, RecordJson, TOPICS};
 use super::layout::{LayoutError, LogLayout};
+use super::parameter_note::{parameters_schema, ParameterNote, PARAMETERS_TOPIC};
 use super::record::CycleRecord;
 use mcap::records::{MessageHeader, Metadata};
 use serde_json::{json, Value};
@@ -17,6 +18,20 @@ use std::time::{Duration, Instant};
 
 /// Records the queue holds: 4 s at 1 kHz.
 pub(crate) const QUEUE_CAPACITY: usize = 4096;
+/// Parameter notes the second queue holds (parameters change a few times a run).
+const NOTE_CAPACITY: usize = 256;
+
+/// The loop's end of the `/parameters` queue ([`LogHandle::take_notes`]): never blocks.
+pub struct NoteSender {
+    producer: rtrb::Producer<ParameterNote>,
+}
+
+impl NoteSender {
+    /// Queues `note` for the file; `false` when the queue is full (the note is dropped).
+    pub fn send(&mut self, note: ParameterNote) -> bool {
+        self.producer.push(note).is_ok()
+    }
+}
 
 /// Why a log could not be written.
 #[derive(Debug, thiserror::Error)]
@@ -95,6 +110,7 @@ pub struct LogHandle {
     thread: Option<JoinHandle<Result<LogSummary, LogWriterError>>>,
     layout: LogLayout,
     tee: Option<Box<dyn RecordTee>>,
+    notes: Option<rtrb::Producer<ParameterNote>>,
 }
 
 impl LogHandle {
@@ -125,12 +141,13 @@ impl LogHandle {
         )?;
         let kept = layout.clone();
         let (producer, consumer) = rtrb::RingBuffer::new(capacity.max(1));
+        let (notes, note_consumer) = rtrb::RingBuffer::new(NOTE_CAPACITY);
         let dropped = Arc::new(AtomicU64::new(0));
         let stop = Arc::new(AtomicBool::new(false));
         let (d, s) = (dropped.clone(), stop.clone());
         let thread = std::thread::Builder::new()
             .name("upright-log".into())
-            .spawn(move || drain(sink, consumer, &d, &s))
+            .spawn(move || drain(sink, consumer, note_consumer, &d, &s))
             .map_err(|source| LogWriterError::Io {
                 path: path.to_path_buf(),
                 source,
@@ -142,6 +159,7 @@ impl LogHandle {
             thread: Some(thread),
             layout: kept,
             tee: None,
+            notes: Some(notes),
         })
     }
 
@@ -153,6 +171,11 @@ impl LogHandle {
     /// Offers every record pushed from now on to `tee` as well (replacing any earlier one).
     pub fn set_tee(&mut self, tee: Box<dyn RecordTee>) {
         self.tee = Some(tee);
+    }
+
+    /// The sender of `/parameters` notes (once: `None` after the first call).
+    pub fn take_notes(&mut self) -> Option<NoteSender> {
+        self.notes.take().map(|producer| NoteSender { producer })
     }
 
     /// Queues a record; returns `false` (and counts it) when the queue is full. Never blocks.
@@ -197,6 +220,7 @@ impl Drop for LogHandle {
 fn drain(
     mut sink: McapSink,
     mut consumer: rtrb::Consumer<CycleRecord>,
+    mut notes: rtrb::Consumer<ParameterNote>,
     dropped: &AtomicU64,
     stop: &AtomicBool,
 ) -> Result<LogSummary, LogWriterError> {
@@ -205,6 +229,9 @@ fn drain(
         let stopping = stop.load(Ordering::Acquire);
         while let Ok(record) = consumer.pop() {
             sink.record(&record)?;
+        }
+        while let Ok(note) = notes.pop() {
+            sink.note(&note)?;
         }
         if stopping {
             break;
@@ -225,6 +252,8 @@ struct McapSink {
     json: RecordJson,
     channels: [u16; TOPICS.len()],
     stats_channel: u16,
+    /// `/parameters`, added with its first note.
+    notes_channel: Option<u16>,
     sequence: u32,
     records: u64,
     last_t: u64,
@@ -270,6 +299,7 @@ impl McapSink {
             json: RecordJson::new(layout.clone()),
             channels,
             stats_channel,
+            notes_channel: None,
             sequence: 0,
             records: 0,
             last_t: 0,
@@ -319,6 +349,28 @@ impl McapSink {
         self.records += 1;
         self.last_t = r.t_ns;
         Ok(())
+    }
+
+    fn note(&mut self, note: &ParameterNote) -> Result<(), LogWriterError> {
+        let channel = match self.notes_channel {
+            Some(c) => c,
+            None => {
+                let schema = self
+                    .writer
+                    .add_schema(
+                        "upright.parameters",
+                        "jsonschema",
+                        parameters_schema().as_bytes(),
+                    )
+                    .map_err(|e| mcap_err(&self.path, e))?;
+                let c = self
+                    .writer
+                    .add_channel(schema, PARAMETERS_TOPIC, "json", &BTreeMap::new())
+                    .map_err(|e| mcap_err(&self.path, e))?;
+                *self.notes_channel.insert(c)
+            }
+        };
+        self.write(channel, note.t_ns, &note.to_json())
     }
 
     fn flush(&mut self) -> Result<(), LogWriterError> {
