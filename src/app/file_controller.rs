@@ -2,7 +2,8 @@
 //! model, its estimator the plain Kalman filter when every sensor is on time, or the
 //! delayed-measurement filter when a sensor declares a `latency_s` (MoCap over a radio): each
 //! late sample is then fused against the cycle it was taken in, not the one it arrived in. With
-//! `[controller] kind = "mpc"`, the constrained MPC in place of the LQR gain.
+//! `[controller] kind = "mpc"`, the constrained MPC in place of the LQR gain, planning from
+//! whichever filter's current estimate.
 
 use super::error::AppError;
 use super::settings::LoadedRobot;
@@ -30,6 +31,9 @@ pub enum FileController<const NY: usize, const NU: usize> {
     Delayed(Controller<Dyn, NU, NY, DelayedKalman<Dyn, NU, NY, LAG>>),
     /// `[controller] kind = "mpc"`: the constrained MPC on the plain filter.
     Mpc(FileMpc<NU, NY>),
+    /// `[controller] kind = "mpc"` with a sensor's latency: the MPC plans from the delayed
+    /// filter's current estimate (every late sample fused in the cycle it was taken).
+    MpcDelayed(FileMpc<NU, NY, DelayedKalman<Dyn, NU, NY, LAG>>),
 }
 
 impl<const NY: usize, const NU: usize> LoopController<NY, NU> for FileController<NY, NU> {
@@ -38,6 +42,7 @@ impl<const NY: usize, const NU: usize> LoopController<NY, NU> for FileController
             Self::OnTime(c) => c.cycle(sensors),
             Self::Delayed(c) => c.cycle(sensors),
             Self::Mpc(c) => c.cycle(sensors),
+            Self::MpcDelayed(c) => c.cycle(sensors),
         }
     }
 }
@@ -55,16 +60,15 @@ pub fn file_controller<const NY: usize, const NU: usize>(
         .iter()
         .any(|s| s.latency_s.is_some_and(|l| l > 0.0));
     if robot.config.controller.kind == ControllerKind::Mpc {
-        if late {
-            return Err(AppError::Unsupported {
-                path: robot.path.clone(),
-                message: "controller.kind = \"mpc\" runs on the plain Kalman filter: a sensor \
-                          with latency_s needs the LQR (the delayed filter) for now"
-                    .into(),
-            });
-        }
         let (mpc, design) = build_mpc::<NU, NY>(&robot.config, model.ad, model.bd)?;
-        return Ok((FileController::Mpc(mpc), design));
+        if !late {
+            return Ok((FileController::Mpc(mpc), design));
+        }
+        let channels = channels::<NY>(robot)?;
+        let delayed = mpc
+            .map_estimator(|kalman| DelayedKalman::new(kalman, channels))
+            .map_err(|e| latency_error(robot, &e))?;
+        return Ok((FileController::MpcDelayed(delayed), design));
     }
     let (controller, design) =
         build_controller_discrete::<Dyn, NU, NY>(&robot.config, model.ad, model.bd)?;

@@ -8,7 +8,7 @@ use super::error::AppError;
 use super::file_controller::LAG;
 use super::inproc::run_inproc;
 use super::settings::{LoadedRobot, RobotKind, RunSettings};
-use crate::config::{Base, ControllerKind, MAX_COM_OFFSET_M, MAX_PUSH_IMPULSE, MAX_TILT_RAD};
+use crate::config::{Base, MAX_COM_OFFSET_M, MAX_PUSH_IMPULSE, MAX_TILT_RAD};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -147,9 +147,6 @@ impl Trial<'_> {
             Disturbance::ComOffset => Ok(MAX_COM_OFFSET_M),
             Disturbance::Latency if self.base.kind != RobotKind::FromFiles => {
                 Err("only a robot file's simulation delays a sensor")
-            }
-            Disturbance::Latency if config.controller.kind == ControllerKind::Mpc => {
-                Err("the MPC runs on the plain filter, which takes no latency")
             }
             Disturbance::Latency => {
                 let rate = *config.loop_.rate_hz.get_ref();

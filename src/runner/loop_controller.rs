@@ -51,14 +51,14 @@ where
     }
 }
 
-/// The constrained MPC controller, driven as the LQR one is.
-impl<NX: SquareDim, const NU: usize, const NY: usize, S> LoopController<NY, NU>
-    for upright_core::mpc::MpcController<NX, NU, NY, S>
+/// The constrained MPC controller, driven as the LQR one is, whatever its planner (plain or
+/// rate-limited) and estimator.
+impl<NX: SquareDim, const NU: usize, const NY: usize, P, E> LoopController<NY, NU>
+    for upright_core::mpc::MpcController<NX, NU, NY, P, E>
 where
-    DefaultAllocator:
-        KalmanAlloc<NX, Const<NU>, Const<NY>> + upright_core::dims::Alloc<NX, Const<NU>>,
-    S: AsRef<[upright_core::mpc::Stage<NX, Const<NU>>]>
-        + AsMut<[upright_core::mpc::Stage<NX, Const<NU>>]>,
+    DefaultAllocator: KalmanAlloc<NX, Const<NU>, Const<NY>>,
+    P: upright_core::mpc::Planner<NX, Const<NU>>,
+    E: Estimator<NX, NU, NY>,
 {
     fn cycle(&mut self, sensors: &SensorFrame<NY>) -> Result<CycleOutput<NU>, String> {
         let out = self.step(sensors).map_err(|e| e.to_string())?;

@@ -3,7 +3,7 @@
 
 use core::panic::PanicInfo;
 use nalgebra::{SMatrix, SVector, U6};
-use upright_core::mpc::{Mpc, MpcBounds, MpcModel, MpcSettings, Stage};
+use upright_core::mpc::{Mpc, MpcBounds, MpcModel, MpcSettings, RateMpc, Stage};
 use upright_core::{ActuatorMap, Controller, Kalman, Safety, SafetyLimits, SensorFrame, Window};
 
 #[panic_handler]
@@ -91,6 +91,39 @@ pub extern "C" fn upright_nostd_mpc(x: f64) -> f64 {
         return f64::NAN;
     };
     match mpc.solve(&SVector::<f64, 6>::repeat(x)) {
+        Ok(solution) => solution.command[0],
+        Err(_) => f64::NAN,
+    }
+}
+
+/// The same MPC with its inputs' rate limited to 0.1 per step (8 augmented states on a stack
+/// buffer of 20 stages), solved once from rest; returns the first input.
+#[no_mangle]
+pub extern "C" fn upright_nostd_rate_mpc(x: f64) -> f64 {
+    let dt = 0.001;
+    let mut a = SMatrix::<f64, 6, 6>::identity();
+    for i in 0..3 {
+        a[(i, i + 3)] = dt;
+    }
+    let b = SMatrix::<f64, 6, 2>::from_fn(|r, c| if r >= 3 { dt * (1.0 + c as f64) } else { 0.0 });
+    let (q, r) = (SMatrix::identity(), SMatrix::<f64, 2, 2>::identity());
+    let Ok(lqr) = upright_core::dlqr(&a, &b, &q, &r) else {
+        return f64::NAN;
+    };
+    let model = MpcModel {
+        a: &a,
+        b: &b,
+        q: &q,
+        r: &r,
+        p: &lqr.p,
+    };
+    let bounds = MpcBounds::symmetric_inputs(U6, SVector::<f64, 2>::repeat(1.0));
+    let stages = Stage::array::<20>(nalgebra::U8, nalgebra::U2);
+    let du = SVector::<f64, 2>::repeat(0.1);
+    let Ok(mut mpc) = RateMpc::new(&model, bounds, du, MpcSettings::default(), 20, stages) else {
+        return f64::NAN;
+    };
+    match mpc.solve(&SVector::<f64, 6>::repeat(x), &SVector::zeros()) {
         Ok(solution) => solution.command[0],
         Err(_) => f64::NAN,
     }

@@ -167,3 +167,45 @@ fn mpc_controller_step_allocates_nothing_and_falls_back() {
         "the unconverged cycles fell back to the saturated LQR"
     );
 }
+
+#[test]
+fn rate_limited_solve_allocates_nothing() {
+    use upright_core::mpc::RateMpc;
+    let (a, b) = plant();
+    let (q, r) = (
+        SMatrix::<f64, 6, 6>::identity(),
+        SMatrix::<f64, 2, 2>::identity() * 0.01,
+    );
+    let lqr = upright_core::dlqr(&a, &b, &q, &r).unwrap();
+    let model = MpcModel {
+        a: &a,
+        b: &b,
+        q: &q,
+        r: &r,
+        p: &lqr.p,
+    };
+    let bounds = MpcBounds::symmetric_inputs(U6, SVector::<f64, 2>::repeat(1.0));
+    let stages = Stage::array::<20>(nalgebra::U8, U2);
+    let mut mpc = RateMpc::new(
+        &model,
+        bounds,
+        SVector::repeat(0.1),
+        MpcSettings::default(),
+        20,
+        stages,
+    )
+    .unwrap();
+    let mut u_prev = SVector::<f64, 2>::zeros();
+    let mut iterated = 0;
+    let n = count(|| {
+        for k in 0..300 {
+            let scale = if k % 3 == 0 { 1e-4 } else { 1.0 };
+            let x0 = SVector::<f64, 6>::from_fn(|i, _| scale * (((k + i) % 7) as f64 - 3.0));
+            let s = mpc.solve(&x0, &u_prev).unwrap();
+            iterated += usize::from(s.report.iterations > 0);
+            u_prev = s.command;
+        }
+    });
+    assert_eq!(n, 0, "{n} allocations in 300 rate-limited solves");
+    assert!(iterated > 0, "the rate limit was active");
+}

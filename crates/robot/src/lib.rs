@@ -27,7 +27,7 @@ use toml::Spanned;
 
 pub use bus::{EncoderConfig, MAX_DYNAMIXEL_ID};
 pub use chain::{link_chain, root_link, ChainJoint, LinkChain};
-pub use controller_section::{ControllerConfig, ControllerKind, MAX_HORIZON};
+pub use controller_section::{ControllerConfig, ControllerKind, StateBound, MAX_HORIZON};
 pub use sections::{MAX_COM_OFFSET_M, MAX_PUSH_IMPULSE, MAX_TILT_RAD};
 pub use states::{Base, MotorModel, Quantity, StateConfig, StateRef};
 
@@ -509,7 +509,7 @@ impl RobotConfig {
         let floating_file = self.urdf.is_some() && self.base == Base::Floating;
         sections::check_sim(c, &self.sim, builtin_wheeled || floating_file)?;
         states::check_states(c, self)?;
-        controller_section::check_controller(c, &self.controller)?;
+        controller_section::check_controller(c, self)?;
         bus::check_bus(c, self)
     }
 

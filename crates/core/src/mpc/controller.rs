@@ -1,27 +1,36 @@
-//! [`MpcController`]: the loop's controller with the MPC in place of the LQR gain, the same
-//! step shape as [`crate::Controller`] (estimate, regulate, map, screen by safety), and the
-//! saturated LQR as its fallback when a solve does not converge.
+//! [`MpcController`]: the loop's controller with a constrained planner (the plain [`super::Mpc`]
+//! or the rate-limited [`super::RateMpc`]) in place of the LQR gain, the same step shape as
+//! [`crate::Controller`] (estimate, regulate, map, screen by safety) on any [`Estimator`] (the
+//! Kalman filter, or the delayed-measurement one), and the saturated LQR as its fallback when a
+//! solve does not converge.
 
 use super::error::MpcError;
-use super::solver::{Mpc, MpcReport};
-use super::stage::Stage;
+use super::planner::Planner;
+use super::solver::MpcReport;
 use crate::actuator::ActuatorMap;
 use crate::controller::StepOutput;
-use crate::dims::{Alloc, SquareDim};
+use crate::dims::SquareDim;
+use crate::estimator::Estimator;
 use crate::hardware::SensorFrame;
-use crate::kalman::{Kalman, KalmanAlloc, KalmanError};
+use crate::kalman::{Kalman, KalmanAlloc};
 use crate::safety::Safety;
 use nalgebra::{Const, DefaultAllocator, OMatrix, OVector, U1};
 
-/// Estimator + MPC regulator (to `x = 0`) + actuator maps + safety. The MPC's bounds are in
-/// model units (what the actuator maps take); the safety layer still screens the result.
+/// Estimator `E` + planner `P` regulating to `x = 0` + actuator maps + safety. The planner's
+/// bounds are in model units (what the actuator maps take); the safety layer still screens the
+/// result.
 #[derive(Clone, Debug, PartialEq)]
-pub struct MpcController<NX: SquareDim, const NU: usize, const NY: usize, S>
-where
-    DefaultAllocator: KalmanAlloc<NX, Const<NU>, Const<NY>> + Alloc<NX, Const<NU>>,
+pub struct MpcController<
+    NX: SquareDim,
+    const NU: usize,
+    const NY: usize,
+    P,
+    E = Kalman<NX, Const<NU>, Const<NY>>,
+> where
+    DefaultAllocator: KalmanAlloc<NX, Const<NU>, Const<NY>>,
 {
-    estimator: Kalman<NX, Const<NU>, Const<NY>>,
-    mpc: Mpc<NX, Const<NU>, S>,
+    estimator: E,
+    mpc: P,
     fallback_gain: OMatrix<f64, Const<NU>, NX>,
     maps: [ActuatorMap; NU],
     safety: Safety<NY, NU>,
@@ -32,16 +41,17 @@ where
     fallbacks: u64,
 }
 
-impl<NX: SquareDim, const NU: usize, const NY: usize, S> MpcController<NX, NU, NY, S>
+impl<NX: SquareDim, const NU: usize, const NY: usize, P, E> MpcController<NX, NU, NY, P, E>
 where
-    DefaultAllocator: KalmanAlloc<NX, Const<NU>, Const<NY>> + Alloc<NX, Const<NU>>,
-    S: AsRef<[Stage<NX, Const<NU>>]> + AsMut<[Stage<NX, Const<NU>>]>,
+    DefaultAllocator: KalmanAlloc<NX, Const<NU>, Const<NY>>,
+    P: Planner<NX, Const<NU>>,
+    E: Estimator<NX, NU, NY>,
 {
-    /// Assembles the controller; `fallback_gain` is the LQR gain `K` used (clipped to the MPC's
-    /// input box) on a cycle whose solve did not converge.
+    /// Assembles the controller; `fallback_gain` is the LQR gain `K` used (clipped to the
+    /// planner's input box and rate window) on a cycle whose solve did not converge.
     pub fn new(
-        estimator: Kalman<NX, Const<NU>, Const<NY>>,
-        mpc: Mpc<NX, Const<NU>, S>,
+        estimator: E,
+        mpc: P,
         fallback_gain: OMatrix<f64, Const<NU>, NX>,
         maps: [ActuatorMap; NU],
         safety: Safety<NY, NU>,
@@ -65,12 +75,35 @@ where
     }
 
     /// The estimator.
-    pub fn estimator(&self) -> &Kalman<NX, Const<NU>, Const<NY>> {
+    pub fn estimator(&self) -> &E {
         &self.estimator
     }
 
-    /// The MPC (its plan, settings, bounds).
-    pub fn mpc(&self) -> &Mpc<NX, Const<NU>, S> {
+    /// The same controller (planner, fallback gain, maps, safety layer, last applied input) on
+    /// the estimator `wrap` makes of this one's, e.g. its Kalman filter inside a
+    /// [`crate::DelayedKalman`] for sensors that arrive late; `wrap`'s error is returned as is.
+    pub fn map_estimator<E2, X>(
+        self,
+        wrap: impl FnOnce(E) -> Result<E2, X>,
+    ) -> Result<MpcController<NX, NU, NY, P, E2>, X>
+    where
+        E2: Estimator<NX, NU, NY>,
+    {
+        Ok(MpcController {
+            estimator: wrap(self.estimator)?,
+            mpc: self.mpc,
+            fallback_gain: self.fallback_gain,
+            maps: self.maps,
+            safety: self.safety,
+            applied: self.applied,
+            report: self.report,
+            error: self.error,
+            fallbacks: self.fallbacks,
+        })
+    }
+
+    /// The planner (its plan, settings, bounds).
+    pub fn mpc(&self) -> &P {
         &self.mpc
     }
 
@@ -89,17 +122,11 @@ where
         self.fallbacks
     }
 
-    /// One cycle: predict with last cycle's applied input, update with `sensors`, solve the
-    /// MPC from the estimate (or fall back to the saturated LQR), map, screen. A failed
+    /// One cycle: estimate with last cycle's applied input and `sensors`, plan from the
+    /// estimate and that input (or fall back to the saturated LQR), map, screen. A failed
     /// estimator update is returned as an error after the safety layer has been tripped.
-    pub fn step(&mut self, sensors: &SensorFrame<NY>) -> Result<StepOutput<NX, NU>, KalmanError> {
-        self.estimator.predict(&self.applied);
-        let y = OVector::<f64, Const<NY>>::from_iterator_generic(
-            Const::<NY>,
-            U1,
-            sensors.values.iter().copied(),
-        );
-        let update = match self.estimator.update(&y, &sensors.fresh) {
+    pub fn step(&mut self, sensors: &SensorFrame<NY>) -> Result<StepOutput<NX, NU>, E::Error> {
+        let update = match self.estimator.estimate(&self.applied, sensors) {
             Ok(report) => report,
             Err(e) => {
                 self.safety.estop();
@@ -129,7 +156,7 @@ where
     /// The MPC's command, or the saturated LQR's when the solve failed or did not converge.
     fn regulate(&mut self) -> OVector<f64, Const<NU>> {
         let x = self.estimator.state();
-        match self.mpc.solve(x) {
+        match self.mpc.plan(x, &self.applied) {
             Ok(solution) if solution.report.converged => {
                 self.report = solution.report;
                 self.error = None;
@@ -146,15 +173,13 @@ where
         }
         self.fallbacks += 1;
         let mut u = -(&self.fallback_gain * x);
-        let b = self.mpc.bounds();
         for i in 0..NU {
             // NaN (an estimate gone bad) becomes 0 rather than reaching the actuators.
-            u[i] = if u[i].is_finite() {
-                u[i].clamp(b.u_min[i], b.u_max[i])
-            } else {
-                0.0
-            };
+            if !u[i].is_finite() {
+                u[i] = 0.0;
+            }
         }
+        self.mpc.saturate(&mut u, &self.applied);
         u
     }
 }

@@ -12,7 +12,7 @@ pub enum MpcError {
     NonFinite(NonFiniteError),
     /// A bound is NaN or its lower end is above its upper end.
     BadBound {
-        /// `"input"` or `"state"`.
+        /// `"input"`, `"state"` or `"rate"` (a rate limit that is not > 0).
         kind: &'static str,
         /// The input or state whose window is bad.
         index: usize,
@@ -59,6 +59,13 @@ impl core::fmt::Display for MpcError {
         match self {
             Self::Shape(e) => e.fmt(f),
             Self::NonFinite(e) => e.fmt(f),
+            Self::BadBound {
+                kind: "rate",
+                index,
+            } => write!(
+                f,
+                "rate limit of input {index}: it must be > 0 (+inf for none), not NaN"
+            ),
             Self::BadBound { kind, index } => write!(
                 f,
                 "{kind} {index}: the bound is NaN or its minimum is above its maximum"

@@ -7,6 +7,7 @@
 //! subject to x_{k+1} = A x_k + B u_k,
 //!            u_min ≤ u_k ≤ u_max        (actuator limits),
 //!            x_min ≤ x_{k+1} ≤ x_max    (optional state bounds, e.g. leg angle limits)
+//!            |u_k − u_{k−1}| ≤ Δu_max   (optional rate limits, [`RateMpc`]; u_{−1} applied)
 //! ```
 //!
 //! With `P` the DARE solution the unconstrained optimum is exactly the LQR, `u_0 = −K x_0`.
@@ -44,6 +45,8 @@ mod bounds;
 mod controller;
 mod error;
 mod factor;
+mod planner;
+mod rate;
 mod settings;
 mod solver;
 mod stage;
@@ -51,6 +54,8 @@ mod stage;
 pub use bounds::MpcBounds;
 pub use controller::MpcController;
 pub use error::MpcError;
+pub use planner::Planner;
+pub use rate::{RateDim, RateMpc};
 pub use settings::MpcSettings;
 pub use solver::{Mpc, MpcModel, MpcReport, MpcSolution};
 pub use stage::{Stage, StageAlloc};

@@ -381,7 +381,7 @@ fn report(iterations: u32, converged: bool, res: &Residuals, rho_updates: u32) -
 }
 
 /// Shapes and finiteness of the model and weights.
-fn check_model<NX: SquareDim, NU: Dim>(m: &MpcModel<'_, NX, NU>) -> Result<(), MpcError>
+pub(crate) fn check_model<NX: SquareDim, NU: Dim>(m: &MpcModel<'_, NX, NU>) -> Result<(), MpcError>
 where
     DefaultAllocator: Alloc<NX, NU>,
 {
