@@ -23,6 +23,8 @@ use upright_drivers::odrive::{
 
 const DOGGO_TOML: &str = include_str!("../robots/doggo.toml");
 const AMPS_PER_NM: f64 = 39.5388;
+/// doggo.toml's `hold_current` of the knee (A): the backend adds it to every enabled command.
+const KNEE_HOLD: f64 = 10.2777;
 
 /// A loopback board link that can lose the responses of the next few batches.
 struct Lossy {
@@ -225,7 +227,8 @@ fn currents_become_each_firmwares_command_with_each_motors_direction() {
         };
         for (board, sign) in [(0, 1.0), (1, -1.0)] {
             let device = device(&mut backend, board);
-            for (axis, current) in [(0, 1.0), (1, -0.5)] {
+            // The knee's axis carries its hold on top of the command; the hip has none.
+            for (axis, current) in [(0, 1.0 + KNEE_HOLD), (1, -0.5)] {
                 let endpoint = name(firmware, axis, AxisSignal::TorqueCommand);
                 let Value::Float(value) = device.value(&endpoint).unwrap() else {
                     panic!("{endpoint} is a float");
@@ -242,7 +245,8 @@ fn currents_become_each_firmwares_command_with_each_motors_direction() {
                 );
             }
         }
-        // Clamped to the actuator's 20 A limit; NaN and the safe command are zero current.
+        // Clamped to the actuator's 20 A limit about the hold; NaN is the hold alone, the safe
+        // (disabled) command zero current.
         backend
             .write(&CommandFrame {
                 values: [1000.0, f64::NAN],
@@ -250,7 +254,8 @@ fn currents_become_each_firmwares_command_with_each_motors_direction() {
             })
             .unwrap();
         let device0 = device(&mut backend, 0);
-        assert!((f64::from(device0.commanded_current(0).unwrap()) - 20.0).abs() < 1e-3);
+        let knee = f64::from(device0.commanded_current(0).unwrap());
+        assert!((knee - 20.0 - KNEE_HOLD).abs() < 1e-3, "{knee}");
         assert_eq!(device0.commanded_current(1).unwrap(), 0.0);
         backend.write(&CommandFrame::SAFE).unwrap();
         assert_eq!(device(&mut backend, 1).commanded_current(0).unwrap(), 0.0);

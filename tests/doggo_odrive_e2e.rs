@@ -276,6 +276,45 @@ fn doggo_balances_on_firmware_0_4_current_setpoints_and_encoder_counts() {
     assert!(run.idle, "every axis idle at the end");
 }
 
+/// The bent knee carries 10.28 A on hardware: the backend adds the file's `hold_current` to
+/// every command it writes, and the emulated boards' plant adds nothing of its own (its holding
+/// current is zero), so the emulated Doggo stands only through the backend's hold. Without the
+/// key the knee folds under the body and the safety layer trips.
+#[test]
+fn the_emulated_doggo_stands_on_the_backends_hold_current() {
+    let config = RobotConfig::from_str_at(DOGGO_TOML, Path::new("robots/doggo.toml")).unwrap();
+    let hold = config.actuators[0].hold_current;
+    assert!((hold - 10.2777).abs() < 1e-9, "{hold}");
+    let boards = DoggoOdriveConfig::from_robot(&config).unwrap();
+    assert_eq!(boards.hold_currents, [hold, 0.0]);
+    let (bot, _, _) = doggo_sim(&config).unwrap();
+    let emulator = DoggoEmulator::start(bot, &boards, MocapEmission::default(), &[]).unwrap();
+    let plant_hold = lock_physics(emulator.physics())
+        .bot()
+        .plant()
+        .holding_current();
+    assert_eq!(
+        plant_hold,
+        [0.0, 0.0],
+        "behind the boards the plant adds no hold"
+    );
+    emulator.stop().unwrap();
+
+    let with = run(1000, PATIENT, 0..0, None);
+    assert_eq!(with.outcome.tripped_cycles, 0);
+    assert!(with.final_phi.abs() < 0.01, "stands: {}", with.final_phi);
+
+    let line = "hold_current = 10.2777\n";
+    assert!(DOGGO_TOML.contains(line));
+    let without = run_config(&DOGGO_TOML.replacen(line, "", 1), 1000, PATIENT, 0..0, None);
+    println!(
+        "with the hold: final body angle {:.5} rad; without: peak {:.3} rad, tripped at cycle {:?}",
+        with.final_phi, without.peak, without.first_disabled
+    );
+    assert!(without.outcome.tripped_cycles > 0, "the knee folds");
+    assert!(without.first_disabled.is_some_and(|c| c < 200));
+}
+
 #[test]
 fn one_lost_odrive_reply_makes_one_cycle_stale_and_the_run_goes_on() {
     let run = run(1000, PATIENT, 400..401, None);

@@ -88,9 +88,11 @@ pub struct DoggoOdrivePhysics {
 
 impl DoggoOdrivePhysics {
     /// Couples `bot` (built at the loop's rate: one step is one control period) to `devices`
-    /// (the boards `boards` names, in order) and a MoCap radio.
+    /// (the boards `boards` names, in order) and a MoCap radio. The boards' currents are the
+    /// whole current, the backend having added the actuators' `hold_current`: the plant's own
+    /// holding current is set to zero.
     pub fn new(
-        bot: Doggo,
+        mut bot: Doggo,
         boards: &DoggoOdriveConfig,
         mocap: MocapEmission,
         devices: &[EmulatedOdrive],
@@ -114,6 +116,7 @@ impl DoggoOdrivePhysics {
                 })
             })
             .collect::<Result<Vec<_>, OdriveError>>()?;
+        bot.plant_mut().set_holding_current([0.0; 2]);
         let control_hz = 1.0 / bot.timing().control_period;
         Ok(Self {
             commanded: vec![false; motors.len()],

@@ -46,6 +46,8 @@ pub struct DoggoOdriveConfig {
     pub amps_per_nm: [f64; JOINTS],
     /// Each actuator's largest |current| (A).
     pub current_limits: [f64; JOINTS],
+    /// Each actuator's `hold_current` (A, its own frame), added to every enabled command.
+    pub hold_currents: [f64; JOINTS],
     /// Consecutive cycles with a lost reply after which the backend gives up with an error;
     /// below it a lost reply only makes its channels stale. By default twice the largest
     /// `max_stale_cycles` of the sensors (the safety layer's watchdog has tripped by then).
@@ -81,6 +83,7 @@ impl DoggoOdriveConfig {
             actuator_directions: actuators.map(|a| f64::from(a.direction.get_ref().signum())),
             amps_per_nm: actuators.map(|a| a.scale),
             current_limits: actuators.map(|a| a.limit.abs()),
+            hold_currents: actuators.map(|a| a.hold_current),
             lost_reply_limit: super::lost_reply_limit(config),
         };
         boards.check_layout()?;

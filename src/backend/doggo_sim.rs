@@ -7,7 +7,8 @@ use upright_sim::effects::{Deadband, Effect};
 use upright_sim::{Doggo, DoggoConfig, DoggoState, SimError};
 
 /// Builds the simulated Doggo at the config's loop rate (seed, initial body angle and an
-/// undeclared deadband from `[sim]`) and returns it with its linearization about upright
+/// undeclared deadband from `[sim]`, each actuator's `hold_current` as the drives'
+/// feed-forward) and returns it with its linearization about upright (under that hold)
 /// sampled over one loop period `(Ad, Bd)` (consistent with the solver, which a continuous
 /// linearization is not, see `upright_sim::doggo`): state `[θ1 θ2 φ θ̇1 θ̇2 φ̇]`, inputs the
 /// knee and hip torques (N·m), which the config's actuator maps turn into currents. Design on
@@ -21,6 +22,7 @@ pub fn doggo_sim(config: &RobotConfig) -> Result<(Doggo, DMatrix<f64>, DMatrix<f
         control_hz: *config.loop_.rate_hz.get_ref(),
         seed: config.sim.seed,
         initial,
+        holding_current: Some(hold_currents(config)),
         ..DoggoConfig::default()
     };
     if let Some(width) = config.sim.undeclared_deadband {
@@ -34,4 +36,16 @@ pub fn doggo_sim(config: &RobotConfig) -> Result<(Doggo, DMatrix<f64>, DMatrix<f
     // Linearizing leaves the plant upright at rest; start the run from the configured tilt.
     bot.plant_mut().set_state(&initial);
     Ok((bot, model.ad, model.bd))
+}
+
+/// The feed-forward current per model input (knee, hip) the actuators' `hold_current` give, in
+/// the model's frame (the actuator's direction applied, as its map applies it to commands).
+pub fn hold_currents(config: &RobotConfig) -> [f64; 2] {
+    std::array::from_fn(|input| {
+        config
+            .actuators
+            .iter()
+            .find(|a| a.model_input == input)
+            .map_or(0.0, |a| f64::from(*a.direction.get_ref()) * a.hold_current)
+    })
 }

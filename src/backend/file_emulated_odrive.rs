@@ -41,13 +41,16 @@ pub struct FileOdrivePhysics {
 }
 
 impl FileOdrivePhysics {
-    /// Couples `sim` to `devices` (the boards of `bus`, in order).
+    /// Couples `sim` to `devices` (the boards of `bus`, in order). The boards' currents are the
+    /// whole current, the backend having added each actuator's `hold_current`: the simulated
+    /// motors add none of their own.
     pub fn new(
-        sim: RobotSim,
+        mut sim: RobotSim,
         bus: &FileOdriveBus,
         config: &RobotConfig,
         devices: &[EmulatedOdrive],
     ) -> Result<Self, String> {
+        sim.clear_hold_currents();
         let mut joint_states = Vec::new();
         let (mut command_ids, mut units_per_turn) = (Vec::new(), Vec::new());
         for a in &bus.axes {

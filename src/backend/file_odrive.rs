@@ -11,7 +11,8 @@
 //! reply is an error, which the runner turns into the safe command and the end of the run.
 //!
 //! Units and directions: the loop's commands are currents (A) per actuator, after the
-//! controller's scale and direction; each motor gets its own `direction` times the command,
+//! controller's scale and direction, about the actuator's `hold_current`: each is clipped at
+//! the actuator's limit and the hold added here; each motor gets its own `direction` times that,
 //! as `current_setpoint` (A) on 0.4.x or `input_torque` (N·m, times the actuator's torque
 //! constant) on 0.5.x. Encoders read rad and rad/s, signed by their direction.
 
@@ -56,6 +57,8 @@ pub struct FileOdriveBus {
     pub sensors: Vec<(usize, Register)>,
     /// Per actuator: its limit (A) and torque constant (N·m/A).
     pub actuators: Vec<(f64, f64)>,
+    /// Per actuator: the `hold_current` (A) added to its every enabled command.
+    pub holds: Vec<f64>,
 }
 
 impl FileOdriveBus {
@@ -144,6 +147,7 @@ impl FileOdriveBus {
             axes,
             sensors,
             actuators,
+            holds: config.actuators.iter().map(|a| a.hold_current).collect(),
         })
     }
 
@@ -417,7 +421,10 @@ impl<T: Transport, const NY: usize, const NU: usize> Hardware<NY, NU> for FileOd
             for axis in &self.bus.axes {
                 let Some(i) = axis.actuator else { continue };
                 let (limit, kt) = self.bus.actuators[i];
-                let current = axis.direction * command.values[i].clamp(-limit, limit);
+                // The drive carries the hold on top of the loop's command, which the limit
+                // bounds (the board's own current limit must allow limit + |hold|).
+                let hold = self.bus.holds.get(i).copied().unwrap_or(0.0);
+                let current = axis.direction * (command.values[i].clamp(-limit, limit) + hold);
                 let value = match self.bus.firmware {
                     FirmwareVersion::V0_5 => current * kt,
                     FirmwareVersion::V0_4 => current,

@@ -16,7 +16,9 @@
 //!
 //! Units and directions: the loop's commands are currents (A) per actuator, the actuator
 //! maps having applied the 39.5388 A/N·m scale, the deadband compensation and the actuator's
-//! direction. Here each is clamped to the actuator's limit, turned into the model frame
+//! direction, about the actuator's `hold_current`. Here each is clamped to the actuator's
+//! limit, the hold added (the board's own current limit must allow limit + |hold|), turned
+//! into the model frame
 //! (the actuator's direction), and every motor of that actuator gets it times its own motor
 //! direction: as `current_setpoint` (A) on 0.4.x, as `input_torque` (N·m, the current divided
 //! by the scale) on 0.5.x (names from [`FirmwareVersion::axis_path`]). Encoder readings are
@@ -301,15 +303,18 @@ impl<T: Transport, M: Transport, const NY: usize> Drop for DoggoOdrive<T, M, NY>
 /// The value written to a motor's command endpoint for actuator command `current` (A).
 fn motor_command(config: &DoggoOdriveConfig, motor: &DoggoMotor, current: f64) -> f32 {
     let joint = motor.joint;
-    let (Some(&limit), Some(&direction), Some(&amps_per_nm)) = (
+    let (Some(&limit), Some(&direction), Some(&amps_per_nm), Some(&hold)) = (
         config.current_limits.get(joint),
         config.actuator_directions.get(joint),
         config.amps_per_nm.get(joint),
+        config.hold_currents.get(joint),
     ) else {
         return 0.0;
     };
     let current = if current.is_nan() { 0.0 } else { current };
-    let model_current = direction * current.clamp(-limit, limit);
+    // The drive carries the hold (the bent knee's weight) on top of the loop's command, which
+    // the limit bounds (the board's own current limit must allow limit + |hold|).
+    let model_current = direction * (current.clamp(-limit, limit) + hold);
     let motor_current = motor.direction * model_current;
     let torque_constant = 1.0 / amps_per_nm;
     let torque = motor_current * torque_constant;

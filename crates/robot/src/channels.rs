@@ -143,8 +143,39 @@ pub(crate) fn check_actuators(
         let at = field("actuators", i, "rate_limit");
         c.optional(&at, &key("rate_limit"), a.rate_limit, Interval::POSITIVE)?;
         check_deadband(c, i, a, &key("deadband_compensation"))?;
+        check_hold(c, i, a, &key("hold_current"))?;
     }
     Ok(())
+}
+
+/// Largest |hold_current| (A).
+const MAX_HOLD_A: f64 = 100.0;
+
+/// A hold current is finite, within ±100 A (an ODrive v3's reach), and only on a current
+/// actuator no Dynamixel drives (the Dynamixel backend does not add it).
+fn check_hold(c: &Checker<'_>, i: usize, a: &ActuatorConfig, key: &str) -> Result<(), ConfigError> {
+    let h = a.hold_current;
+    let at = field("actuators", i, "hold_current");
+    if h == 0.0 {
+        return Ok(());
+    }
+    let dynamixel = matches!(
+        a.motor,
+        Some(super::MotorModel::Xm430Current | super::MotorModel::Xm430Pwm)
+    );
+    if a.kind != super::ActuatorKind::Current || dynamixel {
+        let message = format!(
+            "{h} on a `{}` actuator: a hold current needs kind = \"current\" on an ODrive \
+             (or ideal) motor",
+            a.kind
+        );
+        return Err(c.invalid(&at, key, message));
+    }
+    if h.is_finite() && h.abs() <= MAX_HOLD_A {
+        return Ok(());
+    }
+    let allowed = format!("a finite number in [-{MAX_HOLD_A}, {MAX_HOLD_A}] A");
+    Err(c.out_of_range(&at, key, h.to_string(), allowed))
 }
 
 /// A deadband compensation is >= 0 and below the limit (at the limit it would be all there is).

@@ -274,6 +274,13 @@ pub struct ActuatorConfig {
     /// Deadband to compensate, in actuator units (Doggo: 0.0241 A); absent or 0: none.
     #[serde(default)]
     pub deadband_compensation: f64,
+    /// Current (A) the drive carries on top of every enabled command: the feed-forward that
+    /// holds a posture which is not an equilibrium without torque (Doggo's bent knee: 10.28 A).
+    /// The backend adds it to the command it writes (after `limit`, which bounds the loop's
+    /// command about it), the simulation's motor likewise, and the model is linearized about
+    /// it. Absent: 0.
+    #[serde(default)]
+    pub hold_current: f64,
     /// The URDF joint it drives (robots simulated from their URDF).
     pub joint: Option<String>,
     /// The motor behind the command, as the simulation models it.

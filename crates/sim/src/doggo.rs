@@ -93,6 +93,10 @@ pub struct DoggoConfig {
     pub sensors: [SensorEffects; 5],
     /// State at t = 0.
     pub initial: DoggoState,
+    /// Feed-forward current (A, knee and hip) the drives add to every enabled command, as a
+    /// robot file's `hold_current` gives it; `None`: the physics' own holding current
+    /// ([`crate::doggo_model::doggo_holding_torque`]).
+    pub holding_current: Option<[f64; 2]>,
 }
 
 impl Default for DoggoConfig {
@@ -110,6 +114,7 @@ impl Default for DoggoConfig {
             mocap_hz: 100.0,
             sensors: [SensorEffects::default(); 5],
             initial: DoggoState::default(),
+            holding_current: None,
         }
     }
 }
@@ -233,9 +238,14 @@ impl DoggoPlant {
             torque: [0.0; 2],
             hold: [0.0; 2],
         };
-        // The equilibrium's torques under this mount's gravity (none on the stand).
-        let (torque, _) = crate::doggo_model::doggo_holding_torque(&mut plant);
-        plant.hold = torque.map(|t| t * plant.odrive.amps_per_nm);
+        plant.hold = match config.holding_current {
+            Some(hold) => hold,
+            // The equilibrium's torques under this mount's gravity (none on the stand).
+            None => {
+                let (torque, _) = crate::doggo_model::doggo_holding_torque(&mut plant);
+                torque.map(|t| t * plant.odrive.amps_per_nm)
+            }
+        };
         plant.set_state(&config.initial);
         Ok(plant)
     }
@@ -256,10 +266,17 @@ impl DoggoPlant {
     }
 
     /// The feed-forward current (A) holding the standing posture, added to every enabled
-    /// command: the least-squares torques that cancel the accelerations at rest in the zero
-    /// state (exact when the URDF's posture is an equilibrium, as Doggo's is), in current.
+    /// command: [`DoggoConfig::holding_current`], else the least-squares torques that cancel
+    /// the accelerations at rest in the zero state (exact when the URDF's posture is an
+    /// equilibrium, as Doggo's is), in current.
     pub fn holding_current(&self) -> [f64; 2] {
         self.hold
+    }
+
+    /// Sets the feed-forward current (A) added to every enabled command; zero behind emulated
+    /// drives, whose backend adds the hold itself, so the commands are the whole current.
+    pub fn set_holding_current(&mut self, hold: [f64; 2]) {
+        self.hold = hold;
     }
 
     /// [`Self::holding_current`] as joint torques (N·m).

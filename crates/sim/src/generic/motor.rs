@@ -59,6 +59,10 @@ pub(crate) struct Motor {
     /// Pulley radius (m) for a prismatic joint; 1 for a direct drive.
     radius: f64,
     effort: f64,
+    /// Added to every enabled command after its limit (actuator units): the file's
+    /// `hold_current`, unless the commands arrive with it already (behind an emulated drive,
+    /// from a backend that adds it).
+    hold: f64,
 }
 
 impl Motor {
@@ -89,7 +93,13 @@ impl Motor {
             direction: f64::from(*config.direction.get_ref()),
             radius,
             effort: 0.0,
+            hold: config.hold_current,
         })
+    }
+
+    /// Stops adding the hold current: the commands are the drive's whole current.
+    pub fn clear_hold(&mut self) {
+        self.hold = 0.0;
     }
 
     /// The joint effort (N·m, or N on a prismatic joint) over the next `dt` for `command` (in
@@ -102,14 +112,14 @@ impl Motor {
                 0.0
             }
             (None, _) => 0.0,
-            (Some(u), Drive::Ideal) => u,
+            (Some(u), Drive::Ideal) => u + self.hold,
             (
                 Some(u),
                 Drive::Odrive {
                     torque_per_amp,
                     limit,
                 },
-            ) => u.clamp(-*limit, *limit) * *torque_per_amp,
+            ) => (u.clamp(-*limit, *limit) + self.hold) * *torque_per_amp,
             (
                 Some(u),
                 Drive::Xm430Current {

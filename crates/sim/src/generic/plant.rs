@@ -250,6 +250,12 @@ impl FilePlant {
         self.command = command.map(<[f64]>::to_vec);
     }
 
+    /// Makes every motor take its command as the drive's whole current, without the file's
+    /// `hold_current` (an emulated drive, whose backend has added it already).
+    pub fn clear_hold_currents(&mut self) {
+        self.motors.iter_mut().for_each(|(_, m)| m.clear_hold());
+    }
+
     /// The effort each actuator applied over the last physics step (N·m or N).
     pub fn applied_effort(&self) -> Vec<f64> {
         self.motors.iter().map(|(_, m)| m.last_effort()).collect()

@@ -130,6 +130,12 @@ impl RobotSim {
         &mut self.plant
     }
 
+    /// Behind an emulated drive: commands are the drive's whole current, the backend having
+    /// added each actuator's `hold_current` (the motors add none of their own).
+    pub fn clear_hold_currents(&mut self) {
+        self.plant.clear_hold_currents();
+    }
+
     /// Sim time of the current control instant (s).
     pub fn time(&self) -> f64 {
         self.time
