@@ -2,7 +2,9 @@
 //! Bbot balancing on Dynamixel Protocol 2.0 bytes: the simulated robot sits behind an emulated
 //! bus (two wheel servos, two leg servos, the IMU) served on a pseudo-terminal by its own
 //! thread, stepped by the host's Sync Write of Goal PWM; the loop runs in lockstep against
-//! `BbotDynamixel` over a `SerialTransport` opened on the terminal's path. One test balances
+//! the Dynamixel backend of robot files (`FileDynamixel`, with the simulation built from
+//! bbot.toml and bbot.urdf behind the bus) over a `SerialTransport` opened on the terminal's
+//! path. One test balances
 //! through a push; one loses a single status packet, which only makes one sample stale (the run
 //! goes on balancing); one loses the servos' replies for longer than the sensors may be stale,
 //! and checks that the safety layer's stale-sensor watchdog trips and the wheels are disabled,
@@ -14,7 +16,7 @@ use std::sync::Arc;
 use std::thread::JoinHandle;
 use std::time::Duration;
 
-use upright::backend::{bbot_bus, BbotBusConfig, BbotBusPhysics, BbotDynamixel, BusEvent};
+use upright::backend::{file_bus_devices, FileBus, FileBusPhysics, FileDynamixel};
 use upright::config::RobotConfig;
 use upright::robot::bbot_sim::bbot_sim;
 use upright::robot::build_controller;
@@ -23,6 +25,7 @@ use upright_core::Controller;
 use upright_drivers::dynamixel::control_table::address;
 use upright_drivers::dynamixel::device::EmulatedBus;
 use upright_drivers::dynamixel::{Master, PtyServer, SerialTransport};
+use upright_sim::RobotSim;
 
 const BBOT_TOML: &str = include_str!("../robots/bbot.toml");
 /// Generous: the emulator thread shares two cores with builds, and only the injected loss
@@ -33,24 +36,31 @@ const WATCHDOG: Duration = Duration::from_millis(2540);
 
 type BbotController = Controller<nalgebra::U5, 2, 5>;
 
-/// The robot config, the controller designed on the sim's linearization, and the sim.
-fn robot() -> (RobotConfig, BbotController, upright_sim::Bbot) {
+/// The robot config, the controller designed on the sim's linearization, and the simulation
+/// built from the robot's files.
+fn robot() -> (RobotConfig, BbotController, RobotSim) {
     let config = RobotConfig::from_str_at(BBOT_TOML, Path::new("robots/bbot.toml")).unwrap();
-    let (bot, a, b) = bbot_sim(&config).unwrap();
+    let (_, a, b) = bbot_sim(&config).unwrap();
     let (controller, _) = build_controller::<nalgebra::U5, 2, 5>(&config, &a, &b).unwrap();
-    (config, controller, bot)
+    let sim = RobotSim::new(&config).unwrap();
+    (config, controller, sim)
+}
+
+/// The simulation coupled to the bus.
+fn physics(config: &RobotConfig, sim: RobotSim, bus: &FileBus) -> FileBusPhysics {
+    FileBusPhysics::new(sim, bus, config).unwrap()
 }
 
 /// The emulated bus with the physics, served on a pseudo-terminal by a thread.
 struct Emulator {
     path: PathBuf,
     stop: Arc<AtomicBool>,
-    thread: JoinHandle<(PtyServer, BbotBusPhysics)>,
+    thread: JoinHandle<(PtyServer, FileBusPhysics)>,
 }
 
 impl Emulator {
-    fn start(bus: &BbotBusConfig, mut physics: BbotBusPhysics) -> Self {
-        let mut server = PtyServer::open(bbot_bus(bus), None).unwrap();
+    fn start(bus: &FileBus, mut physics: FileBusPhysics) -> Self {
+        let mut server = PtyServer::open(file_bus_devices(bus), None).unwrap();
         physics.publish(server.bus_mut());
         let path = server.path().to_path_buf();
         let stop = Arc::new(AtomicBool::new(false));
@@ -69,7 +79,7 @@ impl Emulator {
         Master::new(transport, link).with_margin(margin)
     }
 
-    fn stop(self) -> (EmulatedBus, BbotBusPhysics) {
+    fn stop(self) -> (EmulatedBus, FileBusPhysics) {
         self.stop.store(true, Ordering::Relaxed);
         let (server, physics) = self.thread.join().expect("the emulator thread ran");
         (server.into_bus(), physics)
@@ -87,20 +97,18 @@ fn lockstep(config: &RobotConfig, cycles: u64) -> RunOptions {
 
 #[test]
 fn bbot_balances_through_a_push_over_the_pty() {
-    let (config, mut controller, bot) = robot();
-    let bus = BbotBusConfig::from_robot(&config)
+    let (config, mut controller, sim) = robot();
+    let bus = FileBus::from_robot(&config)
         .unwrap()
         .with_watchdog(WATCHDOG)
         .unwrap();
     let rate = *config.loop_.rate_hz.get_ref();
-    // 10 s of sim time at the config's 1 kHz: the whole demo scenario, push at 3 s.
+    // 10 s of sim time at the config's 1 kHz: the whole demo scenario, push at 3 s (the
+    // simulation applies the file's push).
     let cycles = (config.loop_.duration_s * rate).round() as u64;
     let push_step = (config.sim.push_at_s.unwrap() * rate).round() as u64;
-    let push = config.sim.push_impulse.unwrap();
-    let physics = BbotBusPhysics::new(bot, &bus).at_step(push_step, BusEvent::Push(push));
-    let emulator = Emulator::start(&bus, physics);
-    let mut hardware: BbotDynamixel<_, 5> =
-        BbotDynamixel::connect_bus(emulator.master(MARGIN), &config, bus.clone()).unwrap();
+    let emulator = Emulator::start(&bus, physics(&config, sim, &bus));
+    let mut hardware = FileDynamixel::connect(emulator.master(MARGIN), bus.clone()).unwrap();
 
     let (mut sum_sq, mut peak_after_push, mut tail_peak) = (0.0, 0.0f64, 0.0f64);
     let tail_start = cycles - rate as u64;
@@ -146,9 +154,9 @@ fn bbot_balances_through_a_push_over_the_pty() {
         "pitch stays bounded ({peak_after_push})"
     );
     assert!(tail_peak < 0.02, "pitch recovers ({tail_peak})");
-    let truth = physics.bot().plant().planar_state();
-    assert!(truth.pitch.abs() < 0.02, "true pitch {}", truth.pitch);
-    for id in bus.servo_ids() {
+    let pitch = physics.sim().plant().state()[1];
+    assert!(pitch.abs() < 0.02, "true pitch {pitch}");
+    for id in bus.ids() {
         let servo = emulated.servo(id).unwrap();
         assert!(!servo.torque_enabled(), "servo {id} torque off at the end");
     }
@@ -166,25 +174,22 @@ fn run_with_losses(
     Option<u64>,
     u64,
     EmulatedBus,
-    BbotBusPhysics,
-    BbotBusConfig,
+    FileBusPhysics,
+    FileBus,
 ) {
-    let (config, mut controller, bot) = robot();
-    let bus = BbotBusConfig::from_robot(&config)
+    let (config, mut controller, sim) = robot();
+    let bus = FileBus::from_robot(&config)
         .unwrap()
         .with_watchdog(WATCHDOG)
         .unwrap();
     let (short_from, short_to) = (lost.start.saturating_sub(2), lost.end + 1);
-    let physics = lost.fold(BbotBusPhysics::new(bot, &bus), |p, step| {
-        p.at_step(step, BusEvent::DropReply)
-    });
+    let physics = lost.fold(physics(&config, sim, &bus), FileBusPhysics::drop_reply_at);
     let emulator = Emulator::start(&bus, physics);
     // Setup and every cycle outside the losses wait the generous margin, so a host or an
     // emulator descheduled on a loaded machine loses nothing there; only around the injected
     // losses is the margin `margin`, to keep them quick (a spurious timeout there is one more
     // loss inside the window, which changes nothing).
-    let mut hardware: BbotDynamixel<_, 5> =
-        BbotDynamixel::connect_bus(emulator.master(MARGIN), &config, bus.clone()).unwrap();
+    let mut hardware = FileDynamixel::connect(emulator.master(MARGIN), bus.clone()).unwrap();
 
     let mut first_disabled = None;
     let outcome = run_loop(
@@ -193,7 +198,7 @@ fn run_with_losses(
         &lockstep(&config, cycles),
         &AtomicBool::new(false),
         None,
-        |cycle, hw: &mut BbotDynamixel<_, 5>, _, command| {
+        |cycle, hw: &mut FileDynamixel<_>, _, command| {
             if !command.enable && first_disabled.is_none() {
                 first_disabled = Some(cycle);
             }
@@ -228,12 +233,8 @@ fn one_lost_status_packet_makes_one_sample_stale_and_the_run_goes_on() {
     assert_eq!(outcome.timing.cycles, cycles);
     assert_eq!(outcome.tripped_cycles, 0, "one stale sample is not a trip");
     assert_eq!(first_disabled, None);
-    let truth = physics.bot().plant().planar_state();
-    assert!(
-        truth.pitch.abs() < 0.05,
-        "still balancing: pitch {}",
-        truth.pitch
-    );
+    let pitch = physics.sim().plant().state()[1];
+    assert!(pitch.abs() < 0.05, "still balancing: pitch {pitch}");
 }
 
 #[test]
@@ -258,11 +259,10 @@ fn losing_the_servos_replies_trips_the_stale_sensor_watchdog_and_disables_the_wh
     assert!(outcome.tripped_cycles > 0);
     // The trip latches: every later step ran with the wheels off, and they end off.
     assert!(
-        !physics.last_command().enable,
-        "{:?}",
-        physics.last_command()
+        !physics.last_enabled(),
+        "the last step ran with the wheels off"
     );
-    for id in bus.wheel_ids {
+    for id in bus.drive_ids() {
         let servo = emulated.servo(id).unwrap();
         assert!(!servo.torque_enabled(), "wheel {id} torque off");
         assert_eq!(
@@ -282,11 +282,10 @@ fn losing_the_servos_replies_trips_the_stale_sensor_watchdog_and_disables_the_wh
 fn the_emulated_servos_bus_watchdog_runs_in_sim_time() {
     use upright_core::{CommandFrame, Hardware, SensorFrame};
     use upright_drivers::dynamixel::control_table::item;
-    let (config, _, bot) = robot();
-    let bus = BbotBusConfig::from_robot(&config).unwrap(); // the default 100 ms watchdog
-    let emulator = Emulator::start(&bus, BbotBusPhysics::new(bot, &bus));
-    let mut hardware: BbotDynamixel<_, 5> =
-        BbotDynamixel::connect_bus(emulator.master(MARGIN), &config, bus.clone()).unwrap();
+    let (config, _, sim) = robot();
+    let bus = FileBus::from_robot(&config).unwrap(); // the default 100 ms watchdog
+    let emulator = Emulator::start(&bus, physics(&config, sim, &bus));
+    let mut hardware = FileDynamixel::connect(emulator.master(MARGIN), bus.clone()).unwrap();
     let watchdog = item("bus watchdog").unwrap();
     let command = CommandFrame {
         values: [100.0, 100.0],
@@ -294,11 +293,13 @@ fn the_emulated_servos_bus_watchdog_runs_in_sim_time() {
     };
     let mut sensors = SensorFrame::<5>::default();
     for _ in 0..5 {
-        hardware.read(&mut sensors).unwrap();
-        hardware.write(&command).unwrap();
+        Hardware::<5, 2>::read(&mut hardware, &mut sensors).unwrap();
+        Hardware::<5, 2>::write(&mut hardware, &command).unwrap();
     }
     std::thread::sleep(Duration::from_millis(300));
-    let setting = hardware.master_mut().read_item(bus.wheel_ids[0], watchdog);
+    let setting = hardware
+        .master_mut()
+        .read_item(bus.drive_ids()[0], watchdog);
     assert_eq!(
         setting.ok(),
         Some(5),

@@ -3,7 +3,7 @@
 //! the generic Dynamixel backend (`FileDynamixel`) and its emulator (`FileBusPhysics` over the
 //! generic simulation) serve it, no Bbot code. It balances through its push over the emulated
 //! bus (in memory, and `upright emulate --robot` + `upright run --backend dynamixel` over a
-//! pseudo-terminal), with figures close to the dedicated Bbot backend's on the same bytes; a
+//! pseudo-terminal), with figures close to the dedicated Bbot backend's it replaced; a
 //! lost reply only makes one sample stale; `upright check` counts the IMU and the legs on the
 //! wire; bad bus files are refused naming the file and the key.
 
@@ -13,13 +13,8 @@ use std::time::Duration;
 
 use upright::app::file_controller::file_controller;
 use upright::app::{LoadedRobot, RunSettings};
-use upright::backend::{
-    bbot_bus, file_bus_devices, BbotBusConfig, BbotBusPhysics, BbotDynamixel, BusEvent, FileBus,
-    FileBusPhysics, FileDynamixel,
-};
+use upright::backend::{file_bus_devices, FileBus, FileBusPhysics, FileDynamixel};
 use upright::config::RobotConfig;
-use upright::robot::bbot_sim::bbot_sim;
-use upright::robot::build_controller;
 use upright::runner::{run_loop, LoopController, Pace, RealtimeOptions, RunOptions};
 use upright_core::Hardware;
 use upright_drivers::dynamixel::control_table::address;
@@ -141,24 +136,15 @@ fn load(path: &Path) -> LoadedRobot {
     LoadedRobot::from_path(path, &RunSettings::default()).unwrap_or_else(|e| panic!("{e}"))
 }
 
-/// Bbot on its dedicated backend and simulation, over the same kind of in-memory bus.
-fn dedicated_figures() -> Figures {
-    let config = RobotConfig::from_path(&root().join("robots/bbot.toml")).unwrap();
-    let (bot, a, b) = bbot_sim(&config).unwrap();
-    let (mut controller, _) = build_controller::<nalgebra::U5, 2, 5>(&config, &a, &b).unwrap();
-    let bus = BbotBusConfig::from_robot(&config).unwrap();
-    let rate = *config.loop_.rate_hz.get_ref();
-    let cycles = (config.loop_.duration_s * rate).round() as u64;
-    let push = (config.sim.push_at_s.unwrap() * rate).round() as u64;
-    let impulse = config.sim.push_impulse.unwrap();
-    let physics = BbotBusPhysics::new(bot, &bus).at_step(push, BusEvent::Push(impulse));
-    let mut transport = EmulatedTransport::with_hook(bbot_bus(&bus), physics);
-    let (emulated, physics) = transport.parts_mut();
-    physics.publish(emulated);
-    let mut hardware: BbotDynamixel<_, 5> =
-        BbotDynamixel::connect_bus(Master::new(transport, link()), &config, bus).unwrap();
-    balance(&mut hardware, &mut controller, cycles, rate, push)
-}
+/// Bbot's figures on its dedicated backend and simulation (`BbotDynamixel` and
+/// `BbotBusPhysics`, since removed), over the same in-memory bus with the same push, measured
+/// with this test's `balance` when the generic bus first carried an IMU (commit 1828798).
+const DEDICATED: Figures = Figures {
+    rms: 0.013949,
+    peak_after_push: 0.0738,
+    tail_peak: 0.0003,
+    tripped: 0,
+};
 
 #[test]
 fn a_renamed_bbot_balances_through_its_imu_and_wheel_servos_on_the_generic_bus() {
@@ -188,7 +174,7 @@ fn a_renamed_bbot_balances_through_its_imu_and_wheel_servos_on_the_generic_bus()
         assert_eq!(leg.value_at(address::OPERATING_MODE), Some(3), "leg {id}");
     }
 
-    let dedicated = dedicated_figures();
+    let dedicated = DEDICATED;
     println!("files on the generic bus: {files:?}\ndedicated Bbot backend:   {dedicated:?}");
     assert_eq!(files.tripped, 0, "the safety layer never tripped");
     assert!(files.peak_after_push > 0.01, "the push moved the robot");

@@ -1,21 +1,23 @@
 //! `upright run --backend dynamixel`: Bbot's loop in one process against its Dynamixel bus, on a
 //! serial port (a U2D2 with the real servos and IMU, or the pseudo-terminal of
-//! `upright emulate dynamixel --physics bbot`). The controller is designed on the sim's
-//! linearization as for the simulated run; the safety layer, the log and the summary are the
-//! same. Torque is turned off on every servo at the end, whatever happened.
+//! `upright emulate dynamixel --physics bbot`), served by the backend every robot file's bus
+//! uses ([`crate::backend::FileDynamixel`]: the wheels, the held legs and the IMU as bbot.toml
+//! declares them). The controller is designed on the sim's linearization as for the simulated
+//! run; the safety layer, the log and the summary are the same. Torque is turned off on every
+//! servo at the end, whatever happened.
 
 use super::balance_run::run_balancing;
 use super::bbot_setup::start_bbot_log_with_effects;
 use super::error::AppError;
+use super::file_robot_run::open_file_bus;
 use super::inproc::InprocSummary;
-use super::settings::{LoadedRobot, PaceKind, RunSettings};
-use crate::backend::BbotDynamixel;
+use super::settings::{LoadedRobot, RunSettings};
+use crate::backend::FileBus;
 use crate::robot::bbot_sim::bbot_sim;
 use crate::robot::build_controller;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::AtomicBool;
 use std::time::Duration;
-use upright_drivers::dynamixel::{Master, SerialTransport};
 
 /// Baud rate when the config names none (the XM430's factory default is 57,600; Bbot's bus
 /// runs at 1 Mbps).
@@ -38,11 +40,11 @@ pub fn run_inproc_dynamixel(
     let port = resolve_port(robot, port)?;
     let (_, a, b) = bbot_sim(&robot.config)?;
     let (mut controller, design) = build_controller::<nalgebra::U5, 2, 5>(&robot.config, &a, &b)?;
-    let margin = match settings.pace {
-        PaceKind::Lockstep => LOCKSTEP_REPLY_MARGIN,
-        PaceKind::Realtime => REPLY_MARGIN,
-    };
-    let mut hardware = connect(robot, &port, margin)?;
+    let bus = FileBus::from_robot(&robot.config).map_err(|message| AppError::Unsupported {
+        path: robot.path.clone(),
+        message,
+    })?;
+    let mut hardware = open_file_bus(robot, &port, bus, settings.pace)?;
     let (log, _) = start_bbot_log_with_effects(robot, "[]", &settings.log_dir)?;
     let run = run_balancing(robot, settings, &mut hardware, &mut controller, log, stop);
     let shutdown = hardware.shutdown();
@@ -67,23 +69,6 @@ fn resolve_port(robot: &LoadedRobot, port: Option<&Path>) -> Result<PathBuf, App
             message: "the dynamixel backend needs a serial port: --port PATH or backend.port"
                 .into(),
         })
-}
-
-/// Opens the port, warns about a slow USB latency timer, and sets the bus up.
-fn connect(
-    robot: &LoadedRobot,
-    port: &Path,
-    margin: Duration,
-) -> Result<BbotDynamixel<SerialTransport, 5>, AppError> {
-    let baud = robot.config.backend.baud.unwrap_or(DEFAULT_BAUD);
-    let transport = SerialTransport::open(&port.to_string_lossy(), baud)
-        .map_err(|e| backend_error(port, &e))?;
-    if let Some(warning) = transport.latency_timer().warning() {
-        eprintln!("warning: {warning}");
-    }
-    let link = transport.link(Duration::ZERO);
-    let master = Master::new(transport, link).with_margin(margin);
-    BbotDynamixel::connect(master, &robot.config).map_err(|e| backend_error(port, &e))
 }
 
 fn backend_error(port: &Path, error: &dyn std::fmt::Display) -> AppError {

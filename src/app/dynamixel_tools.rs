@@ -4,7 +4,7 @@
 //! the reading by the config's `direction`, so the loop is only consistent when command and
 //! encoder agree on the motor itself; `direction` then says which way is the robot's forward.
 
-use crate::backend::BbotBusConfig;
+use crate::backend::FileBus;
 use crate::config::RobotConfig;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -218,8 +218,14 @@ impl ProbeResult {
 
 fn probe(robot: &Path, port: Option<&Path>) -> Result<String, String> {
     let config = RobotConfig::from_path(robot).map_err(|e| e.to_string())?;
-    let bus =
-        BbotBusConfig::from_robot(&config).map_err(|e| format!("{}: {e}", robot.display()))?;
+    let bus = FileBus::from_robot(&config).map_err(|e| format!("{}: {e}", robot.display()))?;
+    let wheel_ids = bus.drive_ids();
+    let directions: Vec<f64> = bus
+        .servos
+        .iter()
+        .filter(|s| s.actuator.is_some())
+        .map(|s| s.direction)
+        .collect();
     let port = port
         .map(Path::to_path_buf)
         .or_else(|| config.backend.port.as_ref().map(PathBuf::from))
@@ -231,15 +237,15 @@ fn probe(robot: &Path, port: Option<&Path>) -> Result<String, String> {
     )?;
     let setup = Xm430Setup::default();
     setup
-        .apply(&mut master, &bus.wheel_ids)
-        .map_err(|e| format!("setup of the wheels {:?}: {e}", bus.wheel_ids))?;
+        .apply(&mut master, &wheel_ids)
+        .map_err(|e| format!("setup of the wheels {wheel_ids:?}: {e}"))?;
     let mut report = String::new();
-    for (wheel, (&id, &configured)) in bus.wheel_ids.iter().zip(&bus.directions).enumerate() {
-        let result = probe_wheel(&mut master, &bus.wheel_ids, wheel, id, configured);
+    for (wheel, (&id, &configured)) in wheel_ids.iter().zip(&directions).enumerate() {
+        let result = probe_wheel(&mut master, &wheel_ids, wheel, id, configured);
         let result = result.map_err(|e| format!("probe of ID {id}: {e}"))?;
         report.push_str(&describe(&result));
     }
-    upright_drivers::dynamixel::xm430_setup::shutdown(&mut master, &bus.wheel_ids)
+    upright_drivers::dynamixel::xm430_setup::shutdown(&mut master, &wheel_ids)
         .map_err(|e| format!("torque off: {e}"))?;
     Ok(report)
 }
@@ -247,7 +253,7 @@ fn probe(robot: &Path, port: Option<&Path>) -> Result<String, String> {
 /// Pulses wheel `wheel` (servo `id`) forward while the other wheels hold Goal PWM 0.
 fn probe_wheel(
     master: &mut Master<SerialTransport>,
-    wheels: &[u8; 2],
+    wheels: &[u8],
     wheel: usize,
     id: u8,
     configured: f64,
@@ -259,13 +265,13 @@ fn probe_wheel(
             .map(|()| i64::from(present[0].position))
     };
     let before = position(master)?;
-    let mut goals = [0i16; 2];
+    let mut goals = vec![0i16; wheels.len()];
     goals[wheel] = PROBE_PWM;
     for _ in 0..PROBE_CYCLES {
         master.write_goal_pwm(wheels, &goals)?;
         std::thread::sleep(Duration::from_millis(5));
     }
-    master.write_goal_pwm(wheels, &[0, 0])?;
+    master.write_goal_pwm(wheels, &vec![0; wheels.len()])?;
     master.write(id, address::GOAL_PWM, &0i16.to_le_bytes())?;
     let after = position(master)?;
     Ok(ProbeResult {

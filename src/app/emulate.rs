@@ -3,12 +3,13 @@
 //!
 //! `upright emulate dynamixel`: an emulated XM430-W210 bus. Plain (`--ids 1,2`: a register file
 //! per servo) or coupled to the simulated Bbot (`--physics bbot --robot robots/bbot.toml`: the
-//! wheel servos, leg servos and IMU of the config's bus, each Sync Write of Goal PWM stepping
-//! the simulation by one control period), so that
+//! wheel servos, leg servos and IMU of the config's bus, served as `upright emulate --robot`
+//! serves any robot file's bus, each Sync Write of Goal PWM stepping the simulation built from
+//! its files by one control period), so that
 //! `upright run --robot robots/bbot.toml --backend dynamixel --port PTY` balances it through
 //! the protocol.
 
-use crate::backend::{emulate_bbot, emulate_doggo, MocapEmission};
+use crate::backend::{emulate_doggo, MocapEmission};
 use crate::config::RobotConfig;
 use std::io::Write as _;
 use std::path::PathBuf;
@@ -185,16 +186,8 @@ pub fn emulate_dynamixel_command(args: &EmulateDynamixelArgs, stop: &AtomicBool)
 
 fn emulate_physics(args: &EmulateDynamixelArgs, stop: &AtomicBool) -> Result<String, String> {
     let config = RobotConfig::from_path(&args.robot).map_err(|e| e.to_string())?;
-    let mut out = std::io::stdout();
-    let report = emulate_bbot(&config, args.link.as_deref(), stop, &mut out)
-        .map_err(|e| format!("{}: {e}", args.robot.display()))?;
-    let failure = report
-        .failure
-        .map_or(String::new(), |f| format!("; the simulation stopped: {f}"));
-    Ok(format!(
-        "{} control periods simulated; {}{failure}",
-        report.steps, report.stats
-    ))
+    super::emulate_robot::serve_dynamixel_bus(&config, &[], args.link.as_deref(), stop)
+        .map_err(|e| format!("{}: {e}", args.robot.display()))
 }
 
 fn emulate_plain(args: &EmulateDynamixelArgs, stop: &AtomicBool) -> Result<String, String> {

@@ -5,6 +5,7 @@
 
 use super::settings::{LoadedRobot, RobotKind, RunSettings};
 use crate::backend::{file_bus_devices, FileBus, FileBusPhysics};
+use crate::config::RobotConfig;
 use std::io::Write as _;
 use std::path::Path;
 use std::process::ExitCode;
@@ -28,11 +29,9 @@ pub fn emulate_robot_command(path: &Path, flip: &[u8], stop: &AtomicBool) -> Exi
 
 fn emulate_robot(path: &Path, flip: &[u8], stop: &AtomicBool) -> Result<String, String> {
     let robot = LoadedRobot::from_path(path, &RunSettings::default()).map_err(|e| e.to_string())?;
-    if robot.kind != RobotKind::FromFiles {
+    if robot.kind == RobotKind::Doggo {
         return Err(
-            "this robot's buses are emulated by `upright emulate dynamixel --physics bbot` or \
-             `upright emulate odrive --physics doggo`"
-                .into(),
+            "this robot's buses are emulated by `upright emulate odrive --physics doggo`".into(),
         );
     }
     if robot.config.backend.odrive.is_some() {
@@ -41,15 +40,28 @@ fn emulate_robot(path: &Path, flip: &[u8], stop: &AtomicBool) -> Result<String, 
         }
         return emulate_odrive_boards(&robot, stop);
     }
-    let bus = FileBus::from_robot(&robot.config)?;
-    let sim = upright_sim::RobotSim::new(&robot.config).map_err(|e| e.to_string())?;
-    let mut physics = FileBusPhysics::new(sim, &bus, &robot.config)?;
+    serve_dynamixel_bus(&robot.config, flip, None, stop)
+}
+
+/// Serves the Dynamixel bus `config` declares on a pseudo-terminal (also linked at `link`),
+/// coupled to its simulation, until `stop` is raised; its path is the first line of stdout.
+/// `flip`: servo IDs mounted the other way round from what the file says. Returns the summary
+/// line.
+pub(crate) fn serve_dynamixel_bus(
+    config: &RobotConfig,
+    flip: &[u8],
+    link: Option<&Path>,
+    stop: &AtomicBool,
+) -> Result<String, String> {
+    let bus = FileBus::from_robot(config)?;
+    let sim = upright_sim::RobotSim::new(config).map_err(|e| e.to_string())?;
+    let mut physics = FileBusPhysics::new(sim, &bus, config)?;
     if let Some(id) = physics.flip(flip).first() {
         return Err(format!(
             "--flip-id {id}: no servo with that ID on the file's bus"
         ));
     }
-    let mut server = PtyServer::open(file_bus_devices(&bus), None).map_err(|e| e.to_string())?;
+    let mut server = PtyServer::open(file_bus_devices(&bus), link).map_err(|e| e.to_string())?;
     physics.publish(server.bus_mut());
     let mut out = std::io::stdout();
     writeln!(out, "{}", server.path().display())

@@ -5,6 +5,14 @@
 //! it, so they agree on IDs, directions and units.
 
 use crate::config::{MotorModel, Quantity, RobotConfig};
+use std::time::Duration;
+use upright_drivers::dynamixel::xm430_setup::WATCHDOG_UNIT;
+
+/// Bus Watchdog written to the servos by default: 5 × 20 ms (a servo stops when the host has
+/// been silent for that long).
+pub const DEFAULT_WATCHDOG: Duration = Duration::from_millis(100);
+/// Largest Bus Watchdog setting (127 × 20 ms).
+pub const MAX_WATCHDOG: Duration = Duration::from_millis(2540);
 
 /// Operating Mode value of current control (Goal Current).
 pub const CURRENT_MODE: u8 = 0;
@@ -109,6 +117,8 @@ pub struct FileBus {
     /// Consecutive cycles with a lost reply after which the backend takes the bus for gone
     /// ([`super::lost_reply_limit`]).
     pub lost_reply_limit: u32,
+    /// Bus Watchdog of every servo (a multiple of 20 ms, at most [`MAX_WATCHDOG`]; zero: off).
+    pub watchdog: Duration,
 }
 
 impl FileBus {
@@ -160,7 +170,27 @@ impl FileBus {
             sensors,
             limits: config.actuators.iter().map(|a| a.limit).collect(),
             lost_reply_limit: super::lost_reply_limit(config),
+            watchdog: DEFAULT_WATCHDOG,
         })
+    }
+
+    /// Sets the bus watchdog (rounded down to 20 ms), or says why it cannot be.
+    pub fn with_watchdog(mut self, watchdog: Duration) -> Result<Self, String> {
+        if watchdog > MAX_WATCHDOG {
+            return Err(format!(
+                "bus watchdog: {} ms, at most {} ms",
+                watchdog.as_millis(),
+                MAX_WATCHDOG.as_millis()
+            ));
+        }
+        self.watchdog = watchdog;
+        Ok(self)
+    }
+
+    /// The Bus Watchdog register value (20 ms units).
+    pub fn watchdog_units(&self) -> u8 {
+        let units = self.watchdog.as_millis() / WATCHDOG_UNIT.as_millis();
+        u8::try_from(units).unwrap_or(u8::MAX).min(127)
     }
 
     /// Every servo's ID, in the order of the cycle's state read: [`Self::servos`], then the

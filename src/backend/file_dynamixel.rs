@@ -58,18 +58,32 @@ pub enum FileBusError {
         bus: usize,
     },
     /// Replies were lost on too many consecutive cycles: the bus or a device is gone.
-    #[error("{cycles} consecutive cycles lost a reply (limit {limit}); last: {last}")]
+    #[error(
+        "{cycles} consecutive cycles lost a reply (limit {limit}); last: {}",
+        last.as_ref().map_or_else(|| "none recorded".to_string(), ToString::to_string)
+    )]
     BusSilent {
         /// Consecutive cycles with a loss.
         cycles: u32,
         /// The limit.
         limit: u32,
         /// The last loss.
-        last: String,
+        last: Option<Box<FileBusError>>,
     },
 }
 
 impl FileBusError {
+    /// Whether a reply did not come in time (a lost status packet, a silent device).
+    pub fn is_timeout(&self) -> bool {
+        matches!(
+            self,
+            Self::Bus {
+                source: BusError::Timeout { .. },
+                ..
+            }
+        )
+    }
+
     /// Whether a cycle's reply was lost to the wire: it did not come in time, came corrupted
     /// or came short. These are tolerated for a while; anything else is not.
     pub fn is_lost_reply(&self) -> bool {
@@ -122,6 +136,7 @@ impl<T: Transport> FileDynamixel<T> {
         let encoders = bus.encoder_ids();
         let driving = Xm430Setup {
             operating_mode: bus.goal.mode(),
+            bus_watchdog: bus.watchdog_units(),
             ..Xm430Setup::default()
         };
         driving
@@ -134,7 +149,7 @@ impl<T: Transport> FileDynamixel<T> {
         reading
             .apply(&mut master, &encoders)
             .map_err(bus_error("setting up the encoder servos", &encoders))?;
-        setup_held(&mut master, &bus.held)?;
+        setup_held(&mut master, &bus.held, bus.watchdog_units())?;
         let ids = bus.ids();
         Ok(Self {
             master,
@@ -323,7 +338,7 @@ impl<T: Transport, const NY: usize, const NU: usize> Hardware<NY, NU> for FileDy
             .map_err(|gone| FileBusError::BusSilent {
                 cycles: gone.cycles,
                 limit: gone.limit,
-                last: gone.last.map_or_else(String::new, |e| e.to_string()),
+                last: gone.last.map(Box::new),
             })?;
         let imu_fresh = imu.unwrap_or(false);
         for (i, &source) in self.bus.sensors.iter().enumerate() {
@@ -388,9 +403,14 @@ fn setup_imu<T: Transport>(master: &mut Master<T>, id: u8) -> Result<(), FileBus
 
 /// The held servos: position mode, Goal PWM back to the PWM Limit (in position mode it bounds
 /// the drive), Goal Position at Present Position, the watchdog, torque on.
-fn setup_held<T: Transport>(master: &mut Master<T>, ids: &[u8]) -> Result<(), FileBusError> {
+fn setup_held<T: Transport>(
+    master: &mut Master<T>,
+    ids: &[u8],
+    bus_watchdog: u8,
+) -> Result<(), FileBusError> {
     let setup = Xm430Setup {
         operating_mode: POSITION_MODE,
+        bus_watchdog,
         torque: false,
         ..Xm430Setup::default()
     };

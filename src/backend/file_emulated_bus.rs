@@ -36,6 +36,8 @@ pub struct FileBusPhysics {
     steps: u64,
     /// Steps after which the bus loses its next reply (a missing status packet).
     drops: Vec<u64>,
+    /// Whether the last step ran with the drivers enabled (every one's torque on in the mode).
+    last_enabled: bool,
     failure: Option<SimError>,
     /// Per servo: -1 where it is mounted the other way round from what the file says.
     mounting: Vec<f64>,
@@ -65,6 +67,7 @@ impl FileBusPhysics {
             mounting: vec![1.0; bus.servos.len()],
             steps: 0,
             drops: Vec::new(),
+            last_enabled: false,
             failure: None,
         })
     }
@@ -99,6 +102,12 @@ impl FileBusPhysics {
         self.steps
     }
 
+    /// Whether the last step ran with the drivers enabled (every driving servo's torque on in
+    /// the bus's mode); `false` before the first.
+    pub fn last_enabled(&self) -> bool {
+        self.last_enabled
+    }
+
     /// Why the simulation stopped stepping, if it did.
     pub fn failure(&self) -> Option<&SimError> {
         self.failure.as_ref()
@@ -123,6 +132,7 @@ impl FileBusPhysics {
             return;
         }
         let (command, enable) = self.command(emulated);
+        self.last_enabled = enable;
         if let Err(error) = self.sim.advance(&command, enable) {
             self.failure = Some(error);
             return;

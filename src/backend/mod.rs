@@ -1,23 +1,17 @@
 //! Backends behind the loop's [`upright_core::Hardware`] boundary that talk to real devices,
 //! and what it takes to run them against the simulation on the same wire bytes.
 //!
-//! - [`dynamixel_bbot`]: Bbot's wheel and leg servos and its IMU on one Dynamixel Protocol 2.0
-//!   bus.
-//! - [`bbot_emulated_bus`]: the simulated Bbot behind an emulated bus, stepped by the host's
-//!   packets; [`emulate_bbot()`] serves it on a pseudo-terminal (`upright emulate dynamixel
-//!   --physics bbot`).
+//! - [`file_dynamixel`]: any robot file's Dynamixel bus (driving servos, torque-off encoders,
+//!   held servos, an IMU) as the loop's hardware, Bbot's too.
+//! - [`file_emulated_bus`]: a robot file's simulation behind its emulated bus, stepped by the
+//!   host's packets (`upright emulate --robot FILE`, `upright emulate dynamixel --physics
+//!   bbot`).
 //! - [`odrive_doggo`]: Doggo's four hind-leg motors on two ODrive boards (native protocol,
 //!   one pipelined batch per board per cycle) and its MoCap stream.
 //! - [`doggo_emulated_odrives`]: the simulated Doggo behind emulated boards and an emulated
 //!   MoCap radio, stepped by the host's commands; [`emulate_doggo()`] serves it on
 //!   pseudo-terminals (`upright emulate odrive --physics doggo`).
 
-pub mod bbot_bus_config;
-pub mod bbot_channels;
-pub mod bbot_emulated_bus;
-pub mod dynamixel_bbot;
-pub mod emulate_bbot;
-pub mod error;
 pub mod file_bus;
 pub mod file_dynamixel;
 pub mod file_emulated_bus;
@@ -26,11 +20,6 @@ pub mod file_emulated_odrive;
 pub mod file_odrive;
 pub mod lost_replies;
 
-pub use bbot_bus_config::BbotBusConfig;
-pub use bbot_emulated_bus::{bbot_bus, BbotBusPhysics, BusEvent};
-pub use dynamixel_bbot::BbotDynamixel;
-pub use emulate_bbot::{emulate_bbot, EmulateBbotError, EmulateBbotReport};
-pub use error::BbotBusError;
 pub use file_bus::FileBus;
 pub use file_dynamixel::{FileBusError, FileDynamixel};
 pub use file_emulated_bus::{file_bus_devices, FileBusPhysics};
