@@ -15,6 +15,7 @@ pub mod live;
 pub mod log;
 pub mod lqr_file;
 pub mod lqr_report;
+pub mod monitor;
 pub mod robot;
 pub mod runner;
 pub mod sysid_command;

@@ -134,6 +134,15 @@ enum Command {
     /// Example: upright emulate --robot robots/cartpole.toml --flip-id 2
     ///          then: upright probe --robot robots/cartpole.toml --port PTY
     Probe(upright::app::probe_robot::ProbeArgs),
+    /// A terminal view of a running robot (its live view, `upright run --live`): rate, period
+    /// error, pitch, commands, safety state and the cycles this view missed, redrawn in place;
+    /// `--plain` prints a line a second, `--once` one line (for scripts). Ctrl-C ends it.
+    ///
+    /// Example: upright monitor --live 127.0.0.1:8765 --robot bbot
+    ///
+    /// Exit status: 0 the run ended or Ctrl-C; 1 cannot connect, another robot, or (--once) the
+    /// run ended too soon; 2 a source this build does not have.
+    Monitor(upright::monitor::MonitorArgs),
     /// Inspect or export an upright MCAP log.
     Log {
         #[command(subcommand)]
@@ -210,6 +219,7 @@ fn main() -> ExitCode {
             check_gain,
         }) => upright::lqr_report::run(&file, json, check_gain.as_deref(), &*stop_on_signal()),
         Some(Command::Log { action }) => log_command(action),
+        Some(Command::Monitor(args)) => upright::monitor::monitor_command(&args, &stop_on_signal()),
         Some(Command::Sysid(args)) => upright::sysid_command::run(&args, &stop_on_signal()),
         Some(Command::Dynamixel { tool }) => {
             upright::app::dynamixel_tools::dynamixel_command(&tool)

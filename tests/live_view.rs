@@ -429,7 +429,7 @@ fn a_client_sets_a_weight_and_a_limit_between_cycles_and_the_stop_latch_ends_the
         refusals,
         [
             "setParameters refused: lqr.q_diag[0]: -1: expected a finite number >= 0",
-            "setParameters refused: safety.tilt_limit: 2: expected a finite number in (0, 1.5] (rad)",
+            "setParameters refused: safety.tilt_limit: 0.6: expected a finite number in (0, 0.5] (rad), at most the robot file's",
             "setParameters refused: no parameter `no.such` (parameters: lqr.q_diag[0], lqr.q_diag[1], lqr.q_diag[2], lqr.q_diag[3], lqr.r_diag[0], safety.tilt_limit, actuators.belt_current.limit, stop)",
             "setParameters refused: stop: expected true (a boolean)",
             "setParameters refused: lqr.r_diag[0]: 0: expected a finite number > 0",

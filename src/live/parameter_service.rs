@@ -49,12 +49,12 @@ impl ParameterService {
             designer = Some(design);
         }
         if let Some(t) = tilt_limit {
-            entries.push(entry("safety.tilt_limit".into(), Knob::Tilt, t));
+            entries.push(entry("safety.tilt_limit".into(), Knob::Tilt(t), t));
         }
         for (i, (name, limit)) in actuator_limits.into_iter().enumerate() {
             entries.push(entry(
                 format!("actuators.{name}.limit"),
-                Knob::Limit(i),
+                Knob::Limit(i, limit),
                 limit,
             ));
         }
@@ -146,8 +146,8 @@ impl State {
             change.values.push((p.name.clone(), value, previous));
             match knob {
                 Knob::Q(_) | Knob::R(_) => weights = true,
-                Knob::Tilt => change.updates.push(Update::Tilt(value)),
-                Knob::Limit(i) => change.updates.push(Update::Limit(i, value)),
+                Knob::Tilt(_) => change.updates.push(Update::Tilt(value)),
+                Knob::Limit(i, _) => change.updates.push(Update::Limit(i, value)),
                 Knob::Stop if value > 0.0 => change.updates.push(Update::Stop),
                 Knob::Stop => {}
             }

@@ -1,18 +1,19 @@
 //! The parameters a live client may tune: the LQR weights (when the run can re-design its
 //! gain), the safety limits and the `stop` latch; each named as its config key and checked
-//! against the same range as there.
+//! against the same range as there. A safety limit can be tightened, never loosened beyond the
+//! robot file's value: the file states what the hardware takes.
 
 /// What a parameter sets.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq)]
 pub(crate) enum Knob {
     /// `lqr.q_diag[i]`: a state's weight, >= 0.
     Q(usize),
     /// `lqr.r_diag[i]`: a model input's weight, > 0.
     R(usize),
-    /// `safety.tilt_limit`: the tilt cutoff, in (0, `MAX_TILT_RAD`] rad.
-    Tilt,
-    /// `actuators.NAME.limit`: actuator `i`'s command bound, > 0.
-    Limit(usize),
+    /// `safety.tilt_limit`: the tilt cutoff, in (0, the file's] rad.
+    Tilt(f64),
+    /// `actuators.NAME.limit`: actuator `i`'s command bound, in (0, the file's].
+    Limit(usize, f64),
     /// `stop`: the latch that ends the run (true only; it cannot be cleared).
     Stop,
 }
@@ -55,10 +56,15 @@ impl Knob {
         let v = n.unwrap_or(f64::NAN);
         match self {
             Self::Q(_) => number(n, finite && v >= 0.0, "a finite number >= 0"),
-            Self::R(_) | Self::Limit(_) => number(n, finite && v > 0.0, "a finite number > 0"),
-            Self::Tilt => {
-                let max = crate::config::MAX_TILT_RAD;
-                let allowed = format!("a finite number in (0, {max}] (rad)");
+            Self::R(_) => number(n, finite && v > 0.0, "a finite number > 0"),
+            Self::Tilt(max) | Self::Limit(_, max) => {
+                let unit = if matches!(self, Self::Tilt(_)) {
+                    " (rad)"
+                } else {
+                    ""
+                };
+                let allowed =
+                    format!("a finite number in (0, {max}]{unit}, at most the robot file's");
                 number(n, finite && v > 0.0 && v <= max, &allowed)
             }
             Self::Stop => match asked {
@@ -130,22 +136,27 @@ mod tests {
             r,
             Err("lqr.r_diag[0]: 0: expected a finite number > 0".into())
         );
-        let t = Knob::Tilt.check("safety.tilt_limit", Asked::Number(2.0), false);
+        let t = Knob::Tilt(0.5).check("safety.tilt_limit", Asked::Number(0.6), false);
         assert_eq!(
             t,
-            Err("safety.tilt_limit: 2: expected a finite number in (0, 1.5] (rad)".into())
+            Err("safety.tilt_limit: 0.6: expected a finite number in (0, 0.5] (rad), at most the robot file's".into())
         );
+        let tighter = Knob::Limit(0, 2.3).check("actuators.a.limit", Asked::Number(0.5), false);
+        assert_eq!(tighter, Ok(0.5));
         let s = Knob::Stop.check("stop", Asked::Number(1.0), false);
         assert_eq!(s, Err("stop: expected true (a boolean)".into()));
         assert_eq!(Knob::Stop.check("stop", Asked::Bool(true), false), Ok(1.0));
         let cleared = Knob::Stop.check("stop", Asked::Bool(false), true);
         assert!(cleared.is_err_and(|e| e.contains("cannot be cleared")));
-        let nan = Knob::Limit(1).check("actuators.a.limit", Asked::Number(f64::NAN), false);
+        let nan = Knob::Limit(1, 2.0).check("actuators.a.limit", Asked::Number(f64::NAN), false);
         assert!(nan.is_err());
-        let text = Knob::Limit(1).check("actuators.a.limit", Asked::Other, false);
+        let text = Knob::Limit(1, 2.0).check("actuators.a.limit", Asked::Other, false);
         assert_eq!(
             text,
-            Err("actuators.a.limit: expected a finite number > 0".into())
+            Err(
+                "actuators.a.limit: expected a finite number in (0, 2], at most the robot file's"
+                    .into()
+            )
         );
     }
 }

@@ -138,7 +138,8 @@ async def tune(port):
         out["parameters"] = got
         bad = [
             [{"name": "lqr.q_diag[0]", "value": -1.0}],
-            [{"name": "safety.tilt_limit", "value": 2.0}],
+            # A safety limit can be tightened, not loosened past the robot file's 0.5 rad.
+            [{"name": "safety.tilt_limit", "value": 0.6}],
             [{"name": "no.such", "value": 1.0}],
             [{"name": "stop", "value": 1}],
             # One bad value refuses the whole request: the good weight must not be taken.
