@@ -79,6 +79,10 @@ export UPRIGHT_MUJOCO_PYTHON
 export UPRIGHT_LIVE_VENV="${UPRIGHT_LIVE_VENV:-$PWD/target/venv-live}"
 UPRIGHT_LIVE_PYTHON="$(tests/live/run.sh)"
 export UPRIGHT_LIVE_PYTHON
+# The official MCAP reader and its protobuf decoder read upright's logs (tests/log_python.rs).
+export UPRIGHT_LOG_VENV="${UPRIGHT_LOG_VENV:-$PWD/target/venv-log}"
+UPRIGHT_LOG_PYTHON="$(tests/log_python/run.sh)"
+export UPRIGHT_LOG_PYTHON
 export UPRIGHT_REQUIRE_PEERS=1
 
 step "cargo test (workspace)"

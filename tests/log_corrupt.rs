@@ -255,3 +255,76 @@ fn cycles_a_full_queue_dropped_are_reported_by_log_info_and_the_run_summary() {
     assert_eq!(stdout.matches("warning").count(), 1, "{stdout}");
     std::fs::remove_file(&path).ok();
 }
+
+/// A finished, uncompressed log (every CRC right) with one `/timing` channel in protobuf whose
+/// schema is `schema` and whose one message is `message`.
+fn protobuf_log(path: &Path, schema: &[u8], message: &[u8]) {
+    let file = std::io::BufWriter::new(std::fs::File::create(path).unwrap());
+    let mut w = mcap::WriteOptions::new()
+        .profile("upright")
+        .compression(None)
+        .create(file)
+        .unwrap();
+    let id = w.add_schema("upright.timing", "protobuf", schema).unwrap();
+    let channel = w
+        .add_channel(id, "/timing", "protobuf", &BTreeMap::new())
+        .unwrap();
+    let header = mcap::records::MessageHeader {
+        channel_id: channel,
+        sequence: 1,
+        log_time: 0,
+        publish_time: 0,
+    };
+    w.write_to_known_channel(&header, message).unwrap();
+    w.finish().unwrap();
+}
+
+#[test]
+fn a_protobuf_message_or_schema_that_does_not_decode_is_a_typed_error_naming_it() {
+    use upright::log::MessageEncoding;
+    let (_, encoding, schema) = MessageEncoding::Protobuf.schema(&layout(), "/timing");
+    assert_eq!(encoding, "protobuf");
+    // `t` = 1.5 (field 1, fixed64), `cycle` = 5 (field 2, varint).
+    let good = [0x09, 0, 0, 0, 0, 0, 0, 0xF8, 0x3F, 0x10, 0x05];
+    let path = temp("protobuf.mcap");
+    protobuf_log(&path, &schema, &good);
+    let log = read_log(&path).expect("a good message reads");
+    let timing = &log.channels["/timing"];
+    assert_eq!(timing.column("t").unwrap(), [1.5]);
+    assert_eq!(timing.messages[0]["cycle"], 5);
+    assert_eq!(timing.messages[0]["overrun"], false, "absent: its default");
+    // `cycle` as a double, the message cut inside `t`, and a schema that is not a descriptor.
+    let mut wrong_type = good[..9].to_vec();
+    wrong_type.extend([0x11, 0, 0, 0, 0, 0, 0, 0, 0]);
+    let cases: [(&[u8], &[u8], &[&str]); 3] = [
+        (
+            &schema,
+            &wrong_type,
+            &["a message on `/timing`", "field `cycle`"],
+        ),
+        (
+            &schema,
+            &good[..5],
+            &["a message on `/timing`", "ends inside a field"],
+        ),
+        (
+            &[0x0A, 0x20, 0x01],
+            &good,
+            &["schema `upright.timing`", "FileDescriptorSet"],
+        ),
+    ];
+    for (schema, message, expected) in cases {
+        protobuf_log(&path, schema, message);
+        match read_log(&path) {
+            Err(LogReadError::Corrupt {
+                damage: Damage::BadProtobuf { what, .. },
+                ..
+            }) => assert!(what.contains(expected[0]), "{what}"),
+            other => panic!("expected a protobuf error for {expected:?}, got {other:?}"),
+        }
+        let mut all = vec!["corrupt", "at byte", "protobuf"];
+        all.extend_from_slice(expected);
+        assert_refused(&path, &all);
+    }
+    std::fs::remove_file(&path).ok();
+}

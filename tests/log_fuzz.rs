@@ -1,6 +1,7 @@
 //! Fuzz target for the MCAP reader (issue #18), run on stable through proptest with fixed case
-//! counts: random bytes, random record streams, and a real log (written by upright's own
-//! writer) with bytes flipped, cut short, or record lengths set past the end. Every input must
+//! counts: random bytes, random record streams (JSON and protobuf schemas, channels and
+//! messages, valid, damaged and random), and a real log (written by upright's own writer, in
+//! protobuf) with bytes flipped, cut short, or record lengths set past the end. Every input must
 //! give contents or a typed error, never a panic; the work is linear in the input (lengths are
 //! checked against the bytes there before anything is sliced, and nothing is sized by them).
 //! The properties also pin the verdicts: in a finished log any flipped byte is an error, a cut
@@ -12,7 +13,7 @@ use common_log::{temp, top_level_records, with_length, write_log, MAGIC};
 use proptest::prelude::*;
 use std::path::Path;
 use std::sync::OnceLock;
-use upright::log::{parse_log, LogContents, LogReadError};
+use upright::log::{parse_log, LogContents, LogReadError, MessageEncoding};
 
 /// A real, finished log of 60 cycles in several chunks (written once per test run).
 fn good_log() -> &'static [u8] {
@@ -94,13 +95,66 @@ fn content() -> impl Strategy<Value = (u8, Vec<u8>)> {
             b.extend_from_slice(&0u32.to_le_bytes());
             (0x04, b)
         }),
-        6 => (id, json).prop_map(|(channel, data)| {
+        6 => (id.clone(), json).prop_map(|(channel, data)| {
             let mut b = channel.to_le_bytes().to_vec();
             b.extend_from_slice(&[0u8; 20]);
             b.extend_from_slice(data.as_bytes());
             (0x05, b)
         }),
+        2 => (id.clone(), protobuf_schema()).prop_map(|(id, data)| {
+            let mut b = id.to_le_bytes().to_vec();
+            b.extend(string("upright.timing"));
+            b.extend(string("protobuf"));
+            b.extend_from_slice(&(data.len() as u32).to_le_bytes());
+            b.extend_from_slice(&data);
+            (0x03, b)
+        }),
+        2 => (id.clone(), id.clone(), "/[a-z]{1,6}").prop_map(|(id, schema, topic)| {
+            let mut b = id.to_le_bytes().to_vec();
+            b.extend_from_slice(&schema.to_le_bytes());
+            b.extend(string(&topic));
+            b.extend(string("protobuf"));
+            b.extend_from_slice(&0u32.to_le_bytes());
+            (0x04, b)
+        }),
+        4 => (id, protobuf_message()).prop_map(|(channel, data)| {
+            let mut b = channel.to_le_bytes().to_vec();
+            b.extend_from_slice(&[0u8; 20]);
+            b.extend_from_slice(&data);
+            (0x05, b)
+        }),
         1 => (0u8..20, proptest::collection::vec(any::<u8>(), 0..64)),
+    ]
+}
+
+/// `/timing`'s protobuf schema as upright writes it (a `FileDescriptorSet`), cut short, with a
+/// byte changed, or random bytes.
+fn protobuf_schema() -> impl Strategy<Value = Vec<u8>> {
+    let good = MessageEncoding::Protobuf
+        .schema(&common_log::layout(), "/timing")
+        .2;
+    let (cut, flip) = (good.clone(), good.clone());
+    prop_oneof![
+        4 => Just(good),
+        1 => any::<prop::sample::Index>().prop_map(move |at| cut[..at.index(cut.len())].to_vec()),
+        1 => (any::<prop::sample::Index>(), 1u8..=255).prop_map(move |(at, mask)| {
+            let mut b = flip.clone();
+            let i = at.index(b.len());
+            b[i] ^= mask;
+            b
+        }),
+        1 => proptest::collection::vec(any::<u8>(), 0..48),
+    ]
+}
+
+/// A `/timing` protobuf message (`t` 1.5 and `cycle` 5), cut short, or random bytes.
+fn protobuf_message() -> impl Strategy<Value = Vec<u8>> {
+    let good = vec![0x09, 0, 0, 0, 0, 0, 0, 0xF8, 0x3F, 0x10, 0x05];
+    let cut = good.clone();
+    prop_oneof![
+        3 => Just(good),
+        1 => (0usize..11).prop_map(move |n| cut[..n].to_vec()),
+        2 => proptest::collection::vec(any::<u8>(), 0..24),
     ]
 }
 

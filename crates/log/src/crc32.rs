@@ -26,11 +26,32 @@ const fn table() -> [u32; 256] {
 
 /// The CRC-32 of `bytes`.
 pub(crate) fn crc32(bytes: &[u8]) -> u32 {
-    let mut c = 0xFFFF_FFFFu32;
-    for &b in bytes {
-        c = TABLE[((c ^ u32::from(b)) & 0xFF) as usize] ^ (c >> 8);
+    let mut c = Crc32::new();
+    c.update(bytes);
+    c.value()
+}
+
+/// A CRC-32 computed over bytes given piece by piece (the writer's data section).
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Crc32(u32);
+
+impl Crc32 {
+    /// The CRC of nothing yet.
+    pub(crate) fn new() -> Self {
+        Self(0xFFFF_FFFF)
     }
-    !c
+
+    /// Takes in `bytes`.
+    pub(crate) fn update(&mut self, bytes: &[u8]) {
+        for &b in bytes {
+            self.0 = TABLE[((self.0 ^ u32::from(b)) & 0xFF) as usize] ^ (self.0 >> 8);
+        }
+    }
+
+    /// The CRC of everything taken in so far.
+    pub(crate) fn value(&self) -> u32 {
+        !self.0
+    }
 }
 
 #[cfg(test)]
@@ -42,5 +63,9 @@ mod tests {
         // The check value of CRC-32/ISO-HDLC (what zlib and MCAP compute).
         assert_eq!(crc32(b"123456789"), 0xCBF4_3926);
         assert_eq!(crc32(b""), 0);
+        let mut pieces = super::Crc32::new();
+        pieces.update(b"1234");
+        pieces.update(b"56789");
+        assert_eq!(pieces.value(), 0xCBF4_3926);
     }
 }

@@ -157,6 +157,16 @@ pub enum Damage {
         /// What the JSON parser said.
         error: String,
     },
+    /// A protobuf schema or message that does not decode.
+    #[error("{what} is not a protobuf {expected} upright reads ({error})")]
+    BadProtobuf {
+        /// "a message on `/timing`", "schema `upright.timing`".
+        what: String,
+        /// "message of its schema", "FileDescriptorSet".
+        expected: &'static str,
+        /// What is wrong.
+        error: String,
+    },
     /// A finished file whose data section has no data end record.
     #[error("the data section ends without a data end record")]
     NoDataEnd,

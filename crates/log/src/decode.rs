@@ -5,16 +5,37 @@
 use super::crc32::crc32;
 use super::damage::Damage;
 use super::fields::Fields;
+use super::proto_message::decode_message;
+use super::proto_schema::{parse_descriptor_set, ProtoField};
 use super::reader::LogContents;
 use super::walk::{End, RawRecord, Stop, Walker};
 use serde_json::Value;
 use std::collections::BTreeMap;
 
+/// How a channel's messages are decoded.
+#[derive(Clone, Debug)]
+enum Decoding {
+    /// JSON objects (upright's logs before protobuf, and ones whose names protobuf cannot hold).
+    Json,
+    /// Protobuf messages of the schema's fields.
+    Protobuf(Vec<ProtoField>),
+    /// An encoding upright does not read: the messages are skipped.
+    Skip,
+}
+
 /// A channel as its record defined it.
 struct ChannelInfo {
     topic: String,
-    /// JSON messages (upright's encoding); others are not decoded.
-    json: bool,
+    decoding: Decoding,
+}
+
+/// A schema as its record defined it.
+#[derive(Clone, Default)]
+struct SchemaInfo {
+    /// Field names in schema order.
+    fields: Vec<String>,
+    /// The fields of a protobuf schema.
+    proto: Option<Vec<ProtoField>>,
 }
 
 /// The decoded log so far.
@@ -22,8 +43,8 @@ struct ChannelInfo {
 pub(crate) struct Decoder {
     /// What the caller gets back.
     pub(crate) out: LogContents,
-    /// Field names by schema id.
-    schemas: BTreeMap<u16, Vec<String>>,
+    /// Schemas by id.
+    schemas: BTreeMap<u16, SchemaInfo>,
     channels: BTreeMap<u16, ChannelInfo>,
 }
 
@@ -140,15 +161,29 @@ impl Decoder {
         let name = f.string("name")?;
         let encoding = f.string("encoding")?;
         let data = f.bytes_u32("data")?;
-        let fields = if encoding == "jsonschema" {
-            schema_fields(data).map_err(|error| Damage::BadJson {
-                what: format!("schema `{}`", shown(name)),
-                error,
-            })?
-        } else {
-            Vec::new()
+        let info = match encoding {
+            "jsonschema" => SchemaInfo {
+                fields: schema_fields(data).map_err(|error| Damage::BadJson {
+                    what: format!("schema `{}`", shown(name)),
+                    error,
+                })?,
+                proto: None,
+            },
+            "protobuf" => {
+                let proto =
+                    parse_descriptor_set(data, name).map_err(|error| Damage::BadProtobuf {
+                        what: format!("schema `{}`", shown(name)),
+                        expected: "FileDescriptorSet",
+                        error,
+                    })?;
+                SchemaInfo {
+                    fields: proto.iter().map(|f| f.name.clone()).collect(),
+                    proto: Some(proto),
+                }
+            }
+            _ => SchemaInfo::default(),
         };
-        self.schemas.insert(id, fields);
+        self.schemas.insert(id, info);
         Ok(())
     }
 
@@ -156,11 +191,11 @@ impl Decoder {
         let id = f.u16("id")?;
         let schema_id = f.u16("schema_id")?;
         let topic = f.string("topic")?.to_string();
-        let json = f.string("message_encoding")? == "json";
+        let encoding = f.string("message_encoding")?;
         f.map("metadata")?;
-        let fields = match self.schemas.get(&schema_id) {
-            Some(fields) => fields.clone(),
-            None if schema_id == 0 => Vec::new(),
+        let schema = match self.schemas.get(&schema_id) {
+            Some(schema) => schema.clone(),
+            None if schema_id == 0 => SchemaInfo::default(),
             None => {
                 return Err(Damage::UnknownSchema {
                     topic: shown(&topic),
@@ -168,8 +203,13 @@ impl Decoder {
                 })
             }
         };
-        self.out.channels.entry(topic.clone()).or_default().fields = fields;
-        self.channels.insert(id, ChannelInfo { topic, json });
+        let decoding = match (encoding, schema.proto) {
+            ("json", _) => Decoding::Json,
+            ("protobuf", Some(fields)) => Decoding::Protobuf(fields),
+            _ => Decoding::Skip,
+        };
+        self.out.channels.entry(topic.clone()).or_default().fields = schema.fields;
+        self.channels.insert(id, ChannelInfo { topic, decoding });
         Ok(())
     }
 
@@ -182,13 +222,20 @@ impl Decoder {
             .channels
             .get(&channel_id)
             .ok_or(Damage::UnknownChannel { channel_id })?;
-        if !channel.json {
-            return Ok(());
-        }
-        let message = match serde_json::from_slice::<Value>(f.rest()) {
-            Ok(Value::Object(m)) => m,
-            Ok(_) => return Err(bad_message(&channel.topic, "not an object".into())),
-            Err(e) => return Err(bad_message(&channel.topic, e.to_string())),
+        let message = match &channel.decoding {
+            Decoding::Skip => return Ok(()),
+            Decoding::Json => match serde_json::from_slice::<Value>(f.rest()) {
+                Ok(Value::Object(m)) => m,
+                Ok(_) => return Err(bad_message(&channel.topic, "not an object".into())),
+                Err(e) => return Err(bad_message(&channel.topic, e.to_string())),
+            },
+            Decoding::Protobuf(fields) => {
+                decode_message(fields, f.rest()).map_err(|error| Damage::BadProtobuf {
+                    what: format!("a message on `{}`", shown(&channel.topic)),
+                    expected: "message of its schema",
+                    error,
+                })?
+            }
         };
         if let Some(ch) = self.out.channels.get_mut(&channel.topic) {
             ch.messages.push(message);
@@ -218,7 +265,7 @@ fn schema_fields(data: &[u8]) -> Result<Vec<String>, String> {
 }
 
 /// Text from the file as it may be shown in a message: escaped, at most 32 characters.
-/// Largest uncompressed chunk inflated (upright writes 256 KiB chunks; other writers a few MB).
+/// Largest uncompressed chunk inflated (upright writes ~120 KiB chunks; other writers a few MB).
 const MAX_INFLATED: u64 = 256 * 1024 * 1024;
 
 /// The records of a zstd chunk, inflated to exactly `declared` bytes.

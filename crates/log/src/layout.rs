@@ -1,4 +1,5 @@
-//! Names of what a log holds, from the robot config: they become the JSON field names.
+//! Names of what a log holds, from the robot config: they become the messages' field names
+//! (JSON keys, protobuf fields).
 
 use super::record::{MAX_ACTUATORS, MAX_CHANNELS};
 
@@ -44,32 +45,69 @@ impl LogLayout {
 
     /// Field names of each channel, `t` first.
     pub fn fields(&self, topic: &str) -> Vec<String> {
-        let mut f = vec!["t".to_string()];
+        self.typed_fields(topic)
+            .into_iter()
+            .map(|(f, _)| f)
+            .collect()
+    }
+
+    /// Field names of each channel with what each holds, `t` first, in message order (a
+    /// protobuf schema numbers them from 1 in this order). `/log_stats` included.
+    pub fn typed_fields(&self, topic: &str) -> Vec<(String, FieldKind)> {
+        use FieldKind::{Bool, Double, Text, UInt};
+        let named = |names: &[String], kind: FieldKind, pre: &str, post: &str| {
+            names
+                .iter()
+                .map(|n| (format!("{pre}{n}{post}"), kind))
+                .collect::<Vec<_>>()
+        };
+        let fixed = |list: &[(&str, FieldKind)]| {
+            list.iter()
+                .map(|(n, k)| (n.to_string(), *k))
+                .collect::<Vec<_>>()
+        };
+        let mut f = vec![("t".to_string(), Double)];
         match topic {
             "/sensors" => {
-                f.extend(self.sensors.iter().cloned());
-                f.extend(self.sensors.iter().map(|s| format!("{s}_fresh")));
+                f.extend(named(&self.sensors, Double, "", ""));
+                f.extend(named(&self.sensors, Bool, "", "_fresh"));
             }
-            "/estimate" => f.extend(self.states.iter().cloned()),
+            "/estimate" => f.extend(named(&self.states, Double, "", "")),
             "/command" => {
-                f.extend(self.actuators.iter().map(|a| format!("requested_{a}")));
-                f.extend(self.actuators.iter().map(|a| format!("applied_{a}")));
-                f.push("enabled".into());
+                f.extend(named(&self.actuators, Double, "requested_", ""));
+                f.extend(named(&self.actuators, Double, "applied_", ""));
+                f.push(("enabled".into(), Bool));
             }
-            "/timing" => f.extend(
-                [
-                    "cycle",
-                    "period_ns",
-                    "compute_ns",
-                    "overrun",
-                    "rejected",
-                    "readmitted",
-                ]
-                .map(String::from),
-            ),
-            "/safety" => f.extend(["cycle", "tripped", "reason"].map(String::from)),
+            "/timing" => f.extend(fixed(&[
+                ("cycle", UInt),
+                ("period_ns", UInt),
+                ("compute_ns", UInt),
+                ("overrun", Bool),
+                ("rejected", UInt),
+                ("readmitted", UInt),
+            ])),
+            "/safety" => f.extend(fixed(&[
+                ("cycle", UInt),
+                ("tripped", Bool),
+                ("reason", Text),
+            ])),
+            "/log_stats" => f.extend(fixed(&[("records", UInt), ("dropped", UInt)])),
             _ => {}
         }
         f
     }
+}
+
+/// What a logged field holds (JSON has numbers, booleans and text; protobuf tells doubles from
+/// counts).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum FieldKind {
+    /// A double: a time in s, a sensor value, a state, a command.
+    Double,
+    /// A count: a cycle number, nanoseconds, estimator rejections.
+    UInt,
+    /// A flag.
+    Bool,
+    /// Text (the safety trip's reason).
+    Text,
 }

@@ -2,14 +2,17 @@
 //! that reads them back (damaged files included), and logs as identification data sets.
 //!
 //! The crate knows no robot and no runtime: what a log holds is named by plain data, a
-//! [`LogLayout`] of sensor, state and actuator names that become the JSON field names.
+//! [`LogLayout`] of sensor, state and actuator names that become the messages' field names.
 //!
 //! The loop hands a fixed-size [`CycleRecord`] to a bounded lock-free SPSC queue and never waits;
-//! a writer thread turns records into JSON messages (with JSON schemas, which any MCAP reader and
-//! Foxglove decode) on the channels `/sensors`, `/estimate`, `/command`, `/timing` and, on every
-//! change of the safety state, `/safety`. The robot config and the simulation's effects are
-//! stored as metadata. A full queue drops the record and counts it: the count is in the summary
-//! and in the file (`/log_stats` and the `upright.summary` metadata), never silent.
+//! a writer thread turns records into protobuf messages (each channel's schema a
+//! `FileDescriptorSet` in the file, which Foxglove and the official `mcap` readers decode; JSON
+//! with JSON schemas when a name cannot be a protobuf field, see [`MessageEncoding`]) in zstd
+//! chunks, on the channels `/sensors`, `/estimate`, `/command`, `/timing` and, on every change
+//! of the safety state, `/safety`. The reader reads both encodings (older logs are JSON). The
+//! robot config and the simulation's effects are stored as metadata. A full queue drops the
+//! record and counts it: the count is in the summary and in the file (`/log_stats` and the
+//! `upright.summary` metadata), never silent.
 //!
 //! Crash safety: the writer closes the current chunk every [`FLUSH_INTERVAL`], so after
 //! `kill -9` the file is readable up to its last closed chunk: at most that interval of data
@@ -26,10 +29,15 @@ mod crc32;
 mod damage;
 mod dataset;
 mod decode;
+mod encoding;
 mod fields;
 mod file_end;
 mod layout;
+mod mcap_out;
 pub mod parameter_note;
+mod proto_message;
+mod proto_schema;
+mod proto_wire;
 pub mod reader;
 pub mod record;
 pub mod summary;
@@ -40,7 +48,8 @@ pub use channels::{channel_schema, ChannelSchema, RecordJson, TOPICS};
 pub use completeness::{warnings, LogWarning};
 pub use damage::{Cut, Damage, Truncation};
 pub use dataset::{channel_list, is_mcap, log_dataset, DatasetError};
-pub use layout::{LayoutError, LogLayout};
+pub use encoding::MessageEncoding;
+pub use layout::{FieldKind, LayoutError, LogLayout};
 pub use parameter_note::{ParameterNote, PARAMETERS_TOPIC};
 pub use reader::{parse_log, read_log, LogContents, LogReadError};
 pub use record::{CycleRecord, MAX_ACTUATORS, MAX_CHANNELS};

@@ -21,7 +21,8 @@ use std::path::{Path, PathBuf};
 pub struct ChannelData {
     /// Field names, in schema order (`t` first).
     pub fields: Vec<String>,
-    /// One JSON object per message.
+    /// One field map per message (JSON messages as they are; protobuf messages decoded, every
+    /// schema field present, non-finite doubles as [`double_value`] spells them).
     pub messages: Vec<serde_json::Map<String, Value>>,
 }
 
@@ -35,12 +36,40 @@ impl ChannelData {
             self.messages
                 .iter()
                 .map(|m| match m.get(field) {
-                    Some(Value::Number(n)) => n.as_f64().unwrap_or(f64::NAN),
                     Some(Value::Bool(b)) => f64::from(u8::from(*b)),
-                    _ => f64::NAN,
+                    Some(v) => number(v).unwrap_or(f64::NAN),
+                    None => f64::NAN,
                 })
                 .collect(),
         )
+    }
+}
+
+/// The field-map value of a double: a JSON number, or for NaN and the infinities, which JSON
+/// numbers cannot hold, the text `"NaN"`, `"inf"` or `"-inf"` (what [`number`] reads back).
+/// Protobuf logs keep non-finite values this way; JSON logs wrote them as `null`.
+pub fn double_value(v: f64) -> Value {
+    match serde_json::Number::from_f64(v) {
+        Some(n) => Value::Number(n),
+        None if v.is_nan() => Value::String("NaN".into()),
+        None if v > 0.0 => Value::String("inf".into()),
+        None => Value::String("-inf".into()),
+    }
+}
+
+/// A field-map value as a number: a JSON number, a non-finite double as [`double_value`] spells
+/// it, or `null` (how JSON logs wrote a non-finite double) as NaN; `None` for anything else.
+pub fn number(v: &Value) -> Option<f64> {
+    match v {
+        Value::Number(n) => n.as_f64(),
+        Value::Null => Some(f64::NAN),
+        Value::String(s) => match s.as_str() {
+            "NaN" => Some(f64::NAN),
+            "inf" => Some(f64::INFINITY),
+            "-inf" => Some(f64::NEG_INFINITY),
+            _ => None,
+        },
+        _ => None,
     }
 }
 

@@ -4,7 +4,7 @@
 
 use super::damage::{Cut, Damage, Truncation};
 
-/// No record upright writes comes near this (chunks close at 256 KiB; the largest metadata is
+/// No record upright writes comes near this (chunks close at ~120 KiB; the largest metadata is
 /// the robot's TOML), so in a file cut short, a record claiming more is corruption, not a cut.
 pub(crate) const MAX_RECORD_LEN: u64 = 256 << 20;
 

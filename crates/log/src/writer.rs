@@ -1,12 +1,14 @@
 //! The writer thread: drains the queue into an MCAP file, closing a chunk every
 //! [`super::FLUSH_INTERVAL`].
 
-use super::channels::{channel_schema, RecordJson, TOPICS};
+use super::channels::TOPICS;
+use super::encoding::{add_channel, MessageEncoding, RecordEncoder, STATS_TOPIC};
 use super::layout::{LayoutError, LogLayout};
+use super::mcap_out::McapOut;
 use super::parameter_note::{parameters_schema, ParameterNote, PARAMETERS_TOPIC};
 use super::record::CycleRecord;
 use mcap::records::{MessageHeader, Metadata};
-use serde_json::{json, Value};
+use serde_json::Value;
 use std::collections::BTreeMap;
 use std::fs::File;
 use std::io::BufWriter;
@@ -15,6 +17,9 @@ use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::Arc;
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
+
+/// The zstd level of the chunks (BENCHMARKS.md, "Log size": sizes and the writer's CPU).
+const ZSTD_LEVEL: i32 = 15;
 
 /// Records the queue holds: 4 s at 1 kHz.
 pub(crate) const QUEUE_CAPACITY: usize = 4096;
@@ -132,8 +137,23 @@ impl LogHandle {
         effects_json: &str,
         capacity: usize,
     ) -> Result<Self, LogWriterError> {
+        let encoding = MessageEncoding::for_layout(&layout);
+        Self::start_encoded(path, layout, config_toml, effects_json, capacity, encoding)
+    }
+
+    /// [`LogHandle::start_with_capacity`] writing the per-cycle messages in `encoding` (what
+    /// [`MessageEncoding::for_layout`] picks otherwise: protobuf, or JSON for names protobuf
+    /// cannot hold).
+    pub fn start_encoded(
+        path: &Path,
+        layout: LogLayout,
+        config_toml: &str,
+        effects_json: &str,
+        capacity: usize,
+        encoding: MessageEncoding,
+    ) -> Result<Self, LogWriterError> {
         layout.validate()?;
-        let mut sink = McapSink::create(path, &layout)?;
+        let mut sink = McapSink::create(path, &layout, encoding)?;
         sink.metadata("upright.config", [("robot.toml", config_toml.to_string())])?;
         sink.metadata(
             "upright.effects",
@@ -248,19 +268,24 @@ fn drain(
 /// An open MCAP file with our channels.
 struct McapSink {
     path: PathBuf,
-    writer: mcap::Writer<BufWriter<File>>,
-    json: RecordJson,
+    writer: McapOut<BufWriter<File>>,
+    encoder: RecordEncoder,
     channels: [u16; TOPICS.len()],
     stats_channel: u16,
     /// `/parameters`, added with its first note.
     notes_channel: Option<u16>,
-    sequence: u32,
+    /// The last sequence number of each channel (MCAP counts messages per channel).
+    sequences: BTreeMap<u16, u32>,
     records: u64,
     last_t: u64,
 }
 
 impl McapSink {
-    fn create(path: &Path, layout: &LogLayout) -> Result<Self, LogWriterError> {
+    fn create(
+        path: &Path,
+        layout: &LogLayout,
+        encoding: MessageEncoding,
+    ) -> Result<Self, LogWriterError> {
         let io = |source| LogWriterError::Io {
             path: path.to_path_buf(),
             source,
@@ -269,38 +294,25 @@ impl McapSink {
             std::fs::create_dir_all(dir).map_err(io)?;
         }
         let file = File::create(path).map_err(io)?;
-        let options = mcap::WriteOptions::new()
-            .profile("upright")
-            // zstd level 9 on 256 KiB chunks, without per-message index records: a 1 kHz Bbot
-            // run is 5.9x smaller than uncompressed JSON (1.98 MB -> 0.34 MB for 2 s). Level 3
-            // gives 4.5x on the records; the message indexes alone were 130 kB of the 470 kB
-            // (16 bytes per message), and readers seek by the chunk indexes kept. 1 MB/s of
-            // records costs the writer thread under 2 % of a core.
-            .compression(Some(mcap::Compression::Zstd))
-            .compression_level(9)
-            .emit_message_indexes(false)
-            .chunk_size(Some(256 * 1024));
-        let mut writer = options
-            .create(BufWriter::new(file))
+        // Protobuf messages in zstd chunks of about 120 KiB, without message index records
+        // (readers find messages through the chunk indexes): BENCHMARKS.md, "Log size".
+        let mut writer = McapOut::new(BufWriter::new(file), "upright", ZSTD_LEVEL)
             .map_err(|e| mcap_err(path, e))?;
         let mut channels = [0u16; TOPICS.len()];
         for (slot, topic) in channels.iter_mut().zip(TOPICS) {
-            *slot = add_json_channel(&mut writer, topic, &layout.fields(topic), path)?;
+            *slot =
+                add_channel(&mut writer, encoding, layout, topic).map_err(|e| mcap_err(path, e))?;
         }
-        let stats_channel = add_json_channel(
-            &mut writer,
-            "/log_stats",
-            &["t".into(), "records".into(), "dropped".into()],
-            path,
-        )?;
+        let stats_channel = add_channel(&mut writer, encoding, layout, STATS_TOPIC)
+            .map_err(|e| mcap_err(path, e))?;
         Ok(Self {
             path: path.to_path_buf(),
             writer,
-            json: RecordJson::new(layout.clone()),
+            encoder: RecordEncoder::new(encoding, layout),
             channels,
             stats_channel,
             notes_channel: None,
-            sequence: 0,
+            sequences: BTreeMap::new(),
             records: 0,
             last_t: 0,
         })
@@ -323,28 +335,37 @@ impl McapSink {
             .map_err(|e| mcap_err(&self.path, e))
     }
 
+    /// Writes `value` as a JSON message.
     fn write(&mut self, channel: u16, t_ns: u64, value: &Value) -> Result<(), LogWriterError> {
         let data = serde_json::to_vec(value).map_err(|e| LogWriterError::Mcap {
             path: self.path.clone(),
             message: e.to_string(),
         })?;
-        self.sequence = self.sequence.wrapping_add(1);
+        self.write_bytes(channel, t_ns, &data)
+    }
+
+    /// Writes a message of `data` on `channel`, numbered in the channel's sequence.
+    fn write_bytes(&mut self, channel: u16, t_ns: u64, data: &[u8]) -> Result<(), LogWriterError> {
+        let sequence = self.sequences.entry(channel).or_insert(0);
+        *sequence = sequence.wrapping_add(1);
         let header = MessageHeader {
             channel_id: channel,
-            sequence: self.sequence,
+            sequence: *sequence,
             log_time: t_ns,
             publish_time: t_ns,
         };
         self.writer
-            .write_to_known_channel(&header, &data)
+            .write_to_known_channel(&header, data)
             .map_err(|e| mcap_err(&self.path, e))
     }
 
     fn record(&mut self, r: &CycleRecord) -> Result<(), LogWriterError> {
-        let mut json = std::mem::replace(&mut self.json, RecordJson::new(LogLayout::default()));
+        // The encoder is taken out while it writes through `self` (an empty stand-in meanwhile).
+        let stand_in = RecordEncoder::new(MessageEncoding::Json, &LogLayout::default());
+        let mut encoder = std::mem::replace(&mut self.encoder, stand_in);
         let ch = self.channels;
-        let written = json.encode(r, |topic, value| self.write(ch[topic], r.t_ns, value));
-        self.json = json;
+        let written = encoder.encode(r, |topic, data| self.write_bytes(ch[topic], r.t_ns, data));
+        self.encoder = encoder;
         written?;
         self.records += 1;
         self.last_t = r.t_ns;
@@ -378,9 +399,8 @@ impl McapSink {
     }
 
     fn finish(mut self, dropped: u64) -> Result<LogSummary, LogWriterError> {
-        let stats =
-            json!({"t": self.last_t as f64 * 1e-9, "records": self.records, "dropped": dropped});
-        self.write(self.stats_channel, self.last_t, &stats)?;
+        let stats = self.encoder.stats(self.last_t, self.records, dropped);
+        self.write_bytes(self.stats_channel, self.last_t, &stats)?;
         let (records, path) = (self.records, self.path.clone());
         self.metadata(
             "upright.summary",
@@ -391,7 +411,6 @@ impl McapSink {
         )?;
         self.writer.finish().map_err(|e| mcap_err(&path, e))?;
         let span_s = self.last_t as f64 * 1e-9;
-        // Dropping the writer flushes its buffer: the file then has its final size.
         drop(self);
         let bytes = std::fs::metadata(&path).map_or(0, |m| m.len());
         Ok(LogSummary {
@@ -409,22 +428,6 @@ fn mcap_err(path: &Path, e: mcap::McapError) -> LogWriterError {
         path: path.to_path_buf(),
         message: e.to_string(),
     }
-}
-
-/// A JSON-encoded channel with a JSON Schema naming every field (what Foxglove needs to plot).
-fn add_json_channel(
-    writer: &mut mcap::Writer<BufWriter<File>>,
-    topic: &str,
-    fields: &[String],
-    path: &Path,
-) -> Result<u16, LogWriterError> {
-    let schema = channel_schema(topic, fields);
-    let schema_id = writer
-        .add_schema(&schema.name, "jsonschema", schema.text.as_bytes())
-        .map_err(|e| mcap_err(path, e))?;
-    writer
-        .add_channel(schema_id, topic, "json", &BTreeMap::new())
-        .map_err(|e| mcap_err(path, e))
 }
 
 /// `bytes` in B, kB, MB or GB (powers of 1000), three significant figures.

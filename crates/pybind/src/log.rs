@@ -8,7 +8,7 @@ use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
 use serde_json::Value;
-use upright_log::reader::ChannelData;
+use upright_log::reader::{number, ChannelData};
 use upright_log::{read_log, warnings, CycleRecord, LogHandle, LogLayout, LogWriterError};
 
 use crate::errors::{compute, io_error, log_error, UprightError};
@@ -33,17 +33,13 @@ fn column(channel: &ChannelData, field: &str) -> Column {
                 .collect(),
         );
     }
-    let numeric = values
-        .iter()
-        .all(|v| matches!(v, None | Some(Value::Number(_)) | Some(Value::Null)));
+    // Numbers, `null` (a JSON log's NaN) and a protobuf log's "NaN"/"inf"/"-inf" doubles.
+    let numeric = values.iter().all(|v| v.is_none_or(|v| number(v).is_some()));
     if numeric {
         return Column::Number(
             values
                 .iter()
-                .map(|v| match v {
-                    Some(Value::Number(n)) => n.as_f64().unwrap_or(f64::NAN),
-                    _ => f64::NAN,
-                })
+                .map(|v| v.and_then(number).unwrap_or(f64::NAN))
                 .collect(),
         );
     }

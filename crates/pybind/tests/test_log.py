@@ -111,18 +111,23 @@ def test_reads_a_log_of_the_real_loop(tmp_path):
 
 
 def test_the_official_mcap_reader_reads_the_zstd_log(log_path):
-    """The runtime compresses chunks with zstd; the official `mcap` reader (PyPI) inflates them
-    and finds every message upright.log.read does, with the same values."""
-    import json
-
+    """The runtime writes protobuf messages in zstd chunks; the official `mcap` reader (PyPI)
+    inflates them, `protobuf` builds the message class from the FileDescriptorSet in the file,
+    and every message upright.log.read finds comes back with the same values."""
+    pytest.importorskip("google.protobuf")
+    from google.protobuf import descriptor_pb2, descriptor_pool, message_factory
     from mcap.reader import make_reader
 
     with open(log_path, "rb") as f:
         reader = make_reader(f)
         chunks = reader.get_summary().chunk_indexes
         assert chunks and {c.compression for c in chunks} == {"zstd"}
-        pitch = [
-            json.loads(message.data)["pitch"]
-            for _, channel, message in reader.iter_messages(topics=["/sensors"])
-        ]
-    np.testing.assert_allclose(pitch, upright.log.read(log_path)["/sensors"]["pitch"])
+        pitch = []
+        for schema, channel, message in reader.iter_messages(topics=["/sensors"]):
+            assert (schema.encoding, channel.message_encoding) == ("protobuf", "protobuf")
+            pool = descriptor_pool.DescriptorPool()
+            for file in descriptor_pb2.FileDescriptorSet.FromString(schema.data).file:
+                pool.Add(file)
+            cls = message_factory.GetMessageClass(pool.FindMessageTypeByName(schema.name))
+            pitch.append(cls.FromString(message.data).pitch)
+    np.testing.assert_array_equal(pitch, upright.log.read(log_path)["/sensors"]["pitch"])
