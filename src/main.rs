@@ -56,10 +56,14 @@ enum Command {
     /// from `--mocap-port` (default: `backend.odrive.mocap_port`); `upright emulate odrive
     /// --physics doggo` prints the two boards' terminals, then the MoCap terminal. `--transport
     /// shm` (Bbot only) starts `upright node hardware` and `upright node controller` as two child
-    /// processes sharing one session, waits for both and reports each exit. SIGINT/SIGTERM stop
-    /// the loop cleanly and finalize the MCAP log.
+    /// processes sharing one session, waits for both and reports each exit; `--transport zenoh`
+    /// does the same over Zenoh on a free loopback port (the hardware node also publishes
+    /// telemetry under upright/<robot>/<channel>). SIGINT/SIGTERM stop the loop cleanly and
+    /// finalize the MCAP log.
     ///
     /// Example: upright run --robot robots/bbot.toml --transport shm --duration 2 --seed 7 --log runs/
+    ///
+    /// Example: upright run --robot robots/bbot.toml --transport zenoh --duration 2
     ///
     /// Example: upright run --robot robots/doggo.toml --duration 3
     ///
@@ -90,10 +94,16 @@ enum Command {
     ///
     /// Exit status: 0 done; 1 bad input; 130 stopped by a signal.
     Robustness(upright::app::robustness::RobustnessArgs),
-    /// One node of a two-process run (started by `upright run --transport shm`, or by hand).
+    /// One node of a two-process run (started by `upright run --transport shm|zenoh`, or by
+    /// hand; over Zenoh the two may be on two hosts).
     ///
     /// Example: upright node hardware --robot robots/bbot.toml --session s1 &
     ///          upright node controller --robot robots/bbot.toml --session s1
+    ///
+    /// Example: (robot) upright node hardware --robot robots/bbot.toml --session s1
+    ///          --transport zenoh --zenoh-listen tcp/192.168.1.20:7447 --zenoh-open-network
+    ///          (laptop) upright node controller --robot robots/bbot.toml --session s1
+    ///          --transport zenoh --zenoh-connect tcp/192.168.1.20:7447
     Node {
         #[command(subcommand)]
         role: NodeRole,

@@ -23,6 +23,8 @@ pub enum TransportKind {
     /// Two processes (`upright node hardware` and `upright node controller`) over iceoryx2
     /// shared memory.
     Shm,
+    /// Two processes over Zenoh (TCP): the nodes can run on two hosts.
+    Zenoh,
 }
 
 impl std::fmt::Display for TransportKind {
@@ -31,6 +33,7 @@ impl std::fmt::Display for TransportKind {
         f.write_str(match self {
             Self::Inproc => "inproc",
             Self::Shm => "shm",
+            Self::Zenoh => "zenoh",
         })
     }
 }
@@ -240,9 +243,111 @@ pub struct RunArgs {
     /// Robot, backend, pace, duration, seed, log.
     #[command(flatten)]
     pub common: RunCommon,
-    /// One process, or two over shared memory.
+    /// One process, or two over shared memory or Zenoh.
     #[arg(long, value_enum, default_value_t = TransportKind::Inproc)]
     pub transport: TransportKind,
+    /// `--transport zenoh`: the nodes meet on a free loopback port; `--zenoh-listen` adds
+    /// endpoints the hardware node also listens on (for watchers), `--zenoh-connect` is refused.
+    #[command(flatten)]
+    pub zenoh: ZenohArgs,
+    /// `--transport zenoh`: the hardware node's telemetry.
+    #[command(flatten)]
+    pub telemetry: TelemetryArgs,
+}
+
+/// A node's Zenoh endpoints (`--transport zenoh`).
+#[derive(Clone, Debug, Default, PartialEq, Eq, clap::Args)]
+pub struct ZenohArgs {
+    /// Zenoh endpoint to listen on, once per endpoint (default for the hardware node
+    /// tcp/127.0.0.1:7447, this machine only; the controller node listens nowhere).
+    ///
+    /// Example: --zenoh-listen tcp/192.168.1.20:7447 --zenoh-open-network
+    #[arg(long, value_name = "tcp/ADDR:PORT")]
+    pub zenoh_listen: Vec<String>,
+    /// Zenoh endpoint to connect to, once per endpoint (default for the controller node
+    /// tcp/127.0.0.1:7447; the hardware node connects nowhere). Retried until it answers.
+    ///
+    /// Example: --zenoh-connect tcp/robot.local:7447
+    #[arg(long, value_name = "tcp/HOST:PORT")]
+    pub zenoh_connect: Vec<String>,
+    /// Allow listening on an address other than loopback: anyone who reaches it can command
+    /// the robot (README, "Two hosts over Zenoh": access control).
+    #[arg(long)]
+    pub zenoh_open_network: bool,
+    /// A Zenoh configuration file (JSON5) to start from, e.g. with `access_control` rules;
+    /// mode, endpoints and scouting are always set by the flags above.
+    #[arg(long, value_name = "FILE")]
+    pub zenoh_config: Option<PathBuf>,
+}
+
+/// The hardware node's Zenoh telemetry.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::Args)]
+pub struct TelemetryArgs {
+    /// `--transport zenoh`: publish the logged channels of every Nth cycle under
+    /// upright/<robot>/<channel> (and every cycle whose safety state changes); 0 turns the
+    /// telemetry off.
+    #[arg(long, value_name = "N", default_value_t = 10)]
+    pub zenoh_telemetry_every: u64,
+}
+
+impl ZenohArgs {
+    /// The endpoints these flags ask for, `default` where none are given.
+    pub fn endpoints(
+        &self,
+        default: crate::transport::zenoh_link::ZenohEndpoints,
+    ) -> crate::transport::zenoh_link::ZenohEndpoints {
+        let pick = |given: &[String], default: Vec<String>| {
+            if self.zenoh_listen.is_empty() && self.zenoh_connect.is_empty() {
+                default
+            } else {
+                given.to_vec()
+            }
+        };
+        crate::transport::zenoh_link::ZenohEndpoints {
+            listen: pick(&self.zenoh_listen, default.listen),
+            connect: pick(&self.zenoh_connect, default.connect),
+            open_network: self.zenoh_open_network,
+            config_file: self.zenoh_config.clone(),
+        }
+    }
+
+    /// Whether any Zenoh flag was given (refused without `--transport zenoh`).
+    pub fn any(&self) -> bool {
+        *self != Self::default()
+    }
+}
+
+impl TelemetryArgs {
+    /// The decimation, range-checked: `None` for off.
+    pub fn every(&self) -> Result<Option<u64>, AppError> {
+        use crate::transport::zenoh_link::MAX_EVERY;
+        match self.zenoh_telemetry_every {
+            0 => Ok(None),
+            n if n <= MAX_EVERY => Ok(Some(n)),
+            n => Err(flag_error(
+                "zenoh-telemetry-every",
+                &format!("{n}: expected 0 (off) to {MAX_EVERY} cycles"),
+            )),
+        }
+    }
+}
+
+/// The transport of a node: shared memory or Zenoh (a node is never in process).
+pub fn node_transport(
+    transport: TransportKind,
+    zenoh: &ZenohArgs,
+) -> Result<TransportKind, AppError> {
+    match transport {
+        TransportKind::Inproc => Err(flag_error(
+            "transport",
+            "inproc: a node runs over shm or zenoh",
+        )),
+        TransportKind::Shm if zenoh.any() => Err(flag_error(
+            "transport",
+            "the --zenoh-* flags need --transport zenoh",
+        )),
+        t => Ok(t),
+    }
 }
 
 /// `upright node hardware`.
@@ -265,6 +370,15 @@ pub struct HardwareNodeArgs {
     /// Seconds of run time to keep logging after the command watchdog tripped, then stop.
     #[arg(long, value_name = "S", default_value_t = 0.5)]
     pub linger_after_trip: f64,
+    /// Shared memory (this machine) or Zenoh (the controller may be on another host).
+    #[arg(long, value_enum, default_value_t = TransportKind::Shm)]
+    pub transport: TransportKind,
+    /// `--transport zenoh`: where to listen and connect.
+    #[command(flatten)]
+    pub zenoh: ZenohArgs,
+    /// `--transport zenoh`: the telemetry.
+    #[command(flatten)]
+    pub telemetry: TelemetryArgs,
 }
 
 /// `upright node controller`.
@@ -289,6 +403,12 @@ pub struct ControllerNodeArgs {
     /// Real-time priority, idle CPUs, pinning, for the controller's loop.
     #[command(flatten)]
     pub realtime: RealtimeArgs,
+    /// Shared memory (the hardware node on this machine) or Zenoh (on this or another host).
+    #[arg(long, value_enum, default_value_t = TransportKind::Shm)]
+    pub transport: TransportKind,
+    /// `--transport zenoh`: where to connect (and listen).
+    #[command(flatten)]
+    pub zenoh: ZenohArgs,
 }
 
 fn flag_error(flag: &'static str, message: &str) -> AppError {

@@ -1,14 +1,15 @@
 //! `upright run`, `upright node hardware` and `upright node controller`: arguments in, report
 //! and exit status out.
 
-use super::args::{ControllerNodeArgs, HardwareNodeArgs, RunArgs, TransportKind};
+use super::args::{node_transport, ControllerNodeArgs, HardwareNodeArgs, RunArgs, TransportKind};
 use super::controller::{run_controller, ControllerSettings};
 use super::error::AppError;
 use super::hardware::{run_hardware, HardwareSettings};
 use super::inproc::run_inproc;
 use super::settings::{LoadedRobot, RunSettings};
-use super::spawn::run_shm;
+use super::spawn::{run_split, zenoh_node_args};
 use super::summary::run_failure;
+use crate::transport::zenoh_link::ZenohEndpoints;
 use crate::transport::ControllerNodeError;
 use std::io::Write as _;
 use std::process::ExitCode;
@@ -52,20 +53,38 @@ pub fn run_command(args: &RunArgs, stop: &AtomicBool) -> ExitCode {
             }
             Err(e) => fail("upright run", &e),
         },
-        TransportKind::Shm if settings.backend != super::settings::Backend::Sim => fail(
+        t if settings.backend != super::settings::Backend::Sim => fail(
             "upright run",
             &AppError::Unsupported {
                 path: robot.path.clone(),
-                message: "--transport shm runs the simulated backend only; run a hardware \
-                          backend with --transport inproc"
-                    .into(),
+                message: format!(
+                    "--transport {t} runs the simulated backend only; run a hardware \
+                     backend with --transport inproc"
+                ),
             },
         ),
-        TransportKind::Shm => run_shm_command(&robot, &settings, stop),
+        TransportKind::Shm if args.zenoh.any() => fail(
+            "upright run",
+            &AppError::Argument {
+                flag: "transport",
+                message: "the --zenoh-* flags need --transport zenoh".into(),
+            },
+        ),
+        TransportKind::Shm => run_split_command(&robot, &settings, (Vec::new(), Vec::new()), stop),
+        TransportKind::Zenoh => match zenoh_node_args(&args.zenoh, &args.telemetry) {
+            Ok(extra) => run_split_command(&robot, &settings, extra, stop),
+            Err(e) => fail("upright run", &e),
+        },
     }
 }
 
-fn run_shm_command(robot: &LoadedRobot, settings: &RunSettings, stop: &AtomicBool) -> ExitCode {
+/// Runs the two nodes as child processes, each with its extra arguments (hardware, controller).
+fn run_split_command(
+    robot: &LoadedRobot,
+    settings: &RunSettings,
+    extra: (Vec<String>, Vec<String>),
+    stop: &AtomicBool,
+) -> ExitCode {
     let exe = match std::env::current_exe() {
         Ok(exe) => exe,
         Err(source) => {
@@ -77,7 +96,7 @@ fn run_shm_command(robot: &LoadedRobot, settings: &RunSettings, stop: &AtomicBoo
         println!("{role} node pid {pid}");
         let _ = std::io::stdout().flush();
     };
-    match run_shm(&exe, &robot.path, settings, stop, on_spawn) {
+    match run_split(&exe, &robot.path, settings, &extra, stop, on_spawn) {
         Ok(report) => {
             println!("hardware node exit: {}", report.hardware);
             println!("controller node exit: {}", report.controller);
@@ -113,6 +132,13 @@ pub fn hardware_command(args: &HardwareNodeArgs, stop: &AtomicBool) -> ExitCode 
             connect_timeout: seconds("connect-timeout", args.connect_timeout)?,
             command_timeout: Duration::from_millis(args.command_timeout_ms),
             linger_after_trip: seconds("linger-after-trip", args.linger_after_trip)?,
+            zenoh: match node_transport(args.transport, &args.zenoh)? {
+                TransportKind::Zenoh => Some(super::zenoh_nodes::ZenohHardwareSettings {
+                    endpoints: args.zenoh.endpoints(ZenohEndpoints::hardware_default()),
+                    telemetry_every: args.telemetry.every()?,
+                }),
+                _ => None,
+            },
         };
         run_hardware(&robot, &hw, stop)
     })();
@@ -147,6 +173,12 @@ pub fn controller_command(args: &ControllerNodeArgs, stop: &AtomicBool) -> ExitC
             session: args.session.clone(),
             connect_timeout: seconds("connect-timeout", args.connect_timeout)?,
             silence_timeout: seconds("silence-timeout", args.silence_timeout)?,
+            zenoh: match node_transport(args.transport, &args.zenoh)? {
+                TransportKind::Zenoh => {
+                    Some(args.zenoh.endpoints(ZenohEndpoints::controller_default()))
+                }
+                _ => None,
+            },
         };
         run_controller(&robot, &ctl, stop)
     })();

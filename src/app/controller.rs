@@ -7,9 +7,9 @@ use super::file_controller::file_controller;
 use super::robot_size::with_robot_size;
 use super::settings::{LoadedRobot, RobotKind};
 use crate::runner::{realtime, RealtimeOptions, RealtimeReport};
-use crate::transport::services::Session;
-use crate::transport::{run_controller_node, ControllerNodeOutcome};
-use iceoryx2::prelude::PortFactory;
+use crate::transport::shm_link::ShmController;
+use crate::transport::zenoh_link::{ZenohController, ZenohEndpoints};
+use crate::transport::{run_controller_node_on, ControllerLink, ControllerNodeOutcome};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
@@ -24,6 +24,8 @@ pub struct ControllerSettings {
     pub connect_timeout: Duration,
     /// How long the hardware node may stay silent once running before it counts as lost.
     pub silence_timeout: Duration,
+    /// `--transport zenoh`: where to connect (and listen); `None` for shared memory.
+    pub zenoh: Option<ZenohEndpoints>,
 }
 
 /// Runs the controller node of `settings.session` for `robot`; says what real time the OS
@@ -68,19 +70,43 @@ fn serve<C, const NY: usize, const NU: usize>(
 where
     C: crate::runner::LoopController<NY, NU>,
 {
-    if !wait_for_hardware(&settings.session, settings.connect_timeout, stop)? {
+    let id = u64::from(std::process::id());
+    match &settings.zenoh {
+        None => {
+            let mut link = ShmController::open(&settings.session)?;
+            serve_on::<_, _, NY, NU>(&mut link, controller, id, settings, stop)
+        }
+        Some(endpoints) => {
+            let mut link = ZenohController::open(&settings.session, id, endpoints)?;
+            serve_on::<_, _, NY, NU>(&mut link, controller, id, settings, stop)
+        }
+    }
+}
+
+/// [`serve`] over `link`.
+fn serve_on<L, C, const NY: usize, const NU: usize>(
+    link: &mut L,
+    controller: &mut C,
+    id: u64,
+    settings: &ControllerSettings,
+    stop: &AtomicBool,
+) -> Result<(ControllerNodeOutcome, RealtimeReport), AppError>
+where
+    L: ControllerLink,
+    C: crate::runner::LoopController<NY, NU>,
+{
+    if !wait_for_hardware(link, settings.connect_timeout, stop) {
         return Err(AppError::HardwareNode(format!(
             "no hardware node in session `{}` within {:.1} s",
             settings.session,
             settings.connect_timeout.as_secs_f64()
         )));
     }
-    let id = u64::from(std::process::id());
     // On this thread, which runs the node's loop; held until the loop is done.
     let (granted, _hold) = realtime::apply(settings.realtime);
-    let outcome = run_controller_node::<_, NY, NU>(
+    let outcome = run_controller_node_on::<_, _, NY, NU>(
+        link,
         controller,
-        &settings.session,
         id,
         settings.silence_timeout,
         stop,
@@ -88,19 +114,18 @@ where
     Ok((outcome, granted))
 }
 
-/// Waits until the session's state service has a publisher (the hardware node is set up).
-fn wait_for_hardware(
-    session: &str,
+/// Waits until the session has a hardware node (it is set up), or a stop request.
+fn wait_for_hardware<L: ControllerLink>(
+    link: &mut L,
     timeout: Duration,
     stop: &AtomicBool,
-) -> Result<bool, AppError> {
-    let s = Session::open(session)?;
+) -> bool {
     let until = Instant::now() + timeout;
     while Instant::now() < until && !stop.load(Ordering::Relaxed) {
-        if s.state.dynamic_config().number_of_publishers() > 0 {
-            return Ok(true);
+        if link.hardware_alive() {
+            return true;
         }
         std::thread::sleep(Duration::from_millis(5));
     }
-    Ok(stop.load(Ordering::Relaxed))
+    stop.load(Ordering::Relaxed)
 }

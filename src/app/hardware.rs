@@ -32,6 +32,8 @@ pub struct HardwareSettings {
     pub command_timeout: Duration,
     /// How long (of run time) to keep running after the watchdog tripped.
     pub linger_after_trip: Duration,
+    /// `--transport zenoh`: its endpoints and telemetry; `None` for shared memory.
+    pub zenoh: Option<super::zenoh_nodes::ZenohHardwareSettings>,
 }
 
 /// What the hardware node reports.
@@ -47,6 +49,8 @@ pub struct HardwareSummary {
     pub live: Option<crate::live::LiveSummary>,
     /// Real-time priority, pinning and idle CPUs as granted for the node's loop.
     pub realtime: RealtimeReport,
+    /// What the Zenoh telemetry did (`--transport zenoh` with telemetry on).
+    pub telemetry: Option<crate::transport::zenoh_link::TelemetrySummary>,
 }
 
 /// Runs the hardware node of `settings.session` for `robot` (Bbot, or a robot that is files
@@ -143,24 +147,39 @@ where
     // On this thread, which runs the node's loop; held until the loop is done.
     let (realtime, _hold) = realtime::apply(settings.run.realtime);
     let progress = RunProgress::watch(robot.config.name.clone(), options.cycles, bot.counter());
-    let outcome = run_hardware_node(
-        bot,
-        safety,
-        &settings.session,
-        &options,
-        stop,
-        Some(&mut log),
-    );
+    let outcome = match &settings.zenoh {
+        None => run_hardware_node(
+            bot,
+            safety,
+            &settings.session,
+            &options,
+            stop,
+            Some(&mut log),
+        )
+        .map(|o| (o, None))
+        .map_err(|e| AppError::HardwareNode(e.to_string())),
+        Some(z) => super::zenoh_nodes::run_zenoh_hardware(
+            bot,
+            safety,
+            &robot.config.name,
+            &settings.session,
+            z,
+            &options,
+            stop,
+            &mut log,
+        ),
+    };
     progress.finish();
     let log = log.finish()?;
     let live = live.map(crate::live::LiveServer::finish);
-    let outcome = outcome.map_err(|e| AppError::HardwareNode(e.to_string()))?;
+    let (outcome, telemetry) = outcome?;
     Ok(HardwareSummary {
         outcome,
         balance: bot.stats(),
         log,
         live,
         realtime,
+        telemetry,
     })
 }
 
@@ -203,6 +222,9 @@ impl std::fmt::Display for HardwareSummary {
             self.log.dropped,
             self.log.size_text()
         )?;
+        if let Some(t) = &self.telemetry {
+            write!(f, "\ntelemetry: {t}")?;
+        }
         match &self.live {
             Some(live) => write!(f, "\nlive: {live}"),
             None => Ok(()),

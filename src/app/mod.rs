@@ -35,6 +35,7 @@ pub mod run_log;
 pub mod settings;
 pub mod spawn;
 pub mod summary;
+pub mod zenoh_nodes;
 
 pub use error::AppError;
 pub use hardware::{run_hardware, HardwareSettings, HardwareSummary};

@@ -1,4 +1,4 @@
-//! `upright run --transport shm`: the hardware node and the controller node as two child
+//! `upright run --transport shm|zenoh`: the hardware node and the controller node as two child
 //! processes of this executable, sharing one session; waits for both and reports each exit.
 //! A stop request (SIGINT/SIGTERM to this process) is passed on to both children as SIGTERM.
 
@@ -106,26 +106,97 @@ fn node_args(role: &str, robot: &Path, session: &str, settings: &RunSettings) ->
     args
 }
 
-/// Starts both nodes with `exe`, tells `on_spawn` each role and process id, and waits for both.
+/// Starts both nodes with `exe` over shared memory, tells `on_spawn` each role and process id,
+/// and waits for both.
 pub fn run_shm(
     exe: &Path,
     robot: &Path,
     settings: &RunSettings,
     stop: &AtomicBool,
+    on_spawn: impl FnMut(&str, u32),
+) -> Result<ShmReport, AppError> {
+    run_split(
+        exe,
+        robot,
+        settings,
+        &(Vec::new(), Vec::new()),
+        stop,
+        on_spawn,
+    )
+}
+
+/// The transport arguments of `upright run --transport zenoh`'s two nodes (hardware,
+/// controller): they meet on a free port of the loopback interface; the hardware node also
+/// listens where `--zenoh-listen` says, for watchers.
+pub fn zenoh_node_args(
+    zenoh: &super::args::ZenohArgs,
+    telemetry: &super::args::TelemetryArgs,
+) -> Result<(Vec<String>, Vec<String>), AppError> {
+    if !zenoh.zenoh_connect.is_empty() {
+        return Err(AppError::Argument {
+            flag: "zenoh-connect",
+            message: "upright run connects its two nodes itself; run `upright node controller \
+                      --transport zenoh --zenoh-connect ...` to reach a hardware node elsewhere"
+                .into(),
+        });
+    }
+    let every = telemetry.every()?;
+    let port = std::net::TcpListener::bind("127.0.0.1:0")
+        .and_then(|l| l.local_addr())
+        .map_err(|source| AppError::Process {
+            what: "finding a free loopback port for the nodes".into(),
+            source,
+        })?
+        .port();
+    let meet = format!("tcp/127.0.0.1:{port}");
+    let mut listen = vec![meet.clone()];
+    listen.extend(zenoh.zenoh_listen.iter().cloned());
+    crate::transport::zenoh_link::ZenohEndpoints {
+        listen: listen.clone(),
+        connect: Vec::new(),
+        open_network: zenoh.zenoh_open_network,
+        config_file: None,
+    }
+    .check()?;
+    let mut hw: Vec<String> = vec!["--transport".into(), "zenoh".into()];
+    for e in listen {
+        hw.extend(["--zenoh-listen".into(), e]);
+    }
+    if zenoh.zenoh_open_network {
+        hw.push("--zenoh-open-network".into());
+    }
+    hw.extend([
+        "--zenoh-telemetry-every".into(),
+        every.unwrap_or(0).to_string(),
+    ]);
+    let mut ctl: Vec<String> = vec!["--transport".into(), "zenoh".into()];
+    ctl.extend(["--zenoh-connect".into(), meet]);
+    if let Some(file) = &zenoh.zenoh_config {
+        for args in [&mut hw, &mut ctl] {
+            args.extend(["--zenoh-config".into(), file.display().to_string()]);
+        }
+    }
+    Ok((hw, ctl))
+}
+
+/// Starts both nodes with `exe`, each with its `extra` arguments (hardware, controller), tells
+/// `on_spawn` each role and process id, and waits for both.
+pub fn run_split(
+    exe: &Path,
+    robot: &Path,
+    settings: &RunSettings,
+    extra: &(Vec<String>, Vec<String>),
+    stop: &AtomicBool,
     mut on_spawn: impl FnMut(&str, u32),
 ) -> Result<ShmReport, AppError> {
     let session = new_session_name();
-    let mut hardware = spawn(
-        exe,
-        &hardware_args(robot, &session, settings),
-        "hardware node",
-    )?;
+    let mut hw_args = hardware_args(robot, &session, settings);
+    hw_args.extend(extra.0.iter().cloned());
+    let mut hardware = spawn(exe, &hw_args, "hardware node")?;
     on_spawn("hardware", hardware.id());
-    let mut controller = match spawn(
-        exe,
-        &controller_args(robot, &session, settings),
-        "controller node",
-    ) {
+    let mut ctl_args = controller_args(robot, &session, settings);
+    ctl_args.extend(extra.1.iter().cloned());
+    let mut controller = match spawn(exe, &ctl_args, "controller node") {
         Ok(c) => c,
         Err(e) => {
             terminate(&hardware);

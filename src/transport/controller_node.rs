@@ -1,9 +1,12 @@
 //! The controller node: answers every state with a command until the hardware node says done,
-//! and reports the hardware node's death instead of waiting forever.
+//! and reports the hardware node's death instead of waiting forever. Written once against
+//! [`ControllerLink`], for every transport.
 
 use super::hardware_node::LIVENESS_POLL;
-use super::messages::{CommandMsg, StateMsg, HELLO};
-use super::services::{err, split_id, Session, TransportError};
+use super::link::{ControllerLink, TransportError};
+use super::messages::{CommandMsg, HELLO};
+use super::services::split_id;
+use super::shm_link::ShmController;
 use crate::log::record::{fill, MAX_ACTUATORS, MAX_CHANNELS};
 use crate::runner::LoopController;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -24,7 +27,7 @@ pub struct ControllerNodeOutcome {
 /// Why the controller node stopped.
 #[derive(Debug, thiserror::Error)]
 pub enum ControllerNodeError {
-    /// Shared memory failed.
+    /// The transport failed.
     #[error(transparent)]
     Transport(#[from] TransportError),
     /// The hardware node stopped publishing (it died, or hung).
@@ -72,7 +75,10 @@ fn after(last_cycle: &Option<u64>) -> String {
     last_cycle.map_or("before its first state".into(), |c| format!("cycle {c}"))
 }
 
-/// Runs `controller` as the controller of `session` with identity `id`.
+/// How often a controller that has no state yet repeats its hello.
+const HELLO_EVERY: Duration = Duration::from_millis(20);
+
+/// Runs `controller` as the controller of `session` over iceoryx2 with identity `id`.
 pub fn run_controller_node<C, const NY: usize, const NU: usize>(
     controller: &mut C,
     session: &str,
@@ -83,17 +89,22 @@ pub fn run_controller_node<C, const NY: usize, const NU: usize>(
 where
     C: LoopController<NY, NU>,
 {
-    let s = Session::open(session)?;
-    let state = s
-        .state
-        .subscriber_builder()
-        .create()
-        .map_err(|e| err("state subscriber")(&e))?;
-    let command = s
-        .command
-        .publisher_builder()
-        .create()
-        .map_err(|e| err("command publisher")(&e))?;
+    let mut link = ShmController::open(session)?;
+    run_controller_node_on::<_, _, NY, NU>(&mut link, controller, id, silence_timeout, stop)
+}
+
+/// Runs `controller` as the controller of `link`'s session with identity `id`.
+pub fn run_controller_node_on<L, C, const NY: usize, const NU: usize>(
+    link: &mut L,
+    controller: &mut C,
+    id: u64,
+    silence_timeout: Duration,
+    stop: &AtomicBool,
+) -> Result<ControllerNodeOutcome, ControllerNodeError>
+where
+    L: ControllerLink,
+    C: LoopController<NY, NU>,
+{
     let hello = CommandMsg {
         controller_id: id,
         seq: HELLO,
@@ -102,7 +113,7 @@ where
         enable: 0,
         rejected: 0,
         readmitted: 0,
-        publisher: split_id(command.id().value()),
+        publisher: split_id(link.identity()),
     };
     let mut out = ControllerNodeOutcome {
         cycles: 0,
@@ -114,19 +125,16 @@ where
     let mut last_hello = None::<Instant>;
     let mut last_asked = Instant::now();
     let mut frame = SensorFrame::<NY>::default();
-    let mut spins = 0u32;
     loop {
         if stop.load(Ordering::Relaxed) {
             out.stopped = true;
             return Ok(out);
         }
-        let Some(sample) = state.receive().map_err(|e| err("receive state")(&e))? else {
-            if last_cycle.is_none()
-                && last_hello.is_none_or(|t| t.elapsed() > Duration::from_millis(20))
-            {
-                command
-                    .send_copy(hello)
-                    .map_err(|e| err("send hello")(&e))?;
+        // Wake for the next hello, the silence timeout, the next liveness poll, the stop flag.
+        let until = Instant::now() + HELLO_EVERY.min(LIVENESS_POLL);
+        let Some(mut msg) = link.next_state(until.min(last_heard + silence_timeout))? else {
+            if last_cycle.is_none() && last_hello.is_none_or(|t| t.elapsed() >= HELLO_EVERY) {
+                link.send_command(&hello)?;
                 last_hello = Some(Instant::now());
             }
             if last_heard.elapsed() > silence_timeout {
@@ -135,39 +143,29 @@ where
                     waited: last_heard.elapsed(),
                 });
             }
-            // Once it has served states, a hardware node whose publisher is gone has died or
+            // Once it has served states, a hardware node the transport says is gone has died or
             // stopped: no need to wait out the silence timeout.
             if last_cycle.is_some() && last_asked.elapsed() >= LIVENESS_POLL {
                 last_asked = Instant::now();
                 // A stop requested meanwhile wins: the hardware node may have stopped on it.
-                if !s.hardware_alive() && !stop.load(Ordering::Relaxed) {
+                if !link.hardware_alive() && !stop.load(Ordering::Relaxed) {
                     return Err(ControllerNodeError::HardwareLost {
                         last_cycle,
                         waited: Duration::ZERO,
                     });
                 }
             }
-            // Busy-poll; after a long silence let a hardware node sharing this core run now and
-            // then (never within a cycle: a yield can cost a whole scheduler slice).
-            spins = spins.wrapping_add(1);
-            if spins % 1024 == 0 && last_heard.elapsed() > super::YIELD_AFTER {
-                std::thread::yield_now();
-            } else {
-                std::hint::spin_loop();
-            }
             continue;
         };
-        let mut msg: StateMsg = *sample;
-        drop(sample);
         // Behind (states queued while this node was descheduled): answer only the newest; the
         // older ones' commands would arrive too late and be ignored as stale anyway.
-        while let Some(newer) = state.receive().map_err(|e| err("receive state")(&e))? {
-            msg = *newer;
+        while let Some(newer) = link.next_state(Instant::now())? {
+            msg = newer;
             out.skipped += 1;
         }
         if msg.controller_id != id {
             return Err(ControllerNodeError::Refused {
-                session: session.to_string(),
+                session: link.session().to_string(),
                 accepted: msg.controller_id,
                 id,
             });
@@ -197,9 +195,7 @@ where
             publisher: hello.publisher,
         };
         fill(&mut reply.values, &cycle.command.values);
-        command
-            .send_copy(reply)
-            .map_err(|e| err("send command")(&e))?;
+        link.send_command(&reply)?;
         out.cycles += 1;
         if msg.done != 0 {
             return Ok(out);

@@ -1,8 +1,10 @@
 //! The hardware node: owns the backend, paces the loop, screens every command with the safety
-//! layer, and logs.
+//! layer, and logs. Written once against [`HardwareLink`]: the same loop, watchdog and safety
+//! layer over every transport.
 
+use super::link::{HardwareLink, OpenError, TransportError};
 use super::messages::{event_kind, CommandMsg, EventMsg, StateMsg, HELLO};
-use super::services::{err, join_id, Pub, Session, Sub, TransportError};
+use super::shm_link::ShmHardware;
 use super::WATCHDOG_CYCLES;
 use crate::log::record::{fill, MAX_CHANNELS};
 use crate::log::LogHandle;
@@ -77,62 +79,58 @@ pub enum HardwareNodeError<E: std::fmt::Debug + std::fmt::Display> {
     },
 }
 
-struct Ports {
-    session: Session,
-    state: Pub<StateMsg>,
-    command: Sub<CommandMsg>,
-    events: Pub<EventMsg>,
+impl<E: std::fmt::Debug + std::fmt::Display> From<OpenError> for HardwareNodeError<E> {
+    fn from(e: OpenError) -> Self {
+        match e {
+            OpenError::SessionTaken(s) => Self::SessionTaken(s),
+            OpenError::Transport(t) => Self::Transport(t),
+        }
+    }
 }
 
-/// The accepted controller: who it is, and whether it is known to be gone.
+/// The accepted controller: its hello, and whether it is known to be gone.
 struct Peer {
     id: u64,
-    publisher: u128,
+    hello: CommandMsg,
     gone: bool,
 }
 
-/// How often a lockstep node waiting for its peer asks iceoryx2 whether the peer still lives.
+/// How often a lockstep node waiting for its peer asks the transport whether the peer still
+/// lives (and how often a wait looks at the stop flag).
 pub(crate) const LIVENESS_POLL: Duration = Duration::from_millis(20);
 
-/// Runs the hardware side of session `session` against `hardware`.
+/// Runs the hardware side of session `session` over iceoryx2 against `hardware`.
 pub fn run_hardware_node<H, const NY: usize, const NU: usize>(
     hardware: &mut H,
     safety: &mut Safety<NY, NU>,
     session: &str,
     options: &HardwareNodeOptions,
     stop: &AtomicBool,
-    mut log: Option<&mut LogHandle>,
+    log: Option<&mut LogHandle>,
 ) -> Result<HardwareNodeOutcome, HardwareNodeError<H::Error>>
 where
     H: Hardware<NY, NU>,
     H::Error: std::fmt::Display,
 {
-    let s = Session::open(session)?;
-    // A hardware node killed earlier in this session left its publisher behind; a live one is
-    // refused by the state service's limit of one publisher.
-    s.remove_dead_nodes();
-    let state = match s.state.publisher_builder().create() {
-        Ok(p) => p,
-        Err(_) if s.state_publishers() > 0 => {
-            return Err(HardwareNodeError::SessionTaken(session.to_string()))
-        }
-        Err(e) => return Err(err("state publisher")(&e).into()),
-    };
-    let ports = Ports {
-        state,
-        command: s
-            .command
-            .subscriber_builder()
-            .create()
-            .map_err(|e| err("command subscriber")(&e))?,
-        events: s
-            .events
-            .publisher_builder()
-            .create()
-            .map_err(|e| err("event publisher")(&e))?,
-        session: s,
-    };
-    let Some(mut peer) = wait_for_hello(&ports, options.connect_timeout, stop)? else {
+    let mut link = ShmHardware::open(session)?;
+    run_hardware_node_on(&mut link, hardware, safety, options, stop, log)
+}
+
+/// Runs the hardware side of a session over `link` against `hardware`.
+pub fn run_hardware_node_on<L, H, const NY: usize, const NU: usize>(
+    link: &mut L,
+    hardware: &mut H,
+    safety: &mut Safety<NY, NU>,
+    options: &HardwareNodeOptions,
+    stop: &AtomicBool,
+    mut log: Option<&mut LogHandle>,
+) -> Result<HardwareNodeOutcome, HardwareNodeError<H::Error>>
+where
+    L: HardwareLink,
+    H: Hardware<NY, NU>,
+    H::Error: std::fmt::Display,
+{
+    let Some(mut peer) = wait_for_hello(link, options.connect_timeout, stop)? else {
         if stop.load(Ordering::Relaxed) {
             return Ok(HardwareNodeOutcome {
                 stopped: true,
@@ -184,9 +182,9 @@ where
         };
         let decided = run_cycle(hardware, &mut sensors, |s| {
             let done = cycle + 1 == options.cycles;
-            publish_state(&ports.state, cycle, s, done, peer.id)?;
+            publish_state(link, cycle, s, done, peer.id)?;
             let command = match out.watchdog_trip_cycle {
-                None => receive_command(&ports, &mut peer, &wait, &mut out)?,
+                None => receive_command(link, &mut peer, &wait, &mut out)?,
                 Some(_) => None, // latched safe: nobody's command matters any more
             };
             held.take(command.as_ref(), cycle, &mut out);
@@ -197,7 +195,7 @@ where
                     missed_cycles: held.missed,
                 });
                 out.watchdog_trip_cycle = Some(cycle);
-                send_event(&ports.events, cycle, event_kind::COMMAND_TIMEOUT, peer.id);
+                send_event(link, cycle, event_kind::COMMAND_TIMEOUT, peer.id);
             }
             Ok(held.screen(safety, s, command.as_ref()))
         });
@@ -209,14 +207,18 @@ where
             Err(CycleError::Decide(e)) => return Err(HardwareNodeError::Transport(e)),
         };
         out.tripped_cycles += u64::from(decided.trip.is_some());
-        if let Some(log) = log.as_deref_mut() {
+        if log.is_some() || link.wants_telemetry() {
             let timing = CycleTiming {
                 period_ns,
                 compute_ns: duration_ns(start.elapsed()),
                 overrun: matches!(options.pace, Pace::RealTime { .. })
                     && Instant::now() > deadline + options.period / 10,
             };
-            log.push(cycle_record(cycle, &sensors, &decided, timing));
+            let record = cycle_record(cycle, &sensors, &decided, timing);
+            link.telemetry(&record);
+            if let Some(log) = log.as_deref_mut() {
+                log.push(record);
+            }
         }
         out.cycles += 1;
     }
@@ -305,18 +307,18 @@ fn lingered_enough(trip: Option<u64>, linger: Option<u64>, cycle: u64) -> bool {
     matches!((trip, linger), (Some(t), Some(n)) if cycle > t.saturating_add(n))
 }
 
-fn wait_for_hello(
-    ports: &Ports,
+fn wait_for_hello<L: HardwareLink>(
+    link: &mut L,
     timeout: Duration,
     stop: &AtomicBool,
 ) -> Result<Option<Peer>, TransportError> {
     let until = Instant::now() + timeout;
     while Instant::now() < until && !stop.load(Ordering::Relaxed) {
-        while let Some(sample) = ports.command.receive().map_err(|e| err("receive")(&e))? {
-            if sample.seq == HELLO {
+        while let Some(msg) = link.next_command(Instant::now())? {
+            if msg.seq == HELLO {
                 return Ok(Some(Peer {
-                    id: sample.controller_id,
-                    publisher: join_id(sample.publisher),
+                    id: msg.controller_id,
+                    hello: msg,
                     gone: false,
                 }));
             }
@@ -326,8 +328,8 @@ fn wait_for_hello(
     Ok(None)
 }
 
-fn publish_state<const NY: usize>(
-    publisher: &Pub<StateMsg>,
+fn publish_state<L: HardwareLink, const NY: usize>(
+    link: &mut L,
     cycle: u64,
     sensors: &SensorFrame<NY>,
     done: bool,
@@ -346,10 +348,7 @@ fn publish_state<const NY: usize>(
     for (f, s) in msg.fresh.iter_mut().zip(sensors.fresh.iter()) {
         *f = u8::from(*s);
     }
-    publisher
-        .send_copy(msg)
-        .map(|_| ())
-        .map_err(|e| err("send state")(&e))
+    link.send_state(&msg)
 }
 
 /// One cycle's wait for its command.
@@ -362,77 +361,66 @@ struct Wait<'a> {
     stop: &'a AtomicBool,
 }
 
-/// Busy-polls for the command answering `wait.cycle`; ignores and reports others. Gives up at
-/// the deadline, on a stop request, or (lockstep) as soon as the controller's publisher is gone.
-fn receive_command(
-    ports: &Ports,
+/// Waits for the command answering `wait.cycle`; ignores and reports others. Gives up at the
+/// deadline, on a stop request, when the transport says the command is lost, or (lockstep) as
+/// soon as the transport says the controller is gone.
+fn receive_command<L: HardwareLink>(
+    link: &mut L,
     peer: &mut Peer,
     wait: &Wait,
     out: &mut HardwareNodeOutcome,
 ) -> Result<Option<CommandMsg>, TransportError> {
-    let mut spins = 0u32;
-    let waiting = Instant::now();
-    let mut asked = waiting;
+    let mut asked = Instant::now();
     loop {
-        if let Some(msg) = take_command(ports, peer.id, wait.cycle, out)? {
+        // Wake at the deadline, and often enough to look at the stop flag and the peer.
+        let until = wait.deadline.min(Instant::now() + LIVENESS_POLL);
+        if let Some(msg) = take_command(link, peer.id, wait.cycle, until, out)? {
             return Ok(Some(msg));
         }
-        if peer.gone || wait.stop.load(Ordering::Relaxed) || Instant::now() >= wait.deadline {
+        if peer.gone
+            || wait.stop.load(Ordering::Relaxed)
+            || link.command_lost(wait.cycle)
+            || Instant::now() >= wait.deadline
+        {
             return Ok(None);
         }
         if wait.lockstep && asked.elapsed() >= LIVENESS_POLL {
             asked = Instant::now();
-            if !ports.session.command_publisher_alive(peer.publisher) {
+            if !link.controller_alive(&peer.hello) {
                 peer.gone = true;
                 // Its last command may have arrived just before it left.
-                return take_command(ports, peer.id, wait.cycle, out);
+                return take_command(link, peer.id, wait.cycle, Instant::now(), out);
             }
-        }
-        spins = spins.wrapping_add(1);
-        if spins % 1024 == 0 && waiting.elapsed() > super::YIELD_AFTER {
-            std::thread::yield_now();
-        } else {
-            std::hint::spin_loop();
         }
     }
 }
 
-/// Drains the command queue: the command answering `cycle` from `controller_id`, if it came;
-/// every other command is counted as ignored and reported as an event.
-fn take_command(
-    ports: &Ports,
+/// Takes commands until the one answering `cycle` from `controller_id` (waiting until `until`
+/// at most); every other command is counted as ignored and reported as an event.
+fn take_command<L: HardwareLink>(
+    link: &mut L,
     controller_id: u64,
     cycle: u64,
+    until: Instant,
     out: &mut HardwareNodeOutcome,
 ) -> Result<Option<CommandMsg>, TransportError> {
-    while let Some(sample) = ports.command.receive().map_err(|e| err("receive")(&e))? {
-        let msg = *sample;
+    while let Some(msg) = link.next_command(until)? {
         if msg.controller_id != controller_id {
             out.ignored_commands += 1;
-            send_event(
-                &ports.events,
-                cycle,
-                event_kind::FOREIGN_COMMAND,
-                msg.controller_id,
-            );
+            send_event(link, cycle, event_kind::FOREIGN_COMMAND, msg.controller_id);
         } else if msg.seq == cycle {
             return Ok(Some(msg));
         } else if msg.seq != HELLO {
             out.ignored_commands += 1;
-            send_event(
-                &ports.events,
-                cycle,
-                event_kind::STALE_COMMAND,
-                msg.controller_id,
-            );
+            send_event(link, cycle, event_kind::STALE_COMMAND, msg.controller_id);
         }
     }
     Ok(None)
 }
 
-fn send_event(publisher: &Pub<EventMsg>, cycle: u64, kind: u32, controller_id: u64) {
+fn send_event<L: HardwareLink>(link: &mut L, cycle: u64, kind: u32, controller_id: u64) {
     // Events are advisory: a failure to publish one must not stop the loop.
-    let _ = publisher.send_copy(EventMsg {
+    link.send_event(&EventMsg {
         cycle,
         kind,
         controller_id,

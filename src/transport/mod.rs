@@ -1,6 +1,8 @@
 //! The loop split over two processes: a hardware node that owns the backend and the safety
-//! layer, and a controller node that estimates and regulates, exchanging fixed-size `#[repr(C)]`
-//! messages over iceoryx2 publish-subscribe in shared memory.
+//! layer, and a controller node that estimates and regulates, exchanging fixed-size messages.
+//! The nodes' loops are written once against the [`link`] traits; the messages travel over
+//! iceoryx2 publish-subscribe in shared memory on one machine ([`shm_link`]) or over Zenoh
+//! between machines ([`zenoh_link`]: keys, encodings and QoS are documented there).
 //!
 //! - The safety layer runs in the hardware node, last, so no message can bypass it.
 //! - The hardware node accepts the first controller that says hello and ignores (and logs as a
@@ -19,13 +21,20 @@
 
 pub mod controller_node;
 pub mod hardware_node;
+pub mod link;
 pub mod messages;
 pub mod services;
+pub mod shm_link;
+pub mod zenoh_link;
 
-pub use controller_node::{run_controller_node, ControllerNodeError, ControllerNodeOutcome};
-pub use hardware_node::{
-    run_hardware_node, HardwareNodeError, HardwareNodeOptions, HardwareNodeOutcome,
+pub use controller_node::{
+    run_controller_node, run_controller_node_on, ControllerNodeError, ControllerNodeOutcome,
 };
+pub use hardware_node::{
+    run_hardware_node, run_hardware_node_on, HardwareNodeError, HardwareNodeOptions,
+    HardwareNodeOutcome,
+};
+pub use link::{ControllerLink, HardwareLink, OpenError, TransportError};
 pub use messages::{CommandMsg, EventMsg, StateMsg};
 
 /// Cycles without a valid command after which the hardware node trips to the safe state.

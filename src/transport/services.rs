@@ -25,21 +25,14 @@ pub struct Session {
         iceoryx2::service::port_factory::publish_subscribe::PortFactory<ipc::Service, EventMsg, ()>,
 }
 
-/// Why the transport could not be set up or used.
-#[derive(Debug, thiserror::Error)]
-#[error("iceoryx2 {what}: {message}")]
-pub struct TransportError {
-    /// What was being done.
-    pub what: &'static str,
-    /// What went wrong, in words.
-    pub message: String,
-}
+pub use super::link::TransportError;
 
 /// Wraps any iceoryx2 error with what was being done. iceoryx2's errors are enums whose
 /// `Display` is their `Debug` (`PublisherCreateError::ExceedsMaxSupportedPublishers`): the
 /// variant's name is turned into words so that no Rust type name reaches the user.
 pub fn err(what: &'static str) -> impl Fn(&dyn std::fmt::Debug) -> TransportError {
     move |e| TransportError {
+        engine: "iceoryx2",
         what,
         message: in_words(&format!("{e:?}")),
     }
@@ -71,7 +64,18 @@ pub fn max_session_len() -> usize {
 
 /// Checks a session name before any shared memory is touched.
 pub fn check_session_name(session: &str) -> Result<(), TransportError> {
+    check_session_name_for("iceoryx2", session)
+}
+
+/// Checks a session name for `engine`: the same rule for every transport (letters, digits, `-`,
+/// `_`, `.`; iceoryx2's length limit), so a session name works over either, and in a Zenoh key
+/// it is one chunk with no wildcard.
+pub(crate) fn check_session_name_for(
+    engine: &'static str,
+    session: &str,
+) -> Result<(), TransportError> {
     let bad = |message: String| TransportError {
+        engine,
         what: "session name",
         message,
     };
