@@ -428,3 +428,92 @@ fn the_backend_reads_each_wheel_from_its_own_servo_and_the_imu_in_si_units() {
     assert_eq!(frame.fresh, [false, false, false, true, true]);
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// A transport whose replies have the byte at `flip` (counted over every reply byte read)
+/// XORed with its mask.
+struct Corrupting<T> {
+    inner: T,
+    flip: (usize, u8),
+    at: usize,
+}
+
+impl<T: upright_drivers::dynamixel::Transport> upright_drivers::dynamixel::Transport
+    for Corrupting<T>
+{
+    fn write_all(&mut self, bytes: &[u8]) -> Result<(), upright_drivers::dynamixel::Error> {
+        self.inner.write_all(bytes)
+    }
+
+    fn read_until(
+        &mut self,
+        buf: &mut [u8],
+        deadline: std::time::Instant,
+    ) -> Result<usize, upright_drivers::dynamixel::Error> {
+        let n = self.inner.read_until(buf, deadline)?;
+        let (at, mask) = self.flip;
+        if let Some(byte) = at.checked_sub(self.at).and_then(|i| buf[..n].get_mut(i)) {
+            *byte ^= mask;
+        }
+        self.at += n;
+        Ok(n)
+    }
+
+    fn discard_input(&mut self) -> Result<(), upright_drivers::dynamixel::Error> {
+        self.inner.discard_input()
+    }
+}
+
+proptest::proptest! {
+    #![proptest_config(proptest::prelude::ProptestConfig::with_cases(64))]
+
+    /// One changed byte anywhere in a cycle's replies (the servos' Fast Sync Read, the IMU's
+    /// Bulk Read) never panics the backend and never reaches the loop: CRC-16 catches it, the
+    /// channels of that reply go stale (or the read is a typed error), every fresh channel holds
+    /// the value the intact replies give.
+    #[test]
+    fn a_corrupted_reply_byte_makes_its_channels_stale_never_wrong(
+        at in 0usize..160,
+        mask in 1u8..=255,
+    ) {
+        use upright_core::SensorFrame;
+        use upright_drivers::dynamixel::ImuState;
+        let dir = scratch(&format!("corrupt-{at}-{mask}"));
+        let robot = load(&wheelbot(&dir, &[]));
+        let bus = FileBus::from_robot(&robot.config).unwrap();
+        let devices = || {
+            let mut emulated = file_bus_devices(&bus);
+            let imu = ImuState::of_body(0.05, [0.1, -0.2, 0.3], 1);
+            emulated.imu_mut(100).unwrap().set_state(&imu);
+            emulated
+        };
+        let transport = || Corrupting {
+            inner: EmulatedTransport::with_hook(devices(), Still),
+            flip: (usize::MAX, 0),
+            at: 0,
+        };
+        let connect = || FileDynamixel::connect(Master::new(transport(), link()), bus.clone());
+        let mut clean = connect().unwrap();
+        let setup = clean.master().transport().at;
+        let mut truth = SensorFrame::<5>::default();
+        Hardware::<5, 2>::read(&mut clean, &mut truth).unwrap();
+        let cycle_bytes = clean.master().transport().at - setup;
+        let mut hardware = connect().unwrap();
+        // Corrupt only the cycle's replies, not the setup's.
+        hardware.master_mut().transport_mut().flip = (setup + at, mask);
+        let mut frame = SensorFrame::<5>::default();
+        match Hardware::<5, 2>::read(&mut hardware, &mut frame) {
+            Ok(()) => {
+                for i in 0..5 {
+                    if frame.fresh[i] {
+                        proptest::prop_assert_eq!(frame.values[i], truth.values[i]);
+                    }
+                }
+                // A byte of the replies changed: some channel went stale.
+                let all_fresh = frame.fresh.iter().all(|&f| f);
+                proptest::prop_assert_eq!(all_fresh, at >= cycle_bytes);
+            }
+            Err(error) => proptest::prop_assert!(at < cycle_bytes, "{}", error),
+        }
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+}
