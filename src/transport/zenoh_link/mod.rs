@@ -46,8 +46,8 @@
 //! With telemetry on, the hardware node publishes the log's per-cycle channels under
 //! `upright/<robot>/<channel>`: `sensors`, `estimate`, `command`, `timing` and `safety`
 //! ([`crate::log::TOPICS`] without the slash). Each message is one JSON object, encoding
-//! `application/json`, exactly the message the MCAP log writes on that channel (same fields,
-//! same JSON schema, [`crate::log::channels`]): `t` (s), then per channel
+//! `application/json`, with the fields of that log channel: the JSON the live view serves, from
+//! the same encoder ([`crate::log::channels`], with its JSON schemas): `t` (s), then per channel
 //!
 //! - `sensors`: each sensor's value and `<name>_fresh` (bool);
 //! - `estimate`: each state's estimate;
