@@ -129,7 +129,8 @@ fn monitor_once_prints_the_runs_rate_pitch_command_and_safety() {
 fn monitor_plain_follows_the_run_to_its_last_cycle() {
     let logs = scratch("plain");
     let (run, port) = start_run(&logs);
-    let out = monitor(port, &["--plain"]);
+    // No --plain: its output is a pipe, not a terminal, so it prints plain lines.
+    let out = monitor(port, &[]);
     assert!(run.wait_with_output().expect("wait").status.success());
     let stdout = String::from_utf8_lossy(&out.stdout);
     assert!(out.status.success(), "{stdout}");

@@ -33,7 +33,8 @@ pub struct MonitorArgs {
     /// Print one line once 10 cycles arrived, then exit (for scripts).
     #[arg(long)]
     pub once: bool,
-    /// Print a plain line a second instead of redrawing the screen.
+    /// Print a plain line a second instead of redrawing the screen (what it does anyway when
+    /// its output is not a terminal).
     #[arg(long)]
     pub plain: bool,
 }

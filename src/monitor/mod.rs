@@ -49,9 +49,10 @@ pub fn monitor_command(args: &MonitorArgs, stop: &AtomicBool) -> ExitCode {
             return ExitCode::from(e.exit_code());
         }
     };
+    // Escapes only for a terminal: piped into a file or a script, it prints plain lines.
     let mode = if args.once {
         Mode::Once
-    } else if args.plain {
+    } else if args.plain || !std::io::IsTerminal::is_terminal(&std::io::stdout()) {
         Mode::Plain
     } else {
         Mode::Screen
