@@ -36,14 +36,14 @@ pub fn run_controller(
     stop: &AtomicBool,
 ) -> Result<(ControllerNodeOutcome, RealtimeReport), AppError> {
     match robot.kind {
-        RobotKind::FromFiles => {
+        RobotKind::FromFiles | RobotKind::Bbot if robot.simulates_its_files() => {
             return with_robot_size!(robot, run_file_robot_controller(robot, settings, stop))
         }
         RobotKind::Doggo => {
             let (_, mut controller, _) = super::doggo_setup::doggo_with_controller(robot)?;
             return serve::<_, 5, 2>(&mut controller, settings, stop);
         }
-        RobotKind::Bbot => {}
+        RobotKind::Bbot | RobotKind::FromFiles => {}
     }
     let (_, mut controller, _) = bbot_with_controller(robot)?;
     serve::<_, 5, 2>(&mut controller, settings, stop)

@@ -15,6 +15,7 @@ use super::settings::{Backend, LoadedRobot, RunSettings};
 use super::summary::InprocSummary;
 use crate::backend::{FileBus, FileDynamixel};
 use crate::check::check;
+use crate::robot::effects_log::records_json;
 use crate::robot::Design;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::AtomicBool;
@@ -79,17 +80,20 @@ fn run_sized<const NY: usize, const NU: usize>(
 ) -> Result<InprocSummary, AppError> {
     let mut sim = RobotSim::new(&robot.config)?;
     let design = file_controller::<NY, NU>(robot, &mut sim)?;
-    run_on(robot, settings, &mut sim, design, "simulated".into(), stop)
+    let effects = records_json(sim.records());
+    let backend = "simulated".to_string();
+    run_on(robot, settings, &mut sim, design, (backend, &effects), stop)
 }
 
-/// The loop over `hardware` with `controller`, its log named after the file's states, and the
-/// summary (`backend` says where it ran).
+/// The loop over `hardware` with `controller`, its log named after the file's states and
+/// recording `effects` (JSON; `[]` on hardware: nothing was injected), and the summary
+/// (`backend` says where it ran).
 fn run_on<H, const NY: usize, const NU: usize>(
     robot: &LoadedRobot,
     settings: &RunSettings,
     hardware: &mut H,
     (mut controller, design): (FileController<NY, NU>, Design),
-    backend: String,
+    (backend, effects): (String, &str),
     stop: &AtomicBool,
 ) -> Result<InprocSummary, AppError>
 where
@@ -102,7 +106,7 @@ where
         .iter()
         .map(|s| s.name.as_str())
         .collect();
-    let (log, _) = start_run_log(robot, &states, "[]", &settings.log_dir)?;
+    let (log, _) = start_run_log(robot, &states, effects, &settings.log_dir)?;
     // The plain LQR (on time or delayed) takes a re-designed gain; the MPC does not.
     let lqr = matches!(
         controller,
@@ -151,7 +155,7 @@ fn run_on_dynamixel<const NY: usize, const NU: usize>(
     })?;
     let design = file_controller::<NY, NU>(robot, &mut RobotSim::new(&robot.config)?)?;
     let mut hardware = open_file_bus(robot, &port, bus, settings.pace)?;
-    let backend = format!("on the Dynamixel bus at {}", port.display());
+    let backend = (format!("on the Dynamixel bus at {}", port.display()), "[]");
     let run = run_on(robot, settings, &mut hardware, design, backend, stop);
     // Torque off whatever happened; the run's own error comes first.
     let shutdown = hardware.shutdown();
@@ -214,7 +218,7 @@ fn run_on_odrive<const NY: usize, const NU: usize>(
     let design = file_controller::<NY, NU>(robot, &mut RobotSim::new(&robot.config)?)?;
     let mut hardware = open_file_odrive(robot, &ports, bus, timeout)?;
     let list: Vec<String> = ports.iter().map(|p| p.display().to_string()).collect();
-    let backend = format!("on the ODrive boards at {}", list.join(", "));
+    let backend = (format!("on the ODrive boards at {}", list.join(", ")), "[]");
     let run = run_on(robot, settings, &mut hardware, design, backend, stop);
     // Zero current and idle whatever happened; the run's own error comes first.
     let shutdown = hardware.shutdown();

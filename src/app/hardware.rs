@@ -61,11 +61,11 @@ pub fn run_hardware(
     stop: &AtomicBool,
 ) -> Result<HardwareSummary, AppError> {
     match robot.kind {
-        RobotKind::FromFiles => {
+        RobotKind::FromFiles | RobotKind::Bbot if robot.simulates_its_files() => {
             return with_robot_size!(robot, run_file_robot_hardware(robot, settings, stop))
         }
         RobotKind::Doggo => return run_doggo_hardware(robot, settings, stop),
-        RobotKind::Bbot => {}
+        RobotKind::Bbot | RobotKind::FromFiles => {}
     }
     let mut bot = bbot_scenario(robot)?;
     let mut safety = bbot_safety(robot)?;
@@ -108,11 +108,12 @@ fn run_file_robot_hardware<const NY: usize, const NU: usize>(
     refuse_what_check_fails(robot)?;
     let config = &robot.config;
     let sim = upright_sim::RobotSim::new(config)?;
+    let effects = crate::robot::effects_log::records_json(sim.records());
     let mut bot = Watched::new(sim, config, tilt_sensor(config), robot.cycles());
     let mut safety = Safety::new(safety_limits::<NY, NU>(config))
         .map_err(|e| AppError::Build(crate::robot::BuildError::Limits(e)))?;
     let states: Vec<&str> = config.states.iter().map(|s| s.name.as_str()).collect();
-    let (log, _) = start_run_log(robot, &states, "[]", &settings.run.log_dir)?;
+    let (log, _) = start_run_log(robot, &states, &effects, &settings.run.log_dir)?;
     run_node(robot, settings, stop, &mut bot, &mut safety, log)
 }
 

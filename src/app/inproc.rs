@@ -22,6 +22,9 @@ pub fn run_inproc(
     match (robot.kind, &settings.backend) {
         (RobotKind::Doggo, _) => run_inproc_doggo(robot, settings, stop),
         (RobotKind::FromFiles, _) => run_inproc_file_robot(robot, settings, stop),
+        (RobotKind::Bbot, Backend::Sim) if robot.simulates_its_files() => {
+            run_inproc_file_robot(robot, settings, stop)
+        }
         (RobotKind::Bbot, Backend::Sim) => run_inproc_bbot_sim(robot, settings, stop),
         (RobotKind::Bbot, Backend::Dynamixel { port }) => {
             run_inproc_dynamixel(robot, settings, port.as_deref(), stop)
@@ -33,7 +36,8 @@ pub fn run_inproc(
     }
 }
 
-/// The simulated Bbot, its scenario's push included.
+/// The simulated Bbot on its dedicated path (what its file's generic simulation does not carry
+/// yet: `[lqr] integral`, `[estimator] reading_offset`), its scenario's push included.
 fn run_inproc_bbot_sim(
     robot: &LoadedRobot,
     settings: &RunSettings,

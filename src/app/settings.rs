@@ -198,6 +198,19 @@ impl LoadedRobot {
         }
     }
 
+    /// Whether a simulated run of this robot is the simulation of its files (the generic
+    /// path): a robot that is files only, and Bbot unless its file asks for what only its
+    /// dedicated controller carries yet (`[lqr] integral`, `[estimator] reading_offset`).
+    pub fn simulates_its_files(&self) -> bool {
+        match self.kind {
+            RobotKind::FromFiles => true,
+            RobotKind::Bbot => {
+                self.config.lqr.integral.is_none() && self.config.estimator.reading_offset.is_none()
+            }
+            RobotKind::Doggo => false,
+        }
+    }
+
     /// Control rate (Hz).
     pub fn rate_hz(&self) -> f64 {
         *self.config.loop_.rate_hz.get_ref()
@@ -244,6 +257,25 @@ mod tests {
     fn the_shipped_robots_have_their_kinds() {
         assert_eq!(load(BBOT).map(|r| r.kind).ok(), Some(RobotKind::Bbot));
         assert_eq!(load(DOGGO).map(|r| r.kind).ok(), Some(RobotKind::Doggo));
+    }
+
+    #[test]
+    fn bbot_simulates_its_files_unless_it_asks_for_what_only_its_own_controller_has() {
+        assert_eq!(load(BBOT).map(|r| r.simulates_its_files()).ok(), Some(true));
+        let integral = BBOT.replacen(
+            "r_diag = [1e-4]\n",
+            "r_diag = [1e-4]\nintegral = { state = 0, weight = 10.0 }\n",
+            1,
+        );
+        assert_ne!(integral, BBOT);
+        assert_eq!(
+            load(&integral).map(|r| r.simulates_its_files()).ok(),
+            Some(false)
+        );
+        assert_eq!(
+            load(DOGGO).map(|r| r.simulates_its_files()).ok(),
+            Some(false)
+        );
     }
 
     #[test]

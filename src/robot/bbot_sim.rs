@@ -57,17 +57,5 @@ pub fn bbot_sim(config: &RobotConfig) -> Result<(Bbot, DMatrix<f64>, DMatrix<f64
 pub fn effects_json<P: Plant<NY, NU>, const NY: usize, const NU: usize>(
     bot: &Lockstep<P, NY, NU>,
 ) -> String {
-    let list: Vec<serde_json::Value> = bot
-        .records()
-        .iter()
-        .map(|r| {
-            let parameters: serde_json::Map<String, serde_json::Value> = r
-                .parameters
-                .iter()
-                .map(|(k, v)| ((*k).to_string(), serde_json::json!(v)))
-                .collect();
-            serde_json::json!({"kind": r.kind, "target": r.target, "declared": r.declared, "parameters": parameters})
-        })
-        .collect();
-    serde_json::Value::Array(list).to_string()
+    super::effects_log::records_json(bot.records())
 }

@@ -5,6 +5,7 @@ pub mod balance_stats;
 pub mod bbot_scenario;
 pub mod bbot_sim;
 pub mod controller_builder;
+pub mod effects_log;
 pub mod mpc_builder;
 pub mod setup_stop;
 pub mod watched;

@@ -352,3 +352,27 @@ fn bbot_from_its_files_designs_on_the_dedicated_model() {
         );
     }
 }
+
+/// What the simulation adds to the robot its files describe is on record for the log: Bbot's
+/// body with its centre of mass shifted (a disturbance the design is not told of) and its
+/// sensors' declared noise; the files as they are add nothing.
+#[test]
+fn the_effects_a_robot_file_asks_the_simulation_for_are_on_record() {
+    let config = robot("bbot.toml");
+    assert!(RobotSim::new(&config).unwrap().records().is_empty());
+    let mut shifted = config.clone();
+    shifted.sim.com_offset = Some([0.005, 0.0, 0.0]);
+    shifted.sim.sensor_noise = true;
+    let sim = RobotSim::new(&shifted).unwrap();
+    let offset: Vec<_> = sim
+        .records()
+        .iter()
+        .filter(|r| r.kind == "com_offset")
+        .collect();
+    assert_eq!(offset.len(), 1, "{:?}", sim.records());
+    assert_eq!(offset[0].target, "body");
+    assert!(!offset[0].declared);
+    assert!(offset[0].parameters.contains(&("x", 0.005)));
+    let noisy = sim.records().iter().filter(|r| r.declared).count();
+    assert_eq!(noisy, config.sensors.len(), "{:?}", sim.records());
+}

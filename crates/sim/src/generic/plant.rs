@@ -53,6 +53,8 @@ enum Frame {
 /// A robot built from its files.
 pub struct FilePlant {
     world: RobotWorld,
+    /// The URDF's root link (the floating base's body).
+    root: String,
     frame: Frame,
     joint_names: Vec<String>,
     slots: Vec<Slot>,
@@ -129,8 +131,12 @@ impl FilePlant {
                 _ => Ok(None),
             })
             .collect::<Result<Vec<_>>>()?;
+        let root = upright_robot::root_link(&world.description().robot)
+            .unwrap_or_default()
+            .to_string();
         Ok(Self {
             world,
+            root,
             frame,
             joint_names,
             slots,
@@ -140,6 +146,11 @@ impl FilePlant {
             gyros,
             link_path,
         })
+    }
+
+    /// The URDF's root link.
+    pub fn root_link(&self) -> &str {
+        &self.root
     }
 
     /// The physics world.

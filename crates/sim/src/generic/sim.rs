@@ -8,7 +8,7 @@ use upright_robot::RobotConfig;
 
 use super::design_model::{continuous_model, sampled};
 use super::plant::FilePlant;
-use crate::effects::{Effect, GaussianNoise, Transport};
+use crate::effects::{record, ComOffset, Effect, EffectRecord, GaussianNoise, Transport};
 use crate::input_chain::{InputChain, InputEffects};
 use crate::linearize::{linearize_discrete, DiscreteLinearModel};
 use crate::sensor_channel::{ChannelSpec, SensorChannel, SensorEffects};
@@ -36,6 +36,7 @@ pub struct RobotSim {
     instant: u64,
     push: Option<(u64, usize, f64)>,
     applied: Vec<f64>,
+    records: Vec<EffectRecord>,
 }
 
 impl RobotSim {
@@ -69,18 +70,32 @@ impl RobotSim {
                 }),
             })
             .collect::<Result<Vec<_>>>()?;
-        let channels = config
+        let mut records = Vec::new();
+        let specs: Vec<ChannelSpec> = config
             .sensors
             .iter()
+            .map(|s| channel_spec(config, s, &timing))
+            .collect();
+        for (spec, s) in specs.iter().zip(&config.sensors) {
+            records.extend(spec.effects.records(&s.name)?);
+        }
+        let channels = specs
+            .into_iter()
             .enumerate()
-            .map(|(i, s)| {
-                SensorChannel::new(channel_spec(config, s, &timing), config.sim.seed, i as u64)
-            })
+            .map(|(i, spec)| SensorChannel::new(spec, config.sim.seed, i as u64))
             .collect::<Result<Vec<_>>>()?;
         let mut deadband = InputEffects::default();
         if let Some(width) = config.sim.undeclared_deadband {
             let params = crate::effects::Deadband { width };
             deadband.deadband = Some(crate::effects::Effect::undeclared(params));
+        }
+        for a in &config.actuators {
+            records.extend(deadband.records(&a.name)?);
+        }
+        if let Some([x, y, z]) = config.sim.com_offset {
+            // A disturbance the controller is not told of (it designs on `nominal`).
+            let offset = Some(Effect::undeclared(ComOffset { x, y, z }));
+            record(&offset, plant.root_link(), &mut records)?;
         }
         let inputs = config
             .actuators
@@ -115,9 +130,17 @@ impl RobotSim {
             instant: 0,
             push,
             applied: vec![0.0; config.actuators.len()],
+            records,
         };
         sim.sample_sensors();
         Ok(sim)
+    }
+
+    /// Every effect the simulation applies beyond the robot as its files describe it (the
+    /// undeclared deadband on each actuator, each sensor's declared latency, loss and noise, the
+    /// body's centre-of-mass offset): the log's ground truth for identification.
+    pub fn records(&self) -> &[EffectRecord] {
+        &self.records
     }
 
     /// The plant.
