@@ -169,3 +169,66 @@ fn monitor_refuses_another_robot_and_an_absent_server() {
     assert_eq!(out.status.code(), Some(1), "{stderr}");
     assert!(stderr.contains("cannot connect to 127.0.0.1:"), "{stderr}");
 }
+
+#[test]
+fn ctrl_c_ends_the_monitor_cleanly_with_its_last_line() {
+    let logs = scratch("sigint");
+    // A long run: it waits for the monitor, then runs until this test stops it.
+    let mut run = Command::new(UPRIGHT)
+        .args(["run", "--robot", "robots/cartpole.toml", "--log"])
+        .arg(&logs)
+        .args([
+            "--duration",
+            "3000",
+            "--live",
+            "127.0.0.1:0",
+            "--live-wait",
+            "1",
+        ])
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("start upright run");
+    let mut stderr = BufReader::new(run.stderr.take().expect("stderr"));
+    let mut line = String::new();
+    let port: u16 = loop {
+        line.clear();
+        assert!(
+            stderr.read_line(&mut line).expect("stderr") > 0,
+            "no live line"
+        );
+        if let Some(at) = line.find("live view on ws://") {
+            let addr = line[at + "live view on ws://".len()..].split(' ').next();
+            break addr
+                .and_then(|a| a.rsplit(':').next()?.parse().ok())
+                .expect("port");
+        }
+    };
+    std::thread::spawn(move || std::io::copy(&mut stderr, &mut std::io::sink()));
+    let mut watcher = Command::new(UPRIGHT)
+        .args(["monitor", "--plain", "--live", &format!("127.0.0.1:{port}")])
+        .stdout(Stdio::piped())
+        .spawn()
+        .expect("start upright monitor");
+    let mut out = BufReader::new(watcher.stdout.take().expect("stdout"));
+    let mut first = String::new();
+    assert!(out.read_line(&mut first).expect("a line") > 0);
+    let interrupt = |pid: u32| {
+        let status = Command::new("kill")
+            .args(["-INT", &pid.to_string()])
+            .status()
+            .expect("kill");
+        assert!(status.success());
+    };
+    interrupt(watcher.id());
+    let mut rest = String::new();
+    std::io::Read::read_to_string(&mut out, &mut rest).expect("the rest");
+    let status = watcher.wait().expect("monitor exits");
+    assert_eq!(status.code(), Some(0), "{first}{rest}");
+    let last = fields(rest.lines().last().unwrap_or(&first));
+    assert_eq!(last["robot"], "cartpole");
+    interrupt(run.id());
+    assert_eq!(run.wait().expect("run exits").code(), Some(130));
+    let _ = std::fs::remove_dir_all(&logs);
+}
