@@ -429,3 +429,62 @@ fn battery_over_seeds_at_15_and_20_mm_started_at_the_lean_with_the_pitch_offset_
     }
     assert!(failures.is_empty(), "{}", failures.join("\n"));
 }
+
+/// `upright run`'s Bbot on the simulation now goes through its files: the generic simulation of
+/// bbot.toml and the file's controller with its integrator (and, with `reading_offset`, the
+/// offset state). Both come home from 5 and 10 mm as the dedicated path does above (measured
+/// side by side: the wheel 0.0009 and 0.0011 rad from its start on both paths, -0.028 and
+/// -0.044 with the offset state).
+#[test]
+fn from_its_files_bbot_returns_to_its_start_with_integral_action_and_with_the_offset_state() {
+    use upright::app::file_controller::file_controller;
+    use upright::app::{LoadedRobot, RunSettings};
+    use upright::runner::LoopController;
+    for offset_state in [false, true] {
+        for mm in [5.0, 10.0] {
+            let path = root().join("robots/bbot.toml");
+            let mut text = std::fs::read_to_string(&path).expect("bbot.toml");
+            text = text
+                .replace(
+                    "[sim]\n",
+                    &format!("[sim]\ncom_offset = [{:e}, 0.0, 0.0]\n", mm * 1e-3),
+                )
+                .replace(
+                    "r_diag = [1e-4]\n",
+                    &format!("r_diag = [1e-4]\n{INTEGRAL}\n"),
+                );
+            if offset_state {
+                text = text.replace("[estimator]\n", &format!("[estimator]\n{READING_OFFSET}\n"));
+            }
+            let robot =
+                LoadedRobot::from_text(&text, &path, &RunSettings::default()).expect("config");
+            assert!(robot.simulates_its_files());
+            let mut sim = upright_sim::RobotSim::new(&robot.config).expect("sim");
+            let (mut controller, _) = file_controller::<5, 2>(&robot, &mut sim).expect("design");
+            let start = sim.plant().state();
+            let mut frame = SensorFrame::<5>::default();
+            let mut fell = false;
+            for _ in 0..robot.cycles() {
+                Hardware::<5, 2>::read(&mut sim, &mut frame).expect("read");
+                let out = controller.cycle(&frame).expect("cycle");
+                fell |= out.trip.is_some();
+                Hardware::<5, 2>::write(&mut sim, &out.command).expect("write");
+            }
+            let end = sim.plant().state();
+            let wheel = end[0] - start[0];
+            eprintln!(
+                "from files, {mm} mm, offset state {offset_state}: wheel {wheel}, pitch {}",
+                end[1]
+            );
+            assert!(
+                !fell && wheel.abs() < BACK_HOME_RAD,
+                "{mm} mm: wheel {wheel}"
+            );
+            assert!(
+                (end[1] + mm * 1e-3 / 0.1).abs() < 0.01,
+                "{mm} mm: pitch {}",
+                end[1]
+            );
+        }
+    }
+}

@@ -10,10 +10,7 @@ use crate::robot::bbot_sim::{bbot_sim, effects_json};
 use crate::robot::controller_builder::build_regulator;
 use crate::robot::{safety_limits, BbotScenario, Design};
 use crate::runner::{CycleOutput, LoopController};
-use nalgebra::{Const, DefaultAllocator};
 use std::path::{Path, PathBuf};
-use upright_core::dims::SquareDim;
-use upright_core::kalman::KalmanAlloc;
 use upright_core::{OffsetFreeController, Safety, SensorFrame};
 
 /// The Bbot controller: two actuators, five sensors, the integral action `[lqr] integral` asks
@@ -110,16 +107,4 @@ pub fn start_bbot_log_with_effects(
     dir: &Path,
 ) -> Result<(LogHandle, PathBuf), AppError> {
     start_run_log(robot, &bbot_states(robot), effects, dir)
-}
-
-/// The runner drives the controller with integral action as it drives the plain one.
-impl<NX: SquareDim, const NU: usize, const NY: usize> LoopController<NY, NU>
-    for OffsetFreeController<NX, NU, NY>
-where
-    DefaultAllocator: KalmanAlloc<NX, Const<NU>, Const<NY>>,
-{
-    fn cycle(&mut self, sensors: &SensorFrame<NY>) -> Result<CycleOutput<NU>, String> {
-        let out = self.step(sensors).map_err(|e| e.to_string())?;
-        Ok(CycleOutput::from_step(&out))
-    }
 }

@@ -8,12 +8,12 @@
 use super::error::AppError;
 use super::settings::LoadedRobot;
 use crate::config::ControllerKind;
-use crate::robot::controller_builder::build_controller_discrete;
+use crate::robot::controller_builder::{build_controller_discrete, build_regulator_discrete};
 use crate::robot::mpc_builder::{build_mpc, FileMpc};
 use crate::robot::Design;
 use crate::runner::{CycleOutput, LoopController};
 use nalgebra::Dyn;
-use upright_core::{Channel, Controller, DelayedKalman, SensorFrame};
+use upright_core::{Channel, Controller, DelayedKalman, OffsetFreeController, SensorFrame};
 use upright_sim::RobotSim;
 
 /// Cycles of history the delayed filter keeps: a sample may arrive up to `LAG - 1` cycles after
@@ -29,6 +29,9 @@ pub enum FileController<const NY: usize, const NU: usize> {
     OnTime(Controller<Dyn, NU, NY>),
     /// A sensor declares a latency: the delayed-measurement filter.
     Delayed(Controller<Dyn, NU, NY, DelayedKalman<Dyn, NU, NY, LAG>>),
+    /// `[lqr] integral` or `[estimator] reading_offset`, every sensor on time: the LQR with its
+    /// integrator on the plain filter, whose estimate carries the reading's offset.
+    OffsetFree(OffsetFreeController<Dyn, NU, NY>),
     /// `[controller] kind = "mpc"`: the constrained MPC on the plain filter.
     Mpc(FileMpc<NU, NY>),
     /// `[controller] kind = "mpc"` with a sensor's latency: the MPC plans from the delayed
@@ -41,6 +44,7 @@ impl<const NY: usize, const NU: usize> LoopController<NY, NU> for FileController
         match self {
             Self::OnTime(c) => c.cycle(sensors),
             Self::Delayed(c) => c.cycle(sensors),
+            Self::OffsetFree(c) => c.cycle(sensors),
             Self::Mpc(c) => c.cycle(sensors),
             Self::MpcDelayed(c) => c.cycle(sensors),
         }
@@ -69,6 +73,12 @@ pub fn file_controller<const NY: usize, const NU: usize>(
             .map_estimator(|kalman| DelayedKalman::new(kalman, channels))
             .map_err(|e| latency_error(robot, &e))?;
         return Ok((FileController::MpcDelayed(delayed), design));
+    }
+    let config = &robot.config;
+    if !late && (config.lqr.integral.is_some() || config.estimator.reading_offset.is_some()) {
+        let (regulator, design) =
+            build_regulator_discrete::<Dyn, NU, NY>(config, model.ad, model.bd)?;
+        return Ok((FileController::OffsetFree(regulator), design));
     }
     let (controller, design) =
         build_controller_discrete::<Dyn, NU, NY>(&robot.config, model.ad, model.bd)?;

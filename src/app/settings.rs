@@ -199,14 +199,10 @@ impl LoadedRobot {
     }
 
     /// Whether a simulated run of this robot is the simulation of its files (the generic
-    /// path): a robot that is files only, and Bbot unless its file asks for what only its
-    /// dedicated controller carries yet (`[lqr] integral`, `[estimator] reading_offset`).
+    /// path): a robot that is files only, and Bbot (Doggo's simulation is still its own).
     pub fn simulates_its_files(&self) -> bool {
         match self.kind {
-            RobotKind::FromFiles => true,
-            RobotKind::Bbot => {
-                self.config.lqr.integral.is_none() && self.config.estimator.reading_offset.is_none()
-            }
+            RobotKind::FromFiles | RobotKind::Bbot => true,
             RobotKind::Doggo => false,
         }
     }
@@ -260,7 +256,7 @@ mod tests {
     }
 
     #[test]
-    fn bbot_simulates_its_files_unless_it_asks_for_what_only_its_own_controller_has() {
+    fn bbot_simulates_its_files_with_integral_action_too() {
         assert_eq!(load(BBOT).map(|r| r.simulates_its_files()).ok(), Some(true));
         let integral = BBOT.replacen(
             "r_diag = [1e-4]\n",
@@ -268,10 +264,8 @@ mod tests {
             1,
         );
         assert_ne!(integral, BBOT);
-        assert_eq!(
-            load(&integral).map(|r| r.simulates_its_files()).ok(),
-            Some(false)
-        );
+        let loaded = load(&integral).map(|r| r.simulates_its_files());
+        assert_eq!(loaded.ok(), Some(true));
         assert_eq!(
             load(DOGGO).map(|r| r.simulates_its_files()).ok(),
             Some(false)

@@ -48,8 +48,8 @@ pub enum BuildError {
     Mpc(String),
     /// `[estimator] reading_offset` on a run path without it.
     #[error(
-        "estimator.reading_offset: this robot's run path has no offset state yet (only Bbot's \
-         simulated run has): remove the key"
+        "estimator.reading_offset: the delayed-measurement filter (a sensor's latency_s) and \
+         the MPC have no offset state yet: remove the key"
     )]
     ReadingOffset,
 }
@@ -321,8 +321,8 @@ fn regulator_lqr(
 fn plain_only(config: &RobotConfig) -> Result<(), BuildError> {
     if config.lqr.integral.is_some() {
         return Err(BuildError::Integral(
-            "this robot's run path has no integral action yet (only Bbot's has): remove \
-             `integral` from [lqr]"
+            "the delayed-measurement filter (a sensor's latency_s) and the MPC have no \
+             integral action yet: remove `integral` from [lqr]"
                 .into(),
         ));
     }

@@ -51,6 +51,19 @@ where
     }
 }
 
+/// The controller with integral action (`[lqr] integral`) or a reading's offset in its estimate
+/// (`[estimator] reading_offset`), driven as the plain one is.
+impl<NX: SquareDim, const NU: usize, const NY: usize> LoopController<NY, NU>
+    for upright_core::OffsetFreeController<NX, NU, NY>
+where
+    DefaultAllocator: KalmanAlloc<NX, Const<NU>, Const<NY>>,
+{
+    fn cycle(&mut self, sensors: &SensorFrame<NY>) -> Result<CycleOutput<NU>, String> {
+        let out = self.step(sensors).map_err(|e| e.to_string())?;
+        Ok(CycleOutput::from_step(&out))
+    }
+}
+
 /// The constrained MPC controller, driven as the LQR one is, whatever its planner (plain or
 /// rate-limited) and estimator.
 impl<NX: SquareDim, const NU: usize, const NY: usize, P, E> LoopController<NY, NU>
