@@ -73,7 +73,8 @@ where
     let counter = Arc::new(AtomicU64::new(0));
     let progress = RunProgress::watch(robot.config.name.clone(), options.cycles, counter.clone());
     let mut balance = BalanceStats::default();
-    let tunables = Tunables::of(&robot.config, designer);
+    let running = controller.gain();
+    let tunables = Tunables::of(&robot.config, designer, running.as_deref());
     let live = attach_live_tuned(
         settings.live.as_ref(),
         &mut log,

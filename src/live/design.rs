@@ -31,10 +31,30 @@ pub fn lqr_designer(config: &RobotConfig, ad: DMatrix<f64>, bd: DMatrix<f64>) ->
     })
 }
 
+/// `designer` if, on the config's own weights, it gives the gain the controller runs with
+/// (`running`, row-major) to 1e-9 relative: the re-design is then the run's own design. A run
+/// whose gain it does not reproduce (another state layout, an integrator) gets no weights.
+fn reproducing(
+    config: &RobotConfig,
+    mut designer: Designer,
+    running: Option<&[f64]>,
+) -> Option<Designer> {
+    let running = running?;
+    let ours = designer(config.lqr.q_diag.get_ref(), config.lqr.r_diag.get_ref()).ok()?;
+    let scale = running.iter().fold(1.0_f64, |m, k| m.max(k.abs()));
+    let same = ours.len() == running.len()
+        && ours
+            .iter()
+            .zip(running)
+            .all(|(a, b)| (a - b).abs() <= 1e-9 * scale);
+    same.then_some(designer)
+}
+
 impl Tunables {
-    /// What `config` offers: its weights with `designer` (if the controller can take a new
-    /// gain), its tilt cutoff and its actuators' bounds.
-    pub fn of(config: &RobotConfig, designer: Option<Designer>) -> Self {
+    /// What `config` offers: its weights with `designer` if that reproduces the controller's
+    /// `running` gain (see above), its tilt cutoff and its actuators' bounds.
+    pub fn of(config: &RobotConfig, designer: Option<Designer>, running: Option<&[f64]>) -> Self {
+        let designer = designer.and_then(|d| reproducing(config, d, running));
         let lqr = designer.map(|d| {
             let q = config.lqr.q_diag.get_ref().clone();
             let r = config.lqr.r_diag.get_ref().clone();
