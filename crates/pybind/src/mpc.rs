@@ -7,7 +7,9 @@ use numpy::{PyArray1, PyArray2};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
-use upright_core::mpc::{Mpc, MpcBounds, MpcError, MpcModel, MpcReport, MpcSettings, Stage};
+use upright_core::mpc::{
+    Mpc, MpcBounds, MpcError, MpcModel, MpcReport, MpcSettings, MpcSolution, RateMpc, Stage,
+};
 
 use crate::convert::{
     expect_len, expect_shape, expect_square, matrix, to_py_matrix, to_py_vector, vector, Finite,
@@ -16,6 +18,27 @@ use crate::errors::{guard, lqr_error, NoConvergenceError, NotPositiveDefiniteErr
 
 /// The core solver over a `Vec` of stages.
 type CoreMpc = Mpc<Dyn, Dyn, Vec<Stage<Dyn, Dyn>>>;
+
+/// The core solver with input-rate limits (stages of states + inputs).
+type CoreRateMpc = RateMpc<Dyn, Dyn, Vec<Stage<Dyn, Dyn>>>;
+
+/// The plain or the rate-limited solver.
+// One per Python object, built once: boxing would only add an indirection.
+#[allow(clippy::large_enum_variant)]
+enum Inner {
+    Plain(CoreMpc),
+    Rate(CoreRateMpc),
+}
+
+impl Inner {
+    /// The solver that runs the iterations (the augmented one when rates are limited).
+    fn core(&self) -> &CoreMpc {
+        match self {
+            Self::Plain(m) => m,
+            Self::Rate(r) => r.inner(),
+        }
+    }
+}
 
 /// Longest horizon accepted (the stages are allocated once, about 1 KB each at 10 states).
 const MAX_HORIZON: usize = 10_000;
@@ -63,19 +86,24 @@ fn report_dict<'py>(py: Python<'py>, r: &MpcReport) -> PyResult<Bound<'py, PyDic
 /// A constrained linear MPC for ``x[k+1] = A x + B u`` (see the stub for the full story).
 #[pyclass(name = "Mpc", module = "upright")]
 pub(crate) struct PyMpc {
-    inner: CoreMpc,
+    inner: Inner,
     p: DMatrix<f64>,
     k: Option<DMatrix<f64>>,
+    /// Inputs.
+    m: usize,
+    /// The last command returned (the default previous input of the next solve).
+    last: DVector<f64>,
 }
 
 #[pymethods]
 impl PyMpc {
-    /// `Mpc(A, B, Q, R, u_min, u_max, horizon=20, P=None, x_min=None, x_max=None, ...)`.
+    /// `Mpc(A, B, Q, R, u_min, u_max, horizon=20, P=None, x_min=None, x_max=None,
+    /// du_max=None, ...)`.
     #[new]
     #[pyo3(signature = (
         A, B, Q, R, u_min, u_max, horizon = 20, P = None, x_min = None, x_max = None,
         max_iterations = 50, eps_abs = 1e-4, eps_rel = 1e-4, rho = 1.0, rho_state = 1.0,
-        relaxation = 1.6, rho_updates = 10, warm_start = true
+        relaxation = 1.6, rho_updates = 10, warm_start = true, du_max = None
     ))]
     #[allow(clippy::too_many_arguments)]
     fn new(
@@ -98,6 +126,7 @@ impl PyMpc {
         relaxation: f64,
         rho_updates: u32,
         warm_start: bool,
+        du_max: Option<&Bound<'_, PyAny>>,
     ) -> PyResult<Self> {
         let a = matrix("A", A)?;
         let n = expect_square("A", &a)?;
@@ -148,46 +177,97 @@ impl PyMpc {
             r: &r,
             p: &p,
         };
-        let stages = vec![Stage::zeros(Dyn(n), Dyn(m)); horizon];
-        let inner = guard(|| Ok(CoreMpc::new(&model, bounds, settings, horizon, stages)))?
-            .map_err(mpc_error)?;
-        Ok(Self { inner, p, k })
+        let inner = match du_max.filter(|o| !o.is_none()) {
+            None => {
+                let stages = vec![Stage::zeros(Dyn(n), Dyn(m)); horizon];
+                let mpc = guard(|| Ok(CoreMpc::new(&model, bounds, settings, horizon, stages)))?
+                    .map_err(mpc_error)?;
+                Inner::Plain(mpc)
+            }
+            Some(du) => {
+                let du = bound("du_max", Some(du), m, f64::INFINITY)?;
+                let stages = vec![Stage::zeros(Dyn(n + m), Dyn(m)); horizon];
+                let mpc = guard(|| {
+                    Ok(CoreRateMpc::new(
+                        &model, bounds, du, settings, horizon, stages,
+                    ))
+                })?
+                .map_err(mpc_error)?;
+                Inner::Rate(mpc)
+            }
+        };
+        Ok(Self {
+            inner,
+            p,
+            k,
+            m,
+            last: DVector::zeros(m),
+        })
     }
 
-    /// Plans from `x0`: `u, info = mpc.solve(x0)`; `u` is the first input (inside
-    /// `[u_min, u_max]`), `info` the solve's report (see the stub).
+    /// Plans from `x0`: `u, info = mpc.solve(x0, u_prev=None)`; `u` is the first input
+    /// (inside `[u_min, u_max]`, and within `u_prev ± du_max` with rate limits; `u_prev`
+    /// defaults to the last command returned, 0 before the first), `info` the solve's report
+    /// (see the stub).
+    #[pyo3(signature = (x0, u_prev = None))]
     fn solve<'py>(
         &mut self,
         py: Python<'py>,
         x0: &Bound<'py, PyAny>,
+        u_prev: Option<&Bound<'py, PyAny>>,
     ) -> PyResult<(Bound<'py, PyArray1<f64>>, Bound<'py, PyDict>)> {
         let x = vector("x0", x0, Finite::Required)?;
         expect_len("x0", &x, self.p.nrows(), "one per state")?;
-        let solution = guard(|| Ok(self.inner.solve(&x)))?.map_err(mpc_error)?;
+        let u_prev = match u_prev.filter(|o| !o.is_none()) {
+            Some(u) => {
+                let u = vector("u_prev", u, Finite::Required)?;
+                expect_len("u_prev", &u, self.m, "one per input")?;
+                u
+            }
+            None => self.last.clone(),
+        };
+        let solution: MpcSolution<Dyn> = guard(|| {
+            Ok(match &mut self.inner {
+                Inner::Plain(m) => m.solve(&x),
+                Inner::Rate(r) => r.solve(&x, &u_prev),
+            })
+        })?
+        .map_err(mpc_error)?;
+        self.last = solution.command.clone();
         Ok((
             to_py_vector(py, &solution.command),
             report_dict(py, &solution.report)?,
         ))
     }
 
-    /// Forgets the previous solution: the next `solve` starts cold.
+    /// Forgets the previous solution (and the last command): the next `solve` starts cold.
     fn reset(&mut self) {
-        self.inner.reset();
+        match &mut self.inner {
+            Inner::Plain(m) => m.reset(),
+            Inner::Rate(r) => r.reset(),
+        }
+        self.last.fill(0.0);
     }
 
     /// The last plan's inputs `u_0 … u_{N-1}`, an `N × m` array.
     #[getter]
     fn inputs<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
-        let plan = self.inner.plan();
-        let m = self.inner.bounds().u_min.len();
-        let u = DMatrix::from_fn(plan.len(), m, |k, i| plan[k].input()[i]);
+        let plan = self.inner.core().plan();
+        // With rate limits the plan's state holds x_{k+1} and then u_k.
+        let u = match &self.inner {
+            Inner::Plain(_) => DMatrix::from_fn(plan.len(), self.m, |k, i| plan[k].input()[i]),
+            Inner::Rate(_) => {
+                let n = self.p.nrows();
+                DMatrix::from_fn(plan.len(), self.m, |k, i| plan[k].state()[n + i])
+            }
+        };
         to_py_matrix(py, &u)
     }
 
     /// The last plan's states `x_1 … x_N`, an `N × n` array.
     #[getter]
     fn states<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
-        let plan = self.inner.plan();
+        let plan = self.inner.core().plan();
         let x = DMatrix::from_fn(plan.len(), self.p.nrows(), |k, j| plan[k].state()[j]);
         to_py_matrix(py, &x)
     }
@@ -207,22 +287,27 @@ impl PyMpc {
     /// The horizon `N`.
     #[getter]
     fn horizon(&self) -> usize {
-        self.inner.horizon()
+        self.inner.core().horizon()
     }
 
     /// Multiply-adds of a solve at most (the rollout plus the iteration budget).
     #[getter]
     fn work_bound(&self) -> usize {
-        self.inner.work_bound()
+        self.inner.core().work_bound()
     }
 
     fn __repr__(&self) -> String {
         format!(
-            "Mpc(states={}, inputs={}, horizon={}, max_iterations={})",
+            "Mpc(states={}, inputs={}, horizon={}, max_iterations={}, rate_limited={})",
             self.p.nrows(),
-            self.inner.bounds().u_min.len(),
-            self.inner.horizon(),
-            self.inner.settings().max_iterations
+            self.m,
+            self.inner.core().horizon(),
+            self.inner.core().settings().max_iterations,
+            if matches!(self.inner, Inner::Rate(_)) {
+                "True"
+            } else {
+                "False"
+            }
         )
     }
 }
@@ -232,7 +317,7 @@ impl PyMpc {
 #[pyo3(signature = (
     A, B, Q, R, P, x0, u_min, u_max, horizon, x_min = None, x_max = None,
     max_iterations = 50, eps_abs = 1e-4, eps_rel = 1e-4, rho = 1.0, rho_state = 1.0,
-    relaxation = 1.6, rho_updates = 10
+    relaxation = 1.6, rho_updates = 10, du_max = None, u_prev = None
 ))]
 #[allow(clippy::too_many_arguments, clippy::type_complexity)]
 pub(crate) fn mpc_solve<'py>(
@@ -255,6 +340,8 @@ pub(crate) fn mpc_solve<'py>(
     rho_state: f64,
     relaxation: f64,
     rho_updates: u32,
+    du_max: Option<&Bound<'py, PyAny>>,
+    u_prev: Option<&Bound<'py, PyAny>>,
 ) -> PyResult<(
     Bound<'py, PyArray1<f64>>,
     Bound<'py, PyArray2<f64>>,
@@ -281,7 +368,8 @@ pub(crate) fn mpc_solve<'py>(
         relaxation,
         rho_updates,
         false,
+        du_max,
     )?;
-    let (u, info) = mpc.solve(py, x0)?;
+    let (u, info) = mpc.solve(py, x0, u_prev)?;
     Ok((u, mpc.inputs(py), mpc.states(py), info))
 }

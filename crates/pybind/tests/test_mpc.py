@@ -236,3 +236,88 @@ def test_bad_input_raises_typed_errors():
         upright.Mpc(A, B, Q, R, -1, [1, 2, 3])
     with pytest.raises(upright.NotPositiveDefiniteError):
         upright.Mpc(A, B, Q, -100 * np.eye(1), -1, 1, P=np.eye(2))
+
+
+def osqp_rate_plan(A, B, Q, R, P, x0, u_prev, u_lim, du, N, eps=1e-11):
+    """The rate-limited problem's inputs from OSQP: the same QP as ``osqp_plan`` with the rows
+    ``u_k - u_{k-1}`` (``u_{-1} = u_prev``) bounded by ``±du``."""
+    n, m = B.shape
+    H = sp.block_diag([sp.kron(sp.eye(N - 1), Q), P, sp.kron(sp.eye(N), R)], format="csc")
+    H = H / abs(H).max()
+    Ax = sp.kron(sp.eye(N), -sp.eye(n)) + sp.kron(sp.eye(N, k=-1), A)
+    Aeq = sp.hstack([Ax, sp.kron(sp.eye(N), B)])
+    beq = np.hstack([-A @ x0, np.zeros((N - 1) * n)])
+    # Differences: D u with D = I - shift, the first row against u_prev.
+    D = sp.hstack([sp.csc_matrix((N * m, N * n)), sp.kron(sp.eye(N) - sp.eye(N, k=-1), sp.eye(m))])
+    first = np.hstack([u_prev, np.zeros((N - 1) * m)])
+    box = sp.hstack([sp.csc_matrix((N * m, N * n)), sp.eye(N * m)])
+    solver = osqp.OSQP()
+    solver.setup(
+        H,
+        np.zeros(N * (n + m)),
+        sp.vstack([Aeq, D, box], format="csc"),
+        np.hstack([beq, first - np.tile(du, N), -np.tile(u_lim, N)]),
+        np.hstack([beq, first + np.tile(du, N), np.tile(u_lim, N)]),
+        eps_abs=eps,
+        eps_rel=eps,
+        max_iter=200_000,
+        polishing=True,
+        verbose=False,
+    )
+    result = solver.solve()
+    assert result.info.status == "solved", result.info.status
+    return result.x[N * n :].reshape(N, m)
+
+
+def test_rate_limited_plan_matches_osqp_on_random_feasible_problems():
+    """Input-rate limits active: same plan as OSQP's, every step within ``du_max`` and the box."""
+    rng = np.random.default_rng(SEED + 23)
+    binding = 0
+    for draw in range(DRAWS):
+        A, B, Q, R, x0 = _draw(rng)
+        n, m = B.shape
+        N = int(rng.integers(5, 25))
+        K, P, _ = upright.dlqr(A, B, Q, R)
+        u_lim = np.maximum(np.abs(K @ x0) * rng.uniform(0.6, 1.2, m), 0.05)
+        u_prev = rng.uniform(-0.5, 0.5, m) * u_lim
+        # A rate limit at 20-60 % of the LQR's first move away from u_prev: usually active,
+        # and feasible (the box holds u_prev, so standing still is always allowed).
+        du = np.maximum(np.abs(-K @ x0 - u_prev) * rng.uniform(0.2, 0.6, m), 0.02)
+        mpc = upright.Mpc(A, B, Q, R, -u_lim, u_lim, horizon=N, du_max=du, **TIGHT)
+        u, info = mpc.solve(x0, u_prev=u_prev)
+        assert info["converged"], (draw, info)
+        U_ref = osqp_rate_plan(A, B, Q, R, P, x0, u_prev, u_lim, du, N)
+        scale = max(1.0, np.abs(U_ref).max())
+        assert np.abs(mpc.inputs - U_ref).max() <= 1e-5 * scale, draw
+        np.testing.assert_allclose(u, mpc.inputs[0], atol=1e-5 * scale)
+        steps = np.abs(np.diff(np.vstack([u_prev, mpc.inputs]), axis=0))
+        assert np.all(steps <= du * (1 + 1e-6) + 1e-9), draw
+        assert np.all(np.abs(u - u_prev) <= du + 1e-12) and np.all(np.abs(u) <= u_lim), draw
+        binding += bool(np.any(steps >= du * (1 - 1e-6)))
+    assert binding >= DRAWS // 2, f"the rate limit bound in only {binding} draws"
+
+
+def test_rate_limited_command_never_leaves_its_window_whatever_the_budget():
+    rng = np.random.default_rng(SEED + 29)
+    for budget in (1, 3, 30):
+        A, B, Q, R, x0 = _draw(rng)
+        m = B.shape[1]
+        u_lim, du = np.full(m, 0.5), np.full(m, 0.05)
+        mpc = upright.Mpc(A, B, Q, R, -u_lim, u_lim, horizon=15, du_max=du, max_iterations=budget)
+        x, u_prev = 5.0 * x0, np.zeros(m)
+        for _ in range(40):
+            u, info = mpc.solve(x)  # u_prev: the last command, by default
+            assert np.all(np.abs(u - u_prev) <= du + 1e-12) and np.all(np.abs(u) <= u_lim)
+            x, u_prev = A @ x + B @ u, u
+
+
+def test_unconstrained_rate_limited_is_still_the_lqr():
+    rng = np.random.default_rng(SEED + 31)
+    A, B, Q, R, x0 = _draw(rng)
+    mpc = upright.Mpc(A, B, Q, R, -np.inf, np.inf, horizon=30, du_max=np.inf)
+    u, info = mpc.solve(x0, u_prev=np.ones(B.shape[1]))
+    K, _, _ = upright.dlqr(A, B, Q, R)
+    assert info["unconstrained"] and info["iterations"] == 0
+    np.testing.assert_allclose(u, -K @ x0, rtol=1e-9, atol=1e-9)
+    with pytest.raises(ValueError, match="rate"):
+        upright.Mpc(A, B, Q, R, -1, 1, du_max=0.0)

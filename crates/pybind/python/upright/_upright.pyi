@@ -456,8 +456,10 @@ _MpcInfo = dict[str, Union[int, float, bool]]
 class Mpc:
     """A constrained linear MPC for ``x[k+1] = A x + B u`` over ``horizon`` steps: minimizes
     ``sum(x'Qx + u'Ru) + x_N' P x_N`` with ``u_min <= u <= u_max`` and, optionally,
-    ``x_min <= x[k] <= x_max`` (k = 1..N). ``P`` defaults to the DARE solution, so with no bound
-    active the MPC is the LQR ``u = -K x``, exactly.
+    ``x_min <= x[k] <= x_max`` (k = 1..N) and ``|u[k] - u[k-1]| <= du_max`` (``u[-1]`` the
+    previous input, ``u_prev`` of ``solve``). ``P`` defaults to the DARE solution, so with no bound
+    active the MPC is the LQR ``u = -K x``, exactly. Rate limits add the previous input to the
+    state (``n + m`` states per stage); the problem is the same.
 
     The solver is the core's (the code the control loop runs): ADMM on the state-and-input form
     with Riccati factorizations cached at construction, warm-started from the previous plan, at
@@ -497,9 +499,14 @@ class Mpc:
         relaxation: float = 1.6,
         rho_updates: int = 10,
         warm_start: bool = True,
+        du_max: Optional[_ArrayLike] = None,
     ) -> "Mpc": ...
-    def solve(self, x0: _ArrayLike) -> Tuple[_F64, _MpcInfo]:
-        """Plans from ``x0``; returns the first input and the solve's report."""
+    def solve(
+        self, x0: _ArrayLike, u_prev: Optional[_ArrayLike] = None
+    ) -> Tuple[_F64, _MpcInfo]:
+        """Plans from ``x0`` with ``u_prev`` the input applied last step (default: the last
+        command this ``Mpc`` returned, 0 before the first); returns the first input and the
+        solve's report. With ``du_max`` the input is within ``u_prev ± du_max``."""
     def reset(self) -> None:
         """Forgets the previous plan: the next solve starts cold."""
     @property
@@ -541,6 +548,8 @@ def mpc_solve(
     rho_state: float = 1.0,
     relaxation: float = 1.6,
     rho_updates: int = 10,
+    du_max: Optional[_ArrayLike] = None,
+    u_prev: Optional[_ArrayLike] = None,
 ) -> Tuple[_F64, _F64, _F64, _MpcInfo]:
     """One cold MPC solve (see ``Mpc``): returns ``(u0, U, X, info)``, the first input, the
     planned inputs (N x m), the planned states ``x_1 .. x_N`` (N x n) and the report. ``P=None``
