@@ -5,9 +5,9 @@
 //! Why not the `mcap` crate's writer: it compresses a chunk as a stream of unknown size, and
 //! zstd then picks the parameters (and tables) for large inputs, which at the levels that pay
 //! off on doubles cost a third of a core at 1 kHz. Compressing each closed chunk in one call
-//! tells zstd its size: level 15 on chunks under 128 KiB takes a few % of a core at 1 kHz and
-//! gives ~12 % fewer bytes than level 9 (BENCHMARKS.md, "Log size"). It also keeps compression on the
-//! writer thread (the crate's writer starts zstd worker threads beside the control loop).
+//! tells zstd its size: level 14 on chunks under 128 KiB takes about 2 % of a core at 1 kHz and
+//! gives ~12 % fewer bytes than level 9 (BENCHMARKS.md, "Log size"). It also keeps compression
+//! on the writer thread (the crate's writer starts zstd worker threads beside the control loop).
 //! Message index records are not written: readers find messages through the chunk indexes.
 
 use super::crc32::{crc32, Crc32};
@@ -19,7 +19,7 @@ use std::io::Write;
 
 /// The chunk's records are compressed once this many bytes are waiting. Under 128 KiB, with
 /// room for the message that crosses it: zstd's parameters for inputs up to 128 KiB pack
-/// upright's records 10 % tighter at level 15 than its parameters for larger ones.
+/// upright's records 10 % tighter at level 14 than its parameters for larger ones.
 pub(crate) const CHUNK_SIZE: usize = 120 * 1024;
 
 // Record opcodes (MCAP specification).

@@ -19,7 +19,7 @@ use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
 /// The zstd level of the chunks (BENCHMARKS.md, "Log size": sizes and the writer's CPU).
-const ZSTD_LEVEL: i32 = 15;
+const ZSTD_LEVEL: i32 = 14;
 
 /// Records the queue holds: 4 s at 1 kHz.
 pub(crate) const QUEUE_CAPACITY: usize = 4096;
