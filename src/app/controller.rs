@@ -70,14 +70,16 @@ fn serve<C, const NY: usize, const NU: usize>(
 where
     C: crate::runner::LoopController<NY, NU>,
 {
-    let id = u64::from(std::process::id());
     match &settings.zenoh {
         None => {
+            let id = u64::from(std::process::id());
             let mut link = ShmController::open(&settings.session)?;
             serve_on::<_, _, NY, NU>(&mut link, controller, id, settings, stop)
         }
         Some(endpoints) => {
-            let mut link = ZenohController::open(&settings.session, id, endpoints)?;
+            // Across hosts a process id may repeat: the identity comes from the Zenoh session.
+            let mut link = ZenohController::open_unique(&settings.session, endpoints)?;
+            let id = link.id();
             serve_on::<_, _, NY, NU>(&mut link, controller, id, settings, stop)
         }
     }

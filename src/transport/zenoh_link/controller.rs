@@ -23,6 +23,7 @@ const STATE_QUEUE: usize = 4;
 /// The controller node's end over Zenoh.
 pub struct ZenohController {
     session_name: String,
+    id: u64,
     identity: u128,
     state: Subscriber<RingChannelHandler<Sample>>,
     command: Publisher<'static>,
@@ -42,6 +43,24 @@ impl ZenohController {
     ) -> Result<Self, TransportError> {
         check_session_name_for("zenoh", session)?;
         let z = open(endpoints)?;
+        Self::declare(session, id, z)
+    }
+
+    /// Opens `session` as its controller with an identity taken from its Zenoh session's id,
+    /// random and unique on the network (a process id is unique only on its host).
+    pub fn open_unique(session: &str, endpoints: &ZenohEndpoints) -> Result<Self, TransportError> {
+        check_session_name_for("zenoh", session)?;
+        let z = open(endpoints)?;
+        let zid = u128::from_le_bytes(z.zid().to_le_bytes());
+        Self::declare(session, (zid as u64) ^ ((zid >> 64) as u64), z)
+    }
+
+    /// This controller's identity (its hello's `controller_id`).
+    pub fn id(&self) -> u64 {
+        self.id
+    }
+
+    fn declare(session: &str, id: u64, z: zenoh::Session) -> Result<Self, TransportError> {
         let state = z
             .declare_subscriber(keys::state(session))
             .with(RingChannel::new(STATE_QUEUE))
@@ -62,6 +81,7 @@ impl ZenohController {
             .map_err(zerr("liveliness token"))?;
         Ok(Self {
             session_name: session.to_string(),
+            id,
             identity: u128::from_le_bytes(z.zid().to_le_bytes()),
             state,
             command,
