@@ -430,11 +430,10 @@ fn battery_over_seeds_at_15_and_20_mm_started_at_the_lean_with_the_pitch_offset_
     assert!(failures.is_empty(), "{}", failures.join("\n"));
 }
 
-/// `upright run`'s Bbot on the simulation now goes through its files: the generic simulation of
-/// bbot.toml and the file's controller with its integrator (and, with `reading_offset`, the
-/// offset state). Both come home from 5 and 10 mm as the dedicated path does above (measured
-/// side by side: the wheel 0.0009 and 0.0011 rad from its start on both paths, -0.028 and
-/// -0.044 with the offset state).
+/// Bbot through its files: the generic simulation of bbot.toml and the file's controller with
+/// its integrator (and, with `reading_offset`, the offset state). Both come home from 5 and
+/// 10 mm as the dedicated path does above (measured side by side: the wheel 0.0009 and 0.0011
+/// rad from its start on both paths, -0.028 and -0.044 with the offset state).
 #[test]
 fn from_its_files_bbot_returns_to_its_start_with_integral_action_and_with_the_offset_state() {
     use upright::app::file_controller::file_controller;
@@ -458,7 +457,6 @@ fn from_its_files_bbot_returns_to_its_start_with_integral_action_and_with_the_of
             }
             let robot =
                 LoadedRobot::from_text(&text, &path, &RunSettings::default()).expect("config");
-            assert!(robot.simulates_its_files());
             let mut sim = upright_sim::RobotSim::new(&robot.config).expect("sim");
             let (mut controller, _) = file_controller::<5, 2>(&robot, &mut sim).expect("design");
             let start = sim.plant().state();

@@ -36,8 +36,7 @@ pub fn run_inproc(
     }
 }
 
-/// The simulated Bbot on its dedicated path (unused: `simulates_its_files` sends it to the
-/// generic path), its scenario's push included.
+/// The simulated Bbot on its dedicated path, its scenario's push included.
 fn run_inproc_bbot_sim(
     robot: &LoadedRobot,
     settings: &RunSettings,

@@ -199,11 +199,14 @@ impl LoadedRobot {
     }
 
     /// Whether a simulated run of this robot is the simulation of its files (the generic
-    /// path): a robot that is files only, and Bbot (Doggo's simulation is still its own).
+    /// path): a robot that is files only. Bbot's stays on its dedicated path for now: through
+    /// its files every figure its tests assert agrees within noise but one, `upright demo`'s
+    /// wheel angle at the end after deadband compensation (0.0085 -> 0.0094 rad against 0.0071
+    /// without the deadband, beyond the demo test's 25 %).
     pub fn simulates_its_files(&self) -> bool {
         match self.kind {
-            RobotKind::FromFiles | RobotKind::Bbot => true,
-            RobotKind::Doggo => false,
+            RobotKind::FromFiles => true,
+            RobotKind::Bbot | RobotKind::Doggo => false,
         }
     }
 
@@ -256,19 +259,20 @@ mod tests {
     }
 
     #[test]
-    fn bbot_simulates_its_files_with_integral_action_too() {
-        assert_eq!(load(BBOT).map(|r| r.simulates_its_files()).ok(), Some(true));
-        let integral = BBOT.replacen(
-            "r_diag = [1e-4]\n",
-            "r_diag = [1e-4]\nintegral = { state = 0, weight = 10.0 }\n",
-            1,
+    fn only_a_robot_that_is_files_only_simulates_its_files_for_now() {
+        assert_eq!(
+            load(BBOT).map(|r| r.simulates_its_files()).ok(),
+            Some(false)
         );
-        assert_ne!(integral, BBOT);
-        let loaded = load(&integral).map(|r| r.simulates_its_files());
-        assert_eq!(loaded.ok(), Some(true));
         assert_eq!(
             load(DOGGO).map(|r| r.simulates_its_files()).ok(),
             Some(false)
+        );
+        let copy = BBOT.replacen("name = \"bbot\"", "name = \"bbot_copy\"", 1);
+        assert_ne!(copy, BBOT);
+        assert_eq!(
+            load(&copy).map(|r| r.simulates_its_files()).ok(),
+            Some(true)
         );
     }
 
