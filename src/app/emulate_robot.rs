@@ -79,8 +79,8 @@ pub(crate) fn serve_dynamixel_bus(
     ))
 }
 
-/// The file's ODrive boards, one terminal each (paths one per line, in board order), until
-/// `stop` is raised.
+/// The file's ODrive boards, one terminal each (paths one per line, in board order, then the
+/// MoCap radio's when a sensor reads it), until `stop` is raised.
 #[cfg(unix)]
 fn emulate_odrive_boards(robot: &LoadedRobot, stop: &AtomicBool) -> Result<String, String> {
     use crate::backend::{FileOdriveBus, FileOdriveEmulator};
@@ -93,6 +93,9 @@ fn emulate_odrive_boards(robot: &LoadedRobot, stop: &AtomicBool) -> Result<Strin
         let path = emulator
             .board_path(board)
             .ok_or("a board has no terminal")?;
+        lines.push_str(&format!("{}\n", path.display()));
+    }
+    if let Some(path) = emulator.mocap_path() {
         lines.push_str(&format!("{}\n", path.display()));
     }
     let mut out = std::io::stdout();

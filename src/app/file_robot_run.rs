@@ -42,11 +42,15 @@ pub fn run_inproc_file_robot(
         }
         Backend::Odrive {
             ports,
+            mocap_port,
             reply_timeout,
-            ..
         } => {
             let (ports, timeout) = (ports.clone(), *reply_timeout);
-            with_robot_size!(robot, run_on_odrive(robot, settings, &ports, timeout, stop))
+            let mocap = mocap_port.clone();
+            with_robot_size!(
+                robot,
+                run_on_odrive(robot, settings, &ports, mocap.as_deref(), timeout, stop)
+            )
         }
     }
 }
@@ -201,6 +205,7 @@ fn run_on_odrive<const NY: usize, const NU: usize>(
     robot: &LoadedRobot,
     settings: &RunSettings,
     ports: &[PathBuf],
+    mocap: Option<&Path>,
     timeout: Duration,
     stop: &AtomicBool,
 ) -> Result<InprocSummary, AppError> {
@@ -216,7 +221,7 @@ fn run_on_odrive<const NY: usize, const NU: usize>(
     };
     let first = ports.first().cloned().unwrap_or_default();
     let design = file_controller::<NY, NU>(robot, &mut RobotSim::new(&robot.config)?)?;
-    let mut hardware = open_file_odrive(robot, &ports, bus, timeout)?;
+    let mut hardware = open_file_odrive(robot, &ports, mocap, bus, timeout)?;
     let list: Vec<String> = ports.iter().map(|p| p.display().to_string()).collect();
     let backend = (format!("on the ODrive boards at {}", list.join(", ")), "[]");
     let run = run_on(robot, settings, &mut hardware, design, backend, stop);
@@ -227,11 +232,13 @@ fn run_on_odrive<const NY: usize, const NU: usize>(
     Ok(summary)
 }
 
-/// Opens every board's port of `bus` (`ports`, in board order) and sets the boards up, each
-/// reply awaited `timeout`.
+/// Opens every board's port of `bus` (`ports`, in board order) and the MoCap radio's (`mocap`,
+/// else `backend.odrive.mocap_port`) when a sensor reads it, and sets the boards up, each reply
+/// awaited `timeout`.
 pub(crate) fn open_file_odrive(
     robot: &LoadedRobot,
     ports: &[PathBuf],
+    mocap: Option<&Path>,
     bus: crate::backend::FileOdriveBus,
     timeout: Duration,
 ) -> Result<crate::backend::FileOdrive<upright_drivers::odrive::SerialTransport>, AppError> {
@@ -259,8 +266,28 @@ pub(crate) fn open_file_odrive(
         response_timeout: timeout,
         ..ClientConfig::new(Framing::Stream)
     };
+    let radio = match (bus.reads_mocap(), mocap, &bus.mocap_port) {
+        (false, ..) => None,
+        (true, Some(path), _) => Some(path.to_path_buf()),
+        (true, None, Some(port)) => Some(PathBuf::from(port)),
+        (true, None, None) => {
+            return Err(AppError::Argument {
+                flag: "mocap-port",
+                message: format!(
+                    "a sensor of {} reads a link's pitch from the MoCap radio: give --mocap-port PATH or backend.odrive.mocap_port",
+                    robot.path.display()
+                ),
+            })
+        }
+    };
+    let radio = radio
+        .map(|p| {
+            SerialTransport::open(&p.to_string_lossy(), DEFAULT_BAUD_RATE)
+                .map_err(|e| odrive_error(&p, &e))
+        })
+        .transpose()?;
     let first = ports.first().cloned().unwrap_or_default();
-    crate::backend::FileOdrive::connect(transports, bus, &client)
+    crate::backend::FileOdrive::connect_with_mocap(transports, radio, bus, &client)
         .map_err(|e| odrive_error(&first, &e))
 }
 

@@ -151,7 +151,7 @@ fn probe_sized<const NY: usize, const NU: usize>(
         };
         let first = ports.first().cloned().unwrap_or_default();
         let timeout = std::time::Duration::from_millis(LOCKSTEP_REPLY_TIMEOUT_MS);
-        let mut hardware = open_file_odrive(robot, &ports, bus, timeout)?;
+        let mut hardware = open_file_odrive(robot, &ports, None, bus, timeout)?;
         let verdicts = probe.every_actuator::<_, NY, NU>(&mut hardware, &fixes);
         let shutdown = hardware.shutdown();
         let verdicts = verdicts.map_err(|e| bus_failure("odrive", &first, &e))?;
@@ -328,8 +328,14 @@ fn odrive_encoder_keys(
 ) -> Vec<Option<(String, i8)>> {
     bus.sensors
         .iter()
-        .map(|&(axis, _)| {
-            let a = bus.axes.get(axis).filter(|a| a.actuator.is_none())?;
+        .map(|source| {
+            let crate::backend::file_odrive::OdriveSource::Encoders(axes, _) = source else {
+                return None;
+            };
+            let a = bus
+                .axes
+                .get(*axes.first()?)
+                .filter(|a| a.actuator.is_none())?;
             let e = config
                 .backend
                 .encoders

@@ -3,7 +3,7 @@
 //! [`PtyServer`]), and once every driven axis has received its command in closed loop it
 //! steps the simulation by one control period under the currents the axes hold, writes each
 //! motor's encoder position and velocity back (in the firmware's units), and lets the MoCap
-//! radio sample and deliver (see [`super::doggo_mocap_emitter`]). A host that runs
+//! radio sample and deliver (see [`super::mocap_emitter`]). A host that runs
 //! read → compute → write over the ptys therefore balances the simulated robot through the
 //! protocol, in lockstep with sim time whatever the wall-clock speed of either side.
 //!
@@ -15,8 +15,8 @@
 //!
 //! [`PtyServer`]: upright_drivers::odrive::PtyServer
 
-use super::doggo_mocap_emitter::{MocapEmission, MocapEmitter, MocapEmitterStats};
 use super::doggo_odrive_config::{DoggoOdriveConfig, JOINTS};
+use super::mocap_emitter::{MocapEmission, MocapEmitter, MocapEmitterStats};
 use super::odrive_axes::requested_endpoints;
 use std::f64::consts::TAU;
 use std::fs::File;

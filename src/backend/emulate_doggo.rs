@@ -9,10 +9,10 @@
 use super::doggo_emulated_odrives::{
     doggo_boards, lock_physics, DoggoOdrivePhysics, DoggoPhysicsHook,
 };
-use super::doggo_mocap_emitter::MocapEmission;
 use super::doggo_odrive_config::DoggoOdriveConfig;
 use super::doggo_odrive_error::DoggoOdriveError;
 use super::doggo_sim::doggo_sim;
+use super::mocap_emitter::MocapEmission;
 use crate::config::RobotConfig;
 use std::io::Write;
 use std::os::fd::OwnedFd;
@@ -51,7 +51,7 @@ pub struct EmulateDoggoReport {
     /// Control periods simulated.
     pub steps: u64,
     /// MoCap packets sampled, lost on purpose, delivered.
-    pub mocap: super::doggo_mocap_emitter::MocapEmitterStats,
+    pub mocap: super::mocap_emitter::MocapEmitterStats,
     /// Why the simulation stopped stepping (it diverged), if it did.
     pub failure: Option<String>,
 }

@@ -2,23 +2,31 @@
 //! the requests the boards handle (a [`ServeHook`] of the [`PtyServer`]); once every driving
 //! axis has received its command in closed loop it steps the simulation by one control period
 //! under the currents the axes hold, and writes every used axis's encoder (a motor's, or an
-//! encoder input that drives nothing) back from the joint it reads. A host running read →
-//! compute → write over the terminals balances the simulated robot through the protocol, in
-//! lockstep with sim time.
+//! encoder input that drives nothing) back from the joint it reads. A joint driven by several
+//! motors (a mirrored pair) takes their mean current in its actuator's frame. When a sensor
+//! reads a link's pitch from the MoCap radio, one more terminal carries the emulated radio
+//! ([`MocapEmitter`]): the pitch sampled at the sensor's `rate_hz`, delivered `latency_s` late,
+//! a `loss` fraction of packets lost (seeded by `[sim] seed`). A host running read → compute →
+//! write over the terminals balances the simulated robot through the protocol, in lockstep with
+//! sim time.
 
 use super::file_bus::joint_states as joint_states_of;
-use super::file_odrive::FileOdriveBus;
+use super::file_odrive::{FileOdriveBus, OdriveSource};
+use super::mocap_emitter::{MocapEmission, MocapEmitter, MocapEmitterStats};
 use super::odrive_axes::requested_endpoints;
 use crate::config::RobotConfig;
 use std::f64::consts::TAU;
-use std::path::PathBuf;
+use std::fs::File;
+use std::io::Write;
+use std::os::fd::OwnedFd;
+use std::path::{Path, PathBuf};
 use std::sync::{Arc, Mutex, MutexGuard, PoisonError};
 use upright_drivers::odrive::device::DeviceConfig;
 use upright_drivers::odrive::firmware::AXIS_STATE_CLOSED_LOOP_CONTROL;
 use upright_drivers::odrive::pty_server::lock_device;
 use upright_drivers::odrive::{
     AxisSignal, EmulatedOdrive, FirmwareVersion, OdriveError, PtyServer, ServeHook, SharedOdrive,
-    StreamDecoder, Value,
+    StreamDecoder, StreamPty, Value,
 };
 use upright_sim::{RobotSim, SimError};
 
@@ -36,8 +44,30 @@ pub struct FileOdrivePhysics {
     units_per_turn: Vec<f64>,
     commanded: Vec<bool>,
     decoders: Vec<StreamDecoder>,
+    /// The MoCap radio and the state (a link's pitch) it samples, if a sensor reads it.
+    mocap: Option<(MocapEmitter, usize)>,
+    mocap_out: Option<File>,
     steps: u64,
     failure: Option<SimError>,
+}
+
+/// The radio of the file's MoCap sensor (a link's pitch), if it has one: its rate (absent: the
+/// loop's), latency and loss as declared, and the state it samples.
+fn mocap_of(bus: &FileOdriveBus, config: &RobotConfig) -> Option<(MocapEmitter, usize)> {
+    let loop_hz = *config.loop_.rate_hz.get_ref();
+    let (sensor, _) = config
+        .sensors
+        .iter()
+        .zip(&bus.sensors)
+        .find(|(_, source)| **source == OdriveSource::Mocap)?;
+    let emission = MocapEmission {
+        rate_hz: sensor.rate_hz.unwrap_or(loop_hz),
+        latency_s: sensor.latency_s.unwrap_or(0.0),
+        loss: sensor.loss.unwrap_or(0.0),
+        seed: config.sim.seed,
+        body_id: bus.mocap_body_id,
+    };
+    Some((MocapEmitter::new(emission, loop_hz), sensor.state?))
 }
 
 impl FileOdrivePhysics {
@@ -77,6 +107,8 @@ impl FileOdrivePhysics {
             });
         }
         Ok(Self {
+            mocap: mocap_of(bus, config),
+            mocap_out: None,
             commanded: vec![false; bus.axes.len()],
             decoders: devices.iter().map(|_| StreamDecoder::new()).collect(),
             sim,
@@ -99,13 +131,40 @@ impl FileOdrivePhysics {
         self.failure.as_ref()
     }
 
-    /// Writes the initial encoders into the devices (before serving).
+    /// Writes the initial encoders into the devices (before serving) and takes the first
+    /// MoCap sample.
     pub fn publish(&mut self, devices: &mut [EmulatedOdrive]) {
         for (board, axis, position, velocity) in self.encoders() {
             if let Some(device) = devices.get_mut(board) {
                 let _ = device.set_encoder(axis, position, velocity);
             }
         }
+        self.emit_mocap();
+    }
+
+    /// Whether a sensor reads the MoCap radio (so it needs a terminal).
+    pub fn emits_mocap(&self) -> bool {
+        self.mocap.is_some()
+    }
+
+    /// Where the MoCap packets go (the master side of a pseudo-terminal).
+    pub fn set_mocap_output(&mut self, out: File) {
+        self.mocap_out = Some(out);
+    }
+
+    /// The radio's counters (sampled, lost on purpose, delivered), if it emits.
+    pub fn mocap_stats(&self) -> Option<MocapEmitterStats> {
+        self.mocap.as_ref().map(|(emitter, _)| emitter.stats())
+    }
+
+    /// The radio's step: samples the pitch when due and delivers what is due.
+    fn emit_mocap(&mut self) {
+        let Some((emitter, state)) = self.mocap.as_mut() else {
+            return;
+        };
+        let pitch = self.sim.plant().state().get(*state).copied().unwrap_or(0.0);
+        let out = self.mocap_out.as_mut().map(|f| f as &mut dyn Write);
+        emitter.step(self.steps, pitch, out);
     }
 
     /// Every used axis's encoder now: (board, axis, position, velocity) in firmware units.
@@ -167,6 +226,7 @@ impl FileOdrivePhysics {
             return;
         }
         let mut command = vec![0.0; self.bus.actuators.len()];
+        let mut motors = vec![0.0_f64; self.bus.actuators.len()];
         let mut enable = true;
         for a in &self.bus.axes {
             let (Some(i), Some(shared)) = (a.actuator, devices.get(a.board)) else {
@@ -174,8 +234,13 @@ impl FileOdrivePhysics {
             };
             let device = lock_device(shared);
             enable &= armed(&device, a.axis);
-            // Undo the motor's direction: the simulation takes the actuator's command.
-            command[i] = a.direction * f64::from(device.commanded_current(a.axis).unwrap_or(0.0));
+            // Undo the motor's direction: the simulation takes the actuator's command, the
+            // mean over the motors that drive it.
+            command[i] += a.direction * f64::from(device.commanded_current(a.axis).unwrap_or(0.0));
+            motors[i] += 1.0;
+        }
+        for (c, n) in command.iter_mut().zip(&motors) {
+            *c /= n.max(1.0_f64);
         }
         if let Err(error) = self.sim.advance(&command, enable) {
             self.failure = Some(error);
@@ -187,6 +252,7 @@ impl FileOdrivePhysics {
                 let _ = lock_device(shared).set_encoder(axis, position, velocity);
             }
         }
+        self.emit_mocap();
     }
 }
 
@@ -211,21 +277,44 @@ fn lock(physics: &Mutex<FileOdrivePhysics>) -> MutexGuard<'_, FileOdrivePhysics>
 /// simulation.
 pub struct FileOdriveEmulator {
     server: PtyServer,
+    /// The MoCap radio's terminal, and its slave side held open so the terminal stays usable
+    /// while no client has it open.
+    mocap: Option<(PathBuf, OwnedFd)>,
     physics: Arc<Mutex<FileOdrivePhysics>>,
 }
 
 impl FileOdriveEmulator {
     /// Starts serving the boards of `bus` for `config`'s simulation `sim`.
     pub fn start(sim: RobotSim, bus: &FileOdriveBus, config: &RobotConfig) -> Result<Self, String> {
-        let mut devices = boards(bus).map_err(|e| e.to_string())?;
+        let mut devices = emulated_boards(bus).map_err(|e| e.to_string())?;
         let mut physics = FileOdrivePhysics::new(sim, bus, config, &devices)?;
+        let mut mocap = None;
+        if physics.emits_mocap() {
+            let pty = StreamPty::open().map_err(|e| format!("the MoCap terminal: {e}"))?;
+            physics.set_mocap_output(pty.master);
+            mocap = Some((pty.path, pty.slave));
+        }
         physics.publish(&mut devices);
         let physics = Arc::new(Mutex::new(physics));
         let hook = Box::new(Hook(Arc::clone(&physics)));
         let no_links: [PathBuf; 0] = [];
         let server =
             PtyServer::spawn_with_hook(devices, &no_links, hook).map_err(|e| e.to_string())?;
-        Ok(Self { server, physics })
+        Ok(Self {
+            server,
+            mocap,
+            physics,
+        })
+    }
+
+    /// The MoCap radio's terminal, if a sensor reads it.
+    pub fn mocap_path(&self) -> Option<&Path> {
+        self.mocap.as_ref().map(|(path, _)| path.as_path())
+    }
+
+    /// The radio's counters so far, if it emits.
+    pub fn mocap_stats(&self) -> Option<MocapEmitterStats> {
+        lock(&self.physics).mocap_stats()
     }
 
     /// Board `board`'s terminal.
@@ -247,8 +336,9 @@ impl FileOdriveEmulator {
 }
 
 /// The boards `bus` names, at boot, with their actuators' torque constant and (0.4.x) counts
-/// per turn set on every axis.
-fn boards(bus: &FileOdriveBus) -> Result<Vec<EmulatedOdrive>, OdriveError> {
+/// per turn set on every axis (what `upright emulate --robot FILE` serves, and in-memory tests
+/// drive).
+pub fn emulated_boards(bus: &FileOdriveBus) -> Result<Vec<EmulatedOdrive>, OdriveError> {
     (0..bus.ports.len())
         .map(|board| {
             let kt = bus

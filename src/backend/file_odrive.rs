@@ -7,24 +7,32 @@
 //! JSON, checks the firmware family against the file, and arms every driving axis in
 //! current/torque control at zero command (state read back). Each cycle every board runs its
 //! read batch (every axis's `pos_estimate`, `vel_estimate`) and its write batch (every axis's
-//! command), as the Doggo backend does ([`super::odrive_axes`]). Nothing is retried: a lost
-//! reply is an error, which the runner turns into the safe command and the end of the run.
+//! command, [`super::odrive_axes`]), then drains the MoCap radio when a sensor reads a link's
+//! pitch from it (`backend.odrive.mocap_port`, `mocap_body_id`). Nothing is retried: a lost
+//! reply makes that board's channels stale this cycle (they keep their last value, the
+//! estimator predicts through the gap and the safety layer's stale-sensor watchdog decides);
+//! only [`super::lost_reply_limit`] consecutive cycles with a loss end the run
+//! ([`FileOdriveError::BoardsSilent`]). A cycle without a new intact MoCap sample of the body
+//! leaves its channel stale.
 //!
 //! Units and directions: the loop's commands are currents (A) per actuator, after the
 //! controller's scale and direction, about the actuator's `hold_current`: each is clipped at
 //! the actuator's limit and the hold added here; each motor gets its own `direction` times that,
 //! as `current_setpoint` (A) on 0.4.x or `input_torque` (N·m, times the actuator's torque
-//! constant) on 0.5.x. Encoders read rad and rad/s, signed by their direction.
+//! constant) on 0.5.x. Encoders read rad and rad/s, signed by their direction; a joint driven
+//! by several motors (a mirrored pair of legs, each with its own directions) reads the mean of
+//! their encoders, fresh when every one was read.
 
 use super::file_bus::Register;
-use super::odrive_axes::{arm_axis, cycle_batches, idle_board, ArmError, Board};
+use super::lost_replies::LostReplies;
+use super::mocap_stream::MocapStream;
+use super::odrive_axes::{idle_board, setup_board as setup_board_axes, AxisUse, Board, SetupError};
 use crate::config::{Quantity, RobotConfig};
 use std::f64::consts::TAU;
 use std::time::Instant;
 use upright_core::{CommandFrame, Hardware, SensorFrame};
-use upright_drivers::odrive::{
-    AxisSignal, Client, ClientConfig, FirmwareVersion, OdriveError, Transport,
-};
+use upright_drivers::odrive::mocap::MocapStats;
+use upright_drivers::odrive::{Client, ClientConfig, FirmwareVersion, OdriveError, Transport};
 use upright_sim::motor_odrive::AMPS_PER_NM;
 
 /// One axis of a board the file uses.
@@ -44,6 +52,16 @@ pub struct OdriveAxis {
     pub encoder_direction: f64,
 }
 
+/// Where one sensor's reading comes from.
+#[derive(Clone, Debug, PartialEq)]
+pub enum OdriveSource {
+    /// The mean of these axes' encoders (indices into [`FileOdriveBus::axes`]): every axis on
+    /// the joint the sensor's state names.
+    Encoders(Vec<usize>, Register),
+    /// The pitch of the MoCap radio's rigid body (a sensor of a link's pitch).
+    Mocap,
+}
+
 /// A robot file's ODrive boards as plain data.
 #[derive(Clone, Debug, PartialEq)]
 pub struct FileOdriveBus {
@@ -53,12 +71,18 @@ pub struct FileOdriveBus {
     pub ports: Vec<String>,
     /// Every axis used: driving ones, then encoder inputs.
     pub axes: Vec<OdriveAxis>,
-    /// Per sensor: the axis (index into `axes`) and what it reads.
-    pub sensors: Vec<(usize, Register)>,
+    /// Per sensor: where its reading comes from.
+    pub sensors: Vec<OdriveSource>,
     /// Per actuator: its limit (A) and torque constant (N·m/A).
     pub actuators: Vec<(f64, f64)>,
     /// Per actuator: the `hold_current` (A) added to its every enabled command.
     pub holds: Vec<f64>,
+    /// Serial port of the MoCap radio, if the file names one.
+    pub mocap_port: Option<String>,
+    /// Rigid-body id of the body in the MoCap stream.
+    pub mocap_body_id: u8,
+    /// Consecutive cycles with a lost reply after which the boards are taken for gone.
+    pub lost_reply_limit: u32,
 }
 
 impl FileOdriveBus {
@@ -148,6 +172,9 @@ impl FileOdriveBus {
             sensors,
             actuators,
             holds: config.actuators.iter().map(|a| a.hold_current).collect(),
+            mocap_port: odrive.mocap_port.clone(),
+            mocap_body_id: odrive.mocap_body_id,
+            lost_reply_limit: super::lost_reply_limit(config),
         })
     }
 
@@ -159,14 +186,20 @@ impl FileOdriveBus {
             .map(|a| a.axis)
             .collect()
     }
+
+    /// Whether a sensor reads the MoCap radio.
+    pub fn reads_mocap(&self) -> bool {
+        self.sensors.contains(&OdriveSource::Mocap)
+    }
 }
 
-/// The axis and register behind sensor `s`: the axis on the joint of the state it measures.
+/// Where sensor `s` reads: every axis on the joint of the state it measures (their mean), or
+/// the MoCap radio for a link's pitch.
 fn sensor_axis(
     config: &RobotConfig,
     axes: &[OdriveAxis],
     s: &crate::config::SensorConfig,
-) -> Result<(usize, Register), String> {
+) -> Result<OdriveSource, String> {
     let key = format!("sensors.{}.state", s.name);
     let state = s.state.and_then(|i| config.states.get(i)).ok_or(format!(
         "{key}: the ODrive backend reads each sensor from the joint of a named state"
@@ -178,11 +211,24 @@ fn sensor_axis(
             return Err(format!("{key}: no ODrive endpoint holds a voltage state"))
         }
     };
+    if state.link.is_some() {
+        return match register {
+            Register::Position => Ok(OdriveSource::Mocap),
+            Register::Velocity => Err(format!(
+                "{key}: the MoCap radio gives a link's pitch, not its rate"
+            )),
+        };
+    }
     let joint = state.joint.as_deref().unwrap_or_default();
-    let axis = axes.iter().position(|a| a.joint == joint).ok_or(format!(
-        "{key}: no ODrive axis reads joint `{joint}` (a motor, or a [[backend.encoders]] entry with board and axis)"
-    ))?;
-    Ok((axis, register))
+    let on_joint: Vec<usize> = (0..axes.len())
+        .filter(|&i| axes[i].joint == joint)
+        .collect();
+    if on_joint.is_empty() {
+        return Err(format!(
+            "{key}: no ODrive axis reads joint `{joint}` (a motor, or a [[backend.encoders]] entry with board and axis)"
+        ));
+    }
+    Ok(OdriveSource::Encoders(on_joint, register))
 }
 
 /// What went wrong on a robot file's ODrive boards.
@@ -223,23 +269,75 @@ pub enum FileOdriveError {
     /// The loop's frames or the transports do not match the file.
     #[error("{0}")]
     Size(String),
+    /// Reading the MoCap radio failed (an I/O error of its port, not a timeout).
+    #[error("MoCap stream: {source}")]
+    Mocap {
+        /// The transport's error.
+        source: OdriveError,
+    },
+    /// Replies were lost on too many consecutive cycles: a board or its link is gone.
+    #[error("{cycles} consecutive cycles lost a reply (limit {limit}); last: {last}")]
+    BoardsSilent {
+        /// Consecutive cycles with a loss.
+        cycles: u32,
+        /// The limit.
+        limit: u32,
+        /// The last loss.
+        last: Box<FileOdriveError>,
+    },
 }
 
-/// A robot file's ODrive boards.
-pub struct FileOdrive<T: Transport> {
+impl FileOdriveError {
+    /// Whether a cycle lost a reply to the wire (none in time, or one of the wrong size):
+    /// tolerated for a while, anything else is not.
+    pub fn is_lost_reply(&self) -> bool {
+        matches!(
+            self,
+            Self::Board {
+                source: OdriveError::Timeout { .. } | OdriveError::ResponseLength { .. },
+                ..
+            }
+        )
+    }
+}
+
+/// A robot file's ODrive boards, and its MoCap radio if a sensor reads it.
+pub struct FileOdrive<T: Transport, M: Transport = T> {
     boards: Vec<Board<T>>,
+    mocap: Option<MocapStream<M>>,
     bus: FileOdriveBus,
+    /// A write batch of this cycle lost its acks.
+    write_lost: bool,
+    lost: LostReplies<FileOdriveError>,
     shut_down: bool,
     epoch: Instant,
 }
 
-impl<T: Transport> FileOdrive<T> {
-    /// Sets up every board of `bus`, one transport per board in board order.
+impl<T: Transport> FileOdrive<T, T> {
+    /// Sets up every board of `bus`, one transport per board in board order (no MoCap radio).
     pub fn connect(
         transports: Vec<T>,
         bus: FileOdriveBus,
         client_config: &ClientConfig,
     ) -> Result<Self, FileOdriveError> {
+        Self::connect_with_mocap(transports, None, bus, client_config)
+    }
+}
+
+impl<T: Transport, M: Transport> FileOdrive<T, M> {
+    /// Sets up every board of `bus`, one transport per board in board order, and reads the
+    /// MoCap radio from `mocap` (needed when a sensor reads a link's pitch).
+    pub fn connect_with_mocap(
+        transports: Vec<T>,
+        mocap: Option<M>,
+        bus: FileOdriveBus,
+        client_config: &ClientConfig,
+    ) -> Result<Self, FileOdriveError> {
+        if bus.reads_mocap() && mocap.is_none() {
+            return Err(FileOdriveError::Size(
+                "a sensor reads a link's pitch from the MoCap radio: give its port (--mocap-port or backend.odrive.mocap_port)".into(),
+            ));
+        }
         if transports.len() != bus.ports.len() {
             return Err(FileOdriveError::Size(format!(
                 "{} boards in backend.odrive.ports, {} transports given",
@@ -261,10 +359,38 @@ impl<T: Transport> FileOdrive<T> {
         }
         Ok(Self {
             boards,
+            mocap: mocap.map(|m| MocapStream::new(m, bus.mocap_body_id)),
+            lost: LostReplies::new(bus.lost_reply_limit),
             bus,
+            write_lost: false,
             shut_down: false,
             epoch: Instant::now(),
         })
+    }
+
+    /// The boards' layout in use.
+    pub fn bus(&self) -> &FileOdriveBus {
+        &self.bus
+    }
+
+    /// The client of board `board`, mutably (its transport, diagnostics between runs).
+    pub fn client_mut(&mut self, board: usize) -> Option<&mut Client<T>> {
+        self.boards.get_mut(board).map(|b| &mut b.client)
+    }
+
+    /// The MoCap stream, mutably, if a sensor reads it.
+    pub fn mocap_mut(&mut self) -> Option<&mut MocapStream<M>> {
+        self.mocap.as_mut()
+    }
+
+    /// The MoCap decoder's counters (samples, packets lost, corrupted), if it is read.
+    pub fn mocap_stats(&self) -> Option<MocapStats> {
+        self.mocap.as_ref().map(MocapStream::stats)
+    }
+
+    /// Replies lost since connect (one per board batch that timed out).
+    pub fn lost_replies(&self) -> u64 {
+        self.lost.total()
     }
 
     /// Zero command and idle on every driving axis; every board is tried, the first error
@@ -287,95 +413,132 @@ impl<T: Transport> FileOdrive<T> {
 }
 
 fn setup_board<T: Transport>(
-    mut client: Client<T>,
+    client: Client<T>,
     index: usize,
     bus: &FileOdriveBus,
 ) -> Result<Board<T>, FileOdriveError> {
-    let wire = |during: &str| {
-        let during = during.to_owned();
-        move |source| FileOdriveError::Board {
-            board: index,
-            during,
-            source,
-        }
-    };
-    client
-        .connect()
-        .map_err(wire("download of the endpoint JSON"))?;
-    if client.firmware() != Some(bus.firmware) {
-        return Err(FileOdriveError::Firmware {
-            board: index,
-            actual: client
-                .firmware()
-                .map_or_else(|| "unknown".into(), |f| f.to_string()),
-            expected: bus.firmware.to_string(),
-        });
-    }
-    let axes = bus
-        .axes
+    let on_board: Vec<&OdriveAxis> = bus.axes.iter().filter(|a| a.board == index).collect();
+    let axes = on_board
         .iter()
-        .filter(|a| a.board == index)
         .map(|a| a.axis + 1)
         .max()
         .unwrap_or(0)
         .max(1);
-    let table = client.table().map_err(wire("endpoint table"))?;
-    let (reads, read_slots, writes, write_slots) =
-        cycle_batches(table, bus.firmware, axes).map_err(wire("cycle batches"))?;
-    let mut units_per_turn = vec![1.0; axes];
-    for a in bus.axes.iter().filter(|a| a.board == index) {
-        let units = if a.actuator.is_some() {
-            arm_axis(&mut client, bus.firmware, a.axis).map_err(|e| match e {
-                ArmError::Wire(source) => FileOdriveError::Board {
-                    board: index,
-                    during: format!("arming axis {}", a.axis),
-                    source,
-                },
-                ArmError::NotArmed(actual) => FileOdriveError::NotArmed {
-                    board: index,
-                    axis: a.axis,
-                    actual,
-                },
-            })?
-        } else {
-            encoder_units(&mut client, bus.firmware, a.axis)
-                .map_err(wire("reading an encoder's counts per turn"))?
-        };
-        units_per_turn[a.axis] = units;
-    }
-    Ok(Board {
-        client,
-        reads,
-        read_slots,
-        writes,
-        write_slots,
-        units_per_turn,
-        commands: vec![0.0; axes],
-        fresh: false,
+    let used: Vec<AxisUse> = on_board
+        .iter()
+        .map(|a| AxisUse {
+            axis: a.axis,
+            driven: a.actuator.is_some(),
+            step: format!("arming axis {}", a.axis),
+        })
+        .collect();
+    setup_board_axes(client, bus.firmware, axes, &used).map_err(|e| match e {
+        SetupError::Wire { step, source } => FileOdriveError::Board {
+            board: index,
+            during: step,
+            source,
+        },
+        SetupError::Firmware(actual) => FileOdriveError::Firmware {
+            board: index,
+            actual,
+            expected: bus.firmware.to_string(),
+        },
+        SetupError::NotArmed { axis, actual } => FileOdriveError::NotArmed {
+            board: index,
+            axis,
+            actual,
+        },
     })
 }
 
-/// Encoder units per turn of an axis that drives nothing: 1 on 0.5.x (turns), `cpr` on 0.4.x.
-fn encoder_units<T: Transport>(
-    client: &mut Client<T>,
-    firmware: FirmwareVersion,
-    axis: usize,
-) -> Result<f64, OdriveError> {
-    match firmware {
-        FirmwareVersion::V0_5 => Ok(1.0),
-        FirmwareVersion::V0_4 => {
-            let name = firmware
-                .axis_path(axis, AxisSignal::EncoderCpr)
-                .unwrap_or_default();
-            Ok(client.read(&name)?.as_f64())
+impl<T: Transport, M: Transport> FileOdrive<T, M> {
+    /// Runs every board's read batch; a lost reply makes that board stale. Counts the cycle
+    /// (this read and the last write) as lost if anything was.
+    fn read_boards(&mut self) -> Result<(), FileOdriveError> {
+        let mut complete = !self.write_lost;
+        self.write_lost = false;
+        for index in 0..self.boards.len() {
+            let result = self.boards[index]
+                .run_reads()
+                .map_err(|source| FileOdriveError::Board {
+                    board: index,
+                    during: "reading the encoders".into(),
+                    source,
+                });
+            let fresh = self
+                .lost
+                .tolerate(result, FileOdriveError::is_lost_reply)?
+                .is_some();
+            self.boards[index].fresh = fresh;
+            complete &= fresh;
+        }
+        self.lost
+            .end_cycle(complete)
+            .map_err(|gone| FileOdriveError::BoardsSilent {
+                cycles: gone.cycles,
+                limit: gone.limit,
+                last: Box::new(
+                    gone.last
+                        .unwrap_or(FileOdriveError::Size("no reply recorded".into())),
+                ),
+            })
+    }
+
+    /// The mean reading (rad or rad/s) of `axes`, if every one of their boards answered.
+    fn encoders(&self, axes: &[usize], register: Register) -> Option<f64> {
+        let mut sum = 0.0;
+        for &a in axes {
+            let axis = self.bus.axes.get(a)?;
+            let board = self.boards.get(axis.board).filter(|b| b.fresh)?;
+            let reading = board.reading(axis.axis)?;
+            let units = *board.units_per_turn.get(axis.axis)?;
+            let raw = match register {
+                Register::Position => f64::from(reading.position),
+                Register::Velocity => f64::from(reading.velocity),
+            };
+            sum += axis.encoder_direction * raw / units * TAU;
+        }
+        Some(sum / axes.len().max(1) as f64)
+    }
+
+    /// Each driving axis's command for the loop's `command` (zero when disabled or NaN).
+    fn set_commands<const NU: usize>(&mut self, command: &CommandFrame<NU>) {
+        for board in &mut self.boards {
+            board.commands.fill(0.0);
+        }
+        if !command.enable || self.shut_down {
+            return;
+        }
+        for axis in &self.bus.axes {
+            let Some(i) = axis.actuator else { continue };
+            let (limit, kt) = self.bus.actuators[i];
+            // The drive carries the hold on top of the loop's command, which the limit bounds
+            // (the board's own current limit must allow limit + |hold|).
+            // A NaN command is no command: the axis gets the hold alone.
+            let hold = self.bus.holds.get(i).copied().unwrap_or(0.0);
+            let asked = command.values[i];
+            let asked = if asked.is_nan() { 0.0 } else { asked };
+            let current = axis.direction * (asked.clamp(-limit, limit) + hold);
+            let value = match self.bus.firmware {
+                FirmwareVersion::V0_5 => current * kt,
+                FirmwareVersion::V0_4 => current,
+            };
+            if let Some(slot) = self.boards[axis.board].commands.get_mut(axis.axis) {
+                // NaN becomes 0 in the float cast's saturation only for ints: keep it out.
+                *slot = if value.is_finite() { value as f32 } else { 0.0 };
+            }
         }
     }
 }
 
-impl<T: Transport, const NY: usize, const NU: usize> Hardware<NY, NU> for FileOdrive<T> {
+impl<T: Transport, M: Transport, const NY: usize, const NU: usize> Hardware<NY, NU>
+    for FileOdrive<T, M>
+{
     type Error = FileOdriveError;
 
-    /// Every board's read batch; every channel fresh when it succeeds.
+    /// Every board's read batch, then the newest MoCap sample. An encoder channel is fresh when
+    /// every board of its joint answered, the MoCap one when an intact sample of the body
+    /// arrived since the last read; a stale channel keeps its last value.
     fn read(&mut self, sensors: &mut SensorFrame<NY>) -> Result<(), FileOdriveError> {
         if self.bus.sensors.len() != NY {
             return Err(FileOdriveError::Size(format!(
@@ -383,30 +546,29 @@ impl<T: Transport, const NY: usize, const NU: usize> Hardware<NY, NU> for FileOd
                 self.bus.sensors.len()
             )));
         }
-        for (index, board) in self.boards.iter_mut().enumerate() {
-            board.run_reads().map_err(|source| FileOdriveError::Board {
-                board: index,
-                during: "reading the encoders".into(),
-                source,
-            })?;
-        }
-        for (i, &(a, register)) in self.bus.sensors.iter().enumerate() {
-            let axis = &self.bus.axes[a];
-            let board = &self.boards[axis.board];
-            let reading = board.reading(axis.axis).unwrap_or_default();
-            let units = board.units_per_turn[axis.axis];
-            let raw = match register {
-                Register::Position => f64::from(reading.position),
-                Register::Velocity => f64::from(reading.velocity),
+        self.read_boards()?;
+        let pitch = match self.mocap.as_mut() {
+            Some(mocap) => mocap
+                .poll()
+                .map_err(|source| FileOdriveError::Mocap { source })?,
+            None => None,
+        };
+        for (i, source) in self.bus.sensors.iter().enumerate() {
+            let reading = match source {
+                OdriveSource::Encoders(axes, register) => self.encoders(axes, *register),
+                OdriveSource::Mocap => pitch,
             };
-            sensors.values[i] = axis.encoder_direction * raw / units * TAU;
-            sensors.fresh[i] = true;
+            sensors.fresh[i] = reading.is_some();
+            if let Some(value) = reading {
+                sensors.values[i] = value;
+            }
         }
         sensors.stamp_ns = u64::try_from(self.epoch.elapsed().as_nanos()).unwrap_or(u64::MAX);
         Ok(())
     }
 
-    /// Every board's write batch: each driving axis's command, zero on the others.
+    /// Every board's write batch: each driving axis's command, zero on the others. A lost ack
+    /// is counted with the next read.
     fn write(&mut self, command: &CommandFrame<NU>) -> Result<(), FileOdriveError> {
         if self.bus.actuators.len() != NU {
             return Err(FileOdriveError::Size(format!(
@@ -414,41 +576,28 @@ impl<T: Transport, const NY: usize, const NU: usize> Hardware<NY, NU> for FileOd
                 self.bus.actuators.len()
             )));
         }
-        for board in &mut self.boards {
-            board.commands.fill(0.0);
-        }
-        if command.enable && !self.shut_down {
-            for axis in &self.bus.axes {
-                let Some(i) = axis.actuator else { continue };
-                let (limit, kt) = self.bus.actuators[i];
-                // The drive carries the hold on top of the loop's command, which the limit
-                // bounds (the board's own current limit must allow limit + |hold|).
-                let hold = self.bus.holds.get(i).copied().unwrap_or(0.0);
-                let current = axis.direction * (command.values[i].clamp(-limit, limit) + hold);
-                let value = match self.bus.firmware {
-                    FirmwareVersion::V0_5 => current * kt,
-                    FirmwareVersion::V0_4 => current,
-                };
-                if let Some(slot) = self.boards[axis.board].commands.get_mut(axis.axis) {
-                    // NaN becomes 0 in the float cast's saturation only for ints: keep it out.
-                    *slot = if value.is_finite() { value as f32 } else { 0.0 };
-                }
-            }
-        }
-        for (index, board) in self.boards.iter_mut().enumerate() {
-            board
+        self.set_commands(command);
+        for index in 0..self.boards.len() {
+            let result = self.boards[index]
                 .run_writes()
                 .map_err(|source| FileOdriveError::Board {
                     board: index,
                     during: "writing the commands".into(),
                     source,
-                })?;
+                });
+            if self
+                .lost
+                .tolerate(result, FileOdriveError::is_lost_reply)?
+                .is_none()
+            {
+                self.write_lost = true;
+            }
         }
         Ok(())
     }
 }
 
-impl<T: Transport> Drop for FileOdrive<T> {
+impl<T: Transport, M: Transport> Drop for FileOdrive<T, M> {
     /// Zero command and idle if [`FileOdrive::shutdown`] was not called.
     fn drop(&mut self) {
         if !self.shut_down {

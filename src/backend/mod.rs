@@ -6,6 +6,13 @@
 //! - [`file_emulated_bus`]: a robot file's simulation behind its emulated bus, stepped by the
 //!   host's packets (`upright emulate --robot FILE`, `upright emulate dynamixel --physics
 //!   bbot`).
+//! - [`file_odrive`]: any robot file's ODrive boards (motors on any board and axis, a joint
+//!   driven by a mirrored pair read as the mean of their encoders, encoder inputs that drive
+//!   nothing, `hold_current`) and its MoCap radio for a link's pitch; lost replies make their
+//!   channels stale ([`lost_replies`]). [`odrive_axes`] is what every ODrive backend does with
+//!   one board (batches, setup and arming, idle).
+//! - [`file_emulated_odrive`]: a robot file's simulation behind its emulated boards and, when a
+//!   sensor reads it, its emulated MoCap radio ([`mocap_emitter`]).
 //! - [`odrive_doggo`]: Doggo's four hind-leg motors on two ODrive boards (native protocol,
 //!   one pipelined batch per board per cycle) and its MoCap stream.
 //! - [`doggo_emulated_odrives`]: the simulated Doggo behind emulated boards and an emulated
@@ -19,19 +26,19 @@ pub mod file_emulated_bus;
 pub mod file_emulated_odrive;
 pub mod file_odrive;
 pub mod lost_replies;
+pub mod mocap_emitter;
+pub mod mocap_stream;
 
 pub use file_bus::FileBus;
 pub use file_dynamixel::{FileBusError, FileDynamixel};
 pub use file_emulated_bus::{file_bus_devices, FileBusPhysics};
 #[cfg(unix)]
-pub use file_emulated_odrive::FileOdriveEmulator;
-pub use file_odrive::{FileOdrive, FileOdriveBus, FileOdriveError};
+pub use file_emulated_odrive::{emulated_boards, FileOdriveEmulator};
+pub use file_odrive::{FileOdrive, FileOdriveBus, FileOdriveError, OdriveSource};
 
 pub mod doggo_channels;
 #[cfg(unix)]
 pub mod doggo_emulated_odrives;
-pub mod doggo_mocap_emitter;
-pub mod doggo_mocap_stream;
 pub mod doggo_odrive_config;
 pub mod doggo_odrive_error;
 pub mod doggo_sim;
@@ -42,11 +49,11 @@ pub mod odrive_doggo;
 
 #[cfg(unix)]
 pub use doggo_emulated_odrives::{doggo_boards, DoggoOdrivePhysics};
-pub use doggo_mocap_emitter::MocapEmission;
 pub use doggo_odrive_config::DoggoOdriveConfig;
 pub use doggo_odrive_error::DoggoOdriveError;
 #[cfg(unix)]
 pub use emulate_doggo::{emulate_doggo, DoggoEmulator, EmulateDoggoError, EmulateDoggoReport};
+pub use mocap_emitter::MocapEmission;
 pub use odrive_doggo::DoggoOdrive;
 
 /// Consecutive cycles with a lost reply after which a backend takes its bus for gone: twice the

@@ -91,7 +91,7 @@ pub(crate) fn axis_name(
 }
 
 /// Why an axis could not be armed.
-pub(crate) enum ArmError {
+enum ArmError {
     /// A request failed.
     Wire(OdriveError),
     /// The axis reported this state instead of closed loop.
@@ -106,7 +106,7 @@ impl From<OdriveError> for ArmError {
 
 /// Current/torque control mode, command 0, closed loop (checked); returns the encoder units
 /// per turn.
-pub(crate) fn arm_axis<T: Transport>(
+fn arm_axis<T: Transport>(
     client: &mut Client<T>,
     firmware: FirmwareVersion,
     axis: usize,
@@ -171,4 +171,107 @@ pub(crate) fn requested_endpoints(
         }
     });
     endpoints
+}
+
+/// Why a board could not be set up, before the backend names the board in its own error.
+pub(crate) enum SetupError {
+    /// A request failed during `step`.
+    Wire {
+        /// What was being done.
+        step: String,
+        /// The client's error.
+        source: OdriveError,
+    },
+    /// The board runs another firmware family than the file says: what it reported.
+    Firmware(String),
+    /// Axis `axis` reported state `actual` instead of closed-loop control.
+    NotArmed {
+        /// The axis.
+        axis: usize,
+        /// Its state read back.
+        actual: u8,
+    },
+}
+
+/// One axis a backend uses on a board.
+pub(crate) struct AxisUse {
+    /// The axis.
+    pub(crate) axis: usize,
+    /// Armed in current/torque control (it drives a motor); else an encoder input only.
+    pub(crate) driven: bool,
+    /// The setup step named if arming it fails on the wire (e.g. `axis 0 (left_knee)`).
+    pub(crate) step: String,
+}
+
+/// Connects a board, checks its firmware, builds its cycle batches over `axes` axes, arms the
+/// driven axes and reads every used axis's encoder units per turn: the setup every ODrive
+/// backend does, so a board's arming errors are mapped once.
+pub(crate) fn setup_board<T: Transport>(
+    mut client: Client<T>,
+    firmware: FirmwareVersion,
+    axes: usize,
+    used: &[AxisUse],
+) -> Result<Board<T>, SetupError> {
+    let wire = |step: &str| {
+        let step = step.to_owned();
+        move |source| SetupError::Wire { step, source }
+    };
+    client
+        .connect()
+        .map_err(wire("download of the endpoint JSON"))?;
+    if client.firmware() != Some(firmware) {
+        return Err(SetupError::Firmware(
+            client
+                .firmware()
+                .map_or_else(|| "unknown".into(), |f| f.to_string()),
+        ));
+    }
+    let table = client.table().map_err(wire("endpoint table"))?;
+    let (reads, read_slots, writes, write_slots) =
+        cycle_batches(table, firmware, axes).map_err(wire("cycle batches"))?;
+    let mut units_per_turn = vec![1.0; axes];
+    for a in used {
+        let units = if a.driven {
+            arm_axis(&mut client, firmware, a.axis).map_err(|e| match e {
+                ArmError::Wire(source) => SetupError::Wire {
+                    step: a.step.clone(),
+                    source,
+                },
+                ArmError::NotArmed(actual) => SetupError::NotArmed {
+                    axis: a.axis,
+                    actual,
+                },
+            })?
+        } else {
+            encoder_units(&mut client, firmware, a.axis)
+                .map_err(wire("reading an encoder's counts per turn"))?
+        };
+        if let Some(slot) = units_per_turn.get_mut(a.axis) {
+            *slot = units;
+        }
+    }
+    Ok(Board {
+        client,
+        reads,
+        read_slots,
+        writes,
+        write_slots,
+        units_per_turn,
+        commands: vec![0.0; axes],
+        fresh: false,
+    })
+}
+
+/// Encoder units per turn of an axis that drives nothing: 1 on 0.5.x (turns), `cpr` on 0.4.x.
+fn encoder_units<T: Transport>(
+    client: &mut Client<T>,
+    firmware: FirmwareVersion,
+    axis: usize,
+) -> Result<f64, OdriveError> {
+    match firmware {
+        FirmwareVersion::V0_5 => Ok(1.0),
+        FirmwareVersion::V0_4 => Ok(client
+            .read(&axis_name(firmware, axis, AxisSignal::EncoderCpr)?)?
+            .as_f64()),
+    }
 }

@@ -33,11 +33,11 @@
 //! [`DoggoOdrive::shutdown`] (or drop) writes zero current and puts every axis in idle.
 
 use super::doggo_channels::{channels_of, Channel, JointReadings};
-use super::doggo_mocap_stream::MocapStream;
 use super::doggo_odrive_config::{DoggoMotor, DoggoOdriveConfig, JOINTS};
 use super::doggo_odrive_error::DoggoOdriveError;
 use super::lost_replies::LostReplies;
-use super::odrive_axes::{arm_axis, cycle_batches, idle_board, ArmError, Board};
+use super::mocap_stream::MocapStream;
+use super::odrive_axes::{idle_board, setup_board as setup_board_axes, AxisUse, Board, SetupError};
 use crate::config::RobotConfig;
 use std::f64::consts::TAU;
 use std::time::Instant;
@@ -263,7 +263,10 @@ impl<T: Transport, M: Transport, const NY: usize> Hardware<NY, JOINTS> for Doggo
     /// body arrived since the last read.
     fn read(&mut self, sensors: &mut SensorFrame<NY>) -> Result<(), DoggoOdriveError> {
         self.read_boards()?;
-        let phi = self.mocap.poll()?;
+        let phi = self
+            .mocap
+            .poll()
+            .map_err(|source| DoggoOdriveError::Mocap { source })?;
         for ((channel, value), fresh) in self
             .channels
             .iter()
@@ -370,63 +373,38 @@ fn joint_readings<T: Transport>(boards: &[Board<T>], motors: &[DoggoMotor]) -> J
 
 /// Connects board `index`, checks its firmware, arms its motors' axes.
 fn setup_board<T: Transport>(
-    mut client: Client<T>,
+    client: Client<T>,
     index: usize,
     boards: &DoggoOdriveConfig,
 ) -> Result<Board<T>, DoggoOdriveError> {
-    let setup = |step: &str| {
-        let step = step.to_owned();
-        move |source| DoggoOdriveError::Setup {
+    let used: Vec<AxisUse> = boards
+        .motors
+        .iter()
+        .filter(|m| m.board == index)
+        .map(|m| AxisUse {
+            axis: m.axis,
+            driven: true,
+            step: format!("axis {} ({})", m.axis, m.name),
+        })
+        .collect();
+    let axes = boards.board_axes(index);
+    setup_board_axes(client, boards.firmware, axes, &used).map_err(|e| match e {
+        SetupError::Wire { step, source } => DoggoOdriveError::Setup {
             board: index,
             step,
             source,
-        }
-    };
-    client
-        .connect()
-        .map_err(setup("download of the endpoint JSON"))?;
-    let firmware = boards.firmware;
-    if client.firmware() != Some(firmware) {
-        return Err(DoggoOdriveError::Firmware {
+        },
+        SetupError::Firmware(actual) => DoggoOdriveError::Firmware {
             board: index,
-            actual: client
-                .firmware()
-                .map_or_else(|| "unknown".into(), |f| f.to_string()),
-            expected: firmware.to_string(),
-        });
-    }
-    let axes = boards.board_axes(index);
-    let table = client.table().map_err(setup("endpoint table"))?;
-    let batches = cycle_batches(table, firmware, axes).map_err(setup("cycle batches"))?;
-    let mut units_per_turn = vec![1.0; axes];
-    for motor in boards.motors.iter().filter(|m| m.board == index) {
-        let units = arm_axis(&mut client, firmware, motor.axis).map_err(|e| match e {
-            ArmError::Wire(source) => DoggoOdriveError::Setup {
-                board: index,
-                step: format!("axis {} ({})", motor.axis, motor.name),
-                source,
-            },
-            ArmError::NotArmed(actual) => DoggoOdriveError::NotArmed {
-                board: index,
-                axis: motor.axis,
-                actual,
-                expected: AXIS_STATE_CLOSED_LOOP_CONTROL,
-            },
-        })?;
-        if let Some(slot) = units_per_turn.get_mut(motor.axis) {
-            *slot = units;
-        }
-    }
-    let (reads, read_slots, writes, write_slots) = batches;
-    Ok(Board {
-        client,
-        reads,
-        read_slots,
-        writes,
-        write_slots,
-        units_per_turn,
-        commands: vec![0.0; axes],
-        fresh: false,
+            actual,
+            expected: boards.firmware.to_string(),
+        },
+        SetupError::NotArmed { axis, actual } => DoggoOdriveError::NotArmed {
+            board: index,
+            axis,
+            actual,
+            expected: AXIS_STATE_CLOSED_LOOP_CONTROL,
+        },
     })
 }
 

@@ -1,4 +1,4 @@
-//! Doggo's body angle from the MoCap radio: whatever bytes the stream holds are drained
+//! A rigid body's pitch from the MoCap radio (Doggo's body angle, any robot file's link): whatever bytes the stream holds are drained
 //! without waiting and fed to the driver's [`MocapDecoder`], which drops corrupted packets and
 //! counts lost ones from sequence gaps. A cycle without a new intact sample of the robot's
 //! body leaves the channel stale; the safety layer's stale-sensor watchdog decides.
@@ -7,7 +7,6 @@
 //! longer than any packet takes on the air: the decoder is told the line went idle, so a
 //! partial packet begun by a false sync byte in noise cannot swallow the next real one.
 
-use super::doggo_odrive_error::DoggoOdriveError;
 use std::time::Duration;
 use upright_drivers::odrive::mocap::{MocapDecoder, MocapStats};
 use upright_drivers::odrive::{OdriveError, Transport};
@@ -49,16 +48,16 @@ impl<M: Transport> MocapStream<M> {
         &mut self.source
     }
 
-    /// Drains the stream; returns the body angle (rad) of the newest intact sample, or
-    /// `None` if none arrived since the last poll.
-    pub fn poll(&mut self) -> Result<Option<f64>, DoggoOdriveError> {
+    /// Drains the stream; returns the body's pitch (rad) in the newest intact sample, or
+    /// `None` if none arrived since the last poll. An error is the port's (not a timeout).
+    pub fn poll(&mut self) -> Result<Option<f64>, OdriveError> {
         let mut newest = None;
         let mut got = 0usize;
         for _ in 0..MAX_READS_PER_POLL {
             let received = match self.source.read(&mut self.buf, Duration::ZERO) {
                 Ok(received) => received,
                 Err(OdriveError::TransportTimeout { .. }) => break,
-                Err(source) => return Err(DoggoOdriveError::Mocap { source }),
+                Err(source) => return Err(source),
             };
             got += received;
             let body_id = self.body_id;

@@ -1,4 +1,4 @@
-//! The emulated MoCap radio: samples the simulated body angle at the MoCap rate, loses a
+//! The emulated MoCap radio: samples a simulated rigid body's pitch at the MoCap rate, loses a
 //! configured fraction of packets (their sequence numbers are used up, so the receiver sees
 //! the gap), delivers the rest after a configured latency as the driver's 32-byte rigid-body
 //! packets ([`RigidBodyPose::encode`]) on a byte stream, in simulation steps.
@@ -14,11 +14,11 @@ const LOSS_STREAM: u64 = 0x004D_6F43_6170;
 /// How the radio behaves.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct MocapEmission {
-    /// Frame rate (Hz); Doggo's ran at about 100.
+    /// Frame rate (Hz); about 100 on the report's Wi-Fi radio.
     pub rate_hz: f64,
-    /// Delay from sample to delivery (s); about 50 ms on Doggo's Wi-Fi.
+    /// Delay from sample to delivery (s); about 50 ms on that radio.
     pub latency_s: f64,
-    /// Fraction of packets lost (Doggo: 1-2 %).
+    /// Fraction of packets lost (1-2 % on that radio).
     pub loss: f64,
     /// Seed of the losses.
     pub seed: u64,
@@ -88,7 +88,7 @@ impl MocapEmitter {
         self.stats
     }
 
-    /// At step `step`, with body angle `phi` (rad): samples when due, then writes every packet
+    /// At step `step`, with the body's pitch `phi` (rad): samples when due, then writes every packet
     /// whose delivery time has come to `out`.
     pub fn step(&mut self, step: u64, phi: f64, out: Option<&mut dyn Write>) {
         if step % self.period_steps == 0 {
