@@ -491,7 +491,10 @@ fn a_client_sets_a_weight_and_a_limit_between_cycles_and_the_stop_latch_ends_the
     let commands = log_messages(&logs, "/command");
     let states = ["cart_position", "pole_angle", "cart_velocity", "pole_rate"];
     let s = number(&stop["cycle"]) as usize;
-    assert!(c >= 1 && s > c, "change at {c}, stop at {s}");
+    // The client sends the stop after 20 more frames, but those may have waited in its socket
+    // from before the change was applied: on a loaded machine the loop can take both requests
+    // before one cycle. The stop's own cycle still runs, so cycle c runs on the new gain either way.
+    assert!(c >= 1 && s >= c, "change at {c}, stop at {s}");
     assert_eq!(commands.len(), s + 1, "the run ends with the stop's cycle");
     for (k, (x, u)) in estimates.iter().zip(&commands).enumerate() {
         let k_in_force = if k < c { &old } else { &new };
