@@ -6,6 +6,9 @@
 //! backend on the same readings, radio bytes, commands and lost replies, it gives the same
 //! sensor channels (values and freshness), the same command on every axis, and gives up on the
 //! same cycle when a board falls silent.
+//! (Measured against the dedicated backend's own cycle in 9f76b99; since then Doggo's backend
+//! is this generic one on the boards of doggo.toml, and these tests hold the two configs'
+//! readings of the same boards together.)
 
 use std::collections::VecDeque;
 use std::path::Path;

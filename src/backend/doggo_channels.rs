@@ -34,29 +34,6 @@ impl Channel {
     }
 }
 
-/// The joints' readings of one cycle, in model units.
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub struct JointReadings {
-    /// Joint angles (rad).
-    pub angle: [f64; 2],
-    /// Joint rates (rad/s).
-    pub rate: [f64; 2],
-    /// Whether every motor of the joint was read this cycle.
-    pub fresh: [bool; 2],
-}
-
-impl JointReadings {
-    /// The value and freshness of an encoder channel (`None` for the body angle).
-    pub fn channel(&self, channel: Channel) -> Option<(f64, bool)> {
-        let (values, joint) = match channel {
-            Channel::BodyAngle => return None,
-            Channel::JointAngle(j) => (&self.angle, j),
-            Channel::JointRate(j) => (&self.rate, j),
-        };
-        Some((*values.get(joint)?, *self.fresh.get(joint)?))
-    }
-}
-
 /// The channel of every configured sensor, in order.
 pub fn channels_of<const NY: usize>(
     sensors: &[SensorConfig],

@@ -373,6 +373,11 @@ impl<T: Transport, M: Transport> FileOdrive<T, M> {
         &self.bus
     }
 
+    /// The client of board `board`.
+    pub fn client(&self, board: usize) -> Option<&Client<T>> {
+        self.boards.get(board).map(|b| &b.client)
+    }
+
     /// The client of board `board`, mutably (its transport, diagnostics between runs).
     pub fn client_mut(&mut self, board: usize) -> Option<&mut Client<T>> {
         self.boards.get_mut(board).map(|b| &mut b.client)
