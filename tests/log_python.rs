@@ -130,6 +130,13 @@ fn records(n: u64) -> Vec<CycleRecord> {
                     2 => Some(TripReason::EStop),
                     _ => None,
                 },
+                // A solve every cycle: `/solver` is read by both readers and compared.
+                solver: Some(upright::log::SolverSample {
+                    iterations: (bits.next() % 200) as u32,
+                    primal_residual: bits.double(),
+                    dual_residual: bits.double(),
+                    fallback: bits.next() % 5 == 0,
+                }),
                 ..CycleRecord::default()
             };
             for v in r.sensors.iter_mut().chain(r.estimate.iter_mut()) {
@@ -291,6 +298,10 @@ fn the_official_reader_decodes_every_field_of_every_record_bit_for_bit() {
             }
         }
     }
+    assert_eq!(
+        py["channels"]["/solver"]["rows"].as_array().map(Vec::len),
+        Some(3000)
+    );
     let stats = &py["channels"]["/log_stats"]["rows"][0];
     assert_eq!(stats[1], 3000);
     assert_eq!(stats[2], 0);

@@ -287,3 +287,104 @@ fn a_state_window_and_a_rate_limit_reach_the_solver_in_model_units() {
     };
     assert_eq!(rate.rate_limits()[0], 3.0);
 }
+
+/// The run of the reaction wheel file at `path`, and its log as read back.
+fn run_logged(path: &Path) -> (upright::app::InprocSummary, upright::log::LogContents) {
+    let settings = RunSettings {
+        log_dir: path.parent().unwrap().join("logs"),
+        ..RunSettings::default()
+    };
+    let robot = LoadedRobot::from_path(path, &settings).unwrap();
+    let s = run_inproc(&robot, &settings, &AtomicBool::new(false)).unwrap();
+    let log = upright::log::read_log(&s.log.path).unwrap();
+    (s, log)
+}
+
+/// Each `/solver` message's (iterations, primal, dual, fallback), checked against `/timing`'s
+/// cycles: one message per cycle, in order.
+fn solves(log: &upright::log::LogContents) -> Vec<(f64, f64, f64, bool)> {
+    let solver = &log.channels["/solver"];
+    let cycles = log.channels["/timing"].column("cycle").unwrap();
+    assert_eq!(
+        solver.column("cycle").unwrap(),
+        cycles,
+        "one solve per cycle"
+    );
+    let column = |f: &str| solver.column(f).unwrap();
+    let (it, p, d, fb) = (
+        column("iterations"),
+        column("primal_residual"),
+        column("dual_residual"),
+        column("fallback"),
+    );
+    (0..it.len())
+        .map(|k| (it[k], p[k], d[k], fb[k] != 0.0))
+        .collect()
+}
+
+#[test]
+fn an_mpc_run_logs_every_solve_and_its_summary_counts_the_logged_fallbacks() {
+    // From 0.3 rad the drive's limit binds: the solver iterates within its budget, and with a
+    // budget of one iteration it cannot meet its tolerance and falls back.
+    let text = std::fs::read_to_string(root().join("robots/reaction_wheel.toml")).unwrap();
+    for (name, budget, pitch) in [("solves", 200u32, "0.3"), ("fallback", 1, "0.3")] {
+        let path = wheel_with(
+            name,
+            &format!("[controller]\nkind = \"mpc\"\nhorizon = 20\nmax_iterations = {budget}"),
+        );
+        let tilted = std::fs::read_to_string(&path).unwrap().replacen(
+            "initial_pitch = 0.05",
+            &format!("initial_pitch = {pitch}"),
+            1,
+        );
+        assert!(text.contains("initial_pitch = 0.05"));
+        std::fs::write(&path, tilted).unwrap();
+        let (s, log) = run_logged(&path);
+        let rows = solves(&log);
+        assert_eq!(rows.len() as u64, s.log.records);
+        assert_eq!(rows.len() as u64, s.timing.cycles);
+        for &(it, p, d, _) in &rows {
+            assert!(it >= 0.0 && it <= f64::from(budget), "{it} iterations");
+            assert!(p.is_finite() && d.is_finite(), "residuals {p} {d}");
+        }
+        let tally = s.solver.expect("an MPC run has a solver tally");
+        let fallbacks = rows.iter().filter(|r| r.3).count() as u64;
+        let most = rows.iter().map(|r| r.0).fold(0.0, f64::max);
+        println!(
+            "{name}: {} cycles, {fallbacks} fallbacks, at most {most} iterations",
+            rows.len()
+        );
+        assert_eq!(tally.fallbacks, fallbacks);
+        assert_eq!(f64::from(tally.max_iterations), most);
+        let text = s.to_string();
+        assert!(text.contains(&format!("{fallbacks} fallbacks")), "{text}");
+        if budget == 1 {
+            assert!(
+                fallbacks > 0,
+                "one iteration cannot meet the tolerance on a binding bound"
+            );
+        } else {
+            assert_eq!(fallbacks, 0);
+            assert!(most >= 1.0, "the bound was active: the solver iterated");
+        }
+    }
+}
+
+#[test]
+fn an_lqr_run_logs_no_solver_channel() {
+    let (s, log) = run_logged(&wheel_with("lqr", ""));
+    assert!(s.solver.is_none());
+    assert!(!log.channels.contains_key("/solver"));
+    let topics: Vec<&str> = log.channels.keys().map(String::as_str).collect();
+    assert_eq!(
+        topics,
+        [
+            "/command",
+            "/estimate",
+            "/log_stats",
+            "/safety",
+            "/sensors",
+            "/timing"
+        ]
+    );
+}

@@ -28,6 +28,8 @@ pub struct InprocSummary {
     pub rejected: u64,
     /// Measurements outside the gate the estimator used anyway.
     pub readmitted: u64,
+    /// The MPC's fallbacks and most iterations (`None` for the LQR).
+    pub solver: Option<crate::runner::SolverTally>,
     /// The log.
     pub log: LogSummary,
     /// What the live view did (`--live`).
@@ -66,6 +68,7 @@ impl InprocSummary {
             tripped_cycles: outcome.tripped_cycles,
             rejected: outcome.rejected,
             readmitted: outcome.readmitted,
+            solver: outcome.solver,
             log,
             live,
             spectral_radius,
@@ -158,6 +161,13 @@ impl std::fmt::Display for InprocSummary {
             "  safety events        {} tripped cycles; {} estimator rejections, {} re-admitted",
             self.tripped_cycles, self.rejected, self.readmitted
         )?;
+        if let Some(s) = &self.solver {
+            writeln!(
+                f,
+                "  solver               {} fallbacks to the saturated LQR, at most {} iterations",
+                s.fallbacks, s.max_iterations
+            )?;
+        }
         write!(
             f,
             "  log                  {} ({} cycles, {} dropped, {})",

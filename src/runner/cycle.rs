@@ -72,6 +72,7 @@ pub fn cycle_record<const NY: usize, const NU: usize>(
         trip: out.trip,
         rejected: out.rejected,
         readmitted: out.readmitted,
+        solver: out.solver,
         estimate: out.estimate,
         ..Default::default()
     };

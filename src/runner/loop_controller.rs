@@ -1,6 +1,6 @@
 //! What the runner needs from a controller, and the core `Controller` providing it.
 
-use crate::log::record::{fill, MAX_CHANNELS};
+use crate::log::record::{fill, SolverSample, MAX_CHANNELS};
 use nalgebra::{Const, DefaultAllocator};
 use upright_core::dims::SquareDim;
 use upright_core::kalman::KalmanAlloc;
@@ -22,6 +22,8 @@ pub struct CycleOutput<const NU: usize> {
     /// Measurements outside the gate used anyway, the covariance inflated (a run of rejections
     /// on one channel, or a jump several channels saw at once).
     pub readmitted: u32,
+    /// The optimizing controller's solve this cycle (`None` for a fixed gain).
+    pub solver: Option<SolverSample>,
 }
 
 /// A controller the runner can drive.
@@ -74,8 +76,20 @@ where
     E: Estimator<NX, NU, NY>,
 {
     fn cycle(&mut self, sensors: &SensorFrame<NY>) -> Result<CycleOutput<NU>, String> {
+        let before = self.fallbacks();
         let out = self.step(sensors).map_err(|e| e.to_string())?;
-        Ok(CycleOutput::from_step(&out))
+        let report = self.report();
+        let solver = SolverSample {
+            iterations: report.iterations,
+            primal_residual: report.primal_residual,
+            dual_residual: report.dual_residual,
+            // The controller counts each cycle that used its saturated LQR.
+            fallback: self.fallbacks() > before,
+        };
+        Ok(CycleOutput {
+            solver: Some(solver),
+            ..CycleOutput::from_step(&out)
+        })
     }
 }
 
@@ -95,6 +109,7 @@ impl<const NU: usize> CycleOutput<NU> {
             trip: out.safety.tripped,
             rejected: out.update.rejected,
             readmitted: out.update.readmitted,
+            solver: None,
         }
     }
 }

@@ -16,5 +16,5 @@ pub use cycle::{cycle_record, run_cycle, CycleError, CycleTiming};
 pub use loop_controller::{CycleOutput, LoopController};
 pub use pacer::{Pace, Pacer};
 pub use realtime::{RealtimeOptions, RealtimeReport};
-pub use run::{run_loop, RunError, RunOptions, RunOutcome};
+pub use run::{run_loop, RunError, RunOptions, RunOutcome, SolverTally};
 pub use stats::{Percentiles, TimingStats};

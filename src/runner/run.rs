@@ -60,6 +60,25 @@ pub struct RunOutcome {
     /// Measurements outside the gate the estimator used anyway (re-admitted after a run of
     /// rejections or a jump on several channels).
     pub readmitted: u64,
+    /// The optimizing controller's solves (`None` for a fixed gain).
+    pub solver: Option<SolverTally>,
+}
+
+/// A run's solves of an optimizing controller, for its summary.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct SolverTally {
+    /// Cycles that fell back (the solve failed or did not converge).
+    pub fallbacks: u64,
+    /// The most iterations of any cycle's solve.
+    pub max_iterations: u32,
+}
+
+impl SolverTally {
+    /// Adds one cycle's solve.
+    fn add(&mut self, s: &crate::log::SolverSample) {
+        self.fallbacks += u64::from(s.fallback);
+        self.max_iterations = self.max_iterations.max(s.iterations);
+    }
 }
 
 /// Runs `controller` against `hardware`, logging every cycle to `log` when given. `observe` sees
@@ -87,6 +106,7 @@ where
     let mut period_error = Vec::with_capacity(capacity);
     let mut stats = TimingStats::default();
     let (mut tripped_cycles, mut rejected, mut readmitted) = (0u64, 0u64, 0u64);
+    let mut solver: Option<SolverTally> = None;
     let wall = Instant::now();
     let mut last_start = Instant::now();
     let mut stopped = false;
@@ -127,6 +147,9 @@ where
         tripped_cycles += u64::from(out.trip.is_some());
         rejected += u64::from(out.rejected);
         readmitted += u64::from(out.readmitted);
+        if let Some(s) = &out.solver {
+            solver.get_or_insert_with(SolverTally::default).add(s);
+        }
         observe(cycle, hardware, &sensors, &out.command);
         if let Some(log) = log.as_deref_mut() {
             let timing = CycleTiming {
@@ -149,6 +172,7 @@ where
         tripped_cycles,
         rejected,
         readmitted,
+        solver,
     })
 }
 

@@ -32,7 +32,8 @@ pub fn channel_schema(topic: &str, fields: &[String]) -> ChannelSchema {
 }
 
 fn field_type(field: &str) -> &'static str {
-    if field.ends_with("_fresh") || matches!(field, "enabled" | "overrun" | "tripped") {
+    if field.ends_with("_fresh") || matches!(field, "enabled" | "overrun" | "tripped" | "fallback")
+    {
         "boolean"
     } else if field == "reason" {
         "string"

@@ -7,13 +7,15 @@
 use super::channels::{channel_schema, RecordJson, TOPICS};
 use super::layout::LogLayout;
 use super::mcap_out::McapOut;
-use super::proto_message::{stats_message, RecordProto};
+use super::proto_message::{solver_message, stats_message, RecordProto};
 use super::proto_schema::{descriptor_set, schema_name, unfit_names};
-use super::record::CycleRecord;
+use super::record::{CycleRecord, SolverSample};
 use std::collections::BTreeMap;
 
 /// The topic of the writer's closing counts.
 pub(crate) const STATS_TOPIC: &str = "/log_stats";
+/// The topic of an optimizing controller's per-cycle solve (only in logs of such runs).
+pub const SOLVER_TOPIC: &str = "/solver";
 
 /// A log's message encoding.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -95,6 +97,20 @@ impl RecordEncoder {
                 let bytes = serde_json::to_vec(value).unwrap_or_default();
                 emit(topic, &bytes)
             }),
+        }
+    }
+
+    /// The `/solver` message of cycle `cycle` at `t_ns`.
+    pub(crate) fn solver(&self, t_ns: u64, cycle: u64, s: &SolverSample) -> Vec<u8> {
+        match self {
+            Self::Protobuf(_) => solver_message(t_ns, cycle, s),
+            Self::Json(_) => serde_json::json!({
+                "t": t_ns as f64 * 1e-9, "cycle": cycle, "iterations": s.iterations,
+                "primal_residual": s.primal_residual, "dual_residual": s.dual_residual,
+                "fallback": s.fallback,
+            })
+            .to_string()
+            .into_bytes(),
         }
     }
 

@@ -52,7 +52,7 @@ impl LogLayout {
     }
 
     /// Field names of each channel with what each holds, `t` first, in message order (a
-    /// protobuf schema numbers them from 1 in this order). `/log_stats` included.
+    /// protobuf schema numbers them from 1 in this order). `/log_stats` and `/solver` included.
     pub fn typed_fields(&self, topic: &str) -> Vec<(String, FieldKind)> {
         use FieldKind::{Bool, Double, Text, UInt};
         let named = |names: &[String], kind: FieldKind, pre: &str, post: &str| {
@@ -90,6 +90,13 @@ impl LogLayout {
                 ("cycle", UInt),
                 ("tripped", Bool),
                 ("reason", Text),
+            ])),
+            "/solver" => f.extend(fixed(&[
+                ("cycle", UInt),
+                ("iterations", UInt),
+                ("primal_residual", Double),
+                ("dual_residual", Double),
+                ("fallback", Bool),
             ])),
             "/log_stats" => f.extend(fixed(&[("records", UInt), ("dropped", UInt)])),
             _ => {}

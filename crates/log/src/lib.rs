@@ -9,7 +9,8 @@
 //! `FileDescriptorSet` in the file, which Foxglove and the official `mcap` readers decode; JSON
 //! with JSON schemas when a name cannot be a protobuf field, see [`MessageEncoding`]) in zstd
 //! chunks, on the channels `/sensors`, `/estimate`, `/command`, `/timing` and, on every change
-//! of the safety state, `/safety`. The reader reads both encodings (older logs are JSON). The
+//! of the safety state, `/safety`; runs of an optimizing controller (the MPC) add `/solver`, each
+//! cycle's iterations, residuals and whether it fell back. The reader reads both encodings (older logs are JSON). The
 //! robot config and the simulation's effects are stored as metadata. A full queue drops the
 //! record and counts it: the count is in the summary and in the file (`/log_stats` and the
 //! `upright.summary` metadata), never silent.
@@ -48,11 +49,11 @@ pub use channels::{channel_schema, ChannelSchema, RecordJson, TOPICS};
 pub use completeness::{warnings, LogWarning};
 pub use damage::{Cut, Damage, Truncation};
 pub use dataset::{channel_list, is_mcap, log_dataset, DatasetError};
-pub use encoding::MessageEncoding;
+pub use encoding::{MessageEncoding, SOLVER_TOPIC};
 pub use layout::{FieldKind, LayoutError, LogLayout};
 pub use parameter_note::{ParameterNote, PARAMETERS_TOPIC};
 pub use reader::{parse_log, read_log, LogContents, LogReadError};
-pub use record::{CycleRecord, MAX_ACTUATORS, MAX_CHANNELS};
+pub use record::{CycleRecord, SolverSample, MAX_ACTUATORS, MAX_CHANNELS};
 pub use writer::{LogHandle, LogSummary, LogWriterError, NoteSender, RecordTee};
 
 /// How often the writer closes a chunk (the most a hard kill can lose, plus the queue).

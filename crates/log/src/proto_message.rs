@@ -9,7 +9,7 @@ use super::layout::LogLayout;
 use super::proto_schema::{ProtoField, ProtoKind};
 use super::proto_wire::{put_bytes, put_double, put_uint, WireReader, WireValue};
 use super::reader::double_value;
-use super::record::{trip_name, CycleRecord};
+use super::record::{trip_name, CycleRecord, SolverSample};
 use serde_json::{Map, Value};
 
 /// One message being built, its fields numbered in the order they are added.
@@ -150,6 +150,19 @@ pub(crate) fn stats_message(t_ns: u64, records: u64, dropped: u64) -> Vec<u8> {
         .double(t_ns as f64 * 1e-9)
         .uint(records)
         .uint(dropped);
+    out
+}
+
+/// The `/solver` message of cycle `cycle` at `t_ns` (fields as [`LogLayout::typed_fields`]).
+pub(crate) fn solver_message(t_ns: u64, cycle: u64, s: &SolverSample) -> Vec<u8> {
+    let mut out = Vec::new();
+    Message::new(&mut out)
+        .double(t_ns as f64 * 1e-9)
+        .uint(cycle)
+        .uint(u64::from(s.iterations))
+        .double(s.primal_residual)
+        .double(s.dual_residual)
+        .flag(s.fallback);
     out
 }
 

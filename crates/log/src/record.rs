@@ -39,6 +39,21 @@ pub struct CycleRecord {
     pub rejected: u32,
     /// Measurements outside the gate the estimator used anyway this cycle (re-admitted).
     pub readmitted: u32,
+    /// The optimizing controller's solve this cycle (`None` for a fixed gain: no `/solver`).
+    pub solver: Option<SolverSample>,
+}
+
+/// One cycle's solve of an optimizing controller (the MPC), as `/solver` logs it.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct SolverSample {
+    /// Iterations the solver ran.
+    pub iterations: u32,
+    /// Its final primal residual.
+    pub primal_residual: f64,
+    /// Its final dual residual.
+    pub dual_residual: f64,
+    /// Whether the cycle used the fallback controller (the solve failed or did not converge).
+    pub fallback: bool,
 }
 
 impl Default for CycleRecord {
@@ -58,6 +73,7 @@ impl Default for CycleRecord {
             trip: None,
             rejected: 0,
             readmitted: 0,
+            solver: None,
         }
     }
 }

@@ -2,11 +2,11 @@
 //! [`super::FLUSH_INTERVAL`].
 
 use super::channels::TOPICS;
-use super::encoding::{add_channel, MessageEncoding, RecordEncoder, STATS_TOPIC};
+use super::encoding::{add_channel, MessageEncoding, RecordEncoder, SOLVER_TOPIC, STATS_TOPIC};
 use super::layout::{LayoutError, LogLayout};
 use super::mcap_out::McapOut;
 use super::parameter_note::{parameters_schema, ParameterNote, PARAMETERS_TOPIC};
-use super::record::CycleRecord;
+use super::record::{CycleRecord, SolverSample};
 use mcap::records::{MessageHeader, Metadata};
 use serde_json::Value;
 use std::collections::BTreeMap;
@@ -274,6 +274,11 @@ struct McapSink {
     stats_channel: u16,
     /// `/parameters`, added with its first note.
     notes_channel: Option<u16>,
+    /// `/solver`, added with the first record that has a solve (an LQR run has none).
+    solver_channel: Option<u16>,
+    /// The encoding and layout the lazily added channels are declared in.
+    encoding: MessageEncoding,
+    layout: LogLayout,
     /// The last sequence number of each channel (MCAP counts messages per channel).
     sequences: BTreeMap<u16, u32>,
     records: u64,
@@ -312,6 +317,9 @@ impl McapSink {
             channels,
             stats_channel,
             notes_channel: None,
+            solver_channel: None,
+            encoding,
+            layout: layout.clone(),
             sequences: BTreeMap::new(),
             records: 0,
             last_t: 0,
@@ -367,9 +375,26 @@ impl McapSink {
         let written = encoder.encode(r, |topic, data| self.write_bytes(ch[topic], r.t_ns, data));
         self.encoder = encoder;
         written?;
+        if let Some(solve) = &r.solver {
+            self.solve(r, solve)?;
+        }
         self.records += 1;
         self.last_t = r.t_ns;
         Ok(())
+    }
+
+    /// Writes `r`'s `/solver` message, adding the channel with the first.
+    fn solve(&mut self, r: &CycleRecord, solve: &SolverSample) -> Result<(), LogWriterError> {
+        let channel = match self.solver_channel {
+            Some(c) => c,
+            None => {
+                let c = add_channel(&mut self.writer, self.encoding, &self.layout, SOLVER_TOPIC)
+                    .map_err(|e| mcap_err(&self.path, e))?;
+                *self.solver_channel.insert(c)
+            }
+        };
+        let data = self.encoder.solver(r.t_ns, r.cycle, solve);
+        self.write_bytes(channel, r.t_ns, &data)
     }
 
     fn note(&mut self, note: &ParameterNote) -> Result<(), LogWriterError> {

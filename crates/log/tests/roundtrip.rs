@@ -321,3 +321,45 @@ fn a_name_protobuf_cannot_hold_keeps_the_log_in_json() {
     assert_eq!(sensors.column("pitch").unwrap()[9], 9.0 * 0.001);
     std::fs::remove_file(&path).ok();
 }
+
+#[test]
+fn solves_read_back_on_their_own_channel_in_either_encoding_and_only_when_logged() {
+    use upright_log::SolverSample;
+    for encoding in [MessageEncoding::Protobuf, MessageEncoding::Json] {
+        let path = temp(&format!("solver-{encoding:?}.mcap"));
+        let mut log = LogHandle::start_encoded(&path, layout(), "", "[]", 2000, encoding).unwrap();
+        // Cycle 0 has no solve (the channel starts with the first one); 1.. alternate fallbacks.
+        for k in 0..10u64 {
+            let solver = (k > 0).then(|| SolverSample {
+                iterations: k as u32,
+                primal_residual: 1e-3 / k as f64,
+                dual_residual: -0.0,
+                fallback: k % 2 == 0,
+            });
+            assert!(log.push(CycleRecord {
+                solver,
+                ..record(k)
+            }));
+        }
+        log.finish().unwrap();
+        let contents = read_log(&path).unwrap();
+        let ch = &contents.channels["/solver"];
+        let col = |f: &str| ch.column(f).unwrap();
+        let ks: Vec<f64> = (1..10).map(|k| k as f64).collect();
+        assert_eq!(col("cycle"), ks, "{encoding:?}");
+        assert_eq!(col("iterations"), ks);
+        let primal: Vec<f64> = (1..10).map(|k| 1e-3 / k as f64).collect();
+        assert_eq!(col("primal_residual"), primal);
+        assert_eq!(col("dual_residual"), vec![0.0; 9]);
+        let fallbacks: Vec<f64> = (1..10).map(|k| f64::from(u8::from(k % 2 == 0))).collect();
+        assert_eq!(col("fallback"), fallbacks);
+        assert_eq!(contents.channels["/timing"].messages.len(), 10);
+        let _ = std::fs::remove_file(&path);
+    }
+    let path = temp("no-solver.mcap");
+    let mut log = LogHandle::start(&path, layout(), "", "[]").unwrap();
+    assert!(log.push(record(0)));
+    log.finish().unwrap();
+    assert!(!read_log(&path).unwrap().channels.contains_key("/solver"));
+    let _ = std::fs::remove_file(&path);
+}
