@@ -358,6 +358,8 @@ fn an_mpc_run_logs_every_solve_and_its_summary_counts_the_logged_fallbacks() {
         assert_eq!(f64::from(tally.max_iterations), most);
         let text = s.to_string();
         assert!(text.contains(&format!("{fallbacks} fallbacks")), "{text}");
+        let first = text.lines().next().unwrap_or_default();
+        assert!(first.contains(", MPC on the LQR (closed-loop"), "{first}");
         if budget == 1 {
             assert!(
                 fallbacks > 0,
@@ -374,6 +376,12 @@ fn an_mpc_run_logs_every_solve_and_its_summary_counts_the_logged_fallbacks() {
 fn an_lqr_run_logs_no_solver_channel() {
     let (s, log) = run_logged(&wheel_with("lqr", ""));
     assert!(s.solver.is_none());
+    let text = s.to_string();
+    let first = text.lines().next().unwrap_or_default();
+    assert!(
+        first.contains(", LQR (closed-loop") && !first.contains("MPC"),
+        "{first}"
+    );
     assert!(!log.channels.contains_key("/solver"));
     let topics: Vec<&str> = log.channels.keys().map(String::as_str).collect();
     assert_eq!(

@@ -114,9 +114,16 @@ pub fn run_failure(cycles: u64, tripped: u64, stopped: bool) -> Option<RunFailur
 impl std::fmt::Display for InprocSummary {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         let t = &self.timing;
+        // An MPC run plans on the same LQR: its gain is the plan when no constraint binds and
+        // the fallback when a solve does not converge, so its spectral radius is still the one
+        // to quote.
+        let controller = match self.solver {
+            Some(_) => "MPC on the LQR",
+            None => "LQR",
+        };
         writeln!(
             f,
-            "{}, {}, LQR (closed-loop spectral radius {:.5})",
+            "{}, {}, {controller} (closed-loop spectral radius {:.5})",
             self.robot, self.backend, self.spectral_radius
         )?;
         writeln!(f, "{}", self.balance)?;
