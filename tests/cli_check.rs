@@ -2,30 +2,23 @@
 //! with what to change, a robot whose unstable mode no sensor sees refused, bad input exit 1.
 
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::process::Output;
 
-fn root() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-}
+mod common_cli;
+use common_cli::{root, text, upright, Scratch};
 
 fn check(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_upright"))
-        .current_dir(root())
+    upright()
         .arg("check")
         .args(args)
         .output()
         .expect("run upright check")
 }
 
-fn text(bytes: &[u8]) -> String {
-    String::from_utf8_lossy(bytes).into_owned()
-}
-
 /// A copy of robots/bbot.toml with each `(from, to)` replaced once, in a fresh folder.
-fn edited_bbot(name: &str, edits: &[(&str, &str)]) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("upright-cli-check-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).expect("scratch dir");
+/// The folder goes when the first of the pair is dropped.
+fn edited_bbot(name: &str, edits: &[(&str, &str)]) -> (Scratch, PathBuf) {
+    let dir = Scratch::new("cli-check", name);
     let mut toml = std::fs::read_to_string(root().join("robots/bbot.toml")).expect("bbot.toml");
     for (from, to) in edits {
         assert!(toml.contains(from), "bbot.toml has no `{from}`");
@@ -35,7 +28,7 @@ fn edited_bbot(name: &str, edits: &[(&str, &str)]) -> PathBuf {
     std::fs::copy(root().join("robots/bbot.urdf"), dir.join("bbot.urdf")).expect("copy URDF");
     let path = dir.join("robot.toml");
     std::fs::write(&path, toml).expect("write robot.toml");
-    path
+    (dir, path)
 }
 
 fn arg(path: &Path) -> String {
@@ -91,7 +84,7 @@ fn bbots_original_bus_is_refused_with_what_to_change() {
     // The builders' setup: two wheels and four leg servos read every cycle at the XM430's
     // default 57,600 baud behind the FTDI adapter's default 16 ms latency timer, at 80 Hz; the
     // IMU was not on the servo bus.
-    let robot = edited_bbot(
+    let (_dir, robot) = edited_bbot(
         "original",
         &[
             ("rate_hz = 1000.0", "rate_hz = 80.0"),
@@ -132,7 +125,7 @@ fn bbots_original_bus_is_refused_with_what_to_change() {
     );
     assert!(stdout.contains("together reach 80 Hz"), "{stdout}");
     // The builders' own way out: only the wheels each cycle, at a faster link, fits 80 Hz.
-    let fixed = edited_bbot(
+    let (_dir, fixed) = edited_bbot(
         "original-fixed",
         &[
             ("rate_hz = 1000.0", "rate_hz = 80.0"),
@@ -166,7 +159,7 @@ fn an_unstable_mode_no_sensor_sees_is_refused() {
         .iter()
         .map(|(a, b)| (a.as_str(), b.as_str()))
         .collect();
-    let robot = edited_bbot("blind", &edits);
+    let (_dir, robot) = edited_bbot("blind", &edits);
     let out = check(&["--robot", &arg(&robot)]);
     let stderr = text(&out.stderr);
     assert_eq!(out.status.code(), Some(2), "{}{stderr}", text(&out.stdout));
@@ -179,7 +172,7 @@ fn an_unstable_mode_no_sensor_sees_is_refused() {
 
 #[test]
 fn bad_link_settings_are_config_errors_with_their_line() {
-    let robot = edited_bbot(
+    let (_dir, robot) = edited_bbot(
         "badlink",
         &[("baud = 1000000", "baud = 1000000\nreturn_delay_us = 3")],
     );

@@ -2,21 +2,16 @@
 //! names the file, the line and the key (or the flag) in words; a run that did no work does not
 //! exit 0.
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::{Command, Output, Stdio};
 use std::time::{Duration, Instant};
 
-fn root() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-}
+mod common_cli;
+use common_cli::{root, text, Scratch};
 
-/// A fresh, empty directory for one test.
-fn scratch(name: &str) -> PathBuf {
-    let dir =
-        std::env::temp_dir().join(format!("upright-cli-config-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).expect("scratch dir");
-    dir
+/// A fresh folder for one test, removed when the test ends.
+fn scratch(name: &str) -> Scratch {
+    Scratch::new("cli-config", name)
 }
 
 /// Runs `upright args…`; a run still going after two minutes is killed and fails the test (it
@@ -42,10 +37,6 @@ fn run(args: &[&str]) -> Output {
         std::thread::sleep(Duration::from_millis(20));
     }
     child.wait_with_output().expect("output")
-}
-
-fn text(bytes: &[u8]) -> String {
-    String::from_utf8_lossy(bytes).into_owned()
 }
 
 /// The line (from 1) of robots/bbot.toml where `text` first appears.

@@ -3,52 +3,17 @@
 //! SIGINT finalizes the log; a bad config is named with its line.
 
 use std::io::{BufRead, BufReader};
-use std::path::{Path, PathBuf};
-use std::process::{Child, Command, Output, Stdio};
+use std::path::Path;
+use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 use upright::log::{read_log, LogContents};
 
-fn root() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-}
+mod common_cli;
+use common_cli::{only_log, root, run, text, upright, Scratch};
 
-fn upright() -> Command {
-    let mut c = Command::new(env!("CARGO_BIN_EXE_upright"));
-    c.current_dir(root());
-    c
-}
-
-/// A fresh, empty directory for one test.
-fn scratch(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("upright-cli-run-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).expect("scratch dir");
-    dir
-}
-
-fn run(args: &[&str]) -> Output {
-    upright().args(args).output().expect("run upright")
-}
-
-fn text(bytes: &[u8]) -> String {
-    String::from_utf8_lossy(bytes).into_owned()
-}
-
-/// The one log a run wrote into `dir`.
-fn only_log(dir: &Path) -> PathBuf {
-    let logs: Vec<PathBuf> = std::fs::read_dir(dir)
-        .expect("log dir")
-        .flatten()
-        .map(|e| e.path())
-        .filter(|p| p.extension().is_some_and(|x| x == "mcap"))
-        .collect();
-    assert_eq!(
-        logs.len(),
-        1,
-        "expected one log in {}: {logs:?}",
-        dir.display()
-    );
-    logs[0].clone()
+/// A fresh folder for one test, removed when the test ends.
+fn scratch(name: &str) -> Scratch {
+    Scratch::new("cli-run", name)
 }
 
 fn column(log: &LogContents, topic: &str, field: &str) -> Vec<f64> {

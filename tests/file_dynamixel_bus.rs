@@ -24,21 +24,13 @@ use upright_drivers::dynamixel::{EmulatedTransport, Master};
 use upright_sim::RobotSim;
 
 #[cfg(unix)]
+mod common_cli;
 mod common_emulator;
+use common_cli::{root, run as upright, text, Scratch};
 
-fn root() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-}
-
-/// A fresh scratch folder for `name`.
-fn scratch(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!(
-        "upright-file-dynamixel-{}-{name}",
-        std::process::id()
-    ));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).expect("scratch dir");
-    dir
+/// A fresh folder for one test, removed when the test ends.
+fn scratch(name: &str) -> Scratch {
+    Scratch::new("file-dynamixel", name)
 }
 
 /// Bbot's robot file as `wheelbot.toml` in `dir`, its URDF copied beside it, with `edits`
@@ -216,19 +208,6 @@ fn a_lost_reply_makes_one_sample_stale_and_the_run_goes_on() {
     let truth = hardware.master().transport().hook().sim().plant().state();
     assert!(truth[1].abs() < 0.05, "still balancing: pitch {}", truth[1]);
     std::fs::remove_dir_all(&dir).unwrap();
-}
-
-/// `upright ARGS` from the repository's root.
-fn upright(args: &[&str]) -> std::process::Output {
-    std::process::Command::new(env!("CARGO_BIN_EXE_upright"))
-        .current_dir(root())
-        .args(args)
-        .output()
-        .expect("run upright")
-}
-
-fn text(bytes: &[u8]) -> String {
-    String::from_utf8_lossy(bytes).into_owned()
 }
 
 /// The number after `label` on the summary line that has it.

@@ -3,37 +3,19 @@
 //! with no Rust written for them.
 
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+
 use std::sync::atomic::AtomicBool;
 
 use upright::app::{run_inproc, InprocSummary, LoadedRobot, RunSettings};
 
 #[cfg(unix)]
+mod common_cli;
 mod common_emulator;
+use common_cli::{root, run as upright, text, Scratch};
 
-fn root() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-}
-
-fn upright(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_upright"))
-        .current_dir(root())
-        .args(args)
-        .output()
-        .expect("run upright")
-}
-
-fn text(bytes: &[u8]) -> String {
-    String::from_utf8_lossy(bytes).into_owned()
-}
-
-/// A fresh scratch folder for `name`.
-fn scratch(name: &str) -> PathBuf {
-    let dir =
-        std::env::temp_dir().join(format!("upright-file-robots-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).expect("scratch dir");
-    dir
+/// A fresh folder for one test, removed when the test ends.
+fn scratch(name: &str) -> Scratch {
+    Scratch::new("file-robots", name)
 }
 
 /// The robot at `path` run in one process on the simulation, logging under `logs`.
