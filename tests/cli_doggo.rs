@@ -8,31 +8,19 @@
 //! with the flag named. Timing is printed, never asserted.
 
 use std::io::{BufRead, BufReader};
-use std::path::PathBuf;
 use std::process::{Child, Command, Output, Stdio};
 
-const UPRIGHT: &str = env!("CARGO_BIN_EXE_upright");
+mod common_cli;
+use common_cli::{upright, Scratch};
 
-fn upright() -> Command {
-    let mut c = Command::new(UPRIGHT);
-    c.current_dir(env!("CARGO_MANIFEST_DIR"));
-    c
-}
-
-/// A fresh log directory for one test.
-fn logs(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("upright-cli-doggo-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    dir
-}
-
-/// `upright run --robot robots/doggo.toml ARGS --log DIR`.
+/// `upright run --robot robots/doggo.toml ARGS --log DIR`, DIR removed afterwards.
 fn run_doggo(args: &[&str], log: &str) -> Output {
+    let dir = Scratch::new("cli-doggo", log);
     upright()
         .args(["run", "--robot", "robots/doggo.toml"])
         .args(args)
         .arg("--log")
-        .arg(logs(log))
+        .arg(&dir)
         .output()
         .expect("run upright")
 }

@@ -15,16 +15,14 @@ use upright::runner::LoopController;
 use upright_core::{Hardware, SensorFrame};
 use upright_sim::RobotSim;
 
-fn root() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-}
+mod common_cli;
+use common_cli::{root, Scratch};
 
 /// A scratch folder holding the reaction wheel with its pendulum encoder at 100 Hz, `latency_s`
 /// late, and its URDF beside it.
-fn late_wheel(name: &str, latency_s: f64) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("upright-delayed-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
+/// The folder goes when the first of the pair is dropped.
+fn late_wheel(name: &str, latency_s: f64) -> (Scratch, PathBuf) {
+    let dir = Scratch::new("delayed", name);
     std::fs::copy(
         root().join("robots/reaction_wheel.urdf"),
         dir.join("reaction_wheel.urdf"),
@@ -36,7 +34,7 @@ fn late_wheel(name: &str, latency_s: f64) -> PathBuf {
     let to = format!("{from}rate_hz = 100.0\nlatency_s = {latency_s}\n");
     let path = dir.join("reaction_wheel.toml");
     std::fs::write(&path, text.replacen(from, &to, 1)).unwrap();
-    path
+    (dir, path)
 }
 
 fn load(path: &Path) -> LoadedRobot {
@@ -65,13 +63,15 @@ fn peak_after_push(robot: &LoadedRobot, controller: &mut impl LoopController<4, 
 #[test]
 fn a_late_encoder_is_fused_at_the_cycle_it_was_sampled_in() {
     let on_time = {
-        let robot = load(&late_wheel("on-time", 0.0));
+        let (_dir, path) = late_wheel("on-time", 0.0);
+        let robot = load(&path);
         let mut sim = RobotSim::new(&robot.config).unwrap();
         let (mut c, _) = file_controller::<4, 1>(&robot, &mut sim).unwrap();
         assert!(matches!(c, FileController::OnTime(_)));
         peak_after_push(&robot, &mut c)
     };
-    let robot = load(&late_wheel("late", 0.04));
+    let (_dir, path) = late_wheel("late", 0.04);
+    let robot = load(&path);
     let mut sim = RobotSim::new(&robot.config).unwrap();
     let (mut delayed, _) = file_controller::<4, 1>(&robot, &mut sim).unwrap();
     assert!(matches!(delayed, FileController::Delayed(_)));
@@ -91,7 +91,7 @@ fn a_late_encoder_is_fused_at_the_cycle_it_was_sampled_in() {
 
 #[test]
 fn the_run_uses_the_delayed_filter_and_balances() {
-    let path = late_wheel("run", 0.04);
+    let (_dir, path) = late_wheel("run", 0.04);
     let logs = path.parent().unwrap().join("logs");
     let settings = RunSettings {
         log_dir: logs,
@@ -111,7 +111,8 @@ fn the_run_uses_the_delayed_filter_and_balances() {
 #[test]
 fn a_latency_beyond_the_filters_history_is_refused_naming_the_sensor() {
     // 0.2 s at 500 Hz is 100 cycles; the filter keeps 64.
-    let robot = load(&late_wheel("too-late", 0.2));
+    let (_dir, path) = late_wheel("too-late", 0.2);
+    let robot = load(&path);
     let mut sim = RobotSim::new(&robot.config).unwrap();
     let e = file_controller::<4, 1>(&robot, &mut sim)
         .err()
