@@ -80,7 +80,8 @@ pub(crate) fn serve_dynamixel_bus(
 }
 
 /// The file's ODrive boards, one terminal each (paths one per line, in board order, then the
-/// MoCap radio's when a sensor reads it), until `stop` is raised.
+/// MoCap radio's when a sensor reads it, then the body IMU's bus when one does), until `stop`
+/// is raised.
 #[cfg(unix)]
 fn emulate_odrive_boards(robot: &LoadedRobot, stop: &AtomicBool) -> Result<String, String> {
     use crate::backend::{FileOdriveBus, FileOdriveEmulator};
@@ -96,6 +97,9 @@ fn emulate_odrive_boards(robot: &LoadedRobot, stop: &AtomicBool) -> Result<Strin
         lines.push_str(&format!("{}\n", path.display()));
     }
     if let Some(path) = emulator.mocap_path() {
+        lines.push_str(&format!("{}\n", path.display()));
+    }
+    if let Some(path) = emulator.imu_path() {
         lines.push_str(&format!("{}\n", path.display()));
     }
     let mut out = std::io::stdout();

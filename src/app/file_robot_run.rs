@@ -286,9 +286,39 @@ pub(crate) fn open_file_odrive(
                 .map_err(|e| odrive_error(&p, &e))
         })
         .transpose()?;
+    let imu = bus
+        .reads_imu()
+        .then(|| open_body_imu(robot, timeout))
+        .transpose()?;
     let first = ports.first().cloned().unwrap_or_default();
-    crate::backend::FileOdrive::connect_with_mocap(transports, radio, bus, &client)
+    crate::backend::FileOdrive::connect_with_sensors(transports, radio, imu, bus, &client)
         .map_err(|e| odrive_error(&first, &e))
+}
+
+/// The body IMU of an ODrive robot (`backend.imu_id`) on the Dynamixel bus at `backend.port`
+/// (`backend.baud`), each reply awaited `timeout` beyond its wire time.
+fn open_body_imu(
+    robot: &LoadedRobot,
+    timeout: Duration,
+) -> Result<Box<dyn crate::backend::odrive_body_imu::BodyImu>, AppError> {
+    let b = &robot.config.backend;
+    let (Some(id), Some(port)) = (b.imu_id, b.port.as_deref()) else {
+        return Err(AppError::Argument {
+            flag: "robot",
+            message: format!(
+                "a sensor of {} reads the body IMU (backend.imu_id): give its bus's port as backend.port",
+                robot.path.display()
+            ),
+        });
+    };
+    let path = Path::new(port);
+    let transport = SerialTransport::open(port, b.baud.unwrap_or(DEFAULT_BAUD))
+        .map_err(|e| bus_error(path, &e))?;
+    let link = transport.link(Duration::ZERO);
+    let master = Master::new(transport, link).with_margin(timeout);
+    let imu = crate::backend::odrive_body_imu::DynamixelBodyImu::connect(master, id)
+        .map_err(|e| bus_error(path, &e))?;
+    Ok(Box::new(imu))
 }
 
 fn odrive_error(port: &Path, e: &dyn std::fmt::Display) -> AppError {

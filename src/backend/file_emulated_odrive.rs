@@ -6,11 +6,14 @@
 //! motors (a mirrored pair) takes their mean current in its actuator's frame. When a sensor
 //! reads a link's pitch from the MoCap radio, one more terminal carries the emulated radio
 //! ([`MocapEmitter`]): the pitch sampled at the sensor's `rate_hz`, delivered `latency_s` late,
-//! a `loss` fraction of packets lost (seeded by `[sim] seed`). A host running read → compute →
+//! a `loss` fraction of packets lost (seeded by `[sim] seed`). With `backend.imu_id` the link's
+//! sensors read the body IMU instead, served on its own terminal ([`super::file_emulated_imu`]).
+//! A host running read → compute →
 //! write over the terminals balances the simulated robot through the protocol, in lockstep with
 //! sim time.
 
 use super::file_bus::joint_states as joint_states_of;
+use super::file_emulated_imu::{ImuFeed, ImuServer};
 use super::file_odrive::{FileOdriveBus, OdriveSource};
 use super::mocap_emitter::{MocapEmission, MocapEmitter, MocapEmitterStats};
 use super::odrive_axes::requested_endpoints;
@@ -47,6 +50,8 @@ pub struct FileOdrivePhysics {
     /// The MoCap radio and the state (a link's pitch) it samples, if a sensor reads it.
     mocap: Option<(MocapEmitter, usize)>,
     mocap_out: Option<File>,
+    /// The body IMU's feed from the simulation's channels, if a sensor reads it.
+    imu: Option<ImuFeed>,
     steps: u64,
     failure: Option<SimError>,
 }
@@ -109,6 +114,7 @@ impl FileOdrivePhysics {
         Ok(Self {
             mocap: mocap_of(bus, config),
             mocap_out: None,
+            imu: ImuFeed::of(bus),
             commanded: vec![false; bus.axes.len()],
             decoders: devices.iter().map(|_| StreamDecoder::new()).collect(),
             sim,
@@ -140,6 +146,14 @@ impl FileOdrivePhysics {
             }
         }
         self.emit_mocap();
+        self.feed_imu();
+    }
+
+    /// The body IMU's sample of this period, if a sensor reads it.
+    fn feed_imu(&mut self) {
+        if let Some(feed) = self.imu.as_mut() {
+            feed.update(&mut self.sim);
+        }
     }
 
     /// Whether a sensor reads the MoCap radio (so it needs a terminal).
@@ -253,6 +267,7 @@ impl FileOdrivePhysics {
             }
         }
         self.emit_mocap();
+        self.feed_imu();
     }
 }
 
@@ -280,6 +295,8 @@ pub struct FileOdriveEmulator {
     /// The MoCap radio's terminal, and its slave side held open so the terminal stays usable
     /// while no client has it open.
     mocap: Option<(PathBuf, OwnedFd)>,
+    /// The body IMU's bus, if a sensor reads it.
+    imu: Option<ImuServer>,
     physics: Arc<Mutex<FileOdrivePhysics>>,
 }
 
@@ -294,6 +311,10 @@ impl FileOdriveEmulator {
             physics.set_mocap_output(pty.master);
             mocap = Some((pty.path, pty.slave));
         }
+        let imu = match (physics.imu.as_ref(), config.backend.imu_id) {
+            (Some(feed), Some(id)) => Some(ImuServer::start(id, feed.shared())?),
+            _ => None,
+        };
         physics.publish(&mut devices);
         let physics = Arc::new(Mutex::new(physics));
         let hook = Box::new(Hook(Arc::clone(&physics)));
@@ -303,8 +324,14 @@ impl FileOdriveEmulator {
         Ok(Self {
             server,
             mocap,
+            imu,
             physics,
         })
+    }
+
+    /// The body IMU's bus terminal, if a sensor reads it.
+    pub fn imu_path(&self) -> Option<&Path> {
+        self.imu.as_ref().map(ImuServer::path)
     }
 
     /// The MoCap radio's terminal, if a sensor reads it.
@@ -330,6 +357,9 @@ impl FileOdriveEmulator {
     /// Stops serving; the control periods simulated and why the simulation stopped, if it did.
     pub fn stop(self) -> Result<(u64, Option<String>), String> {
         self.server.stop().map_err(|e| e.to_string())?;
+        if let Some(imu) = self.imu {
+            imu.stop()?;
+        }
         let physics = lock(&self.physics);
         Ok((physics.steps(), physics.failure().map(ToString::to_string)))
     }

@@ -13,7 +13,9 @@
 //! estimator predicts through the gap and the safety layer's stale-sensor watchdog decides);
 //! only [`super::lost_reply_limit`] consecutive cycles with a loss end the run
 //! ([`FileOdriveError::BoardsSilent`]). A cycle without a new intact MoCap sample of the body
-//! leaves its channel stale.
+//! leaves its channel stale. With `backend.imu_id` a body IMU on its own Dynamixel bus
+//! ([`super::odrive_body_imu`]) gives the link's pitch and gyro instead of the radio, fresh when
+//! its Sample Count moved.
 //!
 //! Units and directions: the loop's commands are currents (A) per actuator, after the
 //! controller's scale and direction, about the actuator's `hold_current`: each is clipped at
@@ -23,14 +25,17 @@
 //! by several motors (a mirrored pair of legs, each with its own directions) reads the mean of
 //! their encoders, fresh when every one was read.
 
-use super::file_bus::Register;
+use super::file_bus::{ImuReading, Register};
+use super::file_dynamixel::imu_value;
 use super::lost_replies::LostReplies;
 use super::mocap_stream::MocapStream;
 use super::odrive_axes::{idle_board, setup_board as setup_board_axes, AxisUse, Board, SetupError};
+use super::odrive_body_imu::BodyImu;
 use crate::config::{Quantity, RobotConfig};
 use std::f64::consts::TAU;
 use std::time::Instant;
 use upright_core::{CommandFrame, Hardware, SensorFrame};
+use upright_drivers::dynamixel::ImuState;
 use upright_drivers::odrive::mocap::MocapStats;
 use upright_drivers::odrive::{Client, ClientConfig, FirmwareVersion, OdriveError, Transport};
 use upright_sim::motor_odrive::AMPS_PER_NM;
@@ -60,6 +65,8 @@ pub enum OdriveSource {
     Encoders(Vec<usize>, Register),
     /// The pitch of the MoCap radio's rigid body (a sensor of a link's pitch).
     Mocap,
+    /// A reading of the body IMU (`backend.imu_id`): a link's pitch or its gyro.
+    Imu(ImuReading),
 }
 
 /// A robot file's ODrive boards as plain data.
@@ -191,15 +198,27 @@ impl FileOdriveBus {
     pub fn reads_mocap(&self) -> bool {
         self.sensors.contains(&OdriveSource::Mocap)
     }
+
+    /// Whether a sensor reads the body IMU (`backend.imu_id`).
+    pub fn reads_imu(&self) -> bool {
+        self.sensors
+            .iter()
+            .any(|s| matches!(s, OdriveSource::Imu(_)))
+    }
 }
 
-/// Where sensor `s` reads: every axis on the joint of the state it measures (their mean), or
-/// the MoCap radio for a link's pitch.
+/// Where sensor `s` reads: every axis on the joint of the state it measures (their mean), the
+/// body IMU for a link's pitch, rate or a gyro when the file gives `backend.imu_id`, else the
+/// MoCap radio for a link's pitch.
 fn sensor_axis(
     config: &RobotConfig,
     axes: &[OdriveAxis],
     s: &crate::config::SensorConfig,
 ) -> Result<OdriveSource, String> {
+    let imu = config.backend.imu_id.is_some();
+    if let (true, Some(_), Some(axis)) = (imu, &s.link, s.gyro_axis) {
+        return Ok(OdriveSource::Imu(ImuReading::Gyro(axis.index())));
+    }
     let key = format!("sensors.{}.state", s.name);
     let state = s.state.and_then(|i| config.states.get(i)).ok_or(format!(
         "{key}: the ODrive backend reads each sensor from the joint of a named state"
@@ -213,9 +232,11 @@ fn sensor_axis(
     };
     if state.link.is_some() {
         return match register {
+            Register::Position if imu => Ok(OdriveSource::Imu(ImuReading::Pitch)),
+            Register::Velocity if imu => Ok(OdriveSource::Imu(ImuReading::Gyro(1))),
             Register::Position => Ok(OdriveSource::Mocap),
             Register::Velocity => Err(format!(
-                "{key}: the MoCap radio gives a link's pitch, not its rate"
+                "{key}: the MoCap radio gives a link's pitch, not its rate (a body IMU, backend.imu_id, gives both)"
             )),
         };
     }
@@ -275,6 +296,9 @@ pub enum FileOdriveError {
         /// The transport's error.
         source: OdriveError,
     },
+    /// The body IMU (`backend.imu_id`) is missing or failed (not a lost reply).
+    #[error("{0}")]
+    Imu(String),
     /// Replies were lost on too many consecutive cycles: a board or its link is gone.
     #[error("{cycles} consecutive cycles lost a reply (limit {limit}); last: {last}")]
     BoardsSilent {
@@ -305,6 +329,8 @@ impl FileOdriveError {
 pub struct FileOdrive<T: Transport, M: Transport = T> {
     boards: Vec<Board<T>>,
     mocap: Option<MocapStream<M>>,
+    /// The body IMU and its last state block, if a sensor reads it.
+    imu: Option<(Box<dyn BodyImu>, ImuState)>,
     bus: FileOdriveBus,
     /// A write batch of this cycle lost its acks.
     write_lost: bool,
@@ -333,6 +359,24 @@ impl<T: Transport, M: Transport> FileOdrive<T, M> {
         bus: FileOdriveBus,
         client_config: &ClientConfig,
     ) -> Result<Self, FileOdriveError> {
+        Self::connect_with_sensors(transports, mocap, None, bus, client_config)
+    }
+
+    /// [`Self::connect_with_mocap`], and reads the body IMU from `imu` (needed when the file
+    /// gives `backend.imu_id` and a sensor reads a link).
+    pub fn connect_with_sensors(
+        transports: Vec<T>,
+        mocap: Option<M>,
+        imu: Option<Box<dyn BodyImu>>,
+        bus: FileOdriveBus,
+        client_config: &ClientConfig,
+    ) -> Result<Self, FileOdriveError> {
+        if bus.reads_imu() && imu.is_none() {
+            return Err(FileOdriveError::Imu(
+                "a sensor reads a link from the body IMU (backend.imu_id): give the IMU's bus"
+                    .into(),
+            ));
+        }
         if bus.reads_mocap() && mocap.is_none() {
             return Err(FileOdriveError::Size(
                 "a sensor reads a link's pitch from the MoCap radio: give its port (--mocap-port or backend.odrive.mocap_port)".into(),
@@ -360,6 +404,7 @@ impl<T: Transport, M: Transport> FileOdrive<T, M> {
         Ok(Self {
             boards,
             mocap: mocap.map(|m| MocapStream::new(m, bus.mocap_body_id)),
+            imu: imu.map(|i| (i, ImuState::default())),
             lost: LostReplies::new(bus.lost_reply_limit),
             bus,
             write_lost: false,
@@ -558,10 +603,20 @@ impl<T: Transport, M: Transport, const NY: usize, const NU: usize> Hardware<NY, 
                 .map_err(|source| FileOdriveError::Mocap { source })?,
             None => None,
         };
+        let imu = match self.imu.as_mut() {
+            Some((imu, last)) => imu
+                .poll()
+                .map_err(FileOdriveError::Imu)?
+                .map(|state| *last = state),
+            None => None,
+        };
         for (i, source) in self.bus.sensors.iter().enumerate() {
             let reading = match source {
                 OdriveSource::Encoders(axes, register) => self.encoders(axes, *register),
                 OdriveSource::Mocap => pitch,
+                OdriveSource::Imu(which) => imu
+                    .and(self.imu.as_ref())
+                    .map(|(_, state)| imu_value(state, *which)),
             };
             sensors.fresh[i] = reading.is_some();
             if let Some(value) = reading {

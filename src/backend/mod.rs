@@ -12,7 +12,8 @@
 //!   channels stale ([`lost_replies`]). [`odrive_axes`] is what every ODrive backend does with
 //!   one board (batches, setup and arming, idle).
 //! - [`file_emulated_odrive`]: a robot file's simulation behind its emulated boards and, when a
-//!   sensor reads it, its emulated MoCap radio ([`mocap_emitter`]).
+//!   sensor reads it, its emulated MoCap radio ([`mocap_emitter`]) and body IMU (its own
+//!   Dynamixel bus; [`odrive_body_imu`] reads it on the ODrive backend).
 //! - [`odrive_doggo`]: Doggo's four hind-leg motors on two ODrive boards (native protocol,
 //!   one pipelined batch per board per cycle) and its MoCap stream.
 //! - [`doggo_emulated_odrives`]: the simulated Doggo behind emulated boards and an emulated
@@ -23,11 +24,14 @@ pub mod file_bus;
 pub mod file_dynamixel;
 pub mod file_emulated_bus;
 #[cfg(unix)]
+pub(crate) mod file_emulated_imu;
+#[cfg(unix)]
 pub mod file_emulated_odrive;
 pub mod file_odrive;
 pub mod lost_replies;
 pub mod mocap_emitter;
 pub mod mocap_stream;
+pub mod odrive_body_imu;
 
 pub use file_bus::FileBus;
 pub use file_dynamixel::{FileBusError, FileDynamixel};

@@ -264,5 +264,9 @@ fn cycle_error(e: FileOdriveError) -> DoggoOdriveError {
             field: "sensors",
             reason,
         },
+        FileOdriveError::Imu(reason) => DoggoOdriveError::Config {
+            field: "backend.imu_id",
+            reason,
+        },
     }
 }

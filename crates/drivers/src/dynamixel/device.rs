@@ -53,6 +53,11 @@ pub trait BusHook {
     /// `packet` was just executed on `bus`.
     fn after_packet(&mut self, bus: &mut EmulatedBus, packet: &InstructionPacket<'_>);
 
+    /// Bytes arrived and the buffered packets are about to be executed: the moment to bring
+    /// the devices' present values up to date from a simulation stepped elsewhere (a body IMU
+    /// beside other drives), so the replies carry them. Does nothing unless overridden.
+    fn before_packets(&mut self, _bus: &mut EmulatedBus) {}
+
     /// Whether the hook keeps the bus's time itself ([`EmulatedBus::advance`] by its
     /// simulation's step, in lockstep with the client), so a server must not also let wall-clock
     /// time pass on it. A simulation stepped by the client's commands lives in sim time: judged
@@ -218,6 +223,7 @@ impl EmulatedBus {
 
     /// Executes every packet the decoder holds, running `hook` after each instruction packet.
     fn execute_buffered(&mut self, replies: &mut Vec<Reply>, hook: &mut impl BusHook) {
+        hook.before_packets(self);
         while let Some(executed) = self.execute_next(replies) {
             if let Some(frame) = executed {
                 let frame = frame.as_frame();

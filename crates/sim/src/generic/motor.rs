@@ -63,6 +63,9 @@ pub(crate) struct Motor {
     /// `hold_current`, unless the commands arrive with it already (behind an emulated drive,
     /// from a backend that adds it).
     hold: f64,
+    /// Where an ODrive's current window is centred: 0, or the hold once the commands carry it
+    /// ([`Self::clear_hold`]), so the whole current is bounded to hold ± limit either way.
+    center: f64,
 }
 
 impl Motor {
@@ -94,11 +97,13 @@ impl Motor {
             radius,
             effort: 0.0,
             hold: config.hold_current,
+            center: 0.0,
         })
     }
 
     /// Stops adding the hold current: the commands are the drive's whole current.
     pub fn clear_hold(&mut self) {
+        self.center += self.hold;
         self.hold = 0.0;
     }
 
@@ -119,7 +124,10 @@ impl Motor {
                     torque_per_amp,
                     limit,
                 },
-            ) => (u.clamp(-*limit, *limit) + self.hold) * *torque_per_amp,
+            ) => {
+                let about_hold = (u - self.center).clamp(-*limit, *limit);
+                (about_hold + self.center + self.hold) * *torque_per_amp
+            }
             (
                 Some(u),
                 Drive::Xm430Current {
