@@ -1,5 +1,5 @@
-"""Simulation you can drive (#16): reset and a settable state, the initial state honoured or
-refused, a fall ends a rollout with its time, the logged command is what reached the motors,
+"""Simulation you can drive (#16): reset and a settable state, the initial state honoured in
+full, a fall ends a rollout with its time, the logged command is what reached the motors,
 Ctrl-C stops a gain rollout without losing its rows, and robots pickle and deep-copy into
 bit-identical continuations."""
 
@@ -66,20 +66,29 @@ def test_state_can_be_assigned_and_reset_to():
         bot.state = [0.0, float("nan"), 0.0, 0.0, 0.0]
 
 
-def test_doggo_initial_state_is_honoured_in_full_or_refused_by_name():
+def test_doggo_initial_state_is_honoured_in_full():
+    # Positions and rates: the state reads back as given (the physics is in f32) before any step.
     wanted = [0.01, 0.02, 0.03, 0.1, 0.2, 0.3]
-    try:
-        dog = upright.sim.Doggo(initial=wanted)
-    except ValueError as e:
-        # The simulation sets positions only: the refusal names each rate it cannot take.
-        for name in ("theta1_rate", "theta2_rate", "phi_rate"):
-            assert name in str(e)
-        assert "theta1 =" not in str(e)
-    else:
-        np.testing.assert_allclose(dog.state, wanted, rtol=0, atol=1e-6)
-    # Positions alone are honoured exactly.
-    dog = upright.sim.Doggo(initial=[0.01, 0.02, 0.03, 0.0, 0.0, 0.0])
-    np.testing.assert_allclose(dog.state, [0.01, 0.02, 0.03, 0, 0, 0], rtol=0, atol=1e-6)
+    dog = upright.sim.Doggo(initial=wanted)
+    np.testing.assert_allclose(dog.state, wanted, rtol=1e-6, atol=1e-6)
+    # The rates reach the physics: one period later each angle is ahead of the same start at
+    # rest by about its rate times the period.
+    still = upright.sim.Doggo(initial=wanted[:3] + [0.0, 0.0, 0.0])
+    dog.step([0.0, 0.0])
+    still.step([0.0, 0.0])
+    ahead = (dog.state[:3] - still.state[:3]) / dog.dt
+    np.testing.assert_allclose(ahead, wanted[3:], rtol=0.05)
+    # The same run bit for bit as a robot reset to that state, and as a pickled copy of it.
+    K = _doggo_gain(upright.sim.Doggo())
+    started = upright.sim.Doggo(initial=wanted, seed=3).rollout(K, 0.5)
+    reset = upright.sim.Doggo(seed=3)
+    reset.reset(state=wanted)
+    _same_run(started, reset.rollout(K, 0.5))
+    copied = pickle.loads(pickle.dumps(upright.sim.Doggo(initial=wanted, seed=3)))
+    _same_run(started, copied.rollout(K, 0.5))
+    # Assigning a state with rates is honoured too, mid-run.
+    dog.state = wanted
+    np.testing.assert_allclose(dog.state, wanted, rtol=1e-6, atol=1e-6)
 
 
 def test_a_fall_ends_the_rollout_with_its_time():

@@ -289,20 +289,20 @@ impl DoggoPlant {
         self.torque
     }
 
-    /// The true state, read from the joints and the body.
+    /// The true state: the angles from the joints and the body, the rates from the multibody's
+    /// generalized velocities ([`Self::joint_rates`]), which the next step integrates.
     pub fn state(&self) -> DoggoState {
         let body = self.world.body(self.links[2]);
+        let [foot, knee, hip] = self.joint_rates();
         DoggoState {
             theta: [
                 self.world.joint_angle(&self.motors[0]),
                 self.world.joint_angle(&self.motors[1]),
             ],
             phi: pitch_of(body.rotation()),
-            theta_rate: [
-                self.world.joint_velocity(&self.motors[0]),
-                self.world.joint_velocity(&self.motors[1]),
-            ],
-            phi_rate: body.angvel().y as f64,
+            theta_rate: [knee, hip],
+            // Every joint of the chain turns about +y, so the body's pitch rate is their sum.
+            phi_rate: foot + knee + hip,
         }
     }
 
@@ -335,13 +335,35 @@ impl DoggoPlant {
                     .apply_displacement(&[(angles[i] - now[i]) as Real]);
             }
         }
-        // One degree of freedom per link below the fixed root, in chain order.
-        let mut velocity = multibody.generalized_velocity_mut();
-        for (i, rate) in rates.iter().enumerate() {
-            velocity[i] = *rate as Real;
-        }
+        // Placing the links first drops the fixed root's free joint if the multibody still has
+        // it (before its first step), which renumbers the rates: each is then written at its
+        // link's offset, where the next step reads it.
         multibody.forward_kinematics(&physics.bodies, false);
+        for (id, rate) in ids.iter().zip(rates) {
+            let Some(index) = id
+                .and_then(|id| multibody.link(id))
+                .map(|l| l.assembly_id())
+            else {
+                continue;
+            };
+            if let Some(v) = multibody.generalized_velocity_mut().get_mut(index) {
+                *v = rate as Real;
+            }
+        }
         multibody.update_rigid_bodies(&mut physics.bodies, false);
+        // rapier writes the links' velocities from the rates only inside a step, and
+        // [`Self::state`] reads them from the links: set them now (each link's Jacobian times
+        // the rates), so the state reads back at once, as the sensors sample it at t = 0.
+        for id in 0..multibody.num_links() {
+            let Some(link) = multibody.link(id) else {
+                continue;
+            };
+            let v = multibody.body_jacobian(id) * multibody.generalized_velocity();
+            if let Some(body) = physics.bodies.get_mut(link.rigid_body_handle()) {
+                body.set_linvel(Vector::new(v[0], v[1], v[2]), false);
+                body.set_angvel(Vector::new(v[3], v[4], v[5]), false);
+            }
+        }
     }
 
     /// The state after `duration` seconds from `state` with constant motor torques (N·m):
@@ -382,26 +404,32 @@ impl DoggoPlant {
 
     /// Rates of the foot pin, knee and hip (rad/s): the multibody's generalized velocities.
     ///
-    /// Not the links' angular velocities, which [`Self::state`] reads: rapier writes those back
-    /// from the generalized velocities before each solver substep but not after the last one,
-    /// so they lag by one substep. Over the single physics step of [`Self::accelerations`]
-    /// (8 substeps) that hid 1/8 of every acceleration, and the linearization's growth rate
-    /// came out 6.6 % low (65.5 against the free triple pendulum's 70.05 1/s).
+    /// Not the links' angular velocities: rapier writes those back from the generalized
+    /// velocities before each solver substep but not after the last one, so they lag by one
+    /// substep. Over the single physics step of [`Self::accelerations`] (8 substeps) that hid
+    /// 1/8 of every acceleration, and the linearization's growth rate came out 6.6 % low (65.5
+    /// against the free triple pendulum's 70.05 1/s); over a 5 ms period of
+    /// [`crate::doggo_model::doggo_discrete_model`] it hid 1/40 of each rate's change (unstable
+    /// poles 51.36/12.85/4.70 against the Lagrangian's 52.01/13.01/4.76 1/s).
     fn joint_rates(&self) -> [f64; 3] {
-        let joints = [self.foot, self.motors[0], self.motors[1]];
-        let from_bodies = joints.map(|j| self.world.joint_velocity(&j));
-        let JointRef::Multibody(handle) = self.foot.handle else {
-            return from_bodies;
+        [self.foot, self.motors[0], self.motors[1]].map(|j| {
+            self.generalized_rate(&j)
+                .unwrap_or_else(|| self.world.joint_velocity(&j))
+        })
+    }
+
+    /// `joint`'s entry of its multibody's generalized velocity, looked up through its link
+    /// (rapier renumbers the entries when the fixed root's free joint is dropped).
+    fn generalized_rate(&self, joint: &RotaryJoint) -> Option<f64> {
+        let JointRef::Multibody(handle) = joint.handle else {
+            return None;
         };
-        let Some((multibody, _)) = self.world.physics.multibody_joints.get(handle) else {
-            return from_bodies;
-        };
-        let v = multibody.generalized_velocity();
-        if v.len() < 3 {
-            return from_bodies;
-        }
-        // One degree of freedom per link below the fixed root, in chain order (as `set_state`).
-        [v[0] as f64, v[1] as f64, v[2] as f64]
+        let (multibody, id) = self.world.physics.multibody_joints.get(handle)?;
+        let index = multibody.link(id)?.assembly_id();
+        multibody
+            .generalized_velocity()
+            .get(index)
+            .map(|&v| v as f64)
     }
 }
 

@@ -107,15 +107,20 @@ impl Spec {
             }
             Spec::Doggo(kw) => {
                 let kw = kw.bind(py);
-                let config = config::doggo_config(Some(kw))?;
+                let mut config = config::doggo_config(Some(kw))?;
                 let amps_per_nm = config.odrive.amps_per_nm;
                 let (inputs, limit) = (config.inputs, config.odrive.current_limit);
-                let initial = kw.get_item("initial")?.is_some().then_some(config.initial);
+                // A full initial state is set as `reset(state=...)` sets one, on the robot
+                // built at rest: the same calls, so the same run bit for bit.
+                let initial = kw
+                    .get_item("initial")?
+                    .is_some()
+                    .then(|| std::mem::take(&mut config.initial));
                 let dog =
                     compute(py, move || Doggo::doggo(&config))?.map_err(|e| sim_error(py, e))?;
                 let dt = dog.timing().control_period;
                 let applied = Applied::new(&inputs, dt, limit).map_err(|e| sim_error(py, e))?;
-                let machine = Machine::Doggo {
+                let mut machine = Machine::Doggo {
                     sim: Box::new(dog),
                     amps_per_nm,
                     applied,
@@ -129,6 +134,7 @@ impl Spec {
                         s.theta_rate[1],
                         s.phi_rate,
                     ];
+                    machine.set_state(&want);
                     refuse_dropped("Doggo(initial=...)", &want, &machine.state())?;
                 }
                 Ok(machine)
