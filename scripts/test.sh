@@ -83,6 +83,10 @@ export UPRIGHT_LIVE_PYTHON
 export UPRIGHT_LOG_VENV="${UPRIGHT_LOG_VENV:-$PWD/target/venv-log}"
 UPRIGHT_LOG_PYTHON="$(tests/log_python/run.sh)"
 export UPRIGHT_LOG_PYTHON
+# The official Zenoh Python API subscribes to the telemetry (tests/transport_zenoh_python.rs).
+export UPRIGHT_ZENOH_VENV="${UPRIGHT_ZENOH_VENV:-$PWD/target/venv-zenoh}"
+UPRIGHT_ZENOH_PYTHON="$(tests/transport_zenoh_python/run.sh)"
+export UPRIGHT_ZENOH_PYTHON
 export UPRIGHT_REQUIRE_PEERS=1
 
 step "cargo test (workspace)"
