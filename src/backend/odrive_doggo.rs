@@ -229,6 +229,11 @@ fn setup_error(e: FileOdriveError) -> DoggoOdriveError {
 
 /// A cycle's failure of the generic backend as Doggo's.
 fn cycle_error(e: FileOdriveError) -> DoggoOdriveError {
+    // The key a configuration failure names: the IMU's, or the sensor frame's.
+    let field = match e {
+        FileOdriveError::Imu(_) => "backend.imu_id",
+        _ => "sensors",
+    };
     match e {
         FileOdriveError::Board { board, source, .. } => DoggoOdriveError::Cycle { board, source },
         FileOdriveError::Firmware {
@@ -260,13 +265,8 @@ fn cycle_error(e: FileOdriveError) -> DoggoOdriveError {
             limit,
             last: Box::new(cycle_error(*last)),
         },
-        FileOdriveError::Size(reason) => DoggoOdriveError::Config {
-            field: "sensors",
-            reason,
-        },
-        FileOdriveError::Imu(reason) => DoggoOdriveError::Config {
-            field: "backend.imu_id",
-            reason,
-        },
+        FileOdriveError::Size(reason) | FileOdriveError::Imu(reason) => {
+            DoggoOdriveError::Config { field, reason }
+        }
     }
 }
