@@ -77,6 +77,7 @@ fn hardware_link(
         telemetry: telemetry.map(|every| TelemetryOptions {
             robot: "cart".into(),
             every,
+            wait_for_watchers: false,
         }),
         command_loss: loss,
     };

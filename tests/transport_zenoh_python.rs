@@ -87,6 +87,7 @@ fn hardware_link(session: &str, endpoint: &str, every: u64) -> ZenohHardware {
         telemetry: Some(TelemetryOptions {
             robot: "cart".into(),
             every,
+            wait_for_watchers: false,
         }),
         command_loss: None,
     };

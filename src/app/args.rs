@@ -288,6 +288,11 @@ pub struct TelemetryArgs {
     /// telemetry off.
     #[arg(long, value_name = "N", default_value_t = 10)]
     pub zenoh_telemetry_every: u64,
+    /// `--transport zenoh`: hold the loop until every telemetry channel has a subscriber
+    /// (`upright monitor --transport zenoh`, a script), at most the connect timeout, so the
+    /// watcher sees the run from its first cycle.
+    #[arg(long)]
+    pub zenoh_telemetry_wait: bool,
 }
 
 impl ZenohArgs {
@@ -322,6 +327,10 @@ impl TelemetryArgs {
     pub fn every(&self) -> Result<Option<u64>, AppError> {
         use crate::transport::zenoh_link::MAX_EVERY;
         match self.zenoh_telemetry_every {
+            0 if self.zenoh_telemetry_wait => Err(flag_error(
+                "zenoh-telemetry-wait",
+                "needs the telemetry on (--zenoh-telemetry-every 1 or more)",
+            )),
             0 => Ok(None),
             n if n <= MAX_EVERY => Ok(Some(n)),
             n => Err(flag_error(

@@ -136,6 +136,7 @@ pub fn hardware_command(args: &HardwareNodeArgs, stop: &AtomicBool) -> ExitCode 
                 TransportKind::Zenoh => Some(super::zenoh_nodes::ZenohHardwareSettings {
                     endpoints: args.zenoh.endpoints(ZenohEndpoints::hardware_default()),
                     telemetry_every: args.telemetry.every()?,
+                    telemetry_wait: args.telemetry.zenoh_telemetry_wait,
                 }),
                 _ => None,
             },

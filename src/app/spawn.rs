@@ -169,6 +169,9 @@ pub fn zenoh_node_args(
         "--zenoh-telemetry-every".into(),
         every.unwrap_or(0).to_string(),
     ]);
+    if telemetry.zenoh_telemetry_wait {
+        hw.push("--zenoh-telemetry-wait".into());
+    }
     let mut ctl: Vec<String> = vec!["--transport".into(), "zenoh".into()];
     ctl.extend(["--zenoh-connect".into(), meet]);
     if let Some(file) = &zenoh.zenoh_config {

@@ -17,6 +17,8 @@ pub struct ZenohHardwareSettings {
     pub endpoints: ZenohEndpoints,
     /// Telemetry decimation (every Nth cycle), `None` for none.
     pub telemetry_every: Option<u64>,
+    /// Hold the loop until every telemetry channel has a subscriber.
+    pub telemetry_wait: bool,
 }
 
 /// Runs the hardware node of `session` over Zenoh; the telemetry (if on) names `robot` and
@@ -43,10 +45,11 @@ where
         telemetry: settings.telemetry_every.map(|every| TelemetryOptions {
             robot: robot.to_string(),
             every,
+            wait_for_watchers: settings.telemetry_wait,
         }),
         command_loss: None,
     };
-    let mut link = ZenohHardware::open(session, &zenoh, log.layout())
+    let mut link = ZenohHardware::open_until(session, &zenoh, log.layout(), stop)
         .map_err(|e| AppError::HardwareNode(e.to_string()))?;
     let outcome = run_hardware_node_on(&mut link, bot, safety, options, stop, Some(log))
         .map_err(|e| AppError::HardwareNode(e.to_string()));

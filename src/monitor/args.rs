@@ -2,6 +2,9 @@
 
 use super::live_source::LiveSource;
 use super::source::{SourceError, TelemetrySource};
+use super::zenoh_source::ZenohSource;
+use crate::transport::zenoh_link::{ZenohEndpoints, DEFAULT_CONNECT};
+use std::path::PathBuf;
 
 /// Where the monitor reads the robot from.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default, clap::ValueEnum)]
@@ -10,7 +13,7 @@ pub enum MonitorTransport {
     #[default]
     Live,
     /// The telemetry a `--transport zenoh` hardware node publishes under
-    /// `upright/<robot>/<channel>` (not in this build yet).
+    /// `upright/<robot>/<channel>` (`--zenoh-connect`).
     Zenoh,
 }
 
@@ -23,6 +26,14 @@ pub struct MonitorArgs {
     /// Where the robot's telemetry comes from.
     #[arg(long, value_enum, default_value_t = MonitorTransport::Live)]
     pub transport: MonitorTransport,
+    /// `--transport zenoh`: the hardware node to connect to, once per endpoint (default
+    /// tcp/127.0.0.1:7447, the hardware node's default on this machine).
+    #[arg(long, value_name = "tcp/HOST:PORT")]
+    pub zenoh_connect: Vec<String>,
+    /// `--transport zenoh`: a Zenoh configuration file (JSON5) to start from, e.g. with
+    /// authentication; mode, endpoints and scouting are always set by upright.
+    #[arg(long, value_name = "FILE")]
+    pub zenoh_config: Option<PathBuf>,
     /// The robot expected there (its config's `name`); another robot is refused.
     #[arg(long, value_name = "NAME")]
     pub robot: Option<String>,
@@ -47,11 +58,24 @@ impl MonitorArgs {
                 let source = LiveSource::connect(&self.live, self.robot.as_deref())?;
                 Ok(Box::new(source))
             }
-            MonitorTransport::Zenoh => Err(SourceError::Unavailable(
-                "--transport zenoh: this build reads the live view only (--live ADDR:PORT); \
-                 the Zenoh telemetry source comes with the Zenoh transport"
-                    .into(),
-            )),
+            MonitorTransport::Zenoh => {
+                let source = ZenohSource::connect(&self.zenoh_endpoints(), self.robot.as_deref())?;
+                Ok(Box::new(source))
+            }
+        }
+    }
+
+    /// The Zenoh endpoints to watch from: connect only, listen nowhere.
+    fn zenoh_endpoints(&self) -> ZenohEndpoints {
+        ZenohEndpoints {
+            listen: Vec::new(),
+            connect: if self.zenoh_connect.is_empty() {
+                vec![DEFAULT_CONNECT.into()]
+            } else {
+                self.zenoh_connect.clone()
+            },
+            open_network: false,
+            config_file: self.zenoh_config.clone(),
         }
     }
 }

@@ -29,7 +29,7 @@ impl LiveSource {
     pub(crate) fn connect(addr: &str, wanted: Option<&str>) -> Result<Self, SourceError> {
         let fail = |message: String| SourceError::Connect {
             addr: addr.to_string(),
-            message,
+            message: format!("{message} (is `upright run --live {addr}` running?)"),
         };
         let socket: SocketAddr = addr
             .parse()

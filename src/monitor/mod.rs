@@ -2,15 +2,16 @@
 //! screen: its rate, period error, pitch, commands, safety state and the messages this view
 //! lost, refreshed in place (plain ANSI), or as plain lines for scripts (`--plain`, `--once`).
 //!
-//! It reads the run's live view (`upright run --live`) as any Foxglove client does; the source
-//! is behind [`source::TelemetrySource`], so another transport (Zenoh's `upright/<robot>/<channel>`
-//! telemetry) can feed the same view.
+//! It reads the run's live view (`upright run --live`) as any Foxglove client does, or
+//! (`--transport zenoh`) the `upright/<robot>/<channel>` telemetry a Zenoh hardware node
+//! publishes; both are a [`source::TelemetrySource`] feeding the same view.
 
 mod args;
 mod live_source;
 mod render;
 mod source;
 mod view;
+mod zenoh_source;
 
 pub use args::{MonitorArgs, MonitorTransport};
 pub use source::{Sample, SourceError, TelemetrySource};
@@ -57,7 +58,8 @@ pub fn monitor_command(args: &MonitorArgs, stop: &AtomicBool) -> ExitCode {
     } else {
         Mode::Screen
     };
-    let mut view = MonitorView::new(source.robot(), args.pitch.clone());
+    let mut view =
+        MonitorView::new(source.robot(), args.pitch.clone()).with_stride(source.stride());
     match watch(source.as_mut(), &mut view, mode, stop) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {

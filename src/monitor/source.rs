@@ -16,7 +16,7 @@ pub struct Sample {
 #[derive(Debug, thiserror::Error)]
 pub enum SourceError {
     /// Nothing listens there, or the handshake failed.
-    #[error("cannot connect to {addr}: {message} (is `upright run --live {addr}` running?)")]
+    #[error("cannot connect to {addr}: {message}")]
     Connect {
         /// Where it tried.
         addr: String,
@@ -47,18 +47,12 @@ pub enum SourceError {
         /// Needed.
         wanted: u64,
     },
-    /// A transport this build does not have yet.
-    #[error("{0}")]
-    Unavailable(String),
 }
 
 impl SourceError {
-    /// The exit status: 2 for a flag this build cannot serve, else 1.
+    /// The exit status: 1 (a bad flag is clap's 2).
     pub fn exit_code(&self) -> u8 {
-        match self {
-            Self::Unavailable(_) => 2,
-            _ => 1,
-        }
+        1
     }
 }
 
@@ -66,6 +60,10 @@ impl SourceError {
 pub trait TelemetrySource {
     /// The robot the stream is of.
     fn robot(&self) -> String;
+    /// Cycles between two `/timing` messages when none is lost (a decimated stream's `N`).
+    fn stride(&self) -> u64 {
+        1
+    }
     /// The next sample, or `None` when none came within `wait`; [`SourceError::Ended`] when the
     /// run is over.
     fn next_sample(&mut self, wait: Duration) -> Result<Option<Sample>, SourceError>;

@@ -14,6 +14,8 @@ const WINDOW_S: f64 = 1.0;
 pub struct MonitorView {
     robot: String,
     pitch_field: Option<String>,
+    /// Cycles between two `/timing` messages of a complete stream (0 taken as 1).
+    stride: u64,
     /// (cycle, run time s, period ns) of the last [`WINDOW_S`].
     window: VecDeque<(u64, f64, f64)>,
     timing_messages: u64,
@@ -69,6 +71,13 @@ impl MonitorView {
         }
     }
 
+    /// A view of a stream that carries every `stride`th cycle (and, off that grid, the cycles
+    /// whose safety state changed): only a missing cycle of the grid counts as lost.
+    pub fn with_stride(mut self, stride: u64) -> Self {
+        self.stride = stride.max(1);
+        self
+    }
+
     /// Takes one sample.
     pub fn add(&mut self, sample: &Sample) {
         let Some(m) = sample.message.as_object() else {
@@ -90,7 +99,9 @@ impl MonitorView {
         };
         self.timing_messages += 1;
         if let Some(last) = self.last_cycle {
-            self.lost += cycle.saturating_sub(last + 1);
+            // Grid cycles strictly between the last one seen and this one.
+            let stride = self.stride.max(1);
+            self.lost += (cycle.saturating_sub(1) / stride).saturating_sub(last / stride);
         }
         self.last_cycle = Some(cycle);
         self.overruns += u64::from(m.get("overrun").and_then(Value::as_bool) == Some(true));
@@ -229,5 +240,23 @@ mod tests {
             (s.enabled, s.tripped, s.safety_known),
             (Some(true), None, true)
         );
+    }
+
+    #[test]
+    fn a_decimated_stream_counts_only_missing_grid_cycles_as_lost() {
+        let mut view = MonitorView::new("bbot".into(), None).with_stride(10);
+        // Every 10th cycle, 40 missing, and 437 off the grid (a safety change).
+        for cycle in [0u64, 10, 20, 30, 50, 60, 430, 437, 440] {
+            let t = cycle as f64 * 0.001;
+            view.add(&sample(
+                "/timing",
+                json!({"t": t, "cycle": cycle, "period_ns": 1_000_000, "overrun": false}),
+            ));
+        }
+        let s = view.snapshot();
+        // 40, and 70 to 420 (36 cycles).
+        assert_eq!(s.lost, 1 + 36);
+        assert_eq!(s.timing_messages, 9);
+        assert_eq!(s.cycle, Some(440));
     }
 }

@@ -93,6 +93,17 @@ impl ZenohHardware {
         options: &ZenohHardwareOptions,
         layout: &LogLayout,
     ) -> Result<Self, OpenError> {
+        Self::open_until(session, options, layout, &AtomicBool::new(false))
+    }
+
+    /// [`ZenohHardware::open`], giving up on `stop` while it waits for telemetry watchers
+    /// ([`TelemetryOptions::wait_for_watchers`]).
+    pub fn open_until(
+        session: &str,
+        options: &ZenohHardwareOptions,
+        layout: &LogLayout,
+        stop: &AtomicBool,
+    ) -> Result<Self, OpenError> {
         check_session_name_for("zenoh", session)?;
         let z = open(&options.endpoints)?;
         if hardware_present(&z, session)? {
@@ -108,6 +119,15 @@ impl ZenohHardware {
             Some(t) => Some(Telemetry::start(&z, t, layout)?),
             None => None,
         };
+        if options
+            .telemetry
+            .as_ref()
+            .is_some_and(|t| t.wait_for_watchers)
+        {
+            // Before the hardware token: the controller waits for that token (its connect
+            // timeout), not for states it would count as silence.
+            wait_for_watchers(telemetry.as_ref(), options.connect_timeout, stop)?;
+        }
         Ok(Self {
             session_name: session.to_string(),
             state: loop_publisher(
@@ -203,6 +223,37 @@ impl Drop for ZenohHardware {
             std::thread::sleep(Duration::from_millis(1));
         }
     }
+}
+
+/// Waits until every telemetry channel has a subscriber, at most `timeout` (or until `stop`).
+fn wait_for_watchers(
+    telemetry: Option<&Telemetry>,
+    timeout: Duration,
+    stop: &AtomicBool,
+) -> Result<(), TransportError> {
+    let until = Instant::now() + timeout;
+    while !telemetry.is_some_and(Telemetry::watched) {
+        if stop.load(std::sync::atomic::Ordering::Relaxed) {
+            return Err(TransportError {
+                engine: "zenoh",
+                what: "telemetry watchers",
+                message: "stopped while waiting for a subscriber".into(),
+            });
+        }
+        if Instant::now() >= until {
+            return Err(TransportError {
+                engine: "zenoh",
+                what: "telemetry watchers",
+                message: format!(
+                    "no subscriber to every telemetry channel within {:.0} s (the connect \
+                     timeout)",
+                    timeout.as_secs_f64()
+                ),
+            });
+        }
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    Ok(())
 }
 
 /// Whether a hardware node of `session` already declared its token where `z` can see.

@@ -52,4 +52,17 @@ impl Liveness {
         self.update();
         self.tokens.get(key).copied()
     }
+
+    /// The keys whose tokens are declared now, sorted.
+    pub fn declared(&mut self) -> Vec<String> {
+        self.update();
+        let mut keys: Vec<String> = self
+            .tokens
+            .iter()
+            .filter(|(_, alive)| **alive)
+            .map(|(k, _)| k.clone())
+            .collect();
+        keys.sort();
+        keys
+    }
 }

@@ -21,6 +21,7 @@
 //! | `upright/S/loop/hardware`        | liveliness token   | the hardware node is up               |
 //! | `upright/S/loop/controller/<id>` | liveliness token   | controller `<id>` (its hello's) is up |
 //! | `upright/R/<channel>`            | hardware → anyone  | telemetry JSON, see below             |
+//! | `upright/R/telemetry/<N>`        | liveliness token   | R's telemetry is on, every Nth cycle  |
 //!
 //! The loop's messages have the encoding `zenoh/bytes`: their fields little-endian in
 //! declaration order ([`wire`] has the table).
@@ -60,6 +61,14 @@
 //! whose safety state changed. Priority `DataLow`, congestion control `Drop`: a watcher that
 //! cannot keep up loses messages, the loop does not wait. Subscribe to `upright/*/*` for every
 //! robot's channels, `upright/R/*` for one robot's.
+//!
+//! While it publishes, the hardware node holds the liveliness token `upright/R/telemetry/<N>`
+//! (`N` the decimation); it is undeclared after the last message was put, so a watcher
+//! ([`TelemetryWatcher`], `upright monitor --transport zenoh`) finds the robots up, knows how
+//! many cycles lie between two records, and sees the run end. With
+//! `--zenoh-telemetry-wait` the hardware node holds its loop (before its own token, so the
+//! controller waits as for any hardware node, up to its connect timeout) until every channel
+//! has a subscriber: a watcher then sees the run from its first cycle.
 
 mod controller;
 mod hardware;
@@ -68,9 +77,11 @@ mod liveness;
 mod options;
 mod session;
 mod telemetry;
+mod watch;
 pub mod wire;
 
 pub use controller::ZenohController;
 pub use hardware::{CommandLoss, ZenohHardware, ZenohHardwareOptions};
 pub use options::{ZenohEndpoints, DEFAULT_CONNECT, DEFAULT_LISTEN};
 pub use telemetry::{TelemetryOptions, TelemetrySummary, MAX_EVERY};
+pub use watch::{TelemetryWatcher, WatchError, Watched, END_GRACE};

@@ -16,6 +16,7 @@ use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::Arc;
 use std::time::Duration;
 use zenoh::bytes::Encoding;
+use zenoh::liveliness::LivelinessToken;
 use zenoh::pubsub::Publisher;
 use zenoh::qos::{CongestionControl, Priority};
 use zenoh::Wait;
@@ -32,6 +33,9 @@ pub struct TelemetryOptions {
     pub robot: String,
     /// Publish every `every`th cycle (1: all), 1 to [`MAX_EVERY`].
     pub every: u64,
+    /// Hold the hardware node before its loop starts until every channel has a subscriber
+    /// (a watcher that must see the run from its first cycle), at most its connect timeout.
+    pub wait_for_watchers: bool,
 }
 
 /// What the telemetry did.
@@ -66,6 +70,8 @@ pub struct Telemetry {
     publishers: Arc<Vec<Publisher<'static>>>,
     stop: Arc<AtomicBool>,
     thread: Option<std::thread::JoinHandle<()>>,
+    /// Undeclared once the thread has put its last message: a watcher's sign the run ended.
+    token: Option<LivelinessToken>,
 }
 
 impl Telemetry {
@@ -108,6 +114,11 @@ impl Telemetry {
                 what: "telemetry thread",
                 message: e.to_string(),
             })?;
+        let token = session
+            .liveliness()
+            .declare_token(keys::telemetry_token(&options.robot, options.every))
+            .wait()
+            .map_err(zerr("telemetry token"))?;
         Ok(Self {
             producer,
             every: options.every,
@@ -118,6 +129,7 @@ impl Telemetry {
             publishers,
             stop,
             thread: Some(thread),
+            token: Some(token),
         })
     }
 
@@ -158,6 +170,7 @@ impl Telemetry {
         if let Some(t) = self.thread.take() {
             let _ = t.join();
         }
+        drop(self.token.take());
     }
 }
 
