@@ -289,20 +289,40 @@ impl DoggoPlant {
         self.torque
     }
 
-    /// The true state: the angles from the joints and the body, the rates from the multibody's
-    /// generalized velocities ([`Self::joint_rates`]), which the next step integrates.
+    /// The true state, read from the joints and the body. The rates are the links' angular
+    /// velocities, one solver substep behind the generalized ones ([`Self::joint_rates`]): the
+    /// sampled model of [`crate::doggo_model::doggo_discrete_model`], read through them, has
+    /// each rate's change over a 5 ms period 1/40 short (unstable poles 51.36/12.85/4.70
+    /// against 52.01/13.01/4.76 1/s read through the generalized rates, the Lagrangian's and
+    /// the generic simulation's), and the figures this plant's runs are known by (0.0046 rad
+    /// recovered, the emulated runs from 0.004 rad) come from a controller designed on it.
+    /// Reading the generalized rates here would recover 0.0041 rad and trip the emulated runs
+    /// (tests/doggo_files_match_dedicated.rs says why the two paths' designs differ).
     pub fn state(&self) -> DoggoState {
         let body = self.world.body(self.links[2]);
-        let [foot, knee, hip] = self.joint_rates();
         DoggoState {
             theta: [
                 self.world.joint_angle(&self.motors[0]),
                 self.world.joint_angle(&self.motors[1]),
             ],
             phi: pitch_of(body.rotation()),
+            theta_rate: [
+                self.world.joint_velocity(&self.motors[0]),
+                self.world.joint_velocity(&self.motors[1]),
+            ],
+            phi_rate: body.angvel().y as f64,
+        }
+    }
+
+    /// [`Self::state`] with the rates the next step integrates, the multibody's generalized
+    /// velocities ([`Self::joint_rates`]): what the generic simulation reads as its state.
+    pub fn generalized_state(&self) -> DoggoState {
+        let [foot, knee, hip] = self.joint_rates();
+        DoggoState {
             theta_rate: [knee, hip],
             // Every joint of the chain turns about +y, so the body's pitch rate is their sum.
             phi_rate: foot + knee + hip,
+            ..self.state()
         }
     }
 
@@ -404,13 +424,11 @@ impl DoggoPlant {
 
     /// Rates of the foot pin, knee and hip (rad/s): the multibody's generalized velocities.
     ///
-    /// Not the links' angular velocities: rapier writes those back from the generalized
-    /// velocities before each solver substep but not after the last one, so they lag by one
-    /// substep. Over the single physics step of [`Self::accelerations`] (8 substeps) that hid
-    /// 1/8 of every acceleration, and the linearization's growth rate came out 6.6 % low (65.5
-    /// against the free triple pendulum's 70.05 1/s); over a 5 ms period of
-    /// [`crate::doggo_model::doggo_discrete_model`] it hid 1/40 of each rate's change (unstable
-    /// poles 51.36/12.85/4.70 against the Lagrangian's 52.01/13.01/4.76 1/s).
+    /// Not the links' angular velocities, which [`Self::state`] reads: rapier writes those back
+    /// from the generalized velocities before each solver substep but not after the last one,
+    /// so they lag by one substep. Over the single physics step of [`Self::accelerations`]
+    /// (8 substeps) that hid 1/8 of every acceleration, and the linearization's growth rate
+    /// came out 6.6 % low (65.5 against the free triple pendulum's 70.05 1/s).
     fn joint_rates(&self) -> [f64; 3] {
         [self.foot, self.motors[0], self.motors[1]].map(|j| {
             self.generalized_rate(&j)
