@@ -9,7 +9,8 @@
 //! Files, one concept each: [`control`] (LQR, Riccati, gain check), [`cross`] (the cross
 //! weight `N` reduced away), [`c2d`] (discretization), [`kalman`] (Kalman gains, `dlqe` and the
 //! filter), [`safety`] (the safety layer), [`tape`] (the bounded call record robots, filters and
-//! safety layers pickle by), [`errors`], [`convert`], and
+//! safety layers pickle by), [`report_state`] (a pickled identification report), [`errors`],
+//! [`convert`], and
 //! the submodules [`sim`] (`upright.sim`: the simulated robots, `upright-sim`), [`sysid`]
 //! (`upright.sysid`: identification, `upright-sysid`) and [`log`] (`upright.log`: MCAP logs,
 //! through the root package `upright`).
@@ -29,6 +30,7 @@ pub mod errors;
 pub mod kalman;
 pub mod log;
 pub mod mpc;
+pub mod report_state;
 pub mod safety;
 pub mod sim;
 pub mod sysid;

@@ -9,6 +9,7 @@ use std::str::FromStr;
 
 use pyo3::exceptions::{PyTypeError, PyValueError};
 use pyo3::prelude::*;
+use pyo3::types::{PyBytes, PyTuple};
 use upright_sysid::trace::TraceOptions;
 use upright_sysid::{Dataset, EffectKind, IdentifyOptions, ModelSpec, Report};
 
@@ -410,6 +411,35 @@ impl PyReport {
     /// The HTML page, shown inline by Jupyter.
     fn _repr_html_(&self) -> String {
         self.report.to_html()
+    }
+
+    /// A copy: the same report (fields and plots), bit for bit.
+    fn __copy__(&self) -> Self {
+        Self {
+            report: self.report.clone(),
+        }
+    }
+
+    /// A deep copy: the report holds no Python objects, so the same as [`Self::__copy__`].
+    fn __deepcopy__(&self, _memo: &Bound<'_, PyAny>) -> Self {
+        self.__copy__()
+    }
+
+    /// Pickling: `upright.sysid._report(state)`, the state every field and plotted series
+    /// with each float's bits ([`crate::report_state`]), so the unpickled report is equal
+    /// field by field and renders the same page.
+    fn __reduce__<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyTuple>> {
+        let load = py.import("upright.sysid")?.getattr("_report")?;
+        let bytes = crate::report_state::encode(&self.report).map_err(PyValueError::new_err)?;
+        let args = PyTuple::new(py, [PyBytes::new(py, &bytes)])?;
+        PyTuple::new(py, [load, args.into_any()])
+    }
+
+    /// The report `__reduce__` saved; for `upright.sysid._report`.
+    #[staticmethod]
+    fn _from_state(state: &[u8]) -> PyResult<Self> {
+        let report = crate::report_state::decode(state).map_err(PyValueError::new_err)?;
+        Ok(Self { report })
     }
 
     fn __repr__(&self) -> String {

@@ -1,9 +1,9 @@
 //! The names of the effects the tracer knows, as fixed by the report interface.
 
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 /// An unmodeled effect (see `reference/unmodeled-effects.md`).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum EffectKind {
     /// Input deadband: zero for |u| <= width, u - sign(u)·width beyond.

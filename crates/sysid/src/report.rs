@@ -13,12 +13,12 @@ use crate::tails::TailVerdict;
 use crate::trace::{Implausible, Trace, TraceStep, BIC_MARGIN};
 use crate::unexplained::Unexplained;
 use crate::units::Signal;
-use serde::Serialize;
+use serde::{Deserialize, Deserializer, Serialize};
 use serde_json::{json, Map, Value};
 use std::collections::BTreeMap;
 
 /// Free-run error on the validation data.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct FitSummary {
     /// 100 (1 - ||y - ŷ|| / ||y - mean y||).
     pub fit_percent: f64,
@@ -27,7 +27,7 @@ pub struct FitSummary {
 }
 
 /// One identified effect.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct EffectReport {
     /// Effect kind (`deadband`, `saturation`, ...).
     pub kind: EffectKind,
@@ -38,7 +38,7 @@ pub struct EffectReport {
 }
 
 /// Residual statistics of the declared and the final model.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct ResidualPair {
     /// Declared model.
     pub before: ResidualSummary,
@@ -46,8 +46,9 @@ pub struct ResidualPair {
     pub after: ResidualSummary,
 }
 
-/// The series the HTML report draws (not part of the JSON).
-#[derive(Debug, Clone, Default, PartialEq)]
+/// The series the HTML report draws (not part of the JSON; serialized on their own to save a
+/// whole report, see [`Report`]).
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct PlotData {
     /// Sample time of the plotted series.
     pub dt: f64,
@@ -82,7 +83,7 @@ pub struct PlotData {
 }
 
 /// The signal a plot axis carries, which gives it its unit.
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
 pub enum PlotAxis {
     /// Time from the start of the validation data, seconds.
     #[default]
@@ -97,7 +98,11 @@ pub enum PlotAxis {
 }
 
 /// The full report.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+///
+/// Serializes to the JSON interface (without [`Self::plots`]) and deserializes from it, the
+/// plots then left empty: a whole report is saved as the report and its plots side by side, in
+/// a format that keeps every `f64` bit (the Python wheel pickles it so).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Report {
     /// Samples in the data set.
     pub samples: usize,
@@ -421,6 +426,25 @@ fn data_report(data: &Dataset, options: &IdentifyOptions) -> Map<String, Value> 
     }
     m.insert("warnings".into(), json!(warnings));
     m
+}
+
+/// A name the report writes from a fixed set (a distribution, a signal). Spelled through this
+/// alias so that serde reads it with [`known_name`] instead of borrowing it from the input
+/// (which a `&'static str` field would require to live forever).
+pub type KnownName = &'static str;
+
+/// Deserializes a name the report writes from a fixed set (`names`), as the `&'static str` the
+/// report holds; any other name is an error naming the ones expected.
+pub(crate) fn known_name<'de, D: Deserializer<'de>>(
+    deserializer: D,
+    names: &'static [&'static str],
+) -> Result<&'static str, D::Error> {
+    let name = String::deserialize(deserializer)?;
+    names
+        .iter()
+        .copied()
+        .find(|n| *n == name)
+        .ok_or_else(|| serde::de::Error::unknown_variant(&name, names))
 }
 
 /// A share in percent without trailing zeros (30, 12.5).

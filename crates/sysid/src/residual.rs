@@ -3,7 +3,7 @@
 
 use crate::kind::EffectKind;
 use crate::stats::{chi_square_sf, correlation, kurtosis, mean, robust_scale};
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 /// Two-sided 99 % quantile of the standard normal: the bound is ±2.58/√N, as MATLAB `resid`.
 pub const Z99: f64 = 2.58;
@@ -24,7 +24,7 @@ pub struct ProbeContext<'a> {
 }
 
 /// One probe's verdict.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Probe {
     /// The effect the probe flags.
     pub kind: EffectKind,
@@ -38,7 +38,7 @@ pub struct Probe {
 }
 
 /// Whiteness and independence statistics of a residual.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct ResidualSummary {
     /// Samples analysed.
     pub samples: usize,

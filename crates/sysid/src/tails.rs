@@ -14,7 +14,7 @@
 
 use crate::residual::OUTLIER_Z;
 use crate::stats::{kurtosis, robust_scale};
-use serde::Serialize;
+use serde::{Deserialize, Deserializer, Serialize};
 
 /// Inner edge of the shoulder band, in robust standard deviations.
 pub const SHOULDER_Z: f64 = 3.5;
@@ -32,10 +32,11 @@ const TAIL_PER_SHOULDER: f64 = 0.5;
 pub const MAX_PASSES: usize = 10;
 
 /// The verdict on a residual's tails.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct TailVerdict {
     /// `gaussian` (a Gaussian core, any large residual isolated) or `heavy_tailed`.
-    pub distribution: &'static str,
+    #[serde(deserialize_with = "distribution")]
+    pub distribution: crate::report::KnownName,
     /// Kurtosis of the whole residual (3 for Gaussian, 6 for Laplace).
     pub kurtosis: f64,
     /// Samples analysed.
@@ -50,6 +51,11 @@ pub struct TailVerdict {
     pub at_low_velocity: Option<usize>,
     /// Most of the samples beyond 5 σ are at low velocity: friction switching, not spikes.
     pub friction_switching: bool,
+}
+
+/// [`TailVerdict::distribution`] read back: one of the two names it is written with.
+fn distribution<'de, D: Deserializer<'de>>(d: D) -> Result<&'static str, D::Error> {
+    crate::report::known_name(d, &["gaussian", "heavy_tailed"])
 }
 
 impl TailVerdict {

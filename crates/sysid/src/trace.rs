@@ -117,7 +117,7 @@ pub struct Trace {
 }
 
 /// A candidate whose parameter is outside physical bounds: never a finding.
-#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Implausible {
     /// The effect tried.
     pub kind: EffectKind,

@@ -5,13 +5,14 @@
 use crate::residual::{autocorrelation, ResidualSummary};
 use crate::stats::correlation;
 use crate::structure::Evaluation;
-use serde::Serialize;
+use serde::{Deserialize, Deserializer, Serialize};
 
 /// The residual's correlation with one signal.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Correlate {
     /// `abs_input`, `output`, `sign_output_rate` or `time`.
-    pub signal: &'static str,
+    #[serde(deserialize_with = "signal")]
+    pub signal: crate::report::KnownName,
     /// Pearson correlation with the final model's free-run error.
     pub correlation: f64,
     /// Its 99.9 % bound, widened for the autocorrelation of both series.
@@ -20,8 +21,13 @@ pub struct Correlate {
     pub significant: bool,
 }
 
+/// [`Correlate::signal`] read back: one of the names it is written with.
+fn signal<'de, D: Deserializer<'de>>(d: D) -> Result<&'static str, D::Error> {
+    crate::report::known_name(d, &["abs_input", "output", "sign_output_rate", "time"])
+}
+
 /// The part of the data no accepted effect explains.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Unexplained {
     /// Ljung-Box Q of the final residual over lags 1..=20.
     pub ljung_box_q: f64,

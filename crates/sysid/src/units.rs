@@ -3,7 +3,7 @@
 //! says so ("units of `y`") rather than leaving the axis bare.
 
 /// One signal of the data set as a plot axis names it: its column and its unit, if known.
-#[derive(Debug, Clone, Default, PartialEq)]
+#[derive(Debug, Clone, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Signal {
     /// The column name, without a unit suffix.
     pub name: String,

@@ -23,3 +23,9 @@ Report = _sysid.Report
 identify = _sysid.identify
 
 __all__ = ["Report", "identify"]
+
+
+def _report(state: bytes) -> Report:
+    """Unpickles a ``Report`` (see ``Report.__reduce__``): every field and plotted series, bit
+    for bit."""
+    return Report._from_state(state)

@@ -1,7 +1,7 @@
 """Type stubs of ``upright.sysid``: identification that traces residuals to the physical effect
 a model lacks."""
 
-from typing import Any, Dict, List, Optional, Sequence, TypedDict
+from typing import Any, Dict, List, Optional, Sequence, Tuple, TypedDict
 
 import numpy.typing as npt
 from typing_extensions import final
@@ -70,6 +70,16 @@ class Report:
     def html(self) -> str:
         """A self-contained HTML page (also shown inline by Jupyter)."""
     def _repr_html_(self) -> str: ...
+    def __copy__(self) -> "Report": ...
+    def __deepcopy__(self, memo: Any) -> "Report":
+        """The same report, fields and plots, bit for bit (so is a pickled one)."""
+    def __reduce__(self) -> Tuple[Any, Tuple[Any, ...]]:
+        """``(upright.sysid._report, (state,))``: every field and plotted series as bytes."""
+    @staticmethod
+    def _from_state(state: bytes) -> "Report": ...
+
+def _report(state: bytes) -> Report:
+    """Unpickles a ``Report`` (see ``Report.__reduce__``)."""
 
 def identify(
     u: Any,
