@@ -40,12 +40,24 @@ if [ -n "$forbidden" ]; then
     exit 1
 fi
 
-step "cargo package: each library crate packages, with both licence texts and its README"
-# Fast (--no-verify: no build of the packaged sources) and run before the tests, which may write
-# proptest regression files into the tree. Packaged together, the crates resolve each other's
-# path dependencies through cargo's local overlay instead of crates.io, where none is published yet.
-library_crates=(upright-core upright-drivers upright-sim upright-sysid upright-log upright-robot)
-cargo package --no-verify --quiet "${library_crates[@]/#/-p}"
+step "cargo package: each library crate packages and builds from its package alone"
+# The library crates are the publishable packages under crates/ (the wheel's is publish = false,
+# the runtime at the root is the application). Each package is unpacked and built on its own, so
+# a crate that reads a file from outside its directory (include_str! of ../../robots) fails here;
+# the build shares target/ with the tests below, which reuse its dependencies. Run before the
+# tests, which may write proptest regression files into the tree. Packaged together, the crates
+# resolve each other's path dependencies through cargo's local overlay instead of crates.io,
+# where none is published yet.
+mapfile -t library_crates < <(cargo metadata --no-deps --format-version 1 | python3 -c '
+import json, os, sys
+meta = json.load(sys.stdin)
+crates = os.path.join(meta["workspace_root"], "crates") + os.sep
+for p in meta["packages"]:
+    if p["manifest_path"].startswith(crates) and p["publish"] != []:
+        print(p["name"])
+')
+[ "${#library_crates[@]}" -ge 6 ] || { echo "expected the six library crates, found: ${library_crates[*]}" >&2; exit 1; }
+CARGO_TARGET_DIR="${CARGO_TARGET_DIR:-$PWD/target}" cargo package --quiet "${library_crates[@]/#/-p}"
 cargo metadata --no-deps --format-version 1 | python3 -c '
 import json, sys, tarfile
 meta = json.load(sys.stdin)

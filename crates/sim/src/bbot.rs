@@ -19,8 +19,10 @@ use crate::timing::Timing;
 use crate::urdf_model::RobotDescription;
 use crate::{Result, SimError};
 
-/// Bbot's URDF, embedded so the default robot needs no file.
-pub const BBOT_URDF: &str = include_str!("../../../robots/bbot.urdf");
+/// Bbot's URDF, embedded so the default robot needs no file: the crate's copy of
+/// `robots/bbot.urdf` (inside the crate, so its package builds; `tests/embedded_urdf.rs` checks
+/// the two are the same).
+pub const BBOT_URDF: &str = include_str!("../urdf/bbot.urdf");
 
 /// Sensor channel names, in frame order.
 pub const BBOT_SENSORS: [&str; 5] = [

@@ -30,8 +30,10 @@ use crate::timing::Timing;
 use crate::urdf_model::RobotDescription;
 use crate::{Result, SimError};
 
-/// Doggo's URDF, embedded so the default robot needs no file.
-pub const DOGGO_URDF: &str = include_str!("../../../robots/doggo.urdf");
+/// Doggo's URDF, embedded so the default robot needs no file: the crate's copy of
+/// `robots/doggo.urdf` (inside the crate, so its package builds; `tests/embedded_urdf.rs` checks
+/// the two are the same).
+pub const DOGGO_URDF: &str = include_str!("../urdf/doggo.urdf");
 
 /// Sensor channel names, in frame order.
 pub const DOGGO_SENSORS: [&str; 5] = ["phi", "theta1", "theta2", "theta1_rate", "theta2_rate"];
