@@ -5,13 +5,9 @@ import subprocess
 import sys
 from pathlib import Path
 
-import pytest
-
-pytest.importorskip("mypy")
+import mypy.stubtest  # noqa: F401  (in test.sh's requirements: a missing mypy fails, never skips)
 
 ALLOWLIST = Path(__file__).resolve().parents[1] / "stubtest-allowlist.txt"
-# The MPC area's stubs are checked by that area (crates/pybind/src/mpc.rs), not here.
-OTHER_AREAS = ("upright._upright.Mpc", "upright._upright.mpc_solve")
 
 
 def test_stubtest_reports_no_differences(tmp_path):
@@ -21,10 +17,7 @@ def test_stubtest_reports_no_differences(tmp_path):
         text=True,
         cwd=tmp_path,
     )
-    errors = [
-        line
-        for line in out.stdout.splitlines()
-        if line.startswith("error: ") and not line[len("error: ") :].startswith(OTHER_AREAS)
-    ]
-    assert errors == [], out.stdout[-4000:] + out.stderr[-2000:]
+    # Every module, the MPC's included: nothing outside the allowlist differs.
+    assert out.returncode == 0, out.stdout[-4000:] + out.stderr[-2000:]
+    assert "Success: no issues found" in out.stdout, out.stdout[-4000:]
     assert "not checking stubs" not in out.stdout, out.stdout

@@ -453,6 +453,7 @@ class Safety:
 # "rho_updates" (int: penalty rescales). A plain dict at runtime.
 _MpcInfo = dict[str, Union[int, float, bool]]
 
+@final
 class Mpc:
     """A constrained linear MPC for ``x[k+1] = A x + B u`` over ``horizon`` steps: minimizes
     ``sum(x'Qx + u'Ru) + x_N' P x_N`` with ``u_min <= u <= u_max`` and, optionally,
