@@ -6,7 +6,7 @@ use nalgebra::{DMatrix, DVector, Dyn};
 use numpy::{PyArray1, PyArray2};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
-use pyo3::types::PyDict;
+use pyo3::types::{PyDict, PyList, PyTuple};
 use upright_core::mpc::{
     Mpc, MpcBounds, MpcError, MpcModel, MpcReport, MpcSettings, MpcSolution, RateMpc, Stage,
 };
@@ -15,6 +15,7 @@ use crate::convert::{
     expect_len, expect_shape, expect_square, matrix, to_py_matrix, to_py_vector, vector, Finite,
 };
 use crate::errors::{guard, lqr_error, NoConvergenceError, NotPositiveDefiniteError, Problem};
+use crate::tape::Tape;
 
 /// The core solver over a `Vec` of stages.
 type CoreMpc = Mpc<Dyn, Dyn, Vec<Stage<Dyn, Dyn>>>;
@@ -25,6 +26,7 @@ type CoreRateMpc = RateMpc<Dyn, Dyn, Vec<Stage<Dyn, Dyn>>>;
 /// The plain or the rate-limited solver.
 // One per Python object, built once: boxing would only add an indirection.
 #[allow(clippy::large_enum_variant)]
+#[derive(Clone)]
 enum Inner {
     Plain(CoreMpc),
     Rate(CoreRateMpc),
@@ -83,16 +85,64 @@ fn report_dict<'py>(py: Python<'py>, r: &MpcReport) -> PyResult<Bound<'py, PyDic
     Ok(d)
 }
 
+/// An MPC's construction arguments (bounds expanded to one per entry), kept so that an
+/// unpickled MPC is built again from them.
+#[derive(Clone)]
+struct Origin {
+    a: DMatrix<f64>,
+    b: DMatrix<f64>,
+    q: DMatrix<f64>,
+    r: DMatrix<f64>,
+    /// `P` as given (`None`: the DARE solution, solved again).
+    p: Option<DMatrix<f64>>,
+    bounds: MpcBounds<Dyn, Dyn>,
+    du_max: Option<DVector<f64>>,
+    horizon: usize,
+    settings: MpcSettings,
+}
+
+/// Tape entries: a solve (`x0` then the previous input it used) and a reset.
+const SOLVE: u8 = 0;
+const RESET: u8 = 1;
+
 /// A constrained linear MPC for ``x[k+1] = A x + B u`` (see the stub for the full story).
 #[pyclass(name = "Mpc", module = "upright")]
+#[derive(Clone)]
 pub(crate) struct PyMpc {
     inner: Inner,
+    origin: Origin,
+    /// The solves and resets since construction, replayed by an unpickled copy (the warm
+    /// start, the penalty and the last command are their result).
+    history: Tape,
     p: DMatrix<f64>,
     k: Option<DMatrix<f64>>,
     /// Inputs.
     m: usize,
     /// The last command returned (the default previous input of the next solve).
     last: DVector<f64>,
+}
+
+impl PyMpc {
+    /// One solve from `x` with previous input `u_prev`, recorded for pickling; the command
+    /// becomes the next solve's default previous input. The outer error is a panic caught.
+    fn run(
+        &mut self,
+        x: &DVector<f64>,
+        u_prev: &DVector<f64>,
+    ) -> PyResult<Result<MpcSolution<Dyn>, MpcError>> {
+        let values: Vec<f64> = x.iter().chain(u_prev.iter()).copied().collect();
+        self.history.record(SOLVE, &values, &[]);
+        let solution = guard(|| {
+            Ok(match &mut self.inner {
+                Inner::Plain(m) => m.solve(x),
+                Inner::Rate(r) => r.solve(x, u_prev),
+            })
+        })?;
+        if let Ok(s) = &solution {
+            self.last = s.command.clone();
+        }
+        Ok(solution)
+    }
 }
 
 #[pymethods]
@@ -142,12 +192,16 @@ impl PyMpc {
                 "horizon = {horizon}: it must be between 1 and {MAX_HORIZON}"
             )));
         }
-        let (p, k) = match P.filter(|o| !o.is_none()) {
+        let given_p = match P.filter(|o| !o.is_none()) {
             Some(P) => {
                 let p = matrix("P", P)?;
                 expect_shape("P", &p, n, n, "states × states")?;
-                (p, None)
+                Some(p)
             }
+            None => None,
+        };
+        let (p, k) = match given_p.clone() {
+            Some(p) => (p, None),
             None => {
                 let lqr = guard(|| Ok(upright_core::dlqr(&a, &b, &q, &r)))?
                     .map_err(|e| lqr_error(py, e, Problem::Regulator))?;
@@ -177,7 +231,22 @@ impl PyMpc {
             r: &r,
             p: &p,
         };
-        let inner = match du_max.filter(|o| !o.is_none()) {
+        let du_max = match du_max.filter(|o| !o.is_none()) {
+            Some(du) => Some(bound("du_max", Some(du), m, f64::INFINITY)?),
+            None => None,
+        };
+        let origin = Origin {
+            a: a.clone(),
+            b: b.clone(),
+            q: q.clone(),
+            r: r.clone(),
+            p: given_p,
+            bounds: bounds.clone(),
+            du_max: du_max.clone(),
+            horizon,
+            settings,
+        };
+        let inner = match du_max {
             None => {
                 let stages = vec![Stage::zeros(Dyn(n), Dyn(m)); horizon];
                 let mpc = guard(|| Ok(CoreMpc::new(&model, bounds, settings, horizon, stages)))?
@@ -185,7 +254,6 @@ impl PyMpc {
                 Inner::Plain(mpc)
             }
             Some(du) => {
-                let du = bound("du_max", Some(du), m, f64::INFINITY)?;
                 let stages = vec![Stage::zeros(Dyn(n + m), Dyn(m)); horizon];
                 let mpc = guard(|| {
                     Ok(CoreRateMpc::new(
@@ -198,6 +266,8 @@ impl PyMpc {
         };
         Ok(Self {
             inner,
+            origin,
+            history: Tape::default(),
             p,
             k,
             m,
@@ -226,14 +296,7 @@ impl PyMpc {
             }
             None => self.last.clone(),
         };
-        let solution: MpcSolution<Dyn> = guard(|| {
-            Ok(match &mut self.inner {
-                Inner::Plain(m) => m.solve(&x),
-                Inner::Rate(r) => r.solve(&x, &u_prev),
-            })
-        })?
-        .map_err(mpc_error)?;
-        self.last = solution.command.clone();
+        let solution = self.run(&x, &u_prev)?.map_err(mpc_error)?;
         Ok((
             to_py_vector(py, &solution.command),
             report_dict(py, &solution.report)?,
@@ -242,6 +305,7 @@ impl PyMpc {
 
     /// Forgets the previous solution (and the last command): the next `solve` starts cold.
     fn reset(&mut self) {
+        self.history.record(RESET, &[], &[]);
         match &mut self.inner {
             Inner::Plain(m) => m.reset(),
             Inner::Rate(r) => r.reset(),
@@ -294,6 +358,95 @@ impl PyMpc {
     #[getter]
     fn work_bound(&self) -> usize {
         self.inner.core().work_bound()
+    }
+
+    /// A copy with the same warm start, penalty and last command (`copy.copy`).
+    fn __copy__(&self) -> Self {
+        self.clone()
+    }
+
+    /// A copy with the same state (`copy.deepcopy`): nothing is shared.
+    fn __deepcopy__(&self, _memo: &Bound<'_, PyAny>) -> Self {
+        self.clone()
+    }
+
+    /// Pickling: the MPC is built again from its construction arguments and its solves and
+    /// resets since are replayed, which gives the same warm start, penalty and last command bit
+    /// for bit, so the copy's next solve is the original's (a history past the tape's bound no
+    /// longer pickles: `TypeError`; `copy.deepcopy` still copies).
+    fn __reduce__<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyTuple>> {
+        self.history.complete("MPC")?;
+        let rebuild = py.import("upright._pickle")?.getattr("mpc")?;
+        let o = &self.origin;
+        let n = o.a.nrows();
+        let history = PyList::empty(py);
+        for (kind, values, _) in self.history.iter() {
+            let item = match kind {
+                SOLVE => ("solve", values[..n].to_vec(), values[n..].to_vec())
+                    .into_pyobject(py)?
+                    .into_any(),
+                _ => ("reset",).into_pyobject(py)?.into_any(),
+            };
+            history.append(item)?;
+        }
+        let args = (
+            to_py_matrix(py, &o.a),
+            to_py_matrix(py, &o.b),
+            to_py_matrix(py, &o.q),
+            to_py_matrix(py, &o.r),
+            to_py_vector(py, &o.bounds.u_min),
+            to_py_vector(py, &o.bounds.u_max),
+        );
+        let kwargs = PyDict::new(py);
+        let s = &o.settings;
+        kwargs.set_item("horizon", o.horizon)?;
+        kwargs.set_item("P", o.p.as_ref().map(|p| to_py_matrix(py, p)))?;
+        kwargs.set_item("x_min", to_py_vector(py, &o.bounds.x_min))?;
+        kwargs.set_item("x_max", to_py_vector(py, &o.bounds.x_max))?;
+        kwargs.set_item("max_iterations", s.max_iterations)?;
+        kwargs.set_item("eps_abs", s.eps_abs)?;
+        kwargs.set_item("eps_rel", s.eps_rel)?;
+        kwargs.set_item("rho", s.rho)?;
+        kwargs.set_item("rho_state", s.rho_state)?;
+        kwargs.set_item("relaxation", s.relaxation)?;
+        kwargs.set_item("rho_updates", s.rho_updates)?;
+        kwargs.set_item("warm_start", s.warm_start)?;
+        kwargs.set_item("du_max", o.du_max.as_ref().map(|d| to_py_vector(py, d)))?;
+        let state = (args, kwargs, history).into_pyobject(py)?;
+        PyTuple::new(py, [rebuild, state.into_any()])
+    }
+
+    /// Replays a pickled history (see `__reduce__`); for `upright._pickle.mpc`. A solve that
+    /// failed when it was made fails again and is passed over.
+    fn _replay(&mut self, history: &Bound<'_, PyAny>) -> PyResult<()> {
+        for item in history.try_iter()? {
+            let item = item?;
+            let kind: String = item.get_item(0)?.extract()?;
+            match kind.as_str() {
+                "solve" => {
+                    let x: Vec<f64> = item.get_item(1)?.extract()?;
+                    let u: Vec<f64> = item.get_item(2)?.extract()?;
+                    let (n, m) = (self.p.nrows(), self.m);
+                    if x.len() != n || u.len() != m {
+                        return Err(PyValueError::new_err(format!(
+                            "an MPC's history solves from {n} states and {m} inputs, not \
+                             {} and {}",
+                            x.len(),
+                            u.len()
+                        )));
+                    }
+                    let _failed_then_too =
+                        self.run(&DVector::from_vec(x), &DVector::from_vec(u))?;
+                }
+                "reset" => self.reset(),
+                other => {
+                    return Err(PyValueError::new_err(format!(
+                        "an MPC's history holds solve and reset entries, not {other:?}"
+                    )))
+                }
+            }
+        }
+        Ok(())
     }
 
     fn __repr__(&self) -> String {

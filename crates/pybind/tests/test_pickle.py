@@ -1,5 +1,6 @@
-"""Filters, safety layers and design results pickle and copy (#16): a copy continues bit for bit
-(gate counters, rate limiter, watchdog and latched trips included)."""
+"""Filters, safety layers, MPCs and design results pickle and copy (#16): a copy continues bit
+for bit (gate counters, rate limiter, watchdog and latched trips, the MPC's warm start, penalty
+and last command included)."""
 
 import copy
 import pickle
@@ -84,3 +85,35 @@ def test_design_results_pickle():
     gains = upright.kalman_gain(np.diag([1.0, 0.9]), [[1.0, 0.0]], np.eye(1), [[0.5]], G=[[1.0], [0.5]])
     for c in _copies(gains):
         assert np.array_equal(c.filter_gain, gains.filter_gain) and np.array_equal(c.p_post, gains.p_post)
+
+
+def _mpc_run(mpc, Ad, Bd, x, steps):
+    out = []
+    for _ in range(steps):
+        u, info = mpc.solve(x)
+        out.append((u.copy(), info, mpc.inputs.copy(), mpc.states.copy()))
+        x = Ad @ x + Bd @ u
+    return out, x
+
+
+def test_an_mpc_continues_bit_for_bit_after_pickle_and_copy():
+    Ad, Bd = upright.c2d(DOGGO_A, DOGGO_B, DT)
+    Q, R = np.diag([1000.0, 1, 1, 1, 1, 1]), np.diag([100.0, 100.0])
+    for du_max in (None, 0.5):
+        mpc = upright.Mpc(Ad, Bd, Q, R, -3.0, 3.0, horizon=20, x_max=[0.5] * 6, du_max=du_max)
+        x = np.array([0.05, -0.04, 0.03, 0.2, -0.1, 0.3])
+        _, x = _mpc_run(mpc, Ad, Bd, x, 7)
+        mpc.reset()
+        first, x = _mpc_run(mpc, Ad, Bd, x, 5)
+        assert any(not info["unconstrained"] for _, info, _, _ in first), "the bounds bind"
+        copies = _copies(mpc)
+        ours, _ = _mpc_run(mpc, Ad, Bd, x, 6)
+        # The state carried matters: a new MPC's solves from the same states differ.
+        cold, _ = _mpc_run(upright.Mpc(Ad, Bd, Q, R, -3.0, 3.0, horizon=20, x_max=[0.5] * 6, du_max=du_max), Ad, Bd, x, 6)
+        assert not all(np.array_equal(a[0], b[0]) for a, b in zip(ours, cold))
+        for other in copies:
+            assert repr(other) == repr(mpc)
+            theirs, _ = _mpc_run(other, Ad, Bd, x, 6)
+            for (u, info, U, X), (v, jnfo, V, Y) in zip(ours, theirs):
+                assert np.array_equal(u, v) and info == jnfo
+                assert np.array_equal(U, V) and np.array_equal(X, Y)

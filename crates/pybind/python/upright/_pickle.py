@@ -1,8 +1,8 @@
-"""Unpickling upright's filters and safety layers: each is built again from its construction
+"""Unpickling upright's filters, safety layers and MPCs: each is built again from its construction
 arguments and replays its history (the Rust objects have no state that can be saved, but they
 are deterministic, so the copy is the same bit for bit)."""
 
-from typing import Any, List, Sequence
+from typing import Any, Dict, List, Sequence
 
 from . import _upright
 
@@ -34,3 +34,10 @@ def safety(args: Sequence[Any], history: List[tuple]) -> "_upright.Safety":
     layer = _upright.Safety(*args)
     layer._replay(history)
     return layer
+
+
+def mpc(args: Sequence[Any], kwargs: Dict[str, Any], history: List[tuple]) -> "_upright.Mpc":
+    """An ``Mpc`` (see ``Mpc.__reduce__``)."""
+    controller = _upright.Mpc(*args, **kwargs)
+    controller._replay(history)
+    return controller

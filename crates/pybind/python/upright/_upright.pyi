@@ -529,6 +529,13 @@ class Mpc:
     @property
     def work_bound(self) -> int:
         """Multiply-adds of one solve at most (rollout plus the iteration budget)."""
+    def __copy__(self) -> "Mpc": ...
+    def __deepcopy__(self, memo: Any) -> "Mpc":
+        """The same warm start, penalty and last command: the copy's next solve is the
+        original's, bit for bit (so is a pickled one's)."""
+    def __reduce__(self) -> Tuple[Any, Tuple[Any, ...]]:
+        """Rebuilt from the construction arguments, its solves and resets replayed."""
+    def _replay(self, history: List[Tuple[Any, ...]]) -> None: ...
 
 def mpc_solve(
     A: _ArrayLike,
