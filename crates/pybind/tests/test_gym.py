@@ -6,10 +6,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-gymnasium = pytest.importorskip("gymnasium")
-from gymnasium.utils.env_checker import check_env  # noqa: E402
+import gymnasium  # in test.sh's requirements: missing, these tests fail, never skip
+from gymnasium.utils.env_checker import check_env
 
-import upright  # noqa: E402
+import upright
 import upright.gym  # noqa: E402
 
 REACTION_WHEEL = Path(__file__).resolve().parents[3] / "robots" / "reaction_wheel.toml"

@@ -84,7 +84,8 @@ def test_falls_are_padded_and_robot_variants_run():
 
 
 def test_a_table_per_case():
-    pytest.importorskip("pandas")
+    import pandas  # noqa: F401  (Sweep.frame() needs it; in test.sh's requirements)
+
     out = upright.sim.sweep(upright.sim.grid(K=_gains()[:2], seed=[0, 1], initial_pitch=[0.05]), 0.5)
     table = out.frame()
     assert len(table) == 4 and list(table["seed"]) == [0, 1, 0, 1]
@@ -102,10 +103,12 @@ def test_bad_sweeps():
 
 
 def test_the_same_sweep_runs_on_ray():
-    ray = pytest.importorskip("ray")
+    # ray and pandas are in test.sh's requirements: missing, these tests fail, never skip.
+    import ray
     from ray.util.multiprocessing import Pool
 
-    cases = _cases()[:16]
+    cases = _cases()
+    assert len(cases) == 64
     serial = upright.sim.sweep(cases, 1.0, executor="serial")
     ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
     try:

@@ -134,7 +134,7 @@ def test_a_dataframe_with_column_names():
 
 
 def test_a_pandas_dataframe():
-    pd = pytest.importorskip("pandas")
+    import pandas as pd  # in test.sh's requirements: missing, this test fails, never skips
     rng = np.random.default_rng(3)
     u = rng.uniform(-1, 1, 1000)
     df = pd.DataFrame({"u": u, "y": first_order(u)})
