@@ -9,8 +9,9 @@
 //! pseudo-terminals, stepped by the host's commands) and the generic ODrive backend with the
 //! body IMU, under the runtime's own loop (`run_loop` in lockstep with the file's controller).
 //! Nothing is timed: every board and IMU reply is awaited, so the run is the same on a loaded
-//! machine. The seed draws the IMU's noise (`[sim] sensor_noise`, from the simulation's own
-//! sensor channels); the emulated encoders carry the joints' f32 angles without noise.
+//! machine. The emulated encoders and IMU report the simulation's own sensor channels, so the
+//! seed draws their noise (`[sim] sensor_noise`) and the encoders' velocity spikes (`[sim]
+//! velocity_spikes`, 1 % of the samples off by ±5 rad/s) as in the in-process simulation.
 //!
 //! The default test runs `TEST_SEEDS` seeds and requires at least 90 % of them to balance;
 //! `--ignored` runs the `STUDY_SEEDS` battery of BENCHMARKS.md beside the same seeds in the

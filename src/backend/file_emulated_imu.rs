@@ -15,7 +15,6 @@ use std::sync::{Arc, Mutex, PoisonError};
 use std::thread::JoinHandle;
 use upright_drivers::dynamixel::device::{BusHook, EmulatedBus, EmulatedImu};
 use upright_drivers::dynamixel::{ImuState, InstructionPacket, PtyServer};
-use upright_sim::RobotSim;
 
 /// The IMU's latest state block, shared by the boards' physics and the IMU's server.
 type Shared = Arc<Mutex<ImuState>>;
@@ -25,8 +24,6 @@ pub(crate) struct ImuFeed {
     shared: Shared,
     /// Per IMU sensor: its index among the file's sensors and what it reads.
     readings: Vec<(usize, ImuReading)>,
-    values: Vec<f64>,
-    fresh: Vec<bool>,
     samples: u16,
 }
 
@@ -44,8 +41,6 @@ impl ImuFeed {
             .collect();
         (!readings.is_empty()).then(|| Self {
             shared: Arc::new(Mutex::new(ImuState::default())),
-            values: vec![0.0; bus.sensors.len()],
-            fresh: vec![false; bus.sensors.len()],
             readings,
             samples: 0,
         })
@@ -56,22 +51,19 @@ impl ImuFeed {
         Arc::clone(&self.shared)
     }
 
-    /// Takes what the simulation's channels delivered by now; a new sample (the Sample Count
-    /// moves) when any IMU channel delivered one.
-    pub(crate) fn update(&mut self, sim: &mut RobotSim) {
-        if sim.read_into(&mut self.values, &mut self.fresh).is_err() {
-            return;
-        }
-        if !self.readings.iter().any(|&(i, _)| self.fresh[i]) {
+    /// Takes what the simulation's channels delivered by now (`values`, `fresh`: one entry per
+    /// sensor); a new sample (the Sample Count moves) when any IMU channel delivered one.
+    pub(crate) fn update(&mut self, values: &[f64], fresh: &[bool]) {
+        if !self.readings.iter().any(|&(i, _)| fresh[i]) {
             return;
         }
         let (mut pitch, mut rates) = (0.0, [0.0; 3]);
         for &(i, which) in &self.readings {
             match which {
-                ImuReading::Pitch => pitch = self.values[i],
+                ImuReading::Pitch => pitch = values[i],
                 ImuReading::Gyro(axis) => {
                     if let Some(rate) = rates.get_mut(axis) {
-                        *rate = self.values[i];
+                        *rate = values[i];
                     }
                 }
             }

@@ -2,7 +2,9 @@
 //! the requests the boards handle (a [`ServeHook`] of the [`PtyServer`]); once every driving
 //! axis has received its command in closed loop it steps the simulation by one control period
 //! under the currents the axes hold, and writes every used axis's encoder (a motor's, or an
-//! encoder input that drives nothing) back from the joint it reads. A joint driven by several
+//! encoder input that drives nothing) back from the joint it reads: the reading of the sensor
+//! of that joint's position or rate from the simulation's own channels (their noise and
+//! velocity spikes when `[sim]` asks for them), else the joint's true motion. A joint driven by several
 //! motors (a mirrored pair) takes their mean current in its actuator's frame. When a sensor
 //! reads a link's pitch from the MoCap radio, one more terminal carries the emulated radio
 //! ([`MocapEmitter`]): the pitch sampled at the sensor's `rate_hz`, delivered `latency_s` late,
@@ -12,7 +14,7 @@
 //! write over the terminals balances the simulated robot through the protocol, in lockstep with
 //! sim time.
 
-use super::file_bus::joint_states as joint_states_of;
+use super::file_bus::{joint_states as joint_states_of, Register};
 use super::file_emulated_imu::{ImuFeed, ImuServer};
 use super::file_odrive::{FileOdriveBus, OdriveSource};
 use super::mocap_emitter::{MocapEmission, MocapEmitter, MocapEmitterStats};
@@ -40,6 +42,8 @@ pub const EMULATED_CPR: i32 = 8192;
 pub struct FileOdrivePhysics {
     sim: RobotSim,
     bus: FileOdriveBus,
+    /// Per actuator: the file's `hold_current` (A), which the simulation adds itself.
+    holds: Vec<f64>,
     /// Per axis of the bus: its joint's position and velocity states.
     joint_states: Vec<(usize, usize)>,
     /// Per axis: its command endpoint's id (driving axes) and encoder units per turn.
@@ -52,6 +56,10 @@ pub struct FileOdrivePhysics {
     mocap_out: Option<File>,
     /// The body IMU's feed from the simulation's channels, if a sensor reads it.
     imu: Option<ImuFeed>,
+    /// What the simulation's sensor channels delivered by the last step (one per sensor), and
+    /// per axis the sensors of its position and its rate, whose readings its encoder reports.
+    readings: (Vec<f64>, Vec<bool>),
+    axis_sensors: Vec<[Option<usize>; 2]>,
     steps: u64,
     failure: Option<SimError>,
 }
@@ -77,15 +85,16 @@ fn mocap_of(bus: &FileOdriveBus, config: &RobotConfig) -> Option<(MocapEmitter, 
 
 impl FileOdrivePhysics {
     /// Couples `sim` to `devices` (the boards of `bus`, in order). The boards' currents are the
-    /// whole current, the backend having added each actuator's `hold_current`: the simulated
-    /// motors add none of their own.
+    /// whole current, the backend having added each actuator's `hold_current`: the simulation
+    /// is given each one less the file's hold, which its motors add back after the input
+    /// effects, so a deadband acts about the hold and the limit bounds hold ± limit, exactly as
+    /// in the in-process simulation.
     pub fn new(
-        mut sim: RobotSim,
+        sim: RobotSim,
         bus: &FileOdriveBus,
         config: &RobotConfig,
         devices: &[EmulatedOdrive],
     ) -> Result<Self, String> {
-        sim.clear_hold_currents();
         let mut joint_states = Vec::new();
         let (mut command_ids, mut units_per_turn) = (Vec::new(), Vec::new());
         for a in &bus.axes {
@@ -115,6 +124,9 @@ impl FileOdrivePhysics {
             mocap: mocap_of(bus, config),
             mocap_out: None,
             imu: ImuFeed::of(bus),
+            readings: (vec![0.0; bus.sensors.len()], vec![false; bus.sensors.len()]),
+            holds: config.actuators.iter().map(|a| a.hold_current).collect(),
+            axis_sensors: axis_sensors(bus),
             commanded: vec![false; bus.axes.len()],
             decoders: devices.iter().map(|_| StreamDecoder::new()).collect(),
             sim,
@@ -140,19 +152,24 @@ impl FileOdrivePhysics {
     /// Writes the initial encoders into the devices (before serving) and takes the first
     /// MoCap sample.
     pub fn publish(&mut self, devices: &mut [EmulatedOdrive]) {
+        self.sample_channels();
         for (board, axis, position, velocity) in self.encoders() {
             if let Some(device) = devices.get_mut(board) {
                 let _ = device.set_encoder(axis, position, velocity);
             }
         }
         self.emit_mocap();
-        self.feed_imu();
     }
 
-    /// The body IMU's sample of this period, if a sensor reads it.
-    fn feed_imu(&mut self) {
+    /// The sensor channels' readings of this period, and the body IMU's sample from them if a
+    /// sensor reads it.
+    fn sample_channels(&mut self) {
+        let (values, fresh) = &mut self.readings;
+        if self.sim.read_into(values, fresh).is_err() {
+            return;
+        }
         if let Some(feed) = self.imu.as_mut() {
-            feed.update(&mut self.sim);
+            feed.update(values, fresh);
         }
     }
 
@@ -181,21 +198,27 @@ impl FileOdrivePhysics {
         emitter.step(self.steps, pitch, out);
     }
 
-    /// Every used axis's encoder now: (board, axis, position, velocity) in firmware units.
+    /// Every used axis's encoder now: (board, axis, position, velocity) in firmware units. An
+    /// axis a sensor reads reports that sensor's channel (with the file's noise and velocity
+    /// spikes when `[sim]` asks for them, as the in-process simulation delivers), any other
+    /// its joint's true motion.
     fn encoders(&self) -> Vec<(usize, usize, f32, f32)> {
         let x = self.sim.plant().state();
+        let (values, _) = &self.readings;
+        let reading = |sensor: Option<usize>, truth: f64| sensor.map_or(truth, |i| values[i]);
         self.bus
             .axes
             .iter()
             .zip(&self.joint_states)
             .zip(&self.units_per_turn)
-            .map(|((a, &(p, v)), units)| {
+            .zip(&self.axis_sensors)
+            .map(|(((a, &(p, v)), units), &[ps, vs])| {
                 let scale = a.encoder_direction * units / TAU;
                 (
                     a.board,
                     a.axis,
-                    (scale * x[p]) as f32,
-                    (scale * x[v]) as f32,
+                    (scale * reading(ps, x[p])) as f32,
+                    (scale * reading(vs, x[v])) as f32,
                 )
             })
             .collect()
@@ -253,22 +276,34 @@ impl FileOdrivePhysics {
             command[i] += a.direction * f64::from(device.commanded_current(a.axis).unwrap_or(0.0));
             motors[i] += 1.0;
         }
-        for (c, n) in command.iter_mut().zip(&motors) {
-            *c /= n.max(1.0_f64);
+        for ((c, n), hold) in command.iter_mut().zip(&motors).zip(&self.holds) {
+            *c = *c / n.max(1.0_f64) - hold;
         }
         if let Err(error) = self.sim.advance(&command, enable) {
             self.failure = Some(error);
             return;
         }
         self.steps += 1;
+        self.sample_channels();
         for (board, axis, position, velocity) in self.encoders() {
             if let Some(shared) = devices.get(board) {
                 let _ = lock_device(shared).set_encoder(axis, position, velocity);
             }
         }
         self.emit_mocap();
-        self.feed_imu();
     }
+}
+
+/// Per axis of `bus`: the sensor reading its joint's position and the one reading its rate.
+fn axis_sensors(bus: &FileOdriveBus) -> Vec<[Option<usize>; 2]> {
+    let of = |axis: usize, register: Register| {
+        bus.sensors.iter().position(|s| {
+            matches!(s, OdriveSource::Encoders(axes, r) if *r == register && axes.contains(&axis))
+        })
+    };
+    (0..bus.axes.len())
+        .map(|a| [of(a, Register::Position), of(a, Register::Velocity)])
+        .collect()
 }
 
 fn armed(device: &EmulatedOdrive, axis: usize) -> bool {

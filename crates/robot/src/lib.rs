@@ -84,9 +84,22 @@ pub struct RobotConfig {
     /// Which regulator runs the loop (`[controller]`; absent: the LQR gain).
     #[serde(default)]
     pub controller: ControllerConfig,
+    /// The live view's settings for this robot (`[live]`; absent: the defaults).
+    #[serde(default)]
+    pub live: LiveConfig,
     /// The folder of the file this config was read from (URDF paths are relative to it).
     #[serde(skip)]
     pub dir: PathBuf,
+}
+
+/// `[live]`: the live view (`upright run --live`, `upright node hardware --live`).
+#[derive(Clone, Copy, Debug, Default, Deserialize, PartialEq, Eq)]
+#[serde(deny_unknown_fields)]
+pub struct LiveConfig {
+    /// Clients only watch: no parameters (LQR weights, safety limits, the stop latch) can be
+    /// read or set, whatever the command line says (`--live-read-only` is the same switch).
+    #[serde(default)]
+    pub read_only: bool,
 }
 
 /// Loop timing.
@@ -393,6 +406,20 @@ pub struct SimScenario {
     /// its readings (absent: exact readings).
     #[serde(default)]
     pub sensor_noise: bool,
+    /// Robots simulated from their files: isolated outliers on every sensor of a joint's rate
+    /// (an encoder's velocity estimate spiking), not declared to the model.
+    pub velocity_spikes: Option<VelocitySpikes>,
+}
+
+/// `[sim] velocity_spikes`: each sample of a joint-rate sensor gets ±`magnitude` (random sign)
+/// added with chance `probability`.
+#[derive(Clone, Copy, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct VelocitySpikes {
+    /// Chance of a spike per sample, 0 to 0.5.
+    pub probability: f64,
+    /// Height of a spike (the sensor's unit, rad/s or m/s), 0 to 1000.
+    pub magnitude: f64,
 }
 
 /// What is wrong with a config.

@@ -290,7 +290,8 @@ pub(crate) fn check_backend(c: &Checker<'_>, config: &RobotConfig) -> Result<(),
 }
 
 /// `[sim]`: a starting tilt within ±[`MAX_TILT_RAD`], a push at a time >= 0 of at most
-/// ±[`MAX_PUSH_IMPULSE`], a deadband >= 0, each centre-of-mass offset component within
+/// ±[`MAX_PUSH_IMPULSE`], a deadband >= 0, velocity spikes of chance 0 to 0.5 and height 0 to
+/// 1000, each centre-of-mass offset component within
 /// ±[`MAX_COM_OFFSET_M`].
 /// `shifts_com`: the config's simulation applies `com_offset` (to a floating base's root link).
 pub(crate) fn check_sim(
@@ -325,6 +326,25 @@ pub(crate) fn check_sim(
         sim.undeclared_deadband,
         Interval::NON_NEGATIVE,
     )?;
+    if let Some(spikes) = sim.velocity_spikes {
+        let at = |f| [Key("sim"), Key("velocity_spikes"), Key(f)];
+        let chance = Interval {
+            hi: Some(0.5),
+            ..Interval::NON_NEGATIVE
+        };
+        let (p, m) = (spikes.probability, spikes.magnitude);
+        c.number(
+            &at("probability"),
+            "sim.velocity_spikes.probability",
+            p,
+            chance,
+        )?;
+        let height = Interval {
+            hi: Some(1000.0),
+            ..Interval::NON_NEGATIVE
+        };
+        c.number(&at("magnitude"), "sim.velocity_spikes.magnitude", m, height)?;
+    }
     let offset = [Key("sim"), Key("com_offset")];
     if sim.com_offset.is_some() && !shifts_com {
         let message = "only Bbot's simulation and those of floating-base robot files (`urdf` \

@@ -321,10 +321,25 @@ fn channel_spec(
         let std = s.noise_variance.sqrt();
         effects.noise = Some(Effect::declared(GaussianNoise { std }));
     }
+    if let (Some(v), true) = (config.sim.velocity_spikes, reads_joint_rate(config, s)) {
+        effects.spikes = Some(Effect::undeclared(crate::effects::Spikes {
+            probability: v.probability,
+            magnitude: v.magnitude,
+        }));
+    }
     ChannelSpec {
         period: s.rate_hz.map_or(timing.control_period, |hz| 1.0 / hz),
         effects,
     }
+}
+
+/// Whether sensor `s` reads a joint's rate (the encoder velocities `[sim] velocity_spikes`
+/// hits), not a link's or a gyro.
+fn reads_joint_rate(config: &RobotConfig, s: &upright_robot::SensorConfig) -> bool {
+    let state = s.state.and_then(|i| config.states.get(i));
+    state.is_some_and(|st| {
+        st.link.is_none() && st.quantity == upright_robot::Quantity::Velocity && s.link.is_none()
+    })
 }
 
 /// The state the config's tilt channel measures.
