@@ -75,8 +75,9 @@ where
     let mut balance = BalanceStats::default();
     let running = controller.gain();
     let tunables = Tunables::of(&robot.config, designer, running.as_deref());
+    let live_options = settings.live.map(|o| o.for_robot(&robot.config));
     let live = attach_live_tuned(
-        settings.live.as_ref(),
+        live_options.as_ref(),
         &mut log,
         stop,
         "upright run",

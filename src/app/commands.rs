@@ -111,6 +111,8 @@ fn run_split_command(
                     .unwrap_or(EXIT_ERROR);
                 if code == EXIT_STOPPED {
                     eprintln!("upright run: stopped by signal");
+                } else if code == EXIT_LIVE_STOP {
+                    eprintln!("upright run: a live client's stop parameter ended the run");
                 } else {
                     eprintln!("upright run: a node failed (see above)");
                 }
@@ -150,6 +152,9 @@ pub fn hardware_command(args: &HardwareNodeArgs, stop: &AtomicBool) -> ExitCode 
             if o.watchdog_trip_cycle.is_some() {
                 eprintln!("upright node hardware: the controller stopped commanding; the safety layer put the robot in its safe state");
                 ExitCode::from(EXIT_WATCHDOG)
+            } else if let Some(cycle) = summary.live.as_ref().and_then(|l| l.stop_latched) {
+                eprintln!("upright node hardware: a live client's stop parameter ended the run at cycle {cycle}");
+                ExitCode::from(EXIT_LIVE_STOP)
             } else if let Some(why) = run_failure(o.cycles, o.tripped_cycles, o.stopped) {
                 eprintln!("upright node hardware: {why}");
                 ExitCode::from(EXIT_ERROR)

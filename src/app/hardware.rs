@@ -14,7 +14,7 @@ use crate::log::{LogHandle, LogSummary};
 use crate::robot::bbot_sim::effects_json;
 use crate::robot::{safety_limits, BalanceStats, RunWatch, Watched};
 use crate::runner::{realtime, RealtimeReport};
-use crate::transport::{run_hardware_node, HardwareNodeOptions, HardwareNodeOutcome};
+use crate::transport::{run_hardware_node_tuned, HardwareNodeOptions, HardwareNodeOutcome};
 use std::sync::atomic::AtomicBool;
 use std::time::Duration;
 use upright_core::{Hardware, Safety};
@@ -139,23 +139,36 @@ where
         lockstep_command_timeout: settings.command_timeout,
         stop_after_trip: Some((settings.linger_after_trip.as_secs_f64() * robot.rate_hz()) as u64),
     };
-    let live = crate::live::attach_live(
-        settings.run.live.as_ref(),
+    // The safety limits and the stop latch are the hardware node's (the gain is the
+    // controller node's): tuned here, between cycles.
+    let live_options = settings.run.live.map(|o| o.for_robot(&robot.config));
+    let live = crate::live::attach_live_tuned(
+        live_options.as_ref(),
         &mut log,
         stop,
         "upright node hardware",
+        Some(crate::live::Tunables::of(&robot.config, None, None)),
     )?;
+    let (live, inbox) = live.unzip();
+    let mut tuner = inbox.map(|inbox| crate::live::Tuner::new(inbox, log.take_notes()));
+    let mut tune = |t_ns: u64, safety: &mut Safety<NY, NU>| {
+        tuner.as_mut().is_some_and(|t| {
+            t.before_cycle(safety, t_ns);
+            t.stopped_at().is_some()
+        })
+    };
     // On this thread, which runs the node's loop; held until the loop is done.
     let (realtime, _hold) = realtime::apply(settings.run.realtime);
     let progress = RunProgress::watch(robot.config.name.clone(), options.cycles, bot.counter());
     let outcome = match &settings.zenoh {
-        None => run_hardware_node(
+        None => run_hardware_node_tuned(
             bot,
             safety,
             &settings.session,
             &options,
             stop,
             Some(&mut log),
+            Some(&mut tune),
         )
         .map(|o| (o, None))
         .map_err(|e| AppError::HardwareNode(e.to_string())),
@@ -168,11 +181,16 @@ where
             &options,
             stop,
             &mut log,
+            Some(&mut tune),
         ),
     };
     progress.finish();
     let log = log.finish()?;
-    let live = live.map(crate::live::LiveServer::finish);
+    let stop_latched = tuner.as_ref().and_then(crate::live::Tuner::stopped_at);
+    let live = live.map(|s| crate::live::LiveSummary {
+        stop_latched,
+        ..s.finish()
+    });
     let (outcome, telemetry) = outcome?;
     Ok(HardwareSummary {
         outcome,

@@ -6,7 +6,9 @@ use crate::log::LogHandle;
 use crate::transport::zenoh_link::{
     TelemetryOptions, TelemetrySummary, ZenohEndpoints, ZenohHardware, ZenohHardwareOptions,
 };
-use crate::transport::{run_hardware_node_on, HardwareNodeOptions, HardwareNodeOutcome};
+use crate::transport::{
+    run_hardware_node_tuned_on, BetweenCycles, HardwareNodeOptions, HardwareNodeOutcome,
+};
 use std::sync::atomic::AtomicBool;
 use upright_core::{Hardware, Safety};
 
@@ -22,7 +24,7 @@ pub struct ZenohHardwareSettings {
 }
 
 /// Runs the hardware node of `session` over Zenoh; the telemetry (if on) names `robot` and
-/// `log`'s channels.
+/// `log`'s channels; `between` (the live view's changes) runs before each cycle's screening.
 #[allow(clippy::too_many_arguments)] // the node's parts, each once
 pub fn run_zenoh_hardware<H, const NY: usize, const NU: usize>(
     bot: &mut H,
@@ -33,6 +35,7 @@ pub fn run_zenoh_hardware<H, const NY: usize, const NU: usize>(
     options: &HardwareNodeOptions,
     stop: &AtomicBool,
     log: &mut LogHandle,
+    between: Option<&mut BetweenCycles<'_, NY, NU>>,
 ) -> Result<(HardwareNodeOutcome, Option<TelemetrySummary>), AppError>
 where
     H: Hardware<NY, NU>,
@@ -51,8 +54,9 @@ where
     };
     let mut link = ZenohHardware::open_until(session, &zenoh, log.layout(), stop)
         .map_err(|e| AppError::HardwareNode(e.to_string()))?;
-    let outcome = run_hardware_node_on(&mut link, bot, safety, options, stop, Some(log))
-        .map_err(|e| AppError::HardwareNode(e.to_string()));
+    let outcome =
+        run_hardware_node_tuned_on(&mut link, bot, safety, options, stop, Some(log), between)
+            .map_err(|e| AppError::HardwareNode(e.to_string()));
     let telemetry = link.finish_telemetry();
     Ok((outcome?, telemetry))
 }

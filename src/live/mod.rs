@@ -34,4 +34,4 @@ pub use options::{LiveOptions, DEFAULT_LIVE_ADDR, DEFAULT_LIVE_BACKLOG};
 pub use server::{LiveError, LiveServer};
 pub use summary::{ClientReport, LiveSummary};
 pub use tap::LiveTap;
-pub use tuning::{Change, Designer, Inbox, LiveTuned, Tunables, TuneTarget, Update};
+pub use tuning::{Change, Designer, Inbox, LiveTuned, Tunables, TuneTarget, Tuner, Update};

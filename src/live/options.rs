@@ -23,3 +23,14 @@ pub struct LiveOptions {
     /// refused).
     pub read_only: bool,
 }
+
+impl LiveOptions {
+    /// These options for `robot`: read-only if the command line or the robot file's
+    /// `[live] read_only` says so (either one is enough).
+    pub fn for_robot(self, robot: &upright_robot::RobotConfig) -> Self {
+        Self {
+            read_only: self.read_only || robot.live.read_only,
+            ..self
+        }
+    }
+}

@@ -198,7 +198,7 @@ fn values(params: Vec<&Parameter>, id: Option<String>) -> Message {
 
 fn refusal() -> Message {
     text(Status::error(
-        "this live server is read-only (--live-read-only, or a run with nothing to tune): parameters cannot be read or set",
+        "this live server is read-only (--live-read-only, the robot file's [live] read_only = true, or a run with nothing to tune): parameters cannot be read or set",
     ))
 }
 

@@ -142,3 +142,15 @@ impl TuneTarget for BbotController {
         }
     }
 }
+
+/// The hardware node's own safety layer: its limits and the stop latch (the gain is the
+/// controller node's, in another process).
+impl<const NY: usize, const NU: usize> TuneTarget for Safety<NY, NU> {
+    fn set_limit(&mut self, actuator: Option<usize>, limit: f64) -> bool {
+        set_limit(self, actuator, limit)
+    }
+
+    fn estop(&mut self) {
+        Safety::estop(self);
+    }
+}

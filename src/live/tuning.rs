@@ -72,21 +72,20 @@ pub trait TuneTarget {
     fn estop(&mut self) {}
 }
 
-/// A controller run with live tuning: before each cycle it takes the server's changes, applies
-/// them and logs them; once the stop latch is set the run ends before the next cycle.
-pub struct LiveTuned<'c, C> {
-    inner: &'c mut C,
+/// The loop's side of the changes: takes what the server sent, applies it to a
+/// [`TuneTarget`] before a cycle, and logs each on `/parameters`. [`LiveTuned`] runs it for a
+/// controller; the hardware node runs it for its safety layer.
+pub struct Tuner {
     inbox: Inbox,
     notes: Option<NoteSender>,
     cycle: u64,
     stopped_at: Option<u64>,
 }
 
-impl<'c, C: TuneTarget> LiveTuned<'c, C> {
-    /// Wraps `inner`, taking changes from `inbox` and logging them to `notes`.
-    pub fn new(inner: &'c mut C, inbox: Inbox, notes: Option<NoteSender>) -> Self {
+impl Tuner {
+    /// Takes changes from `inbox` and logs them to `notes`.
+    pub fn new(inbox: Inbox, notes: Option<NoteSender>) -> Self {
         Self {
-            inner,
             inbox,
             notes,
             cycle: 0,
@@ -99,8 +98,14 @@ impl<'c, C: TuneTarget> LiveTuned<'c, C> {
         self.stopped_at
     }
 
-    fn note(&mut self, t_ns: u64, (name, value, previous): (String, f64, f64), source: &str) {
-        let gain = self.inner.gain().unwrap_or_default();
+    fn note<T: TuneTarget>(
+        &mut self,
+        target: &T,
+        t_ns: u64,
+        (name, value, previous): (String, f64, f64),
+        source: &str,
+    ) {
+        let gain = target.gain().unwrap_or_default();
         if let Some(notes) = self.notes.as_mut() {
             let _ = notes.send(ParameterNote {
                 cycle: self.cycle,
@@ -114,29 +119,53 @@ impl<'c, C: TuneTarget> LiveTuned<'c, C> {
         }
     }
 
-    /// Applies what the server sent since the last cycle.
-    fn take_changes(&mut self, t_ns: u64) {
+    /// Applies to `target` what the server sent since the last cycle (the starting values are
+    /// logged at the first), then counts the cycle; `t_ns` is the cycle's sensor time.
+    pub fn before_cycle<T: TuneTarget>(&mut self, target: &mut T, t_ns: u64) {
         if self.cycle == 0 {
             for (name, value) in std::mem::take(&mut self.inbox.initial) {
-                self.note(t_ns, (name, value, value), "config");
+                self.note(target, t_ns, (name, value, value), "config");
             }
         }
         while let Ok(change) = self.inbox.changes.pop() {
             for update in &change.updates {
                 match update {
-                    Update::Gain(g) => drop(self.inner.set_gain(g)),
-                    Update::Tilt(l) => drop(self.inner.set_limit(None, *l)),
-                    Update::Limit(i, l) => drop(self.inner.set_limit(Some(*i), *l)),
+                    Update::Gain(g) => drop(target.set_gain(g)),
+                    Update::Tilt(l) => drop(target.set_limit(None, *l)),
+                    Update::Limit(i, l) => drop(target.set_limit(Some(*i), *l)),
                     Update::Stop => {
-                        self.inner.estop();
+                        target.estop();
                         self.stopped_at.get_or_insert(self.cycle);
                     }
                 }
             }
             for value in change.values {
-                self.note(t_ns, value, &change.source);
+                self.note(target, t_ns, value, &change.source);
             }
         }
+        self.cycle += 1;
+    }
+}
+
+/// A controller run with live tuning: before each cycle it takes the server's changes, applies
+/// them and logs them; once the stop latch is set the run ends before the next cycle.
+pub struct LiveTuned<'c, C> {
+    inner: &'c mut C,
+    tuner: Tuner,
+}
+
+impl<'c, C: TuneTarget> LiveTuned<'c, C> {
+    /// Wraps `inner`, taking changes from `inbox` and logging them to `notes`.
+    pub fn new(inner: &'c mut C, inbox: Inbox, notes: Option<NoteSender>) -> Self {
+        Self {
+            inner,
+            tuner: Tuner::new(inbox, notes),
+        }
+    }
+
+    /// The cycle at which the stop latch was applied, if it was.
+    pub fn stopped_at(&self) -> Option<u64> {
+        self.tuner.stopped_at()
     }
 }
 
@@ -145,13 +174,11 @@ where
     C: LoopController<NY, NU> + TuneTarget,
 {
     fn cycle(&mut self, sensors: &SensorFrame<NY>) -> Result<CycleOutput<NU>, String> {
-        self.take_changes(sensors.stamp_ns);
-        let out = self.inner.cycle(sensors);
-        self.cycle += 1;
-        out
+        self.tuner.before_cycle(&mut *self.inner, sensors.stamp_ns);
+        self.inner.cycle(sensors)
     }
 
     fn stop_requested(&self) -> bool {
-        self.stopped_at.is_some()
+        self.tuner.stopped_at().is_some()
     }
 }

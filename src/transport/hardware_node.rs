@@ -112,8 +112,31 @@ where
     H: Hardware<NY, NU>,
     H::Error: std::fmt::Display,
 {
+    run_hardware_node_tuned(hardware, safety, session, options, stop, log, None)
+}
+
+/// What a hardware node may do to its safety layer between cycles (the live view's changes):
+/// called with each cycle's sensor time before the cycle's command is screened; `true` when
+/// the stop latch was applied, which makes this cycle the run's last.
+pub type BetweenCycles<'a, const NY: usize, const NU: usize> =
+    dyn FnMut(u64, &mut Safety<NY, NU>) -> bool + 'a;
+
+/// [`run_hardware_node`] with `between` run before each cycle's screening.
+pub fn run_hardware_node_tuned<H, const NY: usize, const NU: usize>(
+    hardware: &mut H,
+    safety: &mut Safety<NY, NU>,
+    session: &str,
+    options: &HardwareNodeOptions,
+    stop: &AtomicBool,
+    log: Option<&mut LogHandle>,
+    between: Option<&mut BetweenCycles<'_, NY, NU>>,
+) -> Result<HardwareNodeOutcome, HardwareNodeError<H::Error>>
+where
+    H: Hardware<NY, NU>,
+    H::Error: std::fmt::Display,
+{
     let mut link = ShmHardware::open(session)?;
-    run_hardware_node_on(&mut link, hardware, safety, options, stop, log)
+    run_hardware_node_tuned_on(&mut link, hardware, safety, options, stop, log, between)
 }
 
 /// Runs the hardware side of a session over `link` against `hardware`.
@@ -123,7 +146,25 @@ pub fn run_hardware_node_on<L, H, const NY: usize, const NU: usize>(
     safety: &mut Safety<NY, NU>,
     options: &HardwareNodeOptions,
     stop: &AtomicBool,
+    log: Option<&mut LogHandle>,
+) -> Result<HardwareNodeOutcome, HardwareNodeError<H::Error>>
+where
+    L: HardwareLink,
+    H: Hardware<NY, NU>,
+    H::Error: std::fmt::Display,
+{
+    run_hardware_node_tuned_on(link, hardware, safety, options, stop, log, None)
+}
+
+/// [`run_hardware_node_on`] with `between` run before each cycle's screening.
+pub fn run_hardware_node_tuned_on<L, H, const NY: usize, const NU: usize>(
+    link: &mut L,
+    hardware: &mut H,
+    safety: &mut Safety<NY, NU>,
+    options: &HardwareNodeOptions,
+    stop: &AtomicBool,
     mut log: Option<&mut LogHandle>,
+    mut between: Option<&mut BetweenCycles<'_, NY, NU>>,
 ) -> Result<HardwareNodeOutcome, HardwareNodeError<H::Error>>
 where
     L: HardwareLink,
@@ -180,8 +221,12 @@ where
             lockstep: options.pace == Pace::Lockstep,
             stop,
         };
+        let mut latched = false;
         let decided = run_cycle(hardware, &mut sensors, |s| {
-            let done = cycle + 1 == options.cycles;
+            // Before the state goes out: a latched stop makes it the last one (`done`), so
+            // the controller ends cleanly.
+            latched = between.as_mut().is_some_and(|f| f(s.stamp_ns, safety));
+            let done = cycle + 1 == options.cycles || latched;
             publish_state(link, cycle, s, done, peer.id)?;
             let command = match out.watchdog_trip_cycle {
                 None => receive_command(link, &mut peer, &wait, &mut out)?,
@@ -221,6 +266,9 @@ where
             }
         }
         out.cycles += 1;
+        if latched {
+            break;
+        }
     }
     let _ = hardware.write(&CommandFrame::SAFE);
     out.wall_s = wall.elapsed().as_secs_f64();

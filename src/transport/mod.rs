@@ -31,8 +31,8 @@ pub use controller_node::{
     run_controller_node, run_controller_node_on, ControllerNodeError, ControllerNodeOutcome,
 };
 pub use hardware_node::{
-    run_hardware_node, run_hardware_node_on, HardwareNodeError, HardwareNodeOptions,
-    HardwareNodeOutcome,
+    run_hardware_node, run_hardware_node_on, run_hardware_node_tuned, run_hardware_node_tuned_on,
+    BetweenCycles, HardwareNodeError, HardwareNodeOptions, HardwareNodeOutcome,
 };
 pub use link::{ControllerLink, HardwareLink, OpenError, TransportError};
 pub use messages::{CommandMsg, EventMsg, StateMsg};

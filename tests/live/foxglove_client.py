@@ -8,6 +8,8 @@ protocol's published specification (ws-protocol, subprotocol foxglove.websocket.
     foxglove_client.py tune  PORT   # parameters: read them, ask for bad values, subscribe to
                                     # /timing, set a weight and a limit, later the stop latch
     foxglove_client.py readonly PORT  # ask for parameters of a read-only server, then read
+    foxglove_client.py hwtune PORT  # a hardware node's parameters: read them, subscribe to
+                                    # /timing, tighten a command limit, later the stop latch
 
 `read` checks each binary frame as the spec lays it out (opcode 1 = messageData, then the
 subscription id as u32 little-endian, the log time as u64 little-endian, then the payload) and
@@ -186,7 +188,35 @@ async def readonly(port):
     print(json.dumps(out))
 
 
+async def hwtune(port):
+    async with websockets.connect(
+        f"ws://127.0.0.1:{port}", subprotocols=[SUBPROTOCOL], ping_interval=None, max_size=None,
+    ) as ws:
+        info = json.loads(await ws.recv())
+        advertise = json.loads(await ws.recv())
+        out = {"capabilities": info.get("capabilities", [])}
+        out["parameters"] = await request(
+            ws, {"op": "getParameters", "parameterNames": [], "id": "all"})
+        # The weights are the controller node's: not a parameter here.
+        out["weight"] = await request(ws, {"op": "setParameters", "id": "w", "parameters": [
+            {"name": "lqr.q_diag[0]", "value": 5.0}]})
+        await ws.send(json.dumps({
+            "op": "subscribe",
+            "subscriptions": [{"id": SUBSCRIPTION_BASE, "channelId": timing_channel(advertise)}],
+        }))
+        await timing_frames(ws, 20)
+        out["set"] = await request(ws, {"op": "setParameters", "id": "limit", "parameters": [
+            {"name": "actuators.belt_current.limit", "value": 0.5, "type": "float64"},
+        ]})
+        await timing_frames(ws, 20)
+        out["stop"] = await request(ws, {"op": "setParameters", "id": "stop", "parameters": [
+            {"name": "stop", "value": True},
+        ]})
+        out["after_stop"] = await until_closed(ws)
+    print(json.dumps(out))
+
+
 if __name__ == "__main__":
     mode, port = sys.argv[1], int(sys.argv[2])
-    modes = {"read": read, "stall": stall, "tune": tune, "readonly": readonly}
+    modes = {"read": read, "stall": stall, "tune": tune, "readonly": readonly, "hwtune": hwtune}
     asyncio.run(modes[mode](port))
