@@ -4,8 +4,9 @@
 //!    that its model does not declare; every cycle is logged.
 //! 2. The wheel actuator, applied PWM → wheel velocity, is identified from that log with the
 //!    declared model ARX(2, 2, 1), and the tracer looks for what the residual says it lacks.
-//! 3. The deadband it finds goes into the actuator map as deadband compensation, and the robot
-//!    runs again under the same push.
+//! 3. The deadband it finds goes into the actuator map as deadband compensation, at the
+//!    command's resolution (a whole Goal PWM count, [`compensated_width`]), and the robot runs
+//!    again under the same push.
 //! 4. One table: the model error before and after, and the closed loop before and after (pitch
 //!    RMS, the residual oscillation in the last second, and the wheel position the robot is
 //!    left standing at: inside the deadband the controller cannot move the wheels, so the
@@ -28,6 +29,9 @@ pub const HIDDEN_DEADBAND: f64 = 60.0;
 pub const WHEEL_SENSOR: &str = "wheel_velocity_left";
 /// The estimated state the deadband leaves off target.
 pub const WHEEL_ANGLE: &str = "estimate.wheel_angle";
+/// The wheel command's resolution (PWM units): Goal PWM is a whole number of counts, and the
+/// Dynamixel backend rounds every command to one.
+pub const COMMAND_RESOLUTION: f64 = 1.0;
 /// The declared actuator model: two poles (motor lag and the wheel-body coupling), two zeros.
 pub const DECLARED: ArxOrders = ArxOrders {
     na: 2,
@@ -48,6 +52,8 @@ pub struct ClosedLoopDemo {
     pub report: Report,
     /// The deadband width identification found (PWM units), if it found one.
     pub found_deadband: Option<f64>,
+    /// The width the `after` run compensates (PWM units; 0 when none was found).
+    pub compensated_deadband: f64,
     /// The HTML report.
     pub html: PathBuf,
     /// |Estimated wheel angle| at the end of each run (rad; the target is 0): reference,
@@ -112,8 +118,9 @@ pub fn run_closed_loop_demo(
         source,
     })?;
 
+    let compensated_deadband = found_deadband.map_or(0.0, compensated_width);
     for actuator in &mut robot.config.actuators {
-        actuator.deadband_compensation = found_deadband.unwrap_or(0.0);
+        actuator.deadband_compensation = compensated_deadband;
     }
     let after = run_inproc(&robot, &settings, stop)?;
     let mut final_wheel_angle = [0.0; 3];
@@ -129,9 +136,26 @@ pub fn run_closed_loop_demo(
         after,
         report,
         found_deadband,
+        compensated_deadband,
         html,
         final_wheel_angle,
     })
+}
+
+/// The width to compensate for an identified deadband `width`: the nearest whole command count.
+///
+/// Why not the identified width itself: an error `e` in the compensated width acts on the
+/// regulated wheel as a constant input bias of `e` PWM while the controller pushes it home, and
+/// the LQR's wheel-angle gain (about 100 PWM/rad) turns that into a wheel left `e / 100` rad off
+/// target (measured 0.0095 rad per PWM, on Bbot's dedicated simulation and on its files'). Finer
+/// than a count, the identified width is below what the servo can realize (it rounds each
+/// command) and its fraction is the identification's error (60.11 and 60.23 for the hidden 60
+/// on the two simulations' logs), which the closed loop amplifies: compensated at 60.23 the
+/// wheel ends 0.0094 rad off against 0.0071 without the deadband, at 60 it ends 0.0075.
+/// Compensating a fixed fraction short of the width does not help: each PWM under leaves
+/// 0.0095 rad the other way (98 % of it, 58.9: 0.0031 rad; 95 %: 0.021).
+pub(crate) fn compensated_width(width: f64) -> f64 {
+    (width / COMMAND_RESOLUTION).round() * COMMAND_RESOLUTION
 }
 
 /// The `(input, output)` columns of the wheel actuator in an upright log.
@@ -188,6 +212,13 @@ impl std::fmt::Display for ClosedLoopDemo {
                 100.0 * (w / HIDDEN_DEADBAND - 1.0)
             )?,
             None => writeln!(f, "  no deadband found; the second run is not compensated")?,
+        }
+        if self.found_deadband.is_some() {
+            writeln!(
+                f,
+                "  compensated at {:.0} PWM (the width to the command's resolution, {COMMAND_RESOLUTION} PWM)",
+                self.compensated_deadband
+            )?;
         }
         let names: Vec<&str> = r.effects.iter().map(|e| e.kind.name()).collect();
         writeln!(
@@ -249,5 +280,19 @@ impl std::fmt::Display for ClosedLoopDemo {
             runs.map(|s| s.log.path.display().to_string()).join(", ")
         )?;
         write!(f, "report: {}", self.html.display())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::compensated_width;
+
+    #[test]
+    fn the_compensated_width_is_the_identified_one_to_a_whole_count() {
+        assert_eq!(compensated_width(60.112), 60.0);
+        assert_eq!(compensated_width(60.232), 60.0);
+        assert_eq!(compensated_width(59.6), 60.0);
+        assert_eq!(compensated_width(24.4), 24.0);
+        assert_eq!(compensated_width(0.0), 0.0);
     }
 }

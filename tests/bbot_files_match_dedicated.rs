@@ -1,7 +1,8 @@
 //! Issue #12: Bbot from its files (the generic simulation of robots/bbot.toml and bbot.urdf, the
-//! file's controller on its sampled model) against the dedicated Bbot path (upright-sim's
-//! `Bbot`, its continuous model, `build_regulator`), same file, same seed, in lockstep with the
-//! file's start tilt and push. Each figure the Bbot tests assert must agree within noise.
+//! file's controller on its sampled model: what every simulated Bbot run now is) against the
+//! dedicated Bbot simulation it replaced (upright-sim's `Bbot`, its continuous model,
+//! `build_regulator`), same file, same seed, in lockstep with the file's start tilt and push.
+//! Each figure the Bbot tests assert must agree within noise.
 //!
 //! Measured side by side: peak after the push 0.0737 / 0.0736 rad at 1 kHz, 0.0806 / 0.0804 at
 //! 80 Hz; the CoM 5 mm forward leaves the wheel 5.221 / 5.221 rad off its start, and with the
@@ -142,8 +143,9 @@ fn an_offset_centre_of_mass_with_and_without_the_integrator_agrees() {
 
 #[test]
 fn the_demos_compensated_deadband_agrees_at_one_width() {
-    // The demo's figure moves with the width identification finds (60.1 on the dedicated
-    // path's log, 60.2 on the files' log: 0.0085 against 0.0094 rad), not with the path.
+    // Compensated at the width identification finds, the demo's figure moved with that width
+    // (60.1 on the dedicated path's log, 60.2 on the files' log: 0.0085 against 0.0094 rad),
+    // not with the path; the demo now compensates the whole count, 60 on both (0.0075 both).
     let text = bbot()
         .replace("[sim]\n", "[sim]\nundeclared_deadband = 60.0\n")
         .replace(

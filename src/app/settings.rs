@@ -199,14 +199,11 @@ impl LoadedRobot {
     }
 
     /// Whether a simulated run of this robot is the simulation of its files (the generic
-    /// path): a robot that is files only. Bbot's stays on its dedicated path for now: through
-    /// its files every figure its tests assert agrees within noise but one, `upright demo`'s
-    /// wheel angle at the end after deadband compensation (0.0085 -> 0.0094 rad against 0.0071
-    /// without the deadband, beyond the demo test's 25 %).
+    /// path): a robot that is files only, and Bbot (Doggo's simulation is still its own).
     pub fn simulates_its_files(&self) -> bool {
         match self.kind {
-            RobotKind::FromFiles => true,
-            RobotKind::Bbot | RobotKind::Doggo => false,
+            RobotKind::FromFiles | RobotKind::Bbot => true,
+            RobotKind::Doggo => false,
         }
     }
 
@@ -259,11 +256,8 @@ mod tests {
     }
 
     #[test]
-    fn only_a_robot_that_is_files_only_simulates_its_files_for_now() {
-        assert_eq!(
-            load(BBOT).map(|r| r.simulates_its_files()).ok(),
-            Some(false)
-        );
+    fn bbot_and_a_robot_that_is_files_only_simulate_their_files_doggo_not_yet() {
+        assert_eq!(load(BBOT).map(|r| r.simulates_its_files()).ok(), Some(true));
         assert_eq!(
             load(DOGGO).map(|r| r.simulates_its_files()).ok(),
             Some(false)
