@@ -9,22 +9,11 @@
 //! slightly different problem.
 
 use super::error::MpcError;
+use super::problem::MpcProblem;
 use super::stage::Stage;
 use crate::dims::{Alloc, SquareDim};
 use crate::stein::symmetric_part;
 use nalgebra::{Cholesky, DefaultAllocator, Dim, OMatrix, OVector};
-
-/// The data of the recursion.
-pub(crate) struct Weights<'a, NX: SquareDim, NU: Dim>
-where
-    DefaultAllocator: Alloc<NX, NU>,
-{
-    pub a: &'a OMatrix<f64, NX, NX>,
-    pub b: &'a OMatrix<f64, NX, NU>,
-    pub q: &'a OMatrix<f64, NX, NX>,
-    pub r: &'a OMatrix<f64, NU, NU>,
-    pub p: &'a OMatrix<f64, NX, NX>,
-}
 
 /// Which gain of the stages a recursion fills.
 #[derive(Clone, Copy, PartialEq, Eq)]
@@ -35,10 +24,10 @@ pub(crate) enum Recursion {
     Plain,
 }
 
-/// Runs the recursion over `stages` (already cut to the horizon) with penalties `rho_x`,
+/// Runs the recursion of `w`'s model and weights over `stages` (already cut to the horizon) with penalties `rho_x`,
 /// `rho_u` (zero for [`Recursion::Plain`]).
 pub(crate) fn factor<NX: SquareDim, NU: Dim>(
-    w: &Weights<'_, NX, NU>,
+    w: &MpcProblem<NX, NU>,
     rho_x: &OVector<f64, NX>,
     rho_u: &OVector<f64, NU>,
     stages: &mut [Stage<NX, NU>],
@@ -47,16 +36,16 @@ pub(crate) fn factor<NX: SquareDim, NU: Dim>(
 where
     DefaultAllocator: Alloc<NX, NU>,
 {
-    let q = w.q + OMatrix::from_diagonal(rho_x);
-    let r = w.r + OMatrix::from_diagonal(rho_u);
+    let q = &w.q + OMatrix::from_diagonal(rho_x);
+    let r = &w.r + OMatrix::from_diagonal(rho_u);
     // Cost-to-go Hessian at x_{k+1}, starting with the terminal one.
-    let mut p_next = w.p + OMatrix::from_diagonal(rho_x);
+    let mut p_next = &w.p + OMatrix::from_diagonal(rho_x);
     for (stage_index, stage) in stages.iter_mut().enumerate().rev() {
         let btp = w.b.transpose() * &p_next;
-        let s = symmetric_part(&(&r + &btp * w.b));
+        let s = symmetric_part(&(&r + &btp * &w.b));
         let chol = Cholesky::new(s).ok_or(MpcError::NotConvex { stage: stage_index })?;
-        let gain = chol.solve(&(btp * w.a));
-        let closed = w.a - w.b * &gain;
+        let gain = chol.solve(&(btp * &w.a));
+        let closed = &w.a - &w.b * &gain;
         // Joseph-like form: symmetric and positive semidefinite by construction.
         p_next = symmetric_part(
             &(&q + gain.transpose() * &r * &gain + closed.transpose() * &p_next * &closed),

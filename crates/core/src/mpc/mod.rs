@@ -46,6 +46,7 @@ mod controller;
 mod error;
 mod factor;
 mod planner;
+mod problem;
 mod rate;
 mod settings;
 mod solver;

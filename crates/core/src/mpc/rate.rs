@@ -21,8 +21,9 @@
 
 use super::bounds::MpcBounds;
 use super::error::MpcError;
+use super::problem::MpcProblem;
 use super::settings::MpcSettings;
-use super::solver::{check_model, Mpc, MpcModel, MpcSolution};
+use super::solver::{Mpc, MpcModel, MpcSolution};
 use super::stage::Stage;
 use crate::dims::{expect_shape, Alloc, NonFiniteError, SquareDim};
 use nalgebra::{DefaultAllocator, Dim, DimAdd, DimSum, OMatrix, OVector, U1};
@@ -69,34 +70,22 @@ where
         stages: S,
     ) -> Result<Self, MpcError> {
         let (nx, nu) = model.b.shape_generic();
-        check_model(model)?;
-        expect_shape("u_min", &bounds.u_min, nu.value(), 1)?;
-        expect_shape("u_max", &bounds.u_max, nu.value(), 1)?;
-        expect_shape("x_min", &bounds.x_min, nx.value(), 1)?;
-        expect_shape("x_max", &bounds.x_max, nx.value(), 1)?;
+        let problem = MpcProblem::new(model, bounds)?;
         expect_shape("du_max", &du_max, nu.value(), 1)?;
-        bounds.validate()?;
         if let Some(index) = du_max.iter().position(|d| d.is_nan() || *d <= 0.0) {
             return Err(MpcError::BadBound {
                 kind: "rate",
                 index,
             });
         }
-        let aug = augment(model, &bounds, &du_max);
-        let aug_model = MpcModel {
-            a: &aug.a,
-            b: &aug.b,
-            q: &aug.q,
-            r: &aug.r,
-            p: &aug.p,
-        };
-        let mpc = Mpc::new(&aug_model, aug.bounds, settings, horizon, stages)?;
+        let mpc = Mpc::with_problem(augment(&problem, &du_max), settings, horizon, stages)?;
+        let MpcBounds { u_min, u_max, .. } = problem.bounds;
         Ok(Self {
             mpc,
             nx: nx.value(),
             start: OVector::zeros_generic(nx.add(nu), U1),
-            u_min: bounds.u_min,
-            u_max: bounds.u_max,
+            u_min,
+            u_max,
             du_max,
         })
     }
@@ -182,26 +171,13 @@ where
     }
 }
 
-/// The augmented problem's data.
-struct Augmented<MX: SquareDim, NU: Dim>
-where
-    DefaultAllocator: Alloc<MX, NU>,
-{
-    a: OMatrix<f64, MX, MX>,
-    b: OMatrix<f64, MX, NU>,
-    q: OMatrix<f64, MX, MX>,
-    r: OMatrix<f64, NU, NU>,
-    p: OMatrix<f64, MX, MX>,
-    bounds: MpcBounds<MX, NU>,
-}
-
-/// `[A B; 0 I]`, `[B; I]`, `diag(Q, R)`, weight 0 on the change, `diag(P, R)`; the change
-/// within `±du_max`, the state within `[x_min; u_min] .. [x_max; u_max]`.
+/// The augmented problem of `m`: `[A B; 0 I]`, `[B; I]`, `diag(Q, R)`, weight 0 on the change, `diag(P, R)`; the change
+/// within `±du_max`, the state within `[x_min; u_min] .. [x_max; u_max]`; valid by construction
+/// when `m` is and `du_max` is positive.
 fn augment<NX, NU>(
-    m: &MpcModel<'_, NX, NU>,
-    bounds: &MpcBounds<NX, NU>,
+    m: &MpcProblem<NX, NU>,
     du_max: &OVector<f64, NU>,
-) -> Augmented<RateDim<NX, NU>, NU>
+) -> MpcProblem<RateDim<NX, NU>, NU>
 where
     NX: SquareDim + DimAdd<NU>,
     NU: Dim,
@@ -237,7 +213,8 @@ where
     let stack = |top: &OVector<f64, NX>, bottom: &OVector<f64, NU>| {
         OVector::from_fn_generic(mx, U1, |j, _| if j < nx { top[j] } else { bottom[j - nx] })
     };
-    Augmented {
+    let bounds = &m.bounds;
+    MpcProblem {
         a,
         b,
         q,

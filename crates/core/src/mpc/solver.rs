@@ -4,10 +4,11 @@ use super::adapt;
 use super::admm::{self, Problem, Residuals, Scratch};
 use super::bounds::{bounded, MpcBounds};
 use super::error::MpcError;
-use super::factor::{factor as factor_stages, Recursion, Weights};
+use super::factor::{factor as factor_stages, Recursion};
+use super::problem::MpcProblem;
 use super::settings::MpcSettings;
 use super::stage::Stage;
-use crate::dims::{expect_finite, expect_shape, Alloc, NonFiniteError, SquareDim};
+use crate::dims::{expect_shape, Alloc, NonFiniteError, SquareDim};
 use nalgebra::{DefaultAllocator, Dim, OMatrix, OVector, U1};
 
 /// A solve's outcome, for the log.
@@ -46,12 +47,8 @@ pub struct Mpc<NX: SquareDim, NU: Dim, S>
 where
     DefaultAllocator: Alloc<NX, NU>,
 {
-    a: OMatrix<f64, NX, NX>,
-    b: OMatrix<f64, NX, NU>,
-    q: OMatrix<f64, NX, NX>,
-    r: OMatrix<f64, NU, NU>,
-    p: OMatrix<f64, NX, NX>,
-    bounds: MpcBounds<NX, NU>,
+    /// Model, weights and bounds (checked).
+    problem: MpcProblem<NX, NU>,
     rho_x: OVector<f64, NX>,
     rho_u: OVector<f64, NU>,
     settings: MpcSettings,
@@ -94,40 +91,33 @@ where
         bounds: MpcBounds<NX, NU>,
         settings: MpcSettings,
         horizon: usize,
+        stages: S,
+    ) -> Result<Self, MpcError> {
+        let problem = MpcProblem::new(model, bounds)?;
+        Self::with_problem(problem, settings, horizon, stages)
+    }
+
+    /// [`Mpc::new`] on a problem already checked ([`MpcProblem::new`] or built valid).
+    pub(crate) fn with_problem(
+        problem: MpcProblem<NX, NU>,
+        settings: MpcSettings,
+        horizon: usize,
         mut stages: S,
     ) -> Result<Self, MpcError> {
-        let (nx, nu) = model.b.shape_generic();
-        check_model(model)?;
-        expect_shape("u_min", &bounds.u_min, nu.value(), 1)?;
-        expect_shape("u_max", &bounds.u_max, nu.value(), 1)?;
-        expect_shape("x_min", &bounds.x_min, nx.value(), 1)?;
-        expect_shape("x_max", &bounds.x_max, nx.value(), 1)?;
-        bounds.validate()?;
+        let (nx, nu) = problem.b.shape_generic();
         settings.validate()?;
         let capacity = stages.as_ref().len();
         if horizon == 0 || horizon > capacity {
             return Err(MpcError::BadHorizon { horizon, capacity });
         }
-        let (rho_x, rho_u) = penalties(model, &bounds, &settings);
+        let (rho_x, rho_u) = penalties(&problem, &settings);
         let used = &mut stages.as_mut()[..horizon];
-        let weights = Weights {
-            a: model.a,
-            b: model.b,
-            q: model.q,
-            r: model.r,
-            p: model.p,
-        };
-        factor_stages(&weights, &rho_x, &rho_u, used, Recursion::Admm)?;
+        factor_stages(&problem, &rho_x, &rho_u, used, Recursion::Admm)?;
         let zero_x = OVector::zeros_generic(nx, U1);
         let zero_u = OVector::zeros_generic(nu, U1);
-        factor_stages(&weights, &zero_x, &zero_u, used, Recursion::Plain)?;
+        factor_stages(&problem, &zero_x, &zero_u, used, Recursion::Plain)?;
         Ok(Self {
-            a: model.a.clone(),
-            b: model.b.clone(),
-            q: model.q.clone(),
-            r: model.r.clone(),
-            p: model.p.clone(),
-            bounds,
+            problem,
             rho_x,
             rho_u,
             settings,
@@ -157,7 +147,7 @@ where
 
     /// The bounds.
     pub fn bounds(&self) -> &MpcBounds<NX, NU> {
-        &self.bounds
+        &self.problem.bounds
     }
 
     /// The last plan's stages (`u_k` and `x_{k+1}`, k = 0..N−1).
@@ -173,7 +163,7 @@ where
     /// Multiply-adds of one ADMM iteration: with [`MpcSettings::max_iterations`] and the
     /// rollout it bounds the arithmetic of a solve (see [`Mpc::work_bound`]).
     pub fn work_per_iteration(&self) -> usize {
-        let (nx, nu) = (self.a.nrows(), self.b.ncols());
+        let (nx, nu) = (self.problem.states(), self.problem.inputs());
         // backward: Bᵀp, S⁻¹g, (A−BK)ᵀp, Kᵀr; forward: Kx, Ax, Bu; projection.
         self.horizon * (2 * nx * nx + 4 * nx * nu + nu * nu + 2 * (nx + nu))
     }
@@ -182,7 +172,7 @@ where
     /// budget. Every loop in a solve is bounded by the sizes and the budget, so this (times the
     /// target's time per multiply-add) bounds the worst-case time per step.
     pub fn work_bound(&self) -> usize {
-        let (nx, nu) = (self.a.nrows(), self.b.ncols());
+        let (nx, nu) = (self.problem.states(), self.problem.inputs());
         let rollout = self.horizon * (nx * nx + 2 * nx * nu);
         // One refactorization: per stage a few n×n and n×m products and an m×m Cholesky.
         let refactor =
@@ -195,7 +185,7 @@ where
     /// Plans from the state `x0` and returns the first input. A non-finite `x0` is an error
     /// and leaves the previous solution in place.
     pub fn solve(&mut self, x0: &OVector<f64, NX>) -> Result<MpcSolution<NU>, MpcError> {
-        expect_shape("x0", x0, self.a.nrows(), 1)?;
+        expect_shape("x0", x0, self.problem.states(), 1)?;
         if let Some(row) = x0.iter().position(|v| !v.is_finite()) {
             return Err(MpcError::NonFinite(NonFiniteError {
                 name: "x0",
@@ -223,7 +213,8 @@ where
         let first = &self.stages.as_ref()[0];
         let mut command = first.u.clone();
         for i in 0..command.len() {
-            command[i] = command[i].clamp(self.bounds.u_min[i], self.bounds.u_max[i]);
+            let b = &self.problem.bounds;
+            command[i] = command[i].clamp(b.u_min[i], b.u_max[i]);
         }
         if !command.iter().all(|v| v.is_finite()) {
             // Only an overflow of a badly scaled problem gets here (finite data, finite x0).
@@ -238,14 +229,15 @@ where
     /// The plain problem's closed-loop rollout `u_k = −K⁰_k x_k` into the stages' `u`, `x`;
     /// whether it satisfies every bound (then it is the constrained optimum too).
     fn plain_rollout(&mut self, x0: &OVector<f64, NX>) -> bool {
-        let b = &self.bounds;
+        let pb = &self.problem;
+        let b = &pb.bounds;
         let x = &mut self.scratch.x;
         x.copy_from(x0);
         let mut feasible = true;
         for st in self.stages.as_mut()[..self.horizon].iter_mut() {
             st.u.gemv(-1.0, &st.plain_gain, x, 0.0);
-            st.x.gemv(1.0, &self.a, x, 0.0);
-            st.x.gemv(1.0, &self.b, &st.u, 1.0);
+            st.x.gemv(1.0, &pb.a, x, 0.0);
+            st.x.gemv(1.0, &pb.b, &st.u, 1.0);
             x.copy_from(&st.x);
             feasible &= within(&st.u, &b.u_min, &b.u_max) && within(&st.x, &b.x_min, &b.x_max);
         }
@@ -265,7 +257,7 @@ where
 
     /// A cold start: the plain rollout (in the stages) clipped to the box, zero multipliers.
     fn cold_start(&mut self) {
-        let b = &self.bounds;
+        let b = &self.problem.bounds;
         for st in self.stages.as_mut()[..self.horizon].iter_mut() {
             clip_into(&mut st.z_u, &st.u, &b.u_min, &b.u_max);
             clip_into(&mut st.z_x, &st.x, &b.x_min, &b.x_max);
@@ -319,15 +311,16 @@ where
 
     /// One ADMM iteration over the horizon.
     fn iteration(&mut self, x0: &OVector<f64, NX>) -> Residuals {
+        let (data, b) = (&self.problem, &self.problem.bounds);
         let pb = Problem {
-            a: &self.a,
-            b: &self.b,
+            a: &data.a,
+            b: &data.b,
             rho_x: &self.rho_x,
             rho_u: &self.rho_u,
-            x_min: &self.bounds.x_min,
-            x_max: &self.bounds.x_max,
-            u_min: &self.bounds.u_min,
-            u_max: &self.bounds.u_max,
+            x_min: &b.x_min,
+            x_max: &b.x_max,
+            u_min: &b.u_min,
+            u_max: &b.u_max,
             relaxation: self.settings.relaxation,
         };
         let stages = &mut self.stages.as_mut()[..self.horizon];
@@ -357,15 +350,14 @@ where
     fn refactor(&mut self, factor: f64) -> Result<(), MpcError> {
         self.rho_x *= factor;
         self.rho_u *= factor;
-        let weights = Weights {
-            a: &self.a,
-            b: &self.b,
-            q: &self.q,
-            r: &self.r,
-            p: &self.p,
-        };
         let stages = &mut self.stages.as_mut()[..self.horizon];
-        factor_stages(&weights, &self.rho_x, &self.rho_u, stages, Recursion::Admm)
+        factor_stages(
+            &self.problem,
+            &self.rho_x,
+            &self.rho_u,
+            stages,
+            Recursion::Admm,
+        )
     }
 }
 
@@ -380,35 +372,17 @@ fn report(iterations: u32, converged: bool, res: &Residuals, rho_updates: u32) -
     }
 }
 
-/// Shapes and finiteness of the model and weights.
-pub(crate) fn check_model<NX: SquareDim, NU: Dim>(m: &MpcModel<'_, NX, NU>) -> Result<(), MpcError>
-where
-    DefaultAllocator: Alloc<NX, NU>,
-{
-    let (n, k) = m.b.shape();
-    expect_shape("A", m.a, n, n)?;
-    expect_shape("Q", m.q, n, n)?;
-    expect_shape("R", m.r, k, k)?;
-    expect_shape("P", m.p, n, n)?;
-    expect_finite("A", m.a)?;
-    expect_finite("B", m.b)?;
-    expect_finite("Q", m.q)?;
-    expect_finite("R", m.r)?;
-    expect_finite("P", m.p)?;
-    Ok(())
-}
-
 /// The ADMM penalties: `σ (R + BᵀPB)_ii` on bounded inputs, `σ_x P_jj` on bounded states (the
 /// cost's curvature in each coordinate, so that σ and σ_x are dimensionless), zero elsewhere.
 fn penalties<NX: SquareDim, NU: Dim>(
-    m: &MpcModel<'_, NX, NU>,
-    bounds: &MpcBounds<NX, NU>,
+    m: &MpcProblem<NX, NU>,
     settings: &MpcSettings,
 ) -> (OVector<f64, NX>, OVector<f64, NU>)
 where
     DefaultAllocator: Alloc<NX, NU>,
 {
-    let s = m.r + m.b.transpose() * m.p * m.b;
+    let bounds = &m.bounds;
+    let s = &m.r + m.b.transpose() * &m.p * &m.b;
     let floor = |v: f64, scale: f64| if v > 1e-12 * scale { v } else { scale.max(1.0) };
     let s_scale = s.amax();
     let p_scale = m.p.amax().max(m.q.amax());
