@@ -1,7 +1,6 @@
 //! The controller node of a two-process run: the controller designed from the robot config (as
 //! in one process), answering the hardware node's states over iceoryx2.
 
-use super::bbot_setup::bbot_with_controller;
 use super::error::AppError;
 use super::file_controller::file_controller;
 use super::robot_size::with_robot_size;
@@ -36,21 +35,17 @@ pub fn run_controller(
     stop: &AtomicBool,
 ) -> Result<(ControllerNodeOutcome, RealtimeReport), AppError> {
     match robot.kind {
-        RobotKind::FromFiles | RobotKind::Bbot if robot.simulates_its_files() => {
-            return with_robot_size!(robot, run_file_robot_controller(robot, settings, stop))
-        }
-        RobotKind::Doggo => {
+        // Doggo's own controller while its simulation is still its own.
+        RobotKind::Doggo if !robot.simulates_its_files() => {
             let (_, mut controller, _) = super::doggo_setup::doggo_with_controller(robot)?;
-            return serve::<_, 5, 2>(&mut controller, settings, stop);
+            serve::<_, 5, 2>(&mut controller, settings, stop)
         }
-        RobotKind::Bbot | RobotKind::FromFiles => {}
+        _ => with_robot_size!(robot, run_file_robot_controller(robot, settings, stop)),
     }
-    let (_, mut controller, _) = bbot_with_controller(robot)?;
-    serve::<_, 5, 2>(&mut controller, settings, stop)
 }
 
-/// The controller of a robot that is files only, designed on its simulation's sampled model as
-/// in one process.
+/// The controller of a robot simulated from its files (Bbot, or a robot that is files only),
+/// designed on its simulation's sampled model as in one process.
 fn run_file_robot_controller<const NY: usize, const NU: usize>(
     robot: &LoadedRobot,
     settings: &ControllerSettings,

@@ -2,7 +2,6 @@
 //! that is files only), runs the safety layer last,
 //! logs every cycle, and serves states to the controller node over iceoryx2.
 
-use super::bbot_setup::{bbot_safety, bbot_scenario, start_bbot_log};
 use super::doggo_setup::start_doggo_log;
 use super::error::AppError;
 use super::file_robot_run::refuse_what_check_fails;
@@ -61,16 +60,12 @@ pub fn run_hardware(
     stop: &AtomicBool,
 ) -> Result<HardwareSummary, AppError> {
     match robot.kind {
-        RobotKind::FromFiles | RobotKind::Bbot if robot.simulates_its_files() => {
-            return with_robot_size!(robot, run_file_robot_hardware(robot, settings, stop))
+        // Doggo's own simulation while it does not simulate its files.
+        RobotKind::Doggo if !robot.simulates_its_files() => {
+            run_doggo_hardware(robot, settings, stop)
         }
-        RobotKind::Doggo => return run_doggo_hardware(robot, settings, stop),
-        RobotKind::Bbot | RobotKind::FromFiles => {}
+        _ => with_robot_size!(robot, run_file_robot_hardware(robot, settings, stop)),
     }
-    let mut bot = bbot_scenario(robot)?;
-    let mut safety = bbot_safety(robot)?;
-    let (log, _) = start_bbot_log(robot, &bot, &settings.run.log_dir)?;
-    run_node(robot, settings, stop, &mut bot, &mut safety, log)
 }
 
 /// The hardware node of the simulated Doggo: its simulation from the config's `[sim]`, the
@@ -98,8 +93,8 @@ fn tilt_sensor(config: &crate::config::RobotConfig) -> usize {
         .unwrap_or(0)
 }
 
-/// The hardware node of a robot that is files only: its simulation, the safety layer from its
-/// file, and a log named after its states.
+/// The hardware node of a robot simulated from its files (Bbot, or a robot that is files only):
+/// its simulation, the safety layer from its file, and a log named after its states.
 fn run_file_robot_hardware<const NY: usize, const NU: usize>(
     robot: &LoadedRobot,
     settings: &HardwareSettings,

@@ -3,7 +3,6 @@
 //! gain is not a plain LQR re-design).
 
 use super::tuning::TuneTarget;
-use crate::app::bbot_setup::BbotController;
 use crate::app::file_controller::FileController;
 use nalgebra::{Const, DefaultAllocator, OMatrix};
 use upright_core::dims::SquareDim;
@@ -123,22 +122,6 @@ impl<const NY: usize, const NU: usize> TuneTarget for FileController<NY, NU> {
             c.safety_mut().estop();
         } else if let Self::Mpc(c) = self {
             c.safety_mut().estop();
-        }
-    }
-}
-
-impl TuneTarget for BbotController {
-    fn set_limit(&mut self, actuator: Option<usize>, limit: f64) -> bool {
-        match self {
-            Self::Five(c) => TuneTarget::set_limit(c, actuator, limit),
-            Self::Six(c) => TuneTarget::set_limit(c, actuator, limit),
-        }
-    }
-
-    fn estop(&mut self) {
-        match self {
-            Self::Five(c) => c.safety_mut().estop(),
-            Self::Six(c) => c.safety_mut().estop(),
         }
     }
 }
