@@ -1,10 +1,11 @@
 //! `upright run --robot robots/doggo.toml`: Doggo's loop in one process, on the simulation
-//! (default) or on its ODrive boards ([`super::doggo_odrive_run`]).
+//! (default) or on its ODrive boards (the run of a robot file on its boards, the controller
+//! designed on the simulation of its files: [`super::file_robot_run`]).
 
 use super::balance_run::run_balancing;
-use super::doggo_odrive_run::run_inproc_doggo_odrive;
 use super::doggo_setup::{doggo_with_controller, start_doggo_log};
 use super::error::AppError;
+use super::file_robot_run::run_inproc_file_robot;
 use super::settings::{Backend, LoadedRobot, RunSettings};
 use super::summary::InprocSummary;
 use crate::robot::bbot_sim::effects_json;
@@ -18,7 +19,7 @@ pub fn run_inproc_doggo(
 ) -> Result<InprocSummary, AppError> {
     match &settings.backend {
         Backend::Sim => run_doggo_sim(robot, settings, stop),
-        Backend::Odrive { .. } => run_inproc_doggo_odrive(robot, settings, stop),
+        Backend::Odrive { .. } => run_inproc_file_robot(robot, settings, stop),
         Backend::Dynamixel { .. } => Err(AppError::Unsupported {
             path: robot.path.clone(),
             message: "Doggo has no Dynamixel bus: --backend sim or --backend odrive".into(),

@@ -9,7 +9,6 @@
 //! `upright run --robot robots/bbot.toml --backend dynamixel --port PTY` balances it through
 //! the protocol.
 
-use crate::backend::{emulate_doggo, MocapEmission};
 use crate::config::RobotConfig;
 use std::io::Write as _;
 use std::path::PathBuf;
@@ -54,7 +53,7 @@ pub struct EmulateOdriveArgs {
     /// MoCap (with --physics): fraction of packets lost (Doggo: 0.01-0.02).
     #[arg(long, default_value_t = 0.02, value_name = "FRACTION")]
     pub mocap_loss: f64,
-    /// Symbolic links to the terminals, in the order printed (boards, then the MoCap stream).
+    /// A plain board: a symbolic link to its terminal (with --physics, the printed paths).
     #[arg(long, value_name = "PATH")]
     pub link: Vec<PathBuf>,
     /// A plain board: axis N's encoder is mounted the other way round, so that a positive
@@ -82,12 +81,19 @@ pub fn emulate_odrive_command(args: &EmulateOdriveArgs, stop: &AtomicBool) -> Ex
     }
 }
 
+/// `--physics doggo`: the boards (and MoCap radio) of `--robot`, served as `upright emulate
+/// --robot FILE` serves any robot file's, the radio's delivery from the command line.
 fn emulate_doggo_boards(args: &EmulateOdriveArgs, stop: &AtomicBool) -> Result<String, String> {
     if let Some(axis) = args.flip_axis.first() {
         return Err(format!(
             "--flip-axis {axis} is for a plain board; with --physics doggo, give the emulator a \
              config whose encoder_direction differs from the one the host runs with"
         ));
+    }
+    if !args.link.is_empty() {
+        return Err(
+            "--link is for a plain board; with --physics, use the terminals' printed paths".into(),
+        );
     }
     for (name, v) in [
         ("mocap-latency", args.mocap_latency),
@@ -98,24 +104,9 @@ fn emulate_doggo_boards(args: &EmulateOdriveArgs, stop: &AtomicBool) -> Result<S
         }
     }
     let config = RobotConfig::from_path(&args.robot).map_err(|e| e.to_string())?;
-    let mocap = MocapEmission {
-        latency_s: args.mocap_latency,
-        loss: args.mocap_loss,
-        seed: config.sim.seed,
-        ..MocapEmission::default()
-    };
-    let mut out = std::io::stdout();
-    let report = emulate_doggo(&config, mocap, &args.link, stop, &mut out)
-        .map_err(|e| format!("{}: {e}", args.robot.display()))?;
-    let failure = report
-        .failure
-        .map_or(String::new(), |f| format!("; the simulation stopped: {f}"));
-    let mocap = report.mocap;
-    Ok(format!(
-        "{} control periods simulated; MoCap: {} samples taken, {} lost on purpose, {} packets \
-         sent ({} corrupted on purpose), {} not taken by the stream{failure}",
-        report.steps, mocap.sampled, mocap.lost, mocap.delivered, mocap.corrupted, mocap.refused
-    ))
+    let delivery = Some((args.mocap_latency, args.mocap_loss));
+    super::emulate_robot::emulate_odrive_boards(&config, delivery, stop)
+        .map_err(|e| format!("{}: {e}", args.robot.display()))
 }
 
 fn emulate_plain_odrive(args: &EmulateOdriveArgs, stop: &AtomicBool) -> Result<String, String> {

@@ -3,7 +3,7 @@
 //! served until SIGINT/SIGTERM. Then `upright run --robot FILE --backend dynamixel --port PTY`
 //! balances the simulated robot through the protocol.
 
-use super::settings::{LoadedRobot, RobotKind, RunSettings};
+use super::settings::{LoadedRobot, RunSettings};
 use crate::backend::{file_bus_devices, FileBus, FileBusPhysics};
 use crate::config::RobotConfig;
 use std::io::Write as _;
@@ -29,16 +29,11 @@ pub fn emulate_robot_command(path: &Path, flip: &[u8], stop: &AtomicBool) -> Exi
 
 fn emulate_robot(path: &Path, flip: &[u8], stop: &AtomicBool) -> Result<String, String> {
     let robot = LoadedRobot::from_path(path, &RunSettings::default()).map_err(|e| e.to_string())?;
-    if robot.kind == RobotKind::Doggo {
-        return Err(
-            "this robot's buses are emulated by `upright emulate odrive --physics doggo`".into(),
-        );
-    }
     if robot.config.backend.odrive.is_some() {
         if !flip.is_empty() {
             return Err("--flip-id: the file's bus is ODrive boards, not Dynamixel servos".into());
         }
-        return emulate_odrive_boards(&robot, stop);
+        return emulate_odrive_boards(&robot.config, None, stop);
     }
     serve_dynamixel_bus(&robot.config, flip, None, stop)
 }
@@ -79,16 +74,35 @@ pub(crate) fn serve_dynamixel_bus(
     ))
 }
 
+/// The MoCap radio's delivery as `upright emulate odrive --physics` sets it: latency (s) and
+/// fraction of packets lost, in place of the MoCap sensor's `latency_s` and `loss`.
+pub(crate) type MocapDelivery = (f64, f64);
+
 /// The file's ODrive boards, one terminal each (paths one per line, in board order, then the
 /// MoCap radio's when a sensor reads it, then the body IMU's bus when one does), until `stop`
-/// is raised.
+/// is raised. `mocap`: the radio's latency and loss instead of the file's.
 #[cfg(unix)]
-fn emulate_odrive_boards(robot: &LoadedRobot, stop: &AtomicBool) -> Result<String, String> {
-    use crate::backend::{FileOdriveBus, FileOdriveEmulator};
+pub(crate) fn emulate_odrive_boards(
+    config: &RobotConfig,
+    mocap: Option<MocapDelivery>,
+    stop: &AtomicBool,
+) -> Result<String, String> {
+    use crate::backend::{FileOdriveBus, FileOdriveEmulator, OdriveSource};
     use std::sync::atomic::Ordering;
-    let bus = FileOdriveBus::from_robot(&robot.config)?;
-    let sim = upright_sim::RobotSim::new(&robot.config).map_err(|e| e.to_string())?;
-    let emulator = FileOdriveEmulator::start(sim, &bus, &robot.config)?;
+    let bus = FileOdriveBus::from_robot(config)?;
+    let sim = upright_sim::RobotSim::new(config).map_err(|e| e.to_string())?;
+    // Only the radio's emission takes the command line's delivery: the simulation samples the
+    // state as the file says, and the radio delays and drops what it sends.
+    let mut emulated = config.clone();
+    if let Some((latency, loss)) = mocap {
+        for (sensor, source) in emulated.sensors.iter_mut().zip(&bus.sensors) {
+            if *source == OdriveSource::Mocap {
+                sensor.latency_s = Some(latency);
+                sensor.loss = Some(loss);
+            }
+        }
+    }
+    let emulator = FileOdriveEmulator::start(sim, &bus, &emulated)?;
     let mut lines = String::new();
     for board in 0..bus.ports.len() {
         let path = emulator
@@ -109,12 +123,22 @@ fn emulate_odrive_boards(robot: &LoadedRobot, stop: &AtomicBool) -> Result<Strin
     while !stop.load(Ordering::Relaxed) && emulator.is_running() {
         std::thread::sleep(std::time::Duration::from_millis(20));
     }
+    let radio = emulator.mocap_stats().map_or(String::new(), |m| {
+        format!(
+            "; MoCap: {} samples taken, {} lost on purpose, {} packets sent",
+            m.sampled, m.lost, m.delivered
+        )
+    });
     let (steps, failure) = emulator.stop()?;
     let failure = failure.map_or(String::new(), |f| format!("; the simulation stopped: {f}"));
-    Ok(format!("{steps} control periods simulated{failure}"))
+    Ok(format!("{steps} control periods simulated{radio}{failure}"))
 }
 
 #[cfg(not(unix))]
-fn emulate_odrive_boards(_: &LoadedRobot, _: &AtomicBool) -> Result<String, String> {
+pub(crate) fn emulate_odrive_boards(
+    _: &RobotConfig,
+    _: Option<MocapDelivery>,
+    _: &AtomicBool,
+) -> Result<String, String> {
     Err("emulated ODrive boards need pseudo-terminals (Unix)".into())
 }

@@ -248,10 +248,11 @@ pub(crate) fn open_file_odrive(
         return Err(AppError::Argument {
             flag: "port",
             message: format!(
-                "{} given, {} has {} ODrive board(s) (backend.odrive.ports): one --port per board, in board order",
+                "{} given, {} has {} ODrive board{} (backend.odrive.ports): one --port per board, in board order",
                 ports.len(),
                 robot.path.display(),
-                bus.ports.len()
+                bus.ports.len(),
+                if bus.ports.len() == 1 { "" } else { "s" }
             ),
         });
     }

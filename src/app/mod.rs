@@ -8,7 +8,6 @@ pub mod bbot_setup;
 pub mod check_command;
 pub mod commands;
 pub mod controller;
-pub mod doggo_odrive_run;
 pub mod doggo_run;
 pub mod doggo_setup;
 pub mod dynamixel_run;
