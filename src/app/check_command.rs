@@ -4,7 +4,6 @@
 
 use super::args::BackendKind;
 use super::bbot_setup::BBOT_STATES;
-use super::doggo_setup::DOGGO_STATES;
 use super::error::AppError;
 use super::settings::{LoadedRobot, RobotKind, RunSettings};
 use crate::check::{check, ActuatorLimit, CheckInput, CheckReport, Disturbance, DynamixelBus};
@@ -138,11 +137,8 @@ fn model(robot: &LoadedRobot) -> Result<Model, AppError> {
             });
             Ok((ad, bd, names(&BBOT_STATES), push))
         }
-        RobotKind::Doggo => {
-            let (_, ad, bd) = crate::backend::doggo_sim::doggo_sim(&robot.config)?;
-            Ok((ad, bd, names(&DOGGO_STATES), None))
-        }
-        RobotKind::FromFiles => {
+        // Doggo is its files: the model the run designs on, a push as for any robot file.
+        RobotKind::Doggo | RobotKind::FromFiles => {
             let mut sim = upright_sim::RobotSim::new(&robot.config)?;
             let model = sim.linearize();
             let states = robot.config.states.iter().map(|s| s.name.clone()).collect();

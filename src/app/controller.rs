@@ -4,7 +4,7 @@
 use super::error::AppError;
 use super::file_controller::file_controller;
 use super::robot_size::with_robot_size;
-use super::settings::{LoadedRobot, RobotKind};
+use super::settings::LoadedRobot;
 use crate::runner::{realtime, RealtimeOptions, RealtimeReport};
 use crate::transport::shm_link::ShmController;
 use crate::transport::zenoh_link::{ZenohController, ZenohEndpoints};
@@ -34,17 +34,10 @@ pub fn run_controller(
     settings: &ControllerSettings,
     stop: &AtomicBool,
 ) -> Result<(ControllerNodeOutcome, RealtimeReport), AppError> {
-    match robot.kind {
-        // Doggo's own controller while its simulation is still its own.
-        RobotKind::Doggo if !robot.simulates_its_files() => {
-            let (_, mut controller, _) = super::doggo_setup::doggo_with_controller(robot)?;
-            serve::<_, 5, 2>(&mut controller, settings, stop)
-        }
-        _ => with_robot_size!(robot, run_file_robot_controller(robot, settings, stop)),
-    }
+    with_robot_size!(robot, run_file_robot_controller(robot, settings, stop))
 }
 
-/// The controller of a robot simulated from its files (Bbot, or a robot that is files only),
+/// The controller of a robot simulated from its files (Bbot, Doggo, or one that is files only),
 /// designed on its simulation's sampled model as in one process.
 fn run_file_robot_controller<const NY: usize, const NU: usize>(
     robot: &LoadedRobot,

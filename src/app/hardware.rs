@@ -1,16 +1,14 @@
-//! The hardware node of a two-process run: owns the simulated robot (Bbot, Doggo, or a robot
-//! that is files only), runs the safety layer last,
+//! The hardware node of a two-process run: owns the simulated robot (the simulation of its
+//! files: Bbot, Doggo, or a robot that is files only), runs the safety layer last,
 //! logs every cycle, and serves states to the controller node over iceoryx2.
 
-use super::doggo_setup::start_doggo_log;
 use super::error::AppError;
 use super::file_robot_run::refuse_what_check_fails;
 use super::progress::RunProgress;
 use super::robot_size::with_robot_size;
 use super::run_log::start_run_log;
-use super::settings::{LoadedRobot, RobotKind, RunSettings};
+use super::settings::{LoadedRobot, RunSettings};
 use crate::log::{LogHandle, LogSummary};
-use crate::robot::bbot_sim::effects_json;
 use crate::robot::{safety_limits, BalanceStats, RunWatch, Watched};
 use crate::runner::{realtime, RealtimeReport};
 use crate::transport::{run_hardware_node_tuned, HardwareNodeOptions, HardwareNodeOutcome};
@@ -52,36 +50,14 @@ pub struct HardwareSummary {
     pub telemetry: Option<crate::transport::zenoh_link::TelemetrySummary>,
 }
 
-/// Runs the hardware node of `settings.session` for `robot` (Bbot, or a robot that is files
-/// only).
+/// Runs the hardware node of `settings.session` for `robot` (Bbot, Doggo, or a robot that is
+/// files only: the simulation of its files).
 pub fn run_hardware(
     robot: &LoadedRobot,
     settings: &HardwareSettings,
     stop: &AtomicBool,
 ) -> Result<HardwareSummary, AppError> {
-    match robot.kind {
-        // Doggo's own simulation while it does not simulate its files.
-        RobotKind::Doggo if !robot.simulates_its_files() => {
-            run_doggo_hardware(robot, settings, stop)
-        }
-        _ => with_robot_size!(robot, run_file_robot_hardware(robot, settings, stop)),
-    }
-}
-
-/// The hardware node of the simulated Doggo: its simulation from the config's `[sim]`, the
-/// safety layer from the config, Doggo's log.
-fn run_doggo_hardware(
-    robot: &LoadedRobot,
-    settings: &HardwareSettings,
-    stop: &AtomicBool,
-) -> Result<HardwareSummary, AppError> {
-    let config = &robot.config;
-    let (sim, _, _) = crate::backend::doggo_sim::doggo_sim(config)?;
-    let (log, _) = start_doggo_log(robot, &effects_json(&sim), &settings.run.log_dir)?;
-    let mut bot = Watched::new(sim, config, tilt_sensor(config), robot.cycles());
-    let mut safety = Safety::new(safety_limits::<5, 2>(config))
-        .map_err(|e| AppError::Build(crate::robot::BuildError::Limits(e)))?;
-    run_node(robot, settings, stop, &mut bot, &mut safety, log)
+    with_robot_size!(robot, run_file_robot_hardware(robot, settings, stop))
 }
 
 /// The index of the config's tilt channel among its sensors (0 when it names none).
@@ -93,7 +69,7 @@ fn tilt_sensor(config: &crate::config::RobotConfig) -> usize {
         .unwrap_or(0)
 }
 
-/// The hardware node of a robot simulated from its files (Bbot, or a robot that is files only):
+/// The hardware node of a robot simulated from its files (Bbot, Doggo, or one that is files only):
 /// its simulation, the safety layer from its file, and a log named after its states.
 fn run_file_robot_hardware<const NY: usize, const NU: usize>(
     robot: &LoadedRobot,

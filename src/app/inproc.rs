@@ -1,8 +1,8 @@
 //! The whole loop in one process (what `cargo run --release` and `upright run --transport
-//! inproc` do): the robot's kind and the backend pick the run; a simulated robot that is its
-//! files (Bbot among them), its controller and the log run here, on one thread.
+//! inproc` do): the robot's kind and the backend pick the run; a simulated robot is the
+//! simulation of its files (Bbot and Doggo among them), and it, its controller and the log
+//! run here, on one thread.
 
-use super::doggo_run::run_inproc_doggo;
 use super::dynamixel_run::run_inproc_dynamixel;
 use super::error::AppError;
 use super::file_robot_run::run_inproc_file_robot;
@@ -18,9 +18,9 @@ pub fn run_inproc(
     stop: &AtomicBool,
 ) -> Result<InprocSummary, AppError> {
     match (robot.kind, &settings.backend) {
-        (RobotKind::Doggo, _) => run_inproc_doggo(robot, settings, stop),
-        // Bbot's simulation is the generic one of its files (`simulates_its_files`).
-        (RobotKind::FromFiles, _) | (RobotKind::Bbot, Backend::Sim) => {
+        // Every robot's simulation is the generic one of its files; Doggo's boards are a
+        // robot file's ODrive boards.
+        (RobotKind::FromFiles | RobotKind::Doggo, _) | (RobotKind::Bbot, Backend::Sim) => {
             run_inproc_file_robot(robot, settings, stop)
         }
         (RobotKind::Bbot, Backend::Dynamixel { port }) => {

@@ -8,8 +8,6 @@ pub mod bbot_setup;
 pub mod check_command;
 pub mod commands;
 pub mod controller;
-pub mod doggo_run;
-pub mod doggo_setup;
 pub mod dynamixel_run;
 pub mod dynamixel_tools;
 pub mod emulate;

@@ -137,15 +137,12 @@ impl Trial<'_> {
         let config = &self.base.config;
         match d {
             Disturbance::Tilt => Ok(MAX_TILT_RAD.min(config.safety.tilt_limit.unwrap_or(1.0))),
-            Disturbance::Push if self.base.kind == RobotKind::Doggo => {
-                Err("Doggo's simulation takes no push yet")
-            }
             Disturbance::Push => Ok(MAX_PUSH_IMPULSE),
             Disturbance::ComOffset if !shifts_com(self.base) => Err(
                 "only Bbot's and floating-base robot files' simulations shift the centre of mass",
             ),
             Disturbance::ComOffset => Ok(MAX_COM_OFFSET_M),
-            Disturbance::Latency if self.base.kind != RobotKind::FromFiles => {
+            Disturbance::Latency if self.base.kind == RobotKind::Bbot => {
                 Err("only a robot file's simulation delays a sensor")
             }
             Disturbance::Latency => {
@@ -293,8 +290,7 @@ fn survived(d: Disturbance, robot: &LoadedRobot, summary: &super::InprocSummary)
 fn shifts_com(robot: &LoadedRobot) -> bool {
     match robot.kind {
         RobotKind::Bbot => true,
-        RobotKind::FromFiles => robot.config.base == Base::Floating,
-        RobotKind::Doggo => false,
+        RobotKind::FromFiles | RobotKind::Doggo => robot.config.base == Base::Floating,
     }
 }
 

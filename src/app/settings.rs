@@ -198,15 +198,6 @@ impl LoadedRobot {
         }
     }
 
-    /// Whether a simulated run of this robot is the simulation of its files (the generic
-    /// path): a robot that is files only, and Bbot (Doggo's simulation is still its own).
-    pub fn simulates_its_files(&self) -> bool {
-        match self.kind {
-            RobotKind::FromFiles | RobotKind::Bbot => true,
-            RobotKind::Doggo => false,
-        }
-    }
-
     /// Control rate (Hz).
     pub fn rate_hz(&self) -> f64 {
         *self.config.loop_.rate_hz.get_ref()
@@ -253,21 +244,6 @@ mod tests {
     fn the_shipped_robots_have_their_kinds() {
         assert_eq!(load(BBOT).map(|r| r.kind).ok(), Some(RobotKind::Bbot));
         assert_eq!(load(DOGGO).map(|r| r.kind).ok(), Some(RobotKind::Doggo));
-    }
-
-    #[test]
-    fn bbot_and_a_robot_that_is_files_only_simulate_their_files_doggo_not_yet() {
-        assert_eq!(load(BBOT).map(|r| r.simulates_its_files()).ok(), Some(true));
-        assert_eq!(
-            load(DOGGO).map(|r| r.simulates_its_files()).ok(),
-            Some(false)
-        );
-        let copy = BBOT.replacen("name = \"bbot\"", "name = \"bbot_copy\"", 1);
-        assert_ne!(copy, BBOT);
-        assert_eq!(
-            load(&copy).map(|r| r.simulates_its_files()).ok(),
-            Some(true)
-        );
     }
 
     #[test]
