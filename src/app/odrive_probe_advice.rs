@@ -10,8 +10,8 @@
 
 use super::odrive_probe::ProbeOutcome;
 use super::odrive_tool_error::OdriveToolError;
-use crate::backend::DoggoOdriveConfig;
-use crate::config::RobotConfig;
+use crate::backend::FileOdriveBus;
+use crate::config::{OdriveBackendConfig, RobotConfig};
 use std::path::Path;
 
 /// Which board of the config a probed port is.
@@ -91,17 +91,22 @@ impl ConfigTarget {
             file: file.display().to_string(),
             message,
         };
-        let boards =
-            DoggoOdriveConfig::from_robot(config).map_err(|e| config_error(e.to_string()))?;
+        // The file must be one the ODrive backend runs; its motors are read as written.
+        FileOdriveBus::from_robot(config).map_err(config_error)?;
+        let boards = config
+            .backend
+            .odrive
+            .as_ref()
+            .ok_or_else(|| config_error("backend.odrive: missing".into()))?;
         let board = match board {
-            BoardChoice::Index(index) if index < boards.boards() => index,
+            BoardChoice::Index(index) if index < boards.ports.len() => index,
             BoardChoice::Index(index) => {
                 return Err(config_error(format!(
                     "--board {index}: backend.odrive.ports has {} board(s)",
-                    boards.boards()
+                    boards.ports.len()
                 )))
             }
-            BoardChoice::Port(port) => board_of_port(&boards, port).ok_or_else(|| {
+            BoardChoice::Port(port) => board_of_port(boards, port).ok_or_else(|| {
                 config_error(format!(
                     "{} is not one of backend.odrive.ports ({}); say which board it is with \
                      --board N",
@@ -116,8 +121,8 @@ impl ConfigTarget {
             .filter(|m| m.board == board && m.axis == axis)
             .map(|m| ConfiguredMotor {
                 name: m.name.clone(),
-                direction: m.direction,
-                encoder_direction: m.encoder_direction,
+                direction: f64::from(m.direction),
+                encoder_direction: f64::from(m.encoder_direction),
             })
             .collect();
         if motors.is_empty() {
@@ -167,7 +172,7 @@ impl ConfigTarget {
 }
 
 /// The board whose configured port is `port` (the same path, or the same file behind links).
-fn board_of_port(boards: &DoggoOdriveConfig, port: &Path) -> Option<usize> {
+fn board_of_port(boards: &OdriveBackendConfig, port: &Path) -> Option<usize> {
     let canonical = |p: &Path| std::fs::canonicalize(p).ok();
     boards.ports.iter().position(|configured| {
         let configured = Path::new(configured);
