@@ -29,7 +29,7 @@ use upright::runner::LoopController;
 use upright_core::{CommandFrame, Controller, Hardware, SensorFrame};
 use upright_sim::linearize_discrete;
 use upright_sim::rapier3d::math::{Real, Vector};
-use upright_sim::{Doggo, DoggoState, RobotSim, SimError};
+use upright_sim::{Doggo, DoggoPlant, DoggoState, RobotSim, SimError};
 
 /// What one run did.
 #[derive(Clone, Copy, Debug)]
@@ -211,7 +211,7 @@ fn as_vector(s: &DoggoState) -> Vec<f64> {
 
 /// The dedicated plant's sampled model over one period as `doggo_discrete_model` takes it
 /// (the same steps, about the hold, inputs in N·m), but each state read through the rates the
-/// next step integrates ([`upright_sim::DoggoPlant::generalized_state`]).
+/// next step integrates ([`generalized_state`]).
 fn dedicated_generalized_model(bot: &mut Doggo, dt: f64) -> (DMatrix<f64>, DMatrix<f64>) {
     let plant = bot.plant_mut();
     let hold = plant.holding_torque();
@@ -224,9 +224,18 @@ fn dedicated_generalized_model(bot: &mut Doggo, dt: f64) -> (DMatrix<f64>, DMatr
             phi_rate: x[5],
         };
         plant.advance_state(&state, [u[0], u[1]], dt);
-        as_vector(&plant.generalized_state())
+        generalized_state(plant)
     });
     (model.ad, model.bd)
+}
+
+/// The dedicated plant's state with the rates the next step integrates, its multibody's
+/// generalized velocities (what the generic simulation reads as its state), in the report's
+/// order. Every joint of the chain turns about +y, so the body's pitch rate is their sum.
+fn generalized_state(plant: &DoggoPlant) -> Vec<f64> {
+    let s = plant.state();
+    let [foot, knee, hip] = plant.joint_rates();
+    vec![s.theta[0], s.theta[1], s.phi, knee, hip, foot + knee + hip]
 }
 
 fn loaded(text: &str) -> LoadedRobot {
@@ -251,7 +260,7 @@ fn under_the_same_commands_both_simulations_follow_the_same_path() {
         })
         .expect("dedicated step");
         sim.advance(&values, true).expect("files step");
-        let d = as_vector(&bot.plant().generalized_state());
+        let d = generalized_state(bot.plant());
         let f = sim.plant().state();
         for i in 0..6 {
             largest[i] = largest[i].max(d[i].abs());

@@ -299,7 +299,8 @@ impl DoggoPlant {
     /// the generic simulation's), and the figures this plant's runs are known by (0.0046 rad
     /// recovered, the emulated runs from 0.004 rad) come from a controller designed on it.
     /// Reading the generalized rates here would recover 0.0041 rad and trip the emulated runs
-    /// (tests/doggo_files_match_dedicated.rs says why the two paths' designs differ).
+    /// (tests/doggo_files_match_dedicated.rs says why the two paths' designs differ; it reads the
+    /// generalized rates through [`Self::joint_rates`]).
     pub fn state(&self) -> DoggoState {
         let body = self.world.body(self.links[2]);
         DoggoState {
@@ -313,18 +314,6 @@ impl DoggoPlant {
                 self.world.joint_velocity(&self.motors[1]),
             ],
             phi_rate: body.angvel().y as f64,
-        }
-    }
-
-    /// [`Self::state`] with the rates the next step integrates, the multibody's generalized
-    /// velocities ([`Self::joint_rates`]): what the generic simulation reads as its state.
-    pub fn generalized_state(&self) -> DoggoState {
-        let [foot, knee, hip] = self.joint_rates();
-        DoggoState {
-            theta_rate: [knee, hip],
-            // Every joint of the chain turns about +y, so the body's pitch rate is their sum.
-            phi_rate: foot + knee + hip,
-            ..self.state()
         }
     }
 
@@ -431,7 +420,7 @@ impl DoggoPlant {
     /// so they lag by one substep. Over the single physics step of [`Self::accelerations`]
     /// (8 substeps) that hid 1/8 of every acceleration, and the linearization's growth rate
     /// came out 6.6 % low (65.5 against the free triple pendulum's 70.05 1/s).
-    fn joint_rates(&self) -> [f64; 3] {
+    pub fn joint_rates(&self) -> [f64; 3] {
         [self.foot, self.motors[0], self.motors[1]].map(|j| {
             self.generalized_rate(&j)
                 .unwrap_or_else(|| self.world.joint_velocity(&j))
