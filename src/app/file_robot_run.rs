@@ -55,6 +55,17 @@ pub fn run_inproc_file_robot(
     }
 }
 
+/// A simulated run of the robot without the bring-up check's refusal, for a tool that measures
+/// how far the robot recovers (`upright robustness`): there a disturbance its linear design
+/// asks too much for is what is being measured, and the simulation says whether it recovers.
+pub(crate) fn run_simulated_unchecked(
+    robot: &LoadedRobot,
+    settings: &RunSettings,
+    stop: &AtomicBool,
+) -> Result<InprocSummary, AppError> {
+    with_robot_size!(robot, run_sized(robot, settings, stop))
+}
+
 /// A robot file whose bring-up check fails (an unstabilizable or unobservable model, an
 /// actuator far too weak for the file's own tilt or push) is refused before it runs, with the
 /// check's reasons: such a file describes a robot that cannot balance.

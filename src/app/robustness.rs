@@ -6,8 +6,8 @@
 
 use super::error::AppError;
 use super::file_controller::LAG;
-use super::inproc::run_inproc;
-use super::settings::{LoadedRobot, RobotKind, RunSettings};
+use super::file_robot_run::run_simulated_unchecked;
+use super::settings::{LoadedRobot, RunSettings};
 use crate::config::{Base, MAX_COM_OFFSET_M, MAX_PUSH_IMPULSE, MAX_TILT_RAD};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -138,13 +138,10 @@ impl Trial<'_> {
         match d {
             Disturbance::Tilt => Ok(MAX_TILT_RAD.min(config.safety.tilt_limit.unwrap_or(1.0))),
             Disturbance::Push => Ok(MAX_PUSH_IMPULSE),
-            Disturbance::ComOffset if !shifts_com(self.base) => Err(
-                "only Bbot's and floating-base robot files' simulations shift the centre of mass",
-            ),
-            Disturbance::ComOffset => Ok(MAX_COM_OFFSET_M),
-            Disturbance::Latency if self.base.kind == RobotKind::Bbot => {
-                Err("only a robot file's simulation delays a sensor")
+            Disturbance::ComOffset if config.base != Base::Floating => {
+                Err("only a floating base's simulation shifts the centre of mass")
             }
+            Disturbance::ComOffset => Ok(MAX_COM_OFFSET_M),
             Disturbance::Latency => {
                 let rate = *config.loop_.rate_hz.get_ref();
                 Ok((LAG - 1) as f64 / rate)
@@ -224,12 +221,14 @@ impl Trial<'_> {
                 log_dir: self.logs.clone(),
                 ..RunSettings::default()
             };
-            match run_inproc(&robot, &settings, self.stop) {
+            // Unchecked: `upright run` would refuse a disturbance its check finds the actuators far
+            // too weak for (an upright start is sized for 0.05 rad), but here the simulation
+            // is the judge of whether the robot recovers.
+            match run_simulated_unchecked(&robot, &settings, self.stop) {
                 Ok(summary) if survived(d, &robot, &summary) => {}
-                // A robot the safety layer stopped, whose physics blew up in its fall, or that
-                // `upright run` refuses with this disturbance (its check finds the actuators far
-                // too weak for it) did not recover; any other error is the file's.
-                Ok(_) | Err(AppError::Sim(_) | AppError::Unsupported { .. }) => return Ok(false),
+                // A robot the safety layer stopped or whose physics blew up in its fall did not
+                // recover; any other error is the file's.
+                Ok(_) | Err(AppError::Sim(_)) => return Ok(false),
                 Err(e) => return Err(e),
             }
         }
@@ -283,14 +282,6 @@ fn survived(d: Disturbance, robot: &LoadedRobot, summary: &super::InprocSummary)
                 && summary.balance.tail_peak < 0.5 * limit
         }
         _ => summary.recovered,
-    }
-}
-
-/// Whether the robot's simulation applies `[sim] com_offset` (a floating base's root link).
-fn shifts_com(robot: &LoadedRobot) -> bool {
-    match robot.kind {
-        RobotKind::Bbot => true,
-        RobotKind::FromFiles | RobotKind::Doggo => robot.config.base == Base::Floating,
     }
 }
 
