@@ -316,7 +316,7 @@ fn demo() -> ExitCode {
     );
     match upright::closed_loop_demo::run_closed_loop_demo(
         upright::demo::BBOT_TOML,
-        std::path::Path::new("robots/bbot.toml"),
+        &demo_robot_path(),
         std::path::Path::new("runs"),
         &stop,
     ) {
@@ -333,6 +333,16 @@ fn demo() -> ExitCode {
             ExitCode::from(1)
         }
     }
+}
+
+/// Where the demo's robot file stands, for its URDF beside it: robots/ of the working folder,
+/// or else of the source tree, so that `cargo run --release` works from any folder of it.
+fn demo_robot_path() -> std::path::PathBuf {
+    let here = std::path::Path::new("robots/bbot.toml");
+    if here.with_file_name("bbot.urdf").is_file() {
+        return here.to_path_buf();
+    }
+    std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join(here)
 }
 
 /// A flag raised by SIGINT or SIGTERM, so loops stop cleanly and logs are finalized.
