@@ -198,17 +198,6 @@ fn unstable_rates(ad: &DMatrix<f64>, rate_hz: f64) -> Vec<f64> {
     rates
 }
 
-fn as_vector(s: &DoggoState) -> Vec<f64> {
-    vec![
-        s.theta[0],
-        s.theta[1],
-        s.phi,
-        s.theta_rate[0],
-        s.theta_rate[1],
-        s.phi_rate,
-    ]
-}
-
 /// The dedicated plant's sampled model over one period as `doggo_discrete_model` takes it
 /// (the same steps, about the hold, inputs in N·m), but each state read through the rates the
 /// next step integrates ([`generalized_state`]).
