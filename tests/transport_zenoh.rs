@@ -7,10 +7,12 @@
 //! the controller (exit 4).
 
 mod common_cart;
+mod common_cli;
 
 use common_cart::{cart_controller, cart_limits, Cart};
+use common_cli::{only_log, text, upright, Scratch};
 use std::io::{BufRead, BufReader};
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::{Child, Command, Output, Stdio};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
@@ -472,41 +474,9 @@ fn a_subscriber_receives_the_decimated_telemetry_as_the_log_encodes_it() {
 
 // ---- The CLI: two processes over Zenoh on the simulated Bbot ----
 
-fn root() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-}
-
-fn upright() -> Command {
-    let mut c = Command::new(env!("CARGO_BIN_EXE_upright"));
-    c.current_dir(root());
-    c
-}
-
-fn scratch(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("upright-zenoh-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).expect("scratch dir");
-    dir
-}
-
-fn text(bytes: &[u8]) -> String {
-    String::from_utf8_lossy(bytes).into_owned()
-}
-
-fn only_log(dir: &Path) -> PathBuf {
-    let logs: Vec<PathBuf> = std::fs::read_dir(dir)
-        .expect("log dir")
-        .flatten()
-        .map(|e| e.path())
-        .filter(|p| p.extension().is_some_and(|x| x == "mcap"))
-        .collect();
-    assert_eq!(
-        logs.len(),
-        1,
-        "expected one log in {}: {logs:?}",
-        dir.display()
-    );
-    logs[0].clone()
+/// A fresh folder for one test, removed when the test ends.
+fn scratch(name: &str) -> Scratch {
+    Scratch::new("zenoh", name)
 }
 
 /// Every sensor, estimate and applied-command column of a log.
