@@ -32,7 +32,7 @@ pub fn run_inproc_file_robot(
 ) -> Result<InprocSummary, AppError> {
     refuse_what_check_fails(robot)?;
     match &settings.backend {
-        Backend::Sim => with_robot_size!(robot, run_sized(robot, settings, stop)),
+        Backend::Sim => run_simulated_unchecked(robot, settings, stop),
         Backend::Dynamixel { port } => {
             let port = port.clone();
             with_robot_size!(
