@@ -1,26 +1,19 @@
 //! `upright lqr` end to end: golden gains, the report's gain rejected, bad files named.
 
+mod common_cli;
 mod common_signal;
 
+use common_cli::{root, run, text, Scratch};
 use serde_json::Value;
-use std::path::PathBuf;
-use std::process::Command;
 use std::time::Duration;
 
-fn root() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-}
-
+/// `upright ARGS`: exit code, stdout, stderr.
 fn upright(args: &[&str]) -> (i32, String, String) {
-    let out = Command::new(env!("CARGO_BIN_EXE_upright"))
-        .args(args)
-        .current_dir(root())
-        .output()
-        .expect("run upright");
+    let out = run(args);
     (
         out.status.code().unwrap_or(-1),
-        String::from_utf8_lossy(&out.stdout).into_owned(),
-        String::from_utf8_lossy(&out.stderr).into_owned(),
+        text(&out.stdout),
+        text(&out.stderr),
     )
 }
 
@@ -37,9 +30,13 @@ fn num(v: &Value) -> f64 {
         .expect("number")
 }
 
-fn write(name: &str, text: &str) -> String {
-    let dir = std::env::temp_dir().join(format!("upright-cli-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).expect("temp dir");
+/// A fresh folder for one test, removed when the test passes.
+fn scratch(name: &str) -> Scratch {
+    Scratch::new("cli-lqr", name)
+}
+
+/// `text` written to `dir/name`; its path.
+fn write(dir: &Scratch, name: &str, text: &str) -> String {
     let path = dir.join(name);
     std::fs::write(&path, text).expect("write temp file");
     path.to_string_lossy().into_owned()
@@ -85,7 +82,8 @@ fn report_gain_is_rejected_with_exit_3() {
 #[test]
 fn continuous_design_without_rate() {
     let text = std::fs::read_to_string(root().join("robots/doggo_report.toml")).expect("read");
-    let path = write("care.toml", &text.replace("rate_hz = 200.0", ""));
+    let dir = scratch("care");
+    let path = write(&dir, "care.toml", &text.replace("rate_hz = 200.0", ""));
     let (code, out, err) = upright(&["lqr", &path, "--json"]);
     assert_eq!(code, 0, "{err}");
     let v: Value = serde_json::from_str(&out).expect("JSON");
@@ -129,8 +127,9 @@ fn bad_files_name_the_key() {
             "rate_hz",
         ),
     ];
+    let dir = scratch("bad");
     for (name, text, needle) in cases {
-        let path = write(name, text);
+        let path = write(&dir, name, text);
         let (code, _, err) = upright(&["lqr", &path]);
         assert_eq!(code, 1, "{name}: exit {code}");
         assert!(err.contains(needle), "{name}: `{needle}` not in: {err}");
@@ -140,7 +139,9 @@ fn bad_files_name_the_key() {
 
 #[test]
 fn embedded_lqr_table_in_a_robot_config() {
+    let dir = scratch("robot");
     let path = write(
+        &dir,
         "robot.toml",
         "name = \"pendulum\"\n[lqr]\nA=[[1]]\nB=[[1]]\nQ=[[1]]\nR=[[1]]\n",
     );
@@ -186,7 +187,8 @@ fn random_problem(n: usize, m: usize) -> String {
 #[test]
 fn a_problem_over_the_size_limit_is_refused_at_once() {
     // 200 states ran for 128 s and ended "after 0 iterations (closed-loop margin inf)".
-    let path = write("big.toml", &random_problem(200, 2));
+    let dir = scratch("big");
+    let path = write(&dir, "big.toml", &random_problem(200, 2));
     let (code, _, err) = upright(&["lqr", &path]);
     assert_eq!(code, 1, "{err}");
     assert!(
@@ -208,7 +210,8 @@ fn a_care_without_a_starting_gain_says_what_failed() {
         toml_matrix(4, 1, |_, _| 1.0),
         toml_matrix(4, 4, eye),
     );
-    let path = write("near.toml", &text);
+    let dir = scratch("near");
+    let path = write(&dir, "near.toml", &text);
     let (code, _, err) = upright(&["lqr", &path]);
     assert_eq!(code, 1, "{err}");
     assert!(
@@ -225,7 +228,8 @@ fn a_care_without_a_starting_gain_says_what_failed() {
 fn a_signal_stops_a_long_design_at_once() {
     // A 100-state CARE that fails runs for seconds (minutes in a debug build): SIGINT or
     // SIGTERM ends it with exit 130 (it used to kill the process by the signal).
-    let path = write("long.toml", &random_problem(100, 2));
+    let dir = scratch("long");
+    let path = write(&dir, "long.toml", &random_problem(100, 2));
     for signal in [2, 15] {
         let out = common_signal::interrupt(&["lqr", &path], signal, Duration::from_millis(200));
         let err = String::from_utf8_lossy(&out.stderr);
