@@ -1,10 +1,12 @@
 //! `upright sysid` end to end: the real EMPS data against the published IDIM-LS figures, an
 //! upright MCAP log with an injected deadband, and bad input (exit status and message).
 
+mod common_cli;
 mod common_signal;
 
+use common_cli::{text, upright, Scratch};
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::process::Output;
 use std::time::Duration;
 use upright::log::{CycleRecord, LogHandle, LogLayout};
 
@@ -22,20 +24,17 @@ fn emps(file: &str) -> PathBuf {
     path
 }
 
-fn temp(name: &str) -> PathBuf {
-    std::env::temp_dir().join(format!("upright-cli-sysid-{}-{name}", std::process::id()))
+/// A fresh folder for one test, removed when the test passes.
+fn scratch(name: &str) -> Scratch {
+    Scratch::new("cli-sysid", name)
 }
 
 fn sysid(args: &[&std::ffi::OsStr]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_upright"))
+    upright()
         .arg("sysid")
         .args(args)
         .output()
         .expect("run the upright binary")
-}
-
-fn text(bytes: &[u8]) -> String {
-    String::from_utf8_lossy(bytes).into_owned()
 }
 
 fn read_json(path: &Path) -> serde_json::Value {
@@ -49,7 +48,8 @@ fn number(v: &serde_json::Value) -> f64 {
 
 #[test]
 fn emps_cross_test_matches_the_published_idim_ls() {
-    let (json, html) = (temp("emps.json"), temp("emps.html"));
+    let dir = scratch("emps");
+    let (json, html) = (dir.join("emps.json"), dir.join("emps.html"));
     let model = format!("idim:gain={GTAU}");
     let out = sysid(&[
         emps("emps_estimation.csv").as_os_str(),
@@ -146,8 +146,6 @@ fn emps_cross_test_matches_the_published_idim_ls() {
         page.starts_with("<!DOCTYPE html>") && page.contains("<svg"),
         "HTML report"
     );
-    let _ = std::fs::remove_file(json);
-    let _ = std::fs::remove_file(html);
 }
 
 #[test]
@@ -170,7 +168,8 @@ fn a_missing_column_names_the_file_and_lists_the_columns() {
 
 #[test]
 fn a_nan_row_names_the_file_row_and_column() {
-    let path = temp("nan.csv");
+    let dir = scratch("nan");
+    let path = dir.join("nan.csv");
     let mut csv = String::from("t,u,y\n");
     for k in 0..200 {
         // The header is line 1, so sample k is on line k + 2: line 52 holds the NaN.
@@ -189,12 +188,12 @@ fn a_nan_row_names_the_file_row_and_column() {
         stderr.contains("nan.csv") && stderr.contains("row 52") && stderr.contains("`u`"),
         "{stderr}"
     );
-    let _ = std::fs::remove_file(path);
 }
 
 #[test]
 fn a_missing_file_and_a_bad_model_are_reported() {
-    let missing = temp("absent.csv");
+    let dir = scratch("absent");
+    let missing = dir.join("absent.csv");
     let out = sysid(&[missing.as_os_str()]);
     let stderr = text(&out.stderr);
     assert_eq!(out.status.code(), Some(1), "{stderr}");
@@ -262,13 +261,14 @@ fn write_deadband_log(path: &Path) {
 
 #[test]
 fn an_mcap_log_is_read_by_channel_field_and_the_deadband_is_found() {
-    let log = temp("plant.mcap");
+    let dir = scratch("plant");
+    let log = dir.join("plant.mcap");
     write_deadband_log(&log);
     // Named without the .mcap extension too: the magic bytes tell.
-    let renamed = temp("plant.bin");
+    let renamed = dir.join("plant.bin");
     std::fs::copy(&log, &renamed).expect("copy the log");
     for path in [&log, &renamed] {
-        let json = temp("plant.json");
+        let json = dir.join("plant.json");
         let out = sysid(&[
             path.as_os_str(),
             "--input".as_ref(),
@@ -288,7 +288,6 @@ fn an_mcap_log_is_read_by_channel_field_and_the_deadband_is_found() {
             (width - 0.25).abs() < 0.0125,
             "injected 0.25, found {width}"
         );
-        let _ = std::fs::remove_file(json);
     }
 
     let out = sysid(&[
@@ -314,8 +313,6 @@ fn an_mcap_log_is_read_by_channel_field_and_the_deadband_is_found() {
         stderr.contains("needs --input and --output") && stderr.contains("command ("),
         "{stderr}"
     );
-    let _ = std::fs::remove_file(log);
-    let _ = std::fs::remove_file(renamed);
 }
 
 /// `rows` rows of `t,u,y` from a first-order plant sampled every `dt` (`t` column unless
@@ -339,12 +336,12 @@ fn plant_csv(rows: usize, dt: f64, jump: f64, with_time: bool) -> String {
 }
 
 fn sysid_on(name: &str, csv: &str, extra: &[&str]) -> (Option<i32>, String, String) {
-    let path = temp(name);
+    let dir = scratch(name);
+    let path = dir.join(name);
     std::fs::write(&path, csv).expect("write the CSV");
     let mut args: Vec<&std::ffi::OsStr> = vec![path.as_os_str()];
     args.extend(extra.iter().map(std::ffi::OsStr::new));
     let out = sysid(&args);
-    let _ = std::fs::remove_file(&path);
     (out.status.code(), text(&out.stdout), text(&out.stderr))
 }
 
@@ -419,7 +416,8 @@ fn a_csv_without_rows_says_it_is_empty() {
 fn a_signal_stops_a_long_identification_at_once() {
     // 300,000 samples take tens of seconds to identify; SIGINT or SIGTERM ends the command
     // (it used to go on for 20 s after SIGINT in Python and die by the signal here).
-    let path = temp("long.csv");
+    let dir = scratch("long");
+    let path = dir.join("long.csv");
     std::fs::write(&path, plant_csv(300_000, 1e-3, 0.0, true)).expect("write the CSV");
     let data = path.to_string_lossy().into_owned();
     for signal in [2, 15] {
@@ -429,7 +427,6 @@ fn a_signal_stops_a_long_identification_at_once() {
         assert!(stderr.contains("upright sysid: interrupted"), "{stderr}");
         assert!(out.stdout.is_empty(), "{}", text(&out.stdout));
     }
-    let _ = std::fs::remove_file(path);
 }
 
 #[test]
@@ -444,7 +441,8 @@ fn the_cascaded_tanks_overflow_is_named_output_saturation() {
         "Cascaded Tanks data absent: expected {} (see shared/data/SOURCES.md)",
         data.display()
     );
-    let json = temp("tanks.json");
+    let dir = scratch("tanks");
+    let json = dir.join("tanks.json");
     let out = sysid(&[
         data.as_os_str(),
         "--dt".as_ref(),
@@ -471,5 +469,4 @@ fn the_cascaded_tanks_overflow_is_named_output_saturation() {
     // The report always carries the noise verdict and the unexplained part (null or not).
     assert!(v["noise"]["distribution"].is_string());
     assert!(v.get("unexplained").is_some());
-    let _ = std::fs::remove_file(json);
 }
