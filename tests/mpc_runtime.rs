@@ -3,6 +3,10 @@
 //! (`controller.rate_limit`), state windows (`[[controller.state_bounds]]`), and on the
 //! delayed-measurement filter when a sensor is late.
 
+mod common_cli;
+
+use common_cli::{root, Scratch};
+use std::ops::Deref;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::AtomicBool;
 
@@ -13,15 +17,29 @@ use upright::runner::LoopController;
 use upright_core::{Hardware, SensorFrame};
 use upright_sim::RobotSim;
 
-fn root() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+/// A robot file in a scratch folder beside its URDF: the file's path, the folder removed with it
+/// when the test passes (so it must outlive every load and run of the file).
+struct Wheel {
+    _dir: Scratch,
+    path: PathBuf,
+}
+
+impl Deref for Wheel {
+    type Target = Path;
+    fn deref(&self) -> &Path {
+        &self.path
+    }
+}
+
+impl AsRef<Path> for Wheel {
+    fn as_ref(&self) -> &Path {
+        &self.path
+    }
 }
 
 /// The reaction wheel with `controller` appended, in a scratch folder beside its URDF.
-fn wheel_with(name: &str, controller: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("upright-mpc-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
+fn wheel_with(name: &str, controller: &str) -> Wheel {
+    let dir = Scratch::new("mpc", name);
     std::fs::copy(
         root().join("robots/reaction_wheel.urdf"),
         dir.join("reaction_wheel.urdf"),
@@ -30,7 +48,7 @@ fn wheel_with(name: &str, controller: &str) -> PathBuf {
     let text = std::fs::read_to_string(root().join("robots/reaction_wheel.toml")).unwrap();
     let path = dir.join("reaction_wheel.toml");
     std::fs::write(&path, format!("{text}\n{controller}\n")).unwrap();
-    path
+    Wheel { _dir: dir, path }
 }
 
 fn load(path: &Path) -> Result<LoadedRobot, String> {
@@ -56,11 +74,8 @@ fn the_mpc_balances_the_reaction_wheel_through_its_push_within_its_limit() {
 
 #[test]
 fn far_from_upright_the_mpc_plans_within_the_limit_where_the_lqr_would_clip() {
-    let robot = load(&wheel_with(
-        "plan",
-        "[controller]\nkind = \"mpc\"\nhorizon = 50",
-    ))
-    .unwrap();
+    let wheel = wheel_with("plan", "[controller]\nkind = \"mpc\"\nhorizon = 50");
+    let robot = load(&wheel).unwrap();
     let limit = robot.config.actuators[0].limit;
     let mut sim = RobotSim::new(&robot.config).unwrap();
     let (mut c, design) = file_controller::<4, 1>(&robot, &mut sim).unwrap();
@@ -150,11 +165,11 @@ fn fly_wheel(
 fn with_a_rate_limit_every_command_moves_at_most_its_rate_and_the_wheel_recovers() {
     // 1000 A/s at 500 Hz: 2 A per cycle, where the LQR's first answer to the start's 0.05 rad
     // is a jump of over 10 A.
-    let robot = load(&wheel_with(
+    let wheel = wheel_with(
         "rate",
         "[controller]\nkind = \"mpc\"\nhorizon = 30\nrate_limit = [1000.0]",
-    ))
-    .unwrap();
+    );
+    let robot = load(&wheel).unwrap();
     let mut sim = RobotSim::new(&robot.config).unwrap();
     let (mut c, design) = file_controller::<4, 1>(&robot, &mut sim).unwrap();
     let lqr_first = (design.lqr.k[(0, 0)] * 0.05).abs();
@@ -250,13 +265,13 @@ fn bad_rate_limits_and_state_bounds_are_refused_naming_the_key() {
 
 #[test]
 fn a_state_window_and_a_rate_limit_reach_the_solver_in_model_units() {
-    let robot = load(&wheel_with(
+    let wheel = wheel_with(
         "window",
         "[controller]\nkind = \"mpc\"\nhorizon = 30\n\n[[controller.state_bounds]]\n\
          state = \"wheel_rate\"\nmin = -18.0\nmax = 18.0\n\n[[controller.state_bounds]]\n\
          state = 0\nmax = 0.2",
-    ))
-    .unwrap();
+    );
+    let robot = load(&wheel).unwrap();
     let mut sim = RobotSim::new(&robot.config).unwrap();
     let (c, _) = file_controller::<4, 1>(&robot, &mut sim).unwrap();
     let FileController::Mpc(m) = &c else {
