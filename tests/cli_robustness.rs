@@ -3,22 +3,15 @@
 //! value it says the robot recovers from recovers, a run at the value it says it falls at does
 //! not.
 
-use std::path::{Path, PathBuf};
-use std::process::Command;
+mod common_cli;
 
-fn root() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-}
+use common_cli::{root, run, text, Scratch};
+use std::path::Path;
 
+/// `upright ARGS`: exit code, stdout followed by stderr.
 fn upright(args: &[&str]) -> (Option<i32>, String) {
-    let out = Command::new(env!("CARGO_BIN_EXE_upright"))
-        .current_dir(root())
-        .args(args)
-        .output()
-        .expect("run upright");
-    let text =
-        String::from_utf8_lossy(&out.stdout).into_owned() + &String::from_utf8_lossy(&out.stderr);
-    (out.status.code(), text)
+    let out = run(args);
+    (out.status.code(), text(&out.stdout) + &text(&out.stderr))
 }
 
 /// The `(recovers, falls at)` values of the table's row `name`.
@@ -66,9 +59,7 @@ fn the_cartpoles_margins_hold_in_independent_runs() {
     let (code, table) = upright(&["robustness", "--robot", "robots/cartpole.toml"]);
     println!("{table}");
     assert_eq!(code, Some(0), "{table}");
-    let dir = std::env::temp_dir().join(format!("upright-robustness-test-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
+    let dir = Scratch::new("robustness-test", "cartpole");
     let (tilt, tilt_fails) = row(&table, "initial tilt");
     let tilt_fails = tilt_fails.expect("the cart-pole falls from some tilt");
     assert!(tilt > 0.05 && tilt < tilt_fails, "{tilt} {tilt_fails}");
@@ -93,7 +84,6 @@ fn the_cartpoles_margins_hold_in_independent_runs() {
     assert!(table.contains("CoM forward          n/a"), "{table}");
     let (latency, _) = row(&table, "tilt sensor latency");
     assert!(latency > 0.0, "{table}");
-    let _ = std::fs::remove_dir_all(&dir);
 }
 
 #[test]
