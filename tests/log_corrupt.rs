@@ -3,28 +3,31 @@
 //! panic; a file cut short stays readable and is told apart from a corrupted one; messages
 //! missing from a log are reported by `upright log info`.
 
+mod common_cli;
 mod common_log;
 
-use common_log::{layout, record, temp, top_level_records, with_length, write_log, MAGIC};
+use common_cli::{text, Scratch};
+use common_log::{layout, record, top_level_records, with_length, write_log, MAGIC};
 use std::collections::BTreeMap;
 use std::path::Path;
 use std::process::Output;
 use upright::log::{read_log, Damage, LogHandle, LogReadError, LogWarning};
 
 fn upright(args: &[&std::ffi::OsStr]) -> Output {
-    std::process::Command::new(env!("CARGO_BIN_EXE_upright"))
+    common_cli::upright()
         .args(args)
         .output()
         .expect("run the upright binary")
 }
 
-fn text(bytes: &[u8]) -> String {
-    String::from_utf8_lossy(bytes).into_owned()
+/// A fresh folder for one test, removed when the test passes.
+fn scratch(name: &str) -> Scratch {
+    Scratch::new("logtest", name)
 }
 
 /// `upright log info F`, `upright log export F --csv D` and `upright sysid F ...` on `file`.
 fn every_reader(file: &Path) -> [(&'static str, Output); 3] {
-    let csv = temp(&format!(
+    let csv = file.with_file_name(format!(
         "{}-csv",
         file.file_name().unwrap().to_string_lossy()
     ));
@@ -83,9 +86,10 @@ fn assert_refused(file: &Path, expected: &[&str]) {
 
 #[test]
 fn a_huge_record_length_is_a_corrupt_log_naming_the_offset_not_a_panic() {
-    let good = write_log(&temp("huge-src.mcap"), 300, 0);
+    let dir = scratch("huge");
+    let good = write_log(&dir.join("huge-src.mcap"), 300, 0);
     // The header record is at byte 8; its length field is bytes 9..17.
-    let path = temp("huge.mcap");
+    let path = dir.join("huge.mcap");
     std::fs::write(&path, with_length(&good, 8, u64::MAX)).unwrap();
     assert_refused(&path, &["corrupt", "byte 8", "18446744073709551615"]);
     match read_log(&path) {
@@ -109,12 +113,12 @@ fn a_huge_record_length_is_a_corrupt_log_naming_the_offset_not_a_panic() {
     assert_eq!(opcode, 0x0f);
     std::fs::write(&path, with_length(&good, at, u64::MAX / 2)).unwrap();
     assert_refused(&path, &["corrupt", &format!("byte {at}")]);
-    std::fs::remove_file(&path).ok();
 }
 
 #[test]
 fn an_empty_or_magic_only_file_is_an_error_not_an_empty_log() {
-    let path = temp("empty.mcap");
+    let dir = scratch("empty");
+    let path = dir.join("empty.mcap");
     for bytes in [&b""[..], &MAGIC[..3], &MAGIC[..]] {
         std::fs::write(&path, bytes).unwrap();
         assert_refused(&path, &["empty log", &format!("{} bytes", bytes.len())]);
@@ -122,13 +126,13 @@ fn an_empty_or_magic_only_file_is_an_error_not_an_empty_log() {
             matches!(read_log(&path), Err(LogReadError::Empty { size, .. }) if size == bytes.len() as u64)
         );
     }
-    std::fs::remove_file(&path).ok();
 }
 
 #[test]
 fn a_flipped_byte_in_a_finished_log_is_corruption_not_truncation() {
-    let good = write_log(&temp("flip-src.mcap"), 300, 0);
-    let path = temp("flip.mcap");
+    let dir = scratch("flip");
+    let good = write_log(&dir.join("flip-src.mcap"), 300, 0);
+    let path = dir.join("flip.mcap");
     for at in [good.len() / 2, good.len() / 3, 20, good.len() - 20] {
         let mut bad = good.clone();
         bad[at] ^= 0x10;
@@ -145,13 +149,13 @@ fn a_flipped_byte_in_a_finished_log_is_corruption_not_truncation() {
             text(&out.stderr)
         );
     }
-    std::fs::remove_file(&path).ok();
 }
 
 #[test]
 fn a_file_cut_short_is_truncated_and_readable_not_corrupt() {
-    let good = write_log(&temp("cut-src.mcap"), 3000, 3);
-    let path = temp("cut.mcap");
+    let dir = scratch("cut");
+    let good = write_log(&dir.join("cut-src.mcap"), 3000, 3);
+    let path = dir.join("cut.mcap");
     std::fs::write(&path, &good[..good.len() * 3 / 4]).unwrap();
     let out = upright(&["log".as_ref(), "info".as_ref(), path.as_os_str()]);
     let stdout = text(&out.stdout);
@@ -165,7 +169,6 @@ fn a_file_cut_short_is_truncated_and_readable_not_corrupt() {
     assert!(log.truncated.is_some());
     let n = log.channels["/timing"].messages.len();
     assert!(n > 0 && n < 3000, "{n} of 3000 cycles before the cut");
-    std::fs::remove_file(&path).ok();
 }
 
 /// A finished log whose summary says 2000 cycles were logged, with five `/timing` messages
@@ -207,7 +210,8 @@ fn log_missing_five_timing_messages(path: &Path) {
 
 #[test]
 fn messages_missing_from_a_log_are_reported_by_log_info() {
-    let path = temp("missing.mcap");
+    let dir = scratch("missing");
+    let path = dir.join("missing.mcap");
     log_missing_five_timing_messages(&path);
     let out = upright(&["log".as_ref(), "info".as_ref(), path.as_os_str()]);
     let stdout = text(&out.stdout);
@@ -220,12 +224,12 @@ fn messages_missing_from_a_log_are_reported_by_log_info() {
             && stdout.contains("5 missing"),
         "{stdout}"
     );
-    std::fs::remove_file(&path).ok();
 }
 
 #[test]
 fn cycles_a_full_queue_dropped_are_reported_by_log_info_and_the_run_summary() {
-    let path = temp("drops.mcap");
+    let dir = scratch("drops");
+    let path = dir.join("drops.mcap");
     let mut log = LogHandle::start_with_capacity(&path, layout(), "", "[]", 4).unwrap();
     for k in 0..20_000 {
         log.push(record(k));
@@ -253,7 +257,6 @@ fn cycles_a_full_queue_dropped_are_reported_by_log_info_and_the_run_summary() {
     );
     // The messages match the writer's count: only the queue's drops are reported.
     assert_eq!(stdout.matches("warning").count(), 1, "{stdout}");
-    std::fs::remove_file(&path).ok();
 }
 
 /// A finished, uncompressed log (every CRC right) with one `/timing` channel in protobuf whose
@@ -281,12 +284,13 @@ fn protobuf_log(path: &Path, schema: &[u8], message: &[u8]) {
 
 #[test]
 fn a_protobuf_message_or_schema_that_does_not_decode_is_a_typed_error_naming_it() {
+    let dir = scratch("protobuf");
     use upright::log::MessageEncoding;
     let (_, encoding, schema) = MessageEncoding::Protobuf.schema(&layout(), "/timing");
     assert_eq!(encoding, "protobuf");
     // `t` = 1.5 (field 1, fixed64), `cycle` = 5 (field 2, varint).
     let good = [0x09, 0, 0, 0, 0, 0, 0, 0xF8, 0x3F, 0x10, 0x05];
-    let path = temp("protobuf.mcap");
+    let path = dir.join("protobuf.mcap");
     protobuf_log(&path, &schema, &good);
     let log = read_log(&path).expect("a good message reads");
     let timing = &log.channels["/timing"];
@@ -326,5 +330,4 @@ fn a_protobuf_message_or_schema_that_does_not_decode_is_a_typed_error_naming_it(
         all.extend_from_slice(expected);
         assert_refused(&path, &all);
     }
-    std::fs::remove_file(&path).ok();
 }
