@@ -14,8 +14,9 @@
 //! cheapest change that balances; `cargo test --test doggo_balance_study -- --ignored
 //! --nocapture` runs every condition on the `STUDY_SEEDS` battery of BENCHMARKS.md.
 
-use std::path::PathBuf;
+mod common_cli;
 
+use common_cli::{root, Scratch};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Duration;
 use upright::app::file_controller::file_controller;
@@ -152,10 +153,6 @@ fn conditions() -> Vec<Condition> {
     ]
 }
 
-fn root() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-}
-
 /// The study's file with `edits` applied, in a scratch folder beside a copy of the URDF.
 fn robot(tag: usize, edits: &[Edit]) -> LoadedRobot {
     let owned: Vec<(String, String)> = edits
@@ -170,11 +167,7 @@ fn robot(tag: usize, edits: &[Edit]) -> LoadedRobot {
 fn robot_owned(tag: usize, edits: &[(String, String)]) -> LoadedRobot {
     static CALLS: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
     let call = CALLS.fetch_add(1, Ordering::Relaxed);
-    let dir = std::env::temp_dir().join(format!(
-        "upright-doggo-study-{}-{tag}-{call}",
-        std::process::id()
-    ));
-    std::fs::create_dir_all(&dir).unwrap();
+    let dir = Scratch::new("doggo-study", &format!("{tag}-{call}"));
     let file = root().join("robots/doggo_report_conditions.toml");
     let mut text = std::fs::read_to_string(file).unwrap();
     for (from, to) in edits {
@@ -190,7 +183,7 @@ fn robot_owned(tag: usize, edits: &[(String, String)]) -> LoadedRobot {
     let path = dir.join("doggo_report_conditions.toml");
     std::fs::write(&path, text).unwrap();
     let robot = LoadedRobot::from_path(&path, &RunSettings::default());
-    std::fs::remove_dir_all(&dir).unwrap();
+    drop(dir);
     robot.unwrap_or_else(|e| panic!("{e}"))
 }
 
