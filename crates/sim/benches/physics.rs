@@ -1,53 +1,12 @@
-//! Physics steps per second of Bbot, Doggo and the robots that are files only (the reaction
-//! wheel, the cart-pole) at 1 ms steps (target: ≥ 20,000/s on one core).
+//! Physics steps per second of each robot file (Bbot, Doggo, the reaction wheel, the cart-pole)
+//! in the generic simulation at 1 ms steps (target: ≥ 20,000/s on one core).
 //!
 //! Each iteration is one 1 kHz control period = one physics step, sensors and effects included.
 
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
-use upright_core::CommandFrame;
-use upright_sim::{Bbot, BbotConfig, Doggo, DoggoConfig};
-
-fn bbot(c: &mut Criterion) {
-    let config = BbotConfig {
-        control_hz: 1000.0,
-        ..BbotConfig::default()
-    };
-    let mut sim = Bbot::bbot(&config).expect("default Bbot builds");
-    let command = CommandFrame {
-        values: [0.0, 0.0],
-        enable: true,
-    };
-    let mut group = c.benchmark_group("physics");
-    group.throughput(Throughput::Elements(1));
-    group.bench_function("bbot_step_1ms", |b| {
-        b.iter(|| sim.step(&command).expect("stays finite"))
-    });
-    group.finish();
-}
-
-fn doggo(c: &mut Criterion) {
-    let config = DoggoConfig {
-        control_hz: 1000.0,
-        mount: upright_sim::Mount::Stand,
-        ..DoggoConfig::default()
-    };
-    // On its side, so the unbalanced robot does not fall over during a long benchmark.
-    let mut sim = Doggo::doggo(&config).expect("default Doggo builds");
-    let command = CommandFrame {
-        values: [0.0, 0.0],
-        enable: true,
-    };
-    let mut group = c.benchmark_group("physics");
-    group.throughput(Throughput::Elements(1));
-    group.bench_function("doggo_step_1ms", |b| {
-        b.iter(|| sim.step(&command).expect("stays finite"))
-    });
-    group.finish();
-}
-
-/// A robot that is files only, at 1 kHz from its zero state (upright, at rest), motors on at
-/// zero command: it stays up for a while, then falls and swings on its free pivot, as MuJoCo's
-/// copy of the scene does (`mujoco_step.py`).
+/// A robot file, at 1 kHz from its zero state (upright, at rest), motors on at zero command (on
+/// top of any holding current): it stays up for a while, then falls (and a pendulum swings on
+/// its free pivot), as MuJoCo's copy of the scene does (`mujoco_step.py`).
 fn file_robot(c: &mut Criterion, name: &str) {
     let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
         .join("../../robots")
@@ -64,6 +23,14 @@ fn file_robot(c: &mut Criterion, name: &str) {
         b.iter(|| sim.advance(&command, true).expect("stays finite"))
     });
     group.finish();
+}
+
+fn bbot(c: &mut Criterion) {
+    file_robot(c, "bbot");
+}
+
+fn doggo(c: &mut Criterion) {
+    file_robot(c, "doggo");
 }
 
 fn reaction_wheel(c: &mut Criterion) {

@@ -1,36 +1,40 @@
-//! Doggo's current sweep: a slow triangle of current on one motor, the robot lying on its side.
+//! A current sweep: a slow triangle of command on one actuator of a robot file, the robot lying
+//! on its side (no gravity in the leg's plane, so the command moves the joints against inertia
+//! alone).
 //!
-//! The Doggo team learned to characterize every part before controlling anything: which way
-//! each motor turns for a positive command, where the current deadband is, what torque a
-//! current gives. This scenario records exactly that: the command, the torque the drive
-//! delivered, and what the encoder saw.
+//! A team should characterize every part before controlling anything: which way each motor
+//! turns for a positive command, where the drive's deadband is, what torque a current gives.
+//! The sweep records exactly that: the command, the effort the drive delivered, and what the
+//! joint's encoder saw.
 
-use upright_core::CommandFrame;
+use upright_robot::RobotConfig;
 
-use crate::doggo::{Doggo, DoggoConfig, Mount};
 use crate::error::require_positive;
+use crate::generic::RobotSim;
+use crate::input_chain::InputEffects;
+use crate::rapier3d::math::Vector;
 use crate::{Result, SimError};
 
 /// A sweep's configuration.
 #[derive(Clone, Debug, PartialEq)]
 pub struct SweepConfig {
-    /// The robot and its effects (the mount is forced to [`Mount::Stand`]).
-    pub doggo: DoggoConfig,
-    /// Which motor: 0 = knee, 1 = hip.
-    pub motor: usize,
-    /// Peak current of the triangle (A).
+    /// Which actuator, by index in the robot file's `[[actuators]]`.
+    pub actuator: usize,
+    /// Peak command of the triangle (the actuator's units: A for a current drive).
     pub peak: f64,
     /// Duration of the whole triangle 0 → +peak → −peak → 0 (s).
     pub duration: f64,
+    /// Effects between the command and the motor (the drive's deadband, say), on every actuator.
+    pub inputs: InputEffects,
 }
 
 impl Default for SweepConfig {
     fn default() -> Self {
         Self {
-            doggo: DoggoConfig::default(),
-            motor: 0,
+            actuator: 0,
             peak: 0.1,
             duration: 2.0,
+            inputs: InputEffects::default(),
         }
     }
 }
@@ -40,13 +44,13 @@ impl Default for SweepConfig {
 pub struct SweepRecord {
     /// Time of each command (s).
     pub t: Vec<f64>,
-    /// Current commanded (A).
+    /// Command sent (actuator units).
     pub command: Vec<f64>,
-    /// Torque the drive delivered over the period that followed (N·m), ground truth.
+    /// Effort the drive delivered over the period that followed (N·m, or N), ground truth.
     pub torque: Vec<f64>,
-    /// Encoder angle of the swept motor at the end of the period (rad).
+    /// Position of the swept actuator's joint at the end of the period (rad, or m).
     pub angle: Vec<f64>,
-    /// Encoder velocity of the swept motor at the end of the period (rad/s).
+    /// Rate of the swept actuator's joint at the end of the period (rad/s, or m/s).
     pub rate: Vec<f64>,
 }
 
@@ -61,39 +65,45 @@ fn triangle(s: f64) -> f64 {
     }
 }
 
-/// Runs the sweep.
-pub fn current_sweep(config: &SweepConfig) -> Result<SweepRecord> {
+/// Runs the sweep on the robot `robot` describes, at its loop rate, from its zero state, without
+/// gravity and without the actuators' `hold_current` (on its side the robot needs no holding).
+pub fn current_sweep(robot: &RobotConfig, config: &SweepConfig) -> Result<SweepRecord> {
     require_positive("sweep.peak", config.peak)?;
     require_positive("sweep.duration", config.duration)?;
-    if config.motor > 1 {
+    let Some(joint) = robot
+        .actuators
+        .get(config.actuator)
+        .and_then(|a| a.joint.clone())
+    else {
         return Err(SimError::InvalidConfig {
-            field: "sweep.motor",
-            value: config.motor as f64,
-            reason: "0 (knee) or 1 (hip)",
+            field: "sweep.actuator",
+            value: config.actuator as f64,
+            reason: "the index of an actuator of the robot file that drives a joint",
         });
-    }
-    let doggo = DoggoConfig {
-        mount: Mount::Stand,
-        ..config.doggo.clone()
     };
-    let mut sim = Doggo::doggo(&doggo)?;
+    let mut robot = robot.clone();
+    robot.sim.initial_pitch = 0.0;
+    robot.sim.push_at_s = None;
+    let mut sim = RobotSim::with_input_effects(&robot, &config.inputs)?;
+    sim.clear_hold_currents();
+    sim.plant_mut().world_mut().physics.gravity = Vector::ZERO;
+    let zero = vec![0.0; sim.plant().state().len()];
+    sim.plant_mut().set_state(&zero);
     let steps = (config.duration / sim.timing().control_period).round() as usize;
+    let mut command = vec![0.0; sim.actuators()];
     let mut record = SweepRecord::default();
     for k in 0..steps {
-        let current = config.peak * triangle(k as f64 / steps as f64);
-        let mut values = [0.0; 2];
-        values[config.motor] = current;
+        let value = config.peak * triangle(k as f64 / steps as f64);
+        command[config.actuator] = value;
         record.t.push(sim.time());
-        let frame = sim.step(&CommandFrame {
-            values,
-            enable: true,
-        })?;
-        record.command.push(current);
+        sim.advance(&command, true)?;
+        record.command.push(value);
         record
             .torque
-            .push(sim.plant().applied_torque()[config.motor]);
-        record.angle.push(frame.values[1 + config.motor]);
-        record.rate.push(frame.values[3 + config.motor]);
+            .push(sim.plant().applied_effort()[config.actuator]);
+        let (angle, rate) = sim.plant().joint_motion(&joint).unwrap_or_default();
+        record.angle.push(angle);
+        record.rate.push(rate);
     }
     Ok(record)
 }

@@ -3,7 +3,9 @@
 use std::path::PathBuf;
 
 use upright_sim::effects::{Effect, Saturation};
-use upright_sim::{Bbot, BbotConfig, RobotDescription, SimError};
+use upright_sim::{InputEffects, RobotDescription, RobotSim, SimError};
+
+mod support;
 
 fn data(name: &str) -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
@@ -65,25 +67,34 @@ fn asking_for_an_unknown_joint_is_a_typed_error() {
 
 #[test]
 fn a_robot_file_without_the_joints_the_model_drives_is_rejected() {
-    let config = BbotConfig {
-        urdf: Some(data("pendulum.urdf")),
-        ..BbotConfig::default()
-    };
-    let err = Bbot::bbot(&config).err().expect("pendulum is not a Bbot");
+    // Bbot's robot file pointed at a pendulum's URDF.
+    let mut config = support::robot("bbot.toml");
+    config.urdf = Some(data("pendulum.urdf").display().to_string());
+    let err = RobotSim::new(&config)
+        .err()
+        .expect("pendulum is not a Bbot");
     assert!(
         matches!(
             &err,
-            SimError::MissingLink { .. } | SimError::UnknownJoint { .. }
+            SimError::MissingLink { .. }
+                | SimError::UnknownJoint { .. }
+                | SimError::RobotFile { .. }
         ),
         "{err}"
     );
+    assert!(err.to_string().contains("pendulum.urdf"), "{err}");
 }
 
 #[test]
 fn invalid_effect_parameters_are_rejected() {
-    let mut config = BbotConfig::default();
-    config.inputs[0].saturation = Some(Effect::declared(Saturation { limit: f64::NAN }));
-    let err = Bbot::bbot(&config).err().expect("NaN limit");
+    let config = support::robot("bbot.toml");
+    let inputs = InputEffects {
+        saturation: Some(Effect::declared(Saturation { limit: f64::NAN })),
+        ..InputEffects::default()
+    };
+    let err = RobotSim::with_input_effects(&config, &inputs)
+        .err()
+        .expect("NaN limit");
     assert!(matches!(
         err,
         SimError::InvalidConfig {
@@ -95,12 +106,10 @@ fn invalid_effect_parameters_are_rejected() {
 
 #[test]
 fn invalid_rates_are_rejected() {
-    let config = BbotConfig {
-        control_hz: -80.0,
-        ..BbotConfig::default()
-    };
+    let mut config = support::robot("bbot.toml");
+    config.set_rate_hz(-80.0);
     assert!(matches!(
-        Bbot::bbot(&config).err(),
+        RobotSim::new(&config).err(),
         Some(SimError::InvalidConfig {
             field: "control_hz",
             ..

@@ -1,12 +1,12 @@
 //! Bbot balances under an LQR designed on the sim's own linearization, at 80 Hz and at 1 kHz,
 //! and recovers from a push. The controller only uses the sensor frame and its own commands.
+//! Bbot is its files (robots/bbot.toml and bbot.urdf) in the generic simulation.
 
 mod support;
 
-use nalgebra::DMatrix;
 use upright_core::{CommandFrame, Hardware, SensorFrame};
 use upright_sim::motor_xm430::PWM_FULL_SCALE;
-use upright_sim::{bbot_linear_model, Bbot, BbotConfig};
+use upright_sim::{RobotSim, Xm430Params};
 
 /// Horizontal impulse on the body at t = 2 s (N·s): 0.15 m/s on a 1.3 kg robot.
 const PUSH: f64 = 0.2;
@@ -52,24 +52,19 @@ impl Observer {
 }
 
 fn run(hz: f64) -> Outcome {
-    let config = BbotConfig {
-        control_hz: hz,
-        initial_pitch: 0.05,
-        ..BbotConfig::default()
-    };
-    let mut bot = Bbot::bbot(&config).expect("default Bbot builds");
-    let model = bbot_linear_model(bot.plant_mut());
-    bot.plant_mut()
-        .set_planar_state(&upright_sim::BbotPlanarState {
-            pitch: config.initial_pitch,
-            ..Default::default()
-        });
-    let q = DMatrix::from_diagonal(&nalgebra::DVector::from_vec(vec![
-        1.0, 100.0, 0.1, 1.0, 0.0,
-    ]));
-    let r = DMatrix::from_element(1, 1, 1e-4);
-    let (k, rho) = support::dlqr_gain(&model, hz, &q, &r);
-    let params = *bot.plant().motors()[0].params();
+    let mut config = support::robot("bbot.toml");
+    config.set_rate_hz(hz);
+    config.sim.initial_pitch = 0.05;
+    config.sim.push_at_s = Some(PUSH_AT);
+    config.sim.push_impulse = Some(PUSH);
+    let mut bot = RobotSim::new(&config).expect("Bbot's files build");
+    // The sampled model at the loop rate: the continuous one (the mechanics with the servos'
+    // back-EMF and voltage lag) held over the period.
+    let model = bot.linearize();
+    let q = support::diag(&[1.0, 100.0, 0.1, 1.0, 0.0]);
+    let r = support::diag(&[1e-4]);
+    let (k, rho) = support::dlqr_discrete(&model, &q, &r);
+    let params = Xm430Params::default();
     let dt = 1.0 / hz;
     let mut obs = Observer {
         wheel_angle: 0.0,
@@ -83,30 +78,29 @@ fn run(hz: f64) -> Outcome {
     let (mut sum_sq, mut count) = (0.0, 0usize);
     let steps = (DURATION * hz) as usize;
     for _ in 0..steps {
-        bot.read(&mut frame).expect("sim read");
+        Hardware::<5, 2>::read(&mut bot, &mut frame).expect("sim read");
         let x = obs.state(&frame);
         let pwm = support::feedback(&k, &x)[0].clamp(-PWM_FULL_SCALE, PWM_FULL_SCALE);
         obs.sent(pwm);
-        bot.write(&CommandFrame {
+        // The push of `[sim]` acts over the period that starts at PUSH_AT.
+        let command = CommandFrame {
             values: [pwm, pwm],
             enable: true,
-        })
-        .expect("stays finite");
-        if (bot.time() - PUSH_AT).abs() < 0.5 * dt {
-            bot.plant_mut().push(PUSH);
-        }
+        };
+        Hardware::<5, 2>::write(&mut bot, &command).expect("stays finite");
         if bot.time() > PUSH_AT {
             max_after = max_after.max(frame.values[0].abs());
             sum_sq += frame.values[0] * frame.values[0];
             count += 1;
         }
     }
-    let s = bot.plant().planar_state();
+    // [wheel angle, pitch, wheel rate, pitch rate, voltage]
+    let s = bot.plant().state();
     Outcome {
         max_pitch_after_push: max_after,
         pitch_rms_after_push: (sum_sq / count.max(1) as f64).sqrt(),
-        final_pitch: s.pitch,
-        final_wheel_rate: s.wheel_rate,
+        final_pitch: s[1],
+        final_wheel_rate: s[2],
         spectral_radius: rho,
     }
 }

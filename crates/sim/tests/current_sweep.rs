@@ -1,5 +1,8 @@
 //! The current sweep recovers the ODrive conversion and deadband, and shows the direction
-//! convention: a positive current turns the motor positive.
+//! convention: a positive current turns the motor positive. The robot is Doggo's files
+//! (robots/doggo.toml), the knee swept on its side.
+
+mod support;
 
 use upright_sim::effects::{Deadband, Effect};
 use upright_sim::motor_odrive::{AMPS_PER_NM, ODRIVE_DEADBAND_A};
@@ -25,12 +28,10 @@ fn fit_positive_side(command: &[f64], torque: &[f64], min: f64) -> (f64, f64) {
 #[test]
 fn sweep_recovers_conversion_deadband_and_direction() {
     let mut config = SweepConfig::default();
-    for input in &mut config.doggo.inputs {
-        input.deadband = Some(Effect::undeclared(Deadband {
-            width: ODRIVE_DEADBAND_A,
-        }));
-    }
-    let rec = current_sweep(&config).expect("sweep runs");
+    config.inputs.deadband = Some(Effect::undeclared(Deadband {
+        width: ODRIVE_DEADBAND_A,
+    }));
+    let rec = current_sweep(&support::robot("doggo.toml"), &config).expect("sweep runs");
     // No torque at all inside the deadband.
     let inside = rec
         .command

@@ -1,26 +1,45 @@
-//! Same configuration and seed give bit-identical sensor traces; another seed does not.
+//! Same configuration and seed give bit-identical sensor traces; another seed does not. Each
+//! robot is its files (robots/*.toml) in the generic simulation, the effects asked of it in the
+//! file's `[sim]` and sensors.
+
+mod support;
 
 use upright_core::{CommandFrame, Hardware, SensorFrame};
-use upright_sim::effects::{Effect, GaussianNoise, Spikes, Transport};
-use upright_sim::{Bbot, BbotConfig, Doggo, DoggoConfig};
+use upright_robot::{RobotConfig, VelocitySpikes};
+use upright_sim::motor_odrive::ODRIVE_DEADBAND_A;
+use upright_sim::RobotSim;
 
-fn noisy_bbot(seed: u64) -> BbotConfig {
-    let mut config = BbotConfig {
-        seed,
-        initial_pitch: 0.02,
-        ..BbotConfig::default()
-    };
+fn noisy_bbot(seed: u64) -> RobotConfig {
+    let mut config = support::robot("bbot.toml");
+    config.sim.seed = seed;
+    config.sim.initial_pitch = 0.02;
+    config.set_rate_hz(80.0);
+    config.sim.sensor_noise = true;
+    config.sim.velocity_spikes = Some(VelocitySpikes {
+        probability: 0.05,
+        magnitude: 0.5,
+    });
     for s in &mut config.sensors {
-        s.noise = Some(Effect::undeclared(GaussianNoise { std: 1e-3 }));
-        s.spikes = Some(Effect::undeclared(Spikes {
-            probability: 0.05,
-            magnitude: 0.5,
-        }));
-        s.transport = Some(Effect::declared(Transport {
-            latency: 0.0125,
-            loss: 0.02,
-        }));
+        s.latency_s = Some(0.0125);
+        s.loss = Some(0.02);
     }
+    config
+}
+
+/// The report's conditions: MoCap 50 ms late with 1.5 % of packets lost (declared), spiky
+/// encoder velocities and the 0.0241 A current deadband (undeclared).
+fn report_conditions(seed: u64) -> RobotConfig {
+    let mut config = support::robot("doggo.toml");
+    config.sim.seed = seed;
+    let phi = &mut config.sensors[0];
+    assert_eq!(phi.name, "phi");
+    phi.latency_s = Some(0.05);
+    phi.loss = Some(0.015);
+    config.sim.velocity_spikes = Some(VelocitySpikes {
+        probability: 0.01,
+        magnitude: 5.0,
+    });
+    config.sim.undeclared_deadband = Some(ODRIVE_DEADBAND_A);
     config
 }
 
@@ -49,9 +68,10 @@ fn trace<H: Hardware<5, 2>>(hw: &mut H, steps: usize) -> Vec<(u64, bool)> {
 
 #[test]
 fn bbot_traces_repeat_bit_for_bit() {
-    let a = trace(&mut Bbot::bbot(&noisy_bbot(42)).expect("builds"), 40);
-    let b = trace(&mut Bbot::bbot(&noisy_bbot(42)).expect("builds"), 40);
-    let c = trace(&mut Bbot::bbot(&noisy_bbot(43)).expect("builds"), 40);
+    let build = |seed| RobotSim::new(&noisy_bbot(seed)).expect("builds");
+    let a = trace(&mut build(42), 40);
+    let b = trace(&mut build(42), 40);
+    let c = trace(&mut build(43), 40);
     assert_eq!(a, b);
     assert_ne!(a, c, "the seed must matter");
 }
@@ -59,22 +79,18 @@ fn bbot_traces_repeat_bit_for_bit() {
 #[test]
 fn doggo_traces_repeat_bit_for_bit() {
     let run = |seed| {
-        let config = DoggoConfig {
-            seed,
-            ..DoggoConfig::report_conditions()
-        };
-        let mut d = Doggo::doggo(&config).expect("builds");
+        let mut d = RobotSim::new(&report_conditions(seed)).expect("builds");
         // Small currents so the unbalanced robot stays near upright over the trace.
         let mut frame = SensorFrame::default();
         let mut out = Vec::new();
         for k in 0..60 {
             let u = 0.05 * ((k as f64) * 0.2).sin();
-            d.write(&CommandFrame {
+            let command = CommandFrame {
                 values: [u, -u],
                 enable: true,
-            })
-            .expect("stays finite");
-            d.read(&mut frame).expect("sim read");
+            };
+            Hardware::<5, 2>::write(&mut d, &command).expect("stays finite");
+            Hardware::<5, 2>::read(&mut d, &mut frame).expect("sim read");
             out.extend(
                 frame
                     .values

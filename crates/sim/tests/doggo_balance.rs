@@ -1,15 +1,14 @@
 //! Doggo balances under an LQR designed on the sim's own sampled linearization (full true
 //! state, 200 Hz, the report's Q and R), and the report's 0.0241 A current deadband keeps the
-//! command from settling; with backlash added it oscillates about zero.
+//! command from settling; with backlash added it oscillates about zero. Doggo is its files
+//! (robots/doggo.toml and doggo.urdf) in the generic simulation.
 
 mod support;
 
-use nalgebra::{DMatrix, DVector};
-use upright_core::CommandFrame;
-use upright_sim::doggo_model::doggo_discrete_model;
+use nalgebra::DMatrix;
 use upright_sim::effects::{Deadband, Effect};
-use upright_sim::motor_odrive::{AMPS_PER_NM, ODRIVE_DEADBAND_A};
-use upright_sim::{Doggo, DoggoConfig, DoggoState};
+use upright_sim::motor_odrive::ODRIVE_DEADBAND_A;
+use upright_sim::{InputEffects, RobotSim};
 
 const HZ: f64 = 200.0;
 const DURATION: f64 = 6.0;
@@ -28,64 +27,53 @@ struct Outcome {
     knee_mean: f64,
 }
 
+/// The LQR gain on the sampled model at 200 Hz, inputs in current (A): the file's model inputs
+/// are torques, each actuator's current `scale` times its input.
 fn gain() -> DMatrix<f64> {
-    let mut bot = Doggo::doggo(&DoggoConfig::default()).expect("default Doggo builds");
-    let model = doggo_discrete_model(bot.plant_mut(), 1.0 / HZ, AMPS_PER_NM);
-    let q = DMatrix::from_diagonal(&DVector::from_vec(vec![1000.0, 1.0, 1.0, 1.0, 1.0, 1.0]));
-    let r = DMatrix::from_diagonal(&DVector::from_vec(vec![100.0, 100.0]));
+    let config = support::robot("doggo.toml");
+    let mut bot = RobotSim::new(&config).expect("Doggo's files build");
+    let mut model = bot.linearize();
+    for a in &config.actuators {
+        let mut column = model.bd.column_mut(a.model_input);
+        column /= a.scale;
+    }
+    let q = support::diag(&[1000.0, 1.0, 1.0, 1.0, 1.0, 1.0]);
+    let r = support::diag(&[100.0, 100.0]);
     let sol = upright_core::dlqr(&model.ad, &model.bd, &q, &r).expect("stabilizable");
     assert!(sol.stability < 1.0);
     sol.k
 }
 
 fn run(k: &DMatrix<f64>, deadband: bool, backlash: Option<f64>) -> Outcome {
-    let mut config = DoggoConfig {
-        control_hz: HZ,
-        // The LQR on exact state recovers 0.0051 rad within the 20 A limit (doggo_bent_leg.rs).
-        initial: DoggoState {
-            phi: 0.004,
-            ..DoggoState::default()
-        },
-        ..DoggoConfig::default()
-    };
+    let mut config = support::robot("doggo.toml");
+    config.set_rate_hz(HZ);
+    // The LQR on exact state recovers 0.0042 rad within the 20 A limit (robots/doggo.toml).
+    config.sim.initial_pitch = 0.004;
+    let mut inputs = InputEffects::default();
     if deadband {
-        for input in &mut config.inputs {
-            input.deadband = Some(Effect::undeclared(Deadband {
-                width: ODRIVE_DEADBAND_A,
-            }));
-        }
+        inputs.deadband = Some(Effect::undeclared(Deadband {
+            width: ODRIVE_DEADBAND_A,
+        }));
     }
     if let Some(width) = backlash {
-        for input in &mut config.inputs {
-            input.backlash = Some(Effect::undeclared(upright_sim::effects::Backlash { width }));
-        }
+        inputs.backlash = Some(Effect::undeclared(upright_sim::effects::Backlash { width }));
     }
-    let mut bot = Doggo::doggo(&config).expect("Doggo builds");
+    let mut bot = RobotSim::with_input_effects(&config, &inputs).expect("Doggo builds");
     let (mut max_phi, mut sq, mut phi_sq, mut n, mut crossings) = (0.0f64, [0.0; 2], 0.0, 0, 0);
     let mut sum = 0.0;
     let mut last_sign = 0.0f64;
     for _ in 0..(DURATION * HZ) as usize {
-        let s = bot.plant().state();
-        let x = [
-            s.theta[0],
-            s.theta[1],
-            s.phi,
-            s.theta_rate[0],
-            s.theta_rate[1],
-            s.phi_rate,
-        ];
+        // [θ1 θ2 φ θ̇1 θ̇2 φ̇], the report's order.
+        let x = bot.plant().state();
+        let phi = x[2];
         let u = support::feedback(k, &x);
-        bot.step(&CommandFrame {
-            values: [u[0], u[1]],
-            enable: true,
-        })
-        .expect("stays finite");
-        max_phi = max_phi.max(s.phi.abs());
+        bot.advance(&u, true).expect("stays finite");
+        max_phi = max_phi.max(phi.abs());
         if bot.time() > SETTLED_AFTER {
             sum += u[0];
             sq[0] += u[0] * u[0];
             sq[1] += u[1] * u[1];
-            phi_sq += s.phi * s.phi;
+            phi_sq += phi * phi;
             n += 1;
             if u[0].signum() != last_sign && last_sign != 0.0 {
                 crossings += 1;

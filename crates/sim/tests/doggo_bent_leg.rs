@@ -7,10 +7,27 @@
 //! The URDF is written here with the bend in its joint origins, so the zero state is the bent
 //! posture with the body upright and the centre of mass over the foot: only the knee then needs
 //! a torque, the weight above it times the knee's offset from the line foot–hip.
+//!
+//! Each leg is a robot file in the test's temporary folder: robots/doggo.toml pointed at the
+//! bent URDF, run by the generic simulation.
+
+mod support;
+
+use std::path::{Path, PathBuf};
 
 use nalgebra::{DMatrix, Matrix3};
-use upright_sim::doggo_model::{doggo_holding_torque, doggo_linearization_at, REPORT_A};
-use upright_sim::{Doggo, DoggoConfig};
+use upright_robot::RobotConfig;
+use upright_sim::{FilePlant, RobotSim};
+
+/// The report's A (6 × 6, row-major), printed beside the simulation's poles.
+const REPORT_A: [[f64; 6]; 6] = [
+    [0.0, 0.0, 0.0, 1.0, 0.0, 0.0],
+    [0.0, 0.0, 0.0, 0.0, 1.0, 0.0],
+    [0.0, 0.0, 0.0, 0.0, 0.0, 1.0],
+    [125.0, 125.0, -33.0, 0.0, 0.0, 0.0],
+    [125.0, 125.0, -33.0, 0.0, 0.0, 0.0],
+    [64.0, 64.0, 0.0, 0.0, 0.0, 0.0],
+];
 
 const G: f64 = 9.81;
 /// Foot to knee and knee to hip (m): Doggo's five-bar links (robots/README.md).
@@ -121,19 +138,79 @@ fn unstable(a: &DMatrix<f64>) -> Vec<f64> {
     poles
 }
 
-/// The simulated bent leg: its holding torque, residual accelerations and unstable poles.
+/// A robot file for the URDF text `urdf`, in the test's temporary folder as `doggo_<tag>`:
+/// robots/doggo.toml pointed at it, with no holding current and the drives' current limit out of
+/// the way (the tests below add the hold and clip the current themselves).
+struct TempRobot {
+    urdf: PathBuf,
+    config: RobotConfig,
+}
+
+impl TempRobot {
+    fn new(urdf: &str, tag: &str) -> Self {
+        let dir = Path::new(env!("CARGO_TARGET_TMPDIR"));
+        let path = dir.join(format!("doggo_{tag}.urdf"));
+        std::fs::write(&path, urdf).expect("write the bent URDF");
+        let file = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../robots/doggo.toml");
+        let text = std::fs::read_to_string(file).expect("robots/doggo.toml reads");
+        let from = "urdf = \"doggo.urdf\"";
+        assert!(text.contains(from));
+        let text = text.replacen(from, &format!("urdf = \"doggo_{tag}.urdf\""), 1);
+        let at = dir.join(format!("doggo_{tag}.toml"));
+        let config = RobotConfig::from_str_at(&text, &at).unwrap_or_else(|e| panic!("{e}"));
+        let mut robot = Self { urdf: path, config };
+        for a in &mut robot.config.actuators {
+            a.hold_current = 0.0;
+            a.limit = 1e6;
+        }
+        robot
+    }
+
+    /// The file with each actuator's `hold_current` the current of `torque` (N·m).
+    fn holding(&self, torque: [f64; 2]) -> RobotConfig {
+        let mut config = self.config.clone();
+        for (a, t) in config.actuators.iter_mut().zip(torque) {
+            a.hold_current = t * AMPS_PER_NM;
+        }
+        config
+    }
+}
+
+impl Drop for TempRobot {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_file(&self.urdf);
+    }
+}
+
+/// The physics step the simulation of `config` runs at its loop rate (s).
+fn physics_dt(config: &RobotConfig) -> f64 {
+    let rate = *config.loop_.rate_hz.get_ref();
+    upright_sim::Timing::new(rate, 1e-3)
+        .expect("timing")
+        .physics_dt
+}
+
+/// Unstable poles (1/s, fastest first) of a sampled model: ln|λ| / dt of each mode that grows.
+fn unstable_sampled(model: &upright_sim::DiscreteLinearModel) -> Vec<f64> {
+    let mut poles: Vec<f64> = model
+        .ad
+        .complex_eigenvalues()
+        .iter()
+        .map(|l| l.norm().ln() / model.dt)
+        .filter(|p| *p > 1e-3)
+        .collect();
+    poles.sort_by(|a, b| b.total_cmp(a));
+    poles
+}
+
+/// The simulated bent leg: its holding torque, residual accelerations and the unstable poles of
+/// its model sampled about that holding torque.
 fn simulated(knee_x: f64, tag: &str) -> ([f64; 2], [f64; 3], Vec<f64>) {
-    let path = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join(format!("doggo_{tag}.urdf"));
-    std::fs::write(&path, bent_urdf(knee_x)).expect("write the bent URDF");
-    let config = DoggoConfig {
-        urdf: Some(path),
-        ..DoggoConfig::default()
-    };
-    let mut doggo = Doggo::doggo(&config).expect("bent Doggo builds");
-    let plant = doggo.plant_mut();
-    let (torque, residual) = doggo_holding_torque(plant);
-    let model = doggo_linearization_at(plant, torque);
-    (torque, residual, unstable(&model.a))
+    let robot = TempRobot::new(&bent_urdf(knee_x), tag);
+    let mut plant = FilePlant::new(&robot.config, physics_dt(&robot.config)).expect("builds");
+    let (torque, residual) = support::holding_torque(&mut plant, AMPS_PER_NM);
+    let mut sim = RobotSim::new(&robot.holding(torque)).expect("bent Doggo builds");
+    (torque, residual, unstable_sampled(&sim.linearize()))
 }
 
 #[test]
@@ -182,55 +259,37 @@ fn dlqr(a: &DMatrix<f64>, b: &DMatrix<f64>, q: &DMatrix<f64>, r: &DMatrix<f64>) 
     gain(&p)
 }
 
-/// The state vector [θ1 θ2 φ θ̇1 θ̇2 φ̇].
-fn vector(s: &upright_sim::DoggoState) -> nalgebra::DVector<f64> {
-    nalgebra::DVector::from_vec(vec![
-        s.theta[0],
-        s.theta[1],
-        s.phi,
-        s.theta_rate[0],
-        s.theta_rate[1],
-        s.phi_rate,
-    ])
-}
-
 /// Largest initial body tilt (rad, to 0.0002) the report's LQR on exact state, no delay, brings
 /// back with each motor's total current (holding plus feedback) within `limit` A.
 fn recoverable_tilt(knee_x: f64, tag: &str, limit: f64) -> f64 {
-    use upright_sim::DoggoState;
-    let path = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join(format!("doggo_{tag}.urdf"));
-    std::fs::write(&path, bent_urdf(knee_x)).expect("write the bent URDF");
-    let config = DoggoConfig {
-        urdf: Some(path),
-        ..DoggoConfig::default()
-    };
-    let mut doggo = Doggo::doggo(&config).expect("bent Doggo builds");
-    let plant = doggo.plant_mut();
-    let (hold, _) = doggo_holding_torque(plant);
-    let dt = 1.0 / config.control_hz;
-    let model = upright_sim::doggo_model::doggo_discrete_model_at(plant, dt, AMPS_PER_NM, hold);
-    let q = DMatrix::from_diagonal(&nalgebra::DVector::from_vec(vec![
-        1000.0, 1.0, 1.0, 1.0, 1.0, 1.0,
-    ]));
-    let r = DMatrix::from_diagonal(&nalgebra::DVector::from_vec(vec![100.0, 100.0]));
+    let robot = TempRobot::new(&bent_urdf(knee_x), tag);
+    let mut plant = FilePlant::new(&robot.config, physics_dt(&robot.config)).expect("builds");
+    let (hold, _) = support::holding_torque(&mut plant, AMPS_PER_NM);
+    // The sampled model about the holding torque, its inputs (torques) turned into currents.
+    let mut model = RobotSim::new(&robot.holding(hold))
+        .expect("bent Doggo builds")
+        .linearize();
+    model.bd /= AMPS_PER_NM;
+    let q = support::diag(&[1000.0, 1.0, 1.0, 1.0, 1.0, 1.0]);
+    let r = support::diag(&[100.0, 100.0]);
     let k = dlqr(&model.ad, &model.bd, &q, &r);
+    // Without a holding current of its own: the commands below are the whole current.
+    let mut sim = RobotSim::new(&robot.config).expect("bent Doggo builds");
     let mut balances = |tilt: f64| {
-        let mut s = DoggoState {
-            phi: tilt,
-            ..DoggoState::default()
-        };
+        sim.plant_mut().set_state(&[0.0, 0.0, tilt, 0.0, 0.0, 0.0]);
         for _ in 0..600 {
-            let amps = -(&k * vector(&s));
-            let torque: [f64; 2] = std::array::from_fn(|i| {
-                (hold[i] * AMPS_PER_NM + amps[i]).clamp(-limit, limit) / AMPS_PER_NM
-            });
-            s = plant.advance_state(&s, torque, dt);
-            let fallen = s.phi.abs() > 0.4 || s.theta.iter().any(|t| t.abs() > 1.0);
-            if fallen || !s.phi.is_finite() {
+            let x = nalgebra::DVector::from_vec(sim.plant().state());
+            let amps = -(&k * x);
+            let current: [f64; 2] =
+                std::array::from_fn(|i| (hold[i] * AMPS_PER_NM + amps[i]).clamp(-limit, limit));
+            sim.advance(&current, true).expect("stays finite");
+            let s = sim.plant().state();
+            let fallen = s[2].abs() > 0.4 || s[..2].iter().any(|t| t.abs() > 1.0);
+            if fallen || !s[2].is_finite() {
                 return false;
             }
         }
-        vector(&s).norm() < 0.01
+        nalgebra::DVector::from_vec(sim.plant().state()).norm() < 0.01
     };
     let (mut lo, mut hi) = (0.0, 0.2);
     while hi - lo > 2e-4 {
@@ -277,40 +336,53 @@ fn a_knee_bent_past_what_the_current_limit_holds_cannot_stand_and_none_recovers_
 fn the_shipped_doggo_is_the_ten_degree_bend_and_its_poles_print_beside_the_reports() {
     // robots/doggo.urdf: the shank leans 0.060170 rad, the knee 9.74 mm ahead of the foot.
     let knee_x = LENGTHS[0] * 0.060170_f64.sin();
-    let mut doggo = Doggo::doggo(&DoggoConfig::default()).expect("default Doggo builds");
-    let plant = doggo.plant_mut();
-    let hold = plant.holding_torque();
-    let poles = unstable(&upright_sim::doggo_linearization(plant).a);
+    let config = support::robot("doggo.toml");
+    let mut free = config.clone();
+    for a in &mut free.actuators {
+        a.hold_current = 0.0;
+        a.limit = 1e6;
+    }
+    let mut plant = FilePlant::new(&free, physics_dt(&free)).expect("Doggo's files build");
+    let (hold, _) = support::holding_torque(&mut plant, AMPS_PER_NM);
+    // robots/doggo.toml's hold_current, the design's and the ODrive backend's, is that torque.
+    let file_hold = config.actuators[0].hold_current / AMPS_PER_NM;
+    let poles = unstable_sampled(&RobotSim::new(&config).expect("builds").linearize());
     let (knee_truth, truth) = lagrangian(knee_x);
     let report = unstable(&DMatrix::from_fn(6, 6, |i, j| REPORT_A[i][j]));
     println!(
-        "robots/doggo.urdf: hold {:.4} N·m = {:.2} A (Lagrangian {knee_truth:.4} N·m); \
-         unstable poles {poles:.2?} rad/s (Lagrangian {truth:.2?}); report's {report:.2?}",
+        "robots/doggo.urdf: hold {:.4} N·m = {:.2} A (the file's {file_hold:.4} N·m; Lagrangian \
+         {knee_truth:.4} N·m); unstable poles {poles:.3?} 1/s (Lagrangian {truth:.3?}); report's \
+         {report:.2?}",
         hold[0],
-        plant.holding_current()[0],
+        hold[0] * AMPS_PER_NM,
     );
     assert!((hold[0] - knee_truth).abs() < 0.005 * knee_truth);
+    assert!((file_hold - knee_truth).abs() < 0.005 * knee_truth);
     assert_eq!((poles.len(), report.len()), (3, 2));
     for (s, t) in poles.iter().zip(&truth) {
         assert!((s - t).abs() < 0.01 * t, "sim {s} against Lagrangian {t}");
     }
 }
 
+/// φ is the body's own pitch in the files' state: a URDF whose joint origins tilt the body at
+/// zero joint angles (the dedicated plant refused it, its φ being the joints' sum) is built,
+/// and its zero state turns the passive foot so that the body stands upright.
 #[test]
-fn a_urdf_whose_posture_tilts_the_body_is_refused_by_name() {
-    let tilted =
-        upright_sim::doggo::DOGGO_URDF.replace(r#"rpy="0 0.114363 0""#, r#"rpy="0 0.2 0""#);
-    assert_ne!(
-        tilted,
-        upright_sim::doggo::DOGGO_URDF,
-        "the hip origin's pitch was found"
-    );
-    let path = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join("doggo_tilted.urdf");
-    std::fs::write(&path, tilted).expect("write the tilted URDF");
-    let config = DoggoConfig {
-        urdf: Some(path),
-        ..DoggoConfig::default()
-    };
-    let err = Doggo::doggo(&config).err().expect("refused");
-    assert!(err.to_string().contains("pitch"), "{err}");
+fn a_urdf_whose_posture_tilts_the_body_keeps_phi_the_bodys_pitch() {
+    let shipped = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../robots/doggo.urdf"
+    ))
+    .expect("robots/doggo.urdf reads");
+    let tilted = shipped.replace(r#"rpy="0 0.114363 0""#, r#"rpy="0 0.2 0""#);
+    assert_ne!(tilted, shipped, "the hip origin's pitch was found");
+    let robot = TempRobot::new(&tilted, "tilted");
+    let mut plant = FilePlant::new(&robot.config, physics_dt(&robot.config)).expect("builds");
+    for phi in [0.0, 0.1] {
+        plant.set_state(&[0.0, 0.0, phi, 0.0, 0.0, 0.0]);
+        let (pitch, _) = plant.link_motion("body").expect("the body link");
+        println!("φ = {phi}: the body's pitch {pitch:.6} rad");
+        assert!((pitch - phi).abs() < 1e-5, "{pitch} for φ = {phi}");
+        assert!((plant.state()[2] - phi).abs() < 1e-6, "{:?}", plant.state());
+    }
 }

@@ -2,10 +2,12 @@
 //! constant holding torques (which do not change its stiffness in absolute link angles), its
 //! linearization must grow at the rate that pendulum's equations give from the URDF alone; with
 //! its ODrive axes idle (zero current) its fall must neither gain nor lose mechanical energy.
+//! Doggo is its files (robots/doggo.toml and doggo.urdf) in the generic simulation.
+
+mod support;
 
 use nalgebra::{DMatrix, DVector};
-use upright_core::CommandFrame;
-use upright_sim::{doggo_linearization, Doggo, DoggoConfig, DoggoState, RobotDescription};
+use upright_sim::{RobotDescription, RobotSim};
 
 const URDF: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../../robots/doggo.urdf");
 const G: f64 = 9.81;
@@ -87,13 +89,15 @@ fn triple_pendulum_growth_rate() -> f64 {
 #[test]
 fn linearization_grows_as_the_free_triple_pendulum() {
     let expected = triple_pendulum_growth_rate();
-    let mut bot = Doggo::doggo(&DoggoConfig::default()).expect("default Doggo builds");
-    let model = doggo_linearization(bot.plant_mut());
+    let mut bot = RobotSim::new(&support::robot("doggo.toml")).expect("Doggo's files build");
+    // About the standing posture under the file's holding current, sampled at the loop rate:
+    // the fastest mode's growth ln|λ| / dt.
+    let model = bot.linearize();
     let sim = model
-        .a
+        .ad
         .complex_eigenvalues()
         .iter()
-        .map(|e| e.re)
+        .map(|e| e.norm().ln() / model.dt)
         .fold(f64::NEG_INFINITY, f64::max);
     let err = (sim - expected).abs() / expected;
     println!(
@@ -105,28 +109,19 @@ fn linearization_grows_as_the_free_triple_pendulum() {
 
 #[test]
 fn motors_off_fall_keeps_its_mechanical_energy() {
-    let config = DoggoConfig {
-        control_hz: 1000.0,
-        initial: DoggoState {
-            phi: 0.05,
-            ..DoggoState::default()
-        },
-        ..DoggoConfig::default()
-    };
-    let mut bot = Doggo::doggo(&config).expect("default Doggo builds");
-    let off = CommandFrame {
-        values: [0.0; 2],
-        enable: false,
-    };
+    let mut config = support::robot("doggo.toml");
+    config.set_rate_hz(1000.0);
+    config.sim.initial_pitch = 0.05;
+    let mut bot = RobotSim::new(&config).expect("Doggo's files build");
     let start = bot.plant().world().mechanical_energy();
     let mut potential_lost = 0.0;
     let mut drift: f64 = 0.0;
     // Until the leg's tilt at the foot reaches 0.5 rad, before the knee meets its stop.
     while {
         let s = bot.plant().state();
-        s.phi - s.theta[0] - s.theta[1] < 0.5
+        s[2] - s[0] - s[1] < 0.5
     } {
-        bot.advance(&off).expect("stays finite");
+        bot.advance(&[0.0; 2], false).expect("stays finite");
         let world = bot.plant().world();
         let now = world.mechanical_energy();
         drift = drift.max((now - start).abs());

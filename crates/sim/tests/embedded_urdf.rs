@@ -1,5 +1,5 @@
-//! The URDFs the crate embeds (`urdf/`, inside the crate so that its package builds) are the
-//! robot files the runtime, the robot TOMLs and MuJoCo load (`robots/`), byte for byte: a
+//! The URDFs the crate carries (`urdf/`, inside the crate so that its package holds them) are
+//! the robot files the runtime, the robot TOMLs and MuJoCo load (`robots/`), byte for byte: a
 //! change to one without the other fails here.
 
 use std::path::Path;
@@ -15,8 +15,8 @@ fn robot_file(name: &str) -> String {
 #[test]
 fn the_embedded_urdfs_are_the_robot_files() {
     for (name, embedded) in [
-        ("bbot.urdf", upright_sim::bbot::BBOT_URDF),
-        ("doggo.urdf", upright_sim::doggo::DOGGO_URDF),
+        ("bbot.urdf", include_str!("../urdf/bbot.urdf")),
+        ("doggo.urdf", include_str!("../urdf/doggo.urdf")),
     ] {
         assert!(
             robot_file(name) == embedded,

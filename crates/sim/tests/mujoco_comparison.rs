@@ -1,6 +1,6 @@
 //! The simulation against an independent engine: MuJoCo (PyPI `mujoco`) loads the same URDF
-//! files (`tests/mujoco/compare.py`), and for each robot (Bbot, Doggo, and the reaction wheel
-//! and the cart-pole that are files only) with the motors off its open-loop
+//! files (`tests/mujoco/compare.py`), and for each robot (Bbot, Doggo, the reaction wheel and the
+//! cart-pole, each its robot file in the generic simulation) with the motors off its open-loop
 //! unstable eigenvalue about upright and its fall time from 0.05 to 0.5 rad must agree with
 //! upright's within 2 %. Bbot's eigenvalue is also compared with the servos' back-EMF damping on
 //! the wheels (torque on, zero PWM). Doggo's eigenvalue is its standing posture's (the knee bent
@@ -18,12 +18,10 @@ use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-use upright_sim::{
-    bbot_linear_model, bbot_mechanics, doggo_linearization, Bbot, BbotConfig, Doggo, DoggoConfig,
-    LinearModel, Xm430Params,
-};
+use upright_sim::{FilePlant, LinearModel, RobotSim, Timing, Xm430Params};
 
 mod falls;
+mod support;
 use falls::{bbot_fall_time, doggo_fall_time, file_robot_figures, DoggoAngle, END, START};
 
 /// The agreement the issue asks of every figure.
@@ -113,19 +111,38 @@ fn unstable_eigenvalue(model: &LinearModel) -> f64 {
         .fold(f64::NEG_INFINITY, f64::max)
 }
 
+/// The knee's holding torque (N·m) the simulation of robots/doggo.toml finds at rest in the
+/// standing posture (its drives' holding current and limit set aside).
+fn doggo_holding_torque() -> f64 {
+    let mut config = support::robot("doggo.toml");
+    for a in &mut config.actuators {
+        a.hold_current = 0.0;
+        a.limit = 1e6;
+    }
+    let amps_per_nm = config.actuators[0].scale;
+    let rate = *config.loop_.rate_hz.get_ref();
+    let dt = Timing::new(rate, 1e-3).expect("timing").physics_dt;
+    let mut plant = FilePlant::new(&config, dt).expect("Doggo's files build");
+    support::holding_torque(&mut plant, amps_per_nm).0[0]
+}
+
 /// upright's figures, each with the name compare.py gives MuJoCo's.
 fn upright_figures() -> Vec<(&'static str, &'static str, f64)> {
-    let mut bbot = Bbot::bbot(&BbotConfig::default()).expect("default Bbot builds");
-    let free = unstable_eigenvalue(&bbot_mechanics(bbot.plant_mut()));
-    let damped = unstable_eigenvalue(&bbot_linear_model(bbot.plant_mut()));
-    let mut doggo = Doggo::doggo(&DoggoConfig::default()).expect("default Doggo builds");
+    let mut bbot = RobotSim::new(&support::robot("bbot.toml")).expect("Bbot's files build");
+    // The wheels free (the mechanics alone), then with the servos' back-EMF damping.
+    let free = unstable_eigenvalue(&bbot.mechanics());
+    let damped = unstable_eigenvalue(&bbot.continuous_model());
     // In its standing posture, held by the motors' holding torques (compare.py's mj_inverse).
-    let doggo_free = unstable_eigenvalue(&doggo_linearization(doggo.plant_mut()));
-    let doggo_hold = doggo.plant().holding_torque()[0];
+    let mut doggo = RobotSim::new(&support::robot("doggo.toml")).expect("Doggo's files build");
+    let sampled = doggo.linearize();
+    let doggo_free = sampled
+        .ad
+        .complex_eigenvalues()
+        .iter()
+        .map(|z| z.norm().ln() / sampled.dt)
+        .fold(f64::NEG_INFINITY, f64::max);
     let (wheel_growth, wheel_fall) = file_robot_figures("reaction_wheel.toml");
     let (cart_growth, cart_fall) = file_robot_figures("cartpole.toml");
-    // Bbot from its files alone (the generic floating base): its fall with the torque off.
-    let (_, bbot_files_fall) = file_robot_figures("bbot.toml");
     let same = |name: &'static str, value: f64| (name, name, value);
     vec![
         same("reaction_wheel.eigenvalue_free", wheel_growth),
@@ -135,9 +152,8 @@ fn upright_figures() -> Vec<(&'static str, &'static str, f64)> {
         same("bbot.eigenvalue_free", free),
         same("bbot.eigenvalue_back_emf", damped),
         same("bbot.fall_time", bbot_fall_time()),
-        ("bbot_files.fall_time", "bbot.fall_time", bbot_files_fall),
         same("doggo.eigenvalue_free", doggo_free),
-        same("doggo.holding_torque_knee", doggo_hold),
+        same("doggo.holding_torque_knee", doggo_holding_torque()),
         same("doggo.fall_time", doggo_fall_time(DoggoAngle::Leg)),
     ]
 }

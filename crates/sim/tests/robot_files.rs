@@ -8,6 +8,8 @@ use upright_core::dlqr;
 use upright_robot::RobotConfig;
 use upright_sim::RobotSim;
 
+mod support;
+
 fn robot(file: &str) -> RobotConfig {
     let path: PathBuf = Path::new(env!("CARGO_MANIFEST_DIR"))
         .join("../../robots")
@@ -156,10 +158,11 @@ fn a_sensor_samples_at_its_own_rate_and_delivers_after_its_latency() {
 }
 
 /// Bbot from its files alone: the floating base on two wheels built from bbot.urdf by the
-/// generic simulation, against the dedicated Bbot plant's model (whose eigenvalues MuJoCo
-/// confirms, see mujoco_comparison.rs).
+/// generic simulation, against Bbot in closed form (the wheeled inverted pendulum with the
+/// servos' back-EMF and voltage lag, on the simulation's rolling radius; MuJoCo confirms the
+/// same eigenvalues, see mujoco_comparison.rs).
 #[test]
-fn bbot_from_its_files_has_the_dedicated_plants_dynamics() {
+fn bbot_from_its_files_has_the_closed_form_dynamics() {
     let config = robot("bbot.toml");
     let mut sim = RobotSim::new(&config).unwrap();
     let model = sim.linearize();
@@ -170,12 +173,7 @@ fn bbot_from_its_files_has_the_dedicated_plants_dynamics() {
         .map(|l| l.norm().ln() / model.dt)
         .collect();
     eig.sort_by(f64::total_cmp);
-    let mut bbot = upright_sim::Bbot::bbot(&upright_sim::BbotConfig {
-        control_hz: 1000.0,
-        ..Default::default()
-    })
-    .unwrap();
-    let reference = upright_sim::bbot_linear_model(bbot.plant_mut());
+    let reference = support::closed_form_bbot(support::rolling_radius(&sim, "wheel_left"));
     let mut want: Vec<f64> = reference
         .a
         .complex_eigenvalues()
@@ -183,55 +181,16 @@ fn bbot_from_its_files_has_the_dedicated_plants_dynamics() {
         .map(|l| l.re)
         .collect();
     want.sort_by(f64::total_cmp);
-    println!("files: {eig:?}\ndedicated: {want:?}");
-    // Both models add the servo's back-EMF and voltage lag analytically to the mechanics probed
-    // on the simulation (rapier's implicit motor, sampled as it runs, would read -1364 1/s for
-    // the electrical mode and 6.32 for the tilt mode; see the sim's design_model.rs), so the
-    // tilt mode is 6.485 both ways; the test below holds every eigenvalue to 0.5 %.
-    let (files, dedicated) = (eig[eig.len() - 1], want[want.len() - 1]);
-    assert!(
-        (files / dedicated - 1.0).abs() < 0.03,
-        "{files} vs {dedicated}"
-    );
+    println!("files: {eig:?}\nclosed form: {want:?}");
+    // The simulation adds the servo's back-EMF and voltage lag analytically to the mechanics
+    // probed on the physics (rapier's implicit motor, sampled as it runs, would read -1364 1/s
+    // for the electrical mode and 6.32 for the tilt mode; see the sim's design_model.rs).
+    let (files, closed) = (eig[eig.len() - 1], want[want.len() - 1]);
+    assert!((files / closed - 1.0).abs() < 0.03, "{files} vs {closed}");
     assert!(
         eig.iter().filter(|&&l| l > 1e-3).count() == 1,
         "one unstable mode: {eig:?}"
     );
-}
-
-/// The same plant, not only the same model: from a tilt, under the same PWM on both wheels, the
-/// floating base built from bbot.urdf follows the dedicated Bbot plant's trajectory (to the
-/// physics engine's single-precision rounding) for 0.4 s.
-#[test]
-fn bbot_from_its_files_moves_as_the_dedicated_plant() {
-    use upright_core::CommandFrame;
-    let mut config = robot("bbot.toml");
-    config.sim.initial_pitch = 0.05;
-    let mut files = RobotSim::new(&config).unwrap();
-    let mut dedicated = upright_sim::Bbot::bbot(&upright_sim::BbotConfig {
-        control_hz: 1000.0,
-        initial_pitch: 0.05,
-        ..Default::default()
-    })
-    .unwrap();
-    let mut worst = 0.0_f64;
-    for k in 0..400 {
-        let pwm = if k < 200 { 300.0 } else { -200.0 };
-        let a = files.plant().state();
-        let b = dedicated.plant().planar_state();
-        let b = [b.wheel_angle, b.pitch, b.wheel_rate, b.pitch_rate];
-        for (x, y) in a.iter().zip(b) {
-            worst = worst.max((x - y).abs());
-        }
-        files.advance(&[pwm, pwm], true).unwrap();
-        let command = CommandFrame {
-            values: [pwm; 2],
-            enable: true,
-        };
-        dedicated.advance(&command).unwrap();
-    }
-    println!("largest difference over 0.4 s: {worst:e}");
-    assert!(worst < 1e-4, "{worst}");
 }
 
 /// Bbot from its files balances through its push under full-state LQR on the sampled model
@@ -300,12 +259,13 @@ fn a_links_pitch_on_a_fixed_chain_stands_for_its_unnamed_joint() {
     );
 }
 
-/// The design model Bbot's files give is the dedicated Bbot model's, held over the same 1 ms
-/// period: every mode of the sampled model within 0.5 % (the wheel angle's integrator, at zero,
-/// within 1e-3 1/s). The dedicated model's back-EMF-damped tilt mode is MuJoCo's (6.48 1/s, see
-/// mujoco_comparison.rs).
+/// The design model Bbot's files give is its mechanics (as the simulation probes them, checked
+/// against the closed form in linearization.rs) with the servos appended in closed form, held
+/// over the same 1 ms period: every mode of the sampled model within 0.5 % (the wheel angle's
+/// integrator, at zero, within 1e-3 1/s). The back-EMF-damped tilt mode is MuJoCo's (6.48 1/s,
+/// see mujoco_comparison.rs).
 #[test]
-fn bbot_from_its_files_designs_on_the_dedicated_model() {
+fn bbot_from_its_files_designs_on_its_mechanics_with_the_servos_appended() {
     let config = robot("bbot.toml");
     let mut sim = RobotSim::new(&config).unwrap();
     let model = sim.linearize();
@@ -319,30 +279,22 @@ fn bbot_from_its_files_designs_on_the_dedicated_model() {
         e
     };
     let files = rates(&model.ad);
-    let mut bbot = upright_sim::Bbot::bbot(&upright_sim::BbotConfig {
-        control_hz: 1000.0,
-        ..Default::default()
-    })
-    .unwrap();
-    let reference = upright_sim::bbot_linear_model(bbot.plant_mut());
-    let (ad, _) =
+    let reference = support::with_bbot_servos(&support::simulated_bbot_mechanics(&mut sim));
+    let (ad, bd) =
         upright_core::zoh::<nalgebra::Dyn, nalgebra::Dyn>(&reference.a, &reference.b, model.dt)
             .unwrap();
-    let dedicated = rates(&ad);
-    println!("files: {files:?}\ndedicated: {dedicated:?}");
-    assert_eq!(files.len(), dedicated.len());
-    for (f, d) in files.iter().zip(&dedicated) {
+    let closed = rates(&ad);
+    println!("files: {files:?}\nservos appended: {closed:?}");
+    assert_eq!(files.len(), closed.len());
+    for (f, d) in files.iter().zip(&closed) {
         let close = if d.abs() < 1e-2 {
             (f - d).abs() < 1e-3
         } else {
             (f / d - 1.0).abs() < 0.005
         };
-        assert!(close, "{f} vs {d}: {files:?} against {dedicated:?}");
+        assert!(close, "{f} vs {d}: {files:?} against {closed:?}");
     }
     // The input matrices agree too (the controller's gain depends on both).
-    let (_, bd) =
-        upright_core::zoh::<nalgebra::Dyn, nalgebra::Dyn>(&reference.a, &reference.b, model.dt)
-            .unwrap();
     for (f, d) in model.bd.iter().zip(bd.iter()) {
         assert!(
             (f - d).abs() <= 0.005 * bd.abs().max(),

@@ -1,24 +1,31 @@
-//! Building a Bbot settles it onto its wheels for 0.5 s of physics: the work is bounded before
-//! it starts (a control rate of 1e9 Hz used to take 5e8 steps, hours, deaf to SIGTERM), and the
-//! caller's stop flag is asked at every step.
+//! Building a floating base (Bbot, robots/bbot.toml) settles it onto its wheels for 0.5 s of
+//! physics: the work is bounded before it starts (a control rate of 1e9 Hz used to take 5e8
+//! steps, hours, deaf to SIGTERM), and the caller's stop flag is asked at every step.
+
+mod support;
 
 use std::cell::Cell;
-use upright_sim::bbot::MAX_SETTLE_STEPS;
-use upright_sim::{Bbot, BbotConfig, SimError};
+use upright_robot::RobotConfig;
+use upright_sim::generic::MAX_SETTLE_STEPS;
+use upright_sim::{RobotSim, SimError};
+
+/// robots/bbot.toml at `control_hz`.
+fn bbot_at(control_hz: f64) -> RobotConfig {
+    let mut config = support::robot("bbot.toml");
+    config.set_rate_hz(control_hz);
+    config
+}
 
 #[test]
 fn a_physics_step_too_fine_to_settle_is_refused_before_any_step() {
     for control_hz in [1e9, 1e300, 250_000.0] {
-        let config = BbotConfig {
-            control_hz,
-            ..BbotConfig::default()
-        };
+        let config = bbot_at(control_hz);
         let asked = Cell::new(0u32);
         let stop = || {
             asked.set(asked.get() + 1);
             false
         };
-        let err = Bbot::bbot_until(&config, &stop).err();
+        let err = RobotSim::new_until(&config, &stop).err();
         assert!(
             matches!(
                 err,
@@ -35,16 +42,14 @@ fn a_physics_step_too_fine_to_settle_is_refused_before_any_step() {
 
 #[test]
 fn the_highest_rate_that_settles_takes_at_most_the_bound() {
-    let config = BbotConfig {
-        control_hz: 200_000.0,
-        ..BbotConfig::default()
-    };
+    let config = bbot_at(200_000.0);
     let steps = Cell::new(0usize);
     let count = || {
         steps.set(steps.get() + 1);
         false
     };
-    assert!(Bbot::bbot_until(&config, &count).is_ok());
+    let built = RobotSim::new_until(&config, &count);
+    assert!(built.is_ok(), "{:?}", built.err());
     // 0.5 s / 5 µs, less one for rounding (0.5 / dt is 99999.99…).
     assert!(
         (MAX_SETTLE_STEPS - 1..=MAX_SETTLE_STEPS).contains(&steps.get()),
@@ -55,16 +60,13 @@ fn the_highest_rate_that_settles_takes_at_most_the_bound() {
 
 #[test]
 fn settling_stops_at_the_step_the_stop_flag_is_raised() {
-    let config = BbotConfig {
-        control_hz: 1000.0,
-        ..BbotConfig::default()
-    };
+    let config = bbot_at(1000.0);
     let asked = Cell::new(0u32);
     let stop_on_tenth = || {
         asked.set(asked.get() + 1);
         asked.get() >= 10
     };
-    let err = Bbot::bbot_until(&config, &stop_on_tenth).err();
+    let err = RobotSim::new_until(&config, &stop_on_tenth).err();
     assert!(
         matches!(err, Some(SimError::Stopped { .. })),
         "{:?}",

@@ -45,18 +45,58 @@ pub(crate) fn continuous_model(
     inputs: usize,
 ) -> LinearModel {
     let roles = plant.roles();
+    let Mechanics {
+        mut a,
+        per_effort,
+        joint_rate,
+    } = mechanics(plant, rest, input_map);
+    let mut b = DMatrix::zeros(roles.len(), inputs);
+    add_motors(
+        plant,
+        &roles,
+        input_map,
+        &joint_rate,
+        &per_effort,
+        &mut a,
+        &mut b,
+    );
+    LinearModel { a, b }
+}
+
+/// The mechanics alone about the zero state, every motor off, as [`continuous_model`] probes
+/// them.
+pub(crate) struct Mechanics {
+    /// The positions' rates per velocity, the velocities' accelerations per position (the
+    /// internal states' rows and columns zero).
+    pub a: DMatrix<f64>,
+    /// The velocities' accelerations per unit of each actuator's effort (one column per
+    /// actuator, see [`effort_columns`]).
+    pub per_effort: DMatrix<f64>,
+    /// Each actuator's joint rate per unit of each velocity entry.
+    pub joint_rate: DMatrix<f64>,
+}
+
+/// The [`Mechanics`] of `plant`, probed from `rest` (its contacts and cached solver impulses).
+pub(crate) fn mechanics(
+    plant: &mut FilePlant,
+    rest: &WorldSnapshot,
+    input_map: &[(usize, f64)],
+) -> Mechanics {
+    let roles = plant.roles();
     let n = roles.len();
     let actuators = input_map.len();
     let mut a = DMatrix::zeros(n, n);
-    let mut b = DMatrix::zeros(n, inputs);
     // Kinematics, exact and linear in the velocities: the positions' rates and each actuator's
     // joint rate per unit of each velocity entry.
     let mut joint_rate = DMatrix::zeros(actuators, n);
+    // A position whose rate is itself an entry has exactly that rate (read back, it went
+    // through the physics' single precision: 0.99999994).
+    let exact = plant.rate_entries();
     for k in (0..n).filter(|&k| roles[k] == Role::Velocity) {
         plant.set_state(&unit(n, k, 1.0));
         for (i, r) in plant.position_rates().into_iter().enumerate() {
             if roles[i] == Role::Position {
-                a[(i, k)] = r;
+                a[(i, k)] = exact[i].map_or(r, |rate| f64::from(u8::from(rate == k)));
             }
         }
         for (i, r) in plant.actuator_rates().into_iter().enumerate() {
@@ -73,16 +113,11 @@ pub(crate) fn continuous_model(
         set_velocity_rows(&mut a, &roles, k, &column);
     }
     let per_effort = effort_columns(plant, &roles, input_map);
-    add_motors(
-        plant,
-        &roles,
-        input_map,
-        &joint_rate,
-        &per_effort,
-        &mut a,
-        &mut b,
-    );
-    LinearModel { a, b }
+    Mechanics {
+        a,
+        per_effort,
+        joint_rate,
+    }
 }
 
 /// The velocities' accelerations per unit of each actuator's effort. The actuators that share a
@@ -199,11 +234,19 @@ pub(crate) fn sampled(model: &LinearModel, dt: f64) -> DiscreteLinearModel {
 }
 
 /// The velocity entries' accelerations over one physics step from state `x` with `efforts` on
-/// the actuators' joints and the motors off (0 for the other entries).
+/// the actuators' joints on top of their holding efforts, the motors otherwise off (0 for the
+/// other entries). About a posture the motors hold (a bent knee), the holding effort belongs in
+/// every probe: the mass matrix depends on the posture, so without it the position columns
+/// would hold the derivative of the unheld fall.
 fn accelerations(plant: &mut FilePlant, roles: &[Role], x: &[f64], efforts: &[f64]) -> Vec<f64> {
     plant.set_state(x);
     let start = plant.state();
-    plant.step_with_efforts(efforts);
+    let held: Vec<f64> = efforts
+        .iter()
+        .zip(plant.hold_efforts())
+        .map(|(e, h)| e + h)
+        .collect();
+    plant.step_with_efforts(&held);
     let dt = plant.world().dt();
     let end = plant.state();
     roles

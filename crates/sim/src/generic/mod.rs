@@ -12,3 +12,4 @@ mod wheels;
 
 pub use plant::FilePlant;
 pub use sim::RobotSim;
+pub use wheels::MAX_SETTLE_STEPS;

@@ -153,6 +153,17 @@ impl Motor {
         self.effort
     }
 
+    /// The joint effort (N·m, or N) a zero command gives through the hold current the motor
+    /// adds (the file's `hold_current` on a current or torque drive), at any joint rate.
+    pub fn hold_effort(&self) -> f64 {
+        let torque = match self.drive {
+            Drive::Ideal => self.hold,
+            Drive::Odrive { torque_per_amp, .. } => self.hold * torque_per_amp,
+            Drive::Xm430Current { .. } | Drive::Xm430Pwm(_) => 0.0,
+        };
+        self.direction * torque / self.radius
+    }
+
     /// For an XM430 in PWM mode on a joint that can carry rapier's implicit motor: advances the
     /// voltage over `dt` and returns the joint's drive, `Some(None)` with the torque off (the
     /// H-bridge floats: no drive, no back-EMF braking). `None` for every other motor, whose

@@ -73,6 +73,12 @@ impl FilePlant {
     /// configuration (a floating base settled upright onto its wheels); `dt` is the physics
     /// step (s).
     pub fn new(config: &RobotConfig, dt: f64) -> Result<Self> {
+        Self::new_until(config, dt, &|| false)
+    }
+
+    /// [`Self::new`], giving up with [`SimError::Stopped`] once `stop` answers true: it is asked
+    /// before every physics step of a floating base's settling, the one long part of building.
+    pub fn new_until(config: &RobotConfig, dt: f64, stop: &dyn Fn() -> bool) -> Result<Self> {
         let urdf = config.urdf_path().ok_or_else(|| SimError::RobotFile {
             file: config.dir.clone(),
             message: format!("robot `{}` names no `urdf`", config.name),
@@ -100,7 +106,7 @@ impl FilePlant {
         };
         let mut world = RobotWorld::build(description, options, dt)?;
         let frame = if floating {
-            Frame::Wheeled(Wheels::new(&mut world, &joint_names)?)
+            Frame::Wheeled(Wheels::new(&mut world, &joint_names, stop)?)
         } else {
             Frame::Chain(Dofs::new(&world, &joint_names)?)
         };
@@ -156,6 +162,11 @@ impl FilePlant {
     /// The physics world.
     pub fn world(&self) -> &RobotWorld {
         &self.world
+    }
+
+    /// The physics world, mutably (gravity, solver settings).
+    pub(crate) fn world_mut(&mut self) -> &mut RobotWorld {
+        &mut self.world
     }
 
     /// The movable joints, in URDF order.
@@ -355,6 +366,12 @@ impl FilePlant {
     /// The rate of each actuator's joint now (rad/s or m/s).
     pub(crate) fn actuator_rates(&self) -> Vec<f64> {
         self.motors.iter().map(|&(j, _)| self.velocity(j)).collect()
+    }
+
+    /// The effort each actuator's motor holds its joint with under a zero command (N·m or N):
+    /// the file's `hold_current` through its drive.
+    pub(crate) fn hold_efforts(&self) -> Vec<f64> {
+        self.motors.iter().map(|(_, m)| m.hold_effort()).collect()
     }
 
     /// Each actuator's motor about rest, linearized.

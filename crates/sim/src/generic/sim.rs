@@ -6,11 +6,12 @@
 use upright_core::{CommandFrame, Hardware, SensorFrame};
 use upright_robot::RobotConfig;
 
-use super::design_model::{continuous_model, sampled};
+use super::design_model::{continuous_model, mechanics, sampled};
 use super::plant::FilePlant;
 use crate::effects::{record, ComOffset, Effect, EffectRecord, GaussianNoise, Transport};
 use crate::input_chain::{InputChain, InputEffects};
-use crate::linearize::{linearize_discrete, DiscreteLinearModel};
+use crate::linearize::{linearize_discrete, DiscreteLinearModel, LinearModel};
+use crate::robot_world::WorldSnapshot;
 use crate::sensor_channel::{ChannelSpec, SensorChannel, SensorEffects};
 use crate::timing::Timing;
 use crate::{Result, SimError};
@@ -43,14 +44,35 @@ impl RobotSim {
     /// The robot `config` describes, at its loop rate, tilted by `sim.initial_pitch` on the
     /// state the tilt channel measures, with the push of `[sim]` scheduled.
     pub fn new(config: &RobotConfig) -> Result<Self> {
+        Self::build(config, &InputEffects::default(), &|| false)
+    }
+
+    /// [`Self::new`], giving up with [`SimError::Stopped`] once `stop` answers true: it is asked
+    /// before every physics step of a floating base's settling, the one long part of building.
+    pub fn new_until(config: &RobotConfig, stop: &dyn Fn() -> bool) -> Result<Self> {
+        Self::build(config, &InputEffects::default(), stop)
+    }
+
+    /// [`Self::new`] with `effects` between every actuator's command and its motor (a deadband,
+    /// backlash, a delay... the robot file does not declare), each on [`Self::records`]. A
+    /// `[sim] undeclared_deadband` replaces the deadband of `effects`.
+    pub fn with_input_effects(config: &RobotConfig, effects: &InputEffects) -> Result<Self> {
+        Self::build(config, effects, &|| false)
+    }
+
+    fn build(
+        config: &RobotConfig,
+        effects: &InputEffects,
+        stop: &dyn Fn() -> bool,
+    ) -> Result<Self> {
         let rate = *config.loop_.rate_hz.get_ref();
         let timing = Timing::new(rate, MAX_PHYSICS_DT)?;
-        let mut plant = FilePlant::new(config, timing.physics_dt)?;
+        let mut plant = FilePlant::new_until(config, timing.physics_dt, stop)?;
         let nominal = match config.sim.com_offset {
             Some(_) => {
                 let mut described = config.clone();
                 described.sim.com_offset = None;
-                Some(FilePlant::new(&described, timing.physics_dt)?)
+                Some(FilePlant::new_until(&described, timing.physics_dt, stop)?)
             }
             None => None,
         };
@@ -84,13 +106,13 @@ impl RobotSim {
             .enumerate()
             .map(|(i, spec)| SensorChannel::new(spec, config.sim.seed, i as u64))
             .collect::<Result<Vec<_>>>()?;
-        let mut deadband = InputEffects::default();
+        let mut inputs_on = *effects;
         if let Some(width) = config.sim.undeclared_deadband {
             let params = crate::effects::Deadband { width };
-            deadband.deadband = Some(crate::effects::Effect::undeclared(params));
+            inputs_on.deadband = Some(crate::effects::Effect::undeclared(params));
         }
         for a in &config.actuators {
-            records.extend(deadband.records(&a.name)?);
+            records.extend(inputs_on.records(&a.name)?);
         }
         if let Some([x, y, z]) = config.sim.com_offset {
             // A disturbance the controller is not told of (it designs on `nominal`).
@@ -100,7 +122,7 @@ impl RobotSim {
         let inputs = config
             .actuators
             .iter()
-            .map(|_| InputChain::new(&deadband, timing.control_period))
+            .map(|_| InputChain::new(&inputs_on, timing.control_period))
             .collect::<Result<Vec<_>>>()?;
         let input_map = config
             .actuators
@@ -268,6 +290,51 @@ impl RobotSim {
                 plant.state()
             },
         );
+        plant.restore(&rest, &before);
+        plant.latch(None);
+        model
+    }
+
+    /// The continuous model x' = A x + B u about the zero state with zero input, x and u as in
+    /// [`Self::linearize`]: the mechanics probed on the physics (their velocity Jacobian taken as
+    /// zero, see [`super::design_model`]) with each motor's linear model added analytically, of
+    /// the robot as its files describe it, about the posture its actuators' `hold_current`
+    /// holds (each probe runs under those holding efforts). The plant is left in the state it
+    /// was in.
+    pub fn continuous_model(&mut self) -> LinearModel {
+        let map = self.input_map.clone();
+        let inputs = self.inputs_count;
+        self.probe(|plant, rest| continuous_model(plant, rest, &map, inputs))
+    }
+
+    /// The mechanics alone, every motor off but for its holding effort: x' = A x + B e about
+    /// the zero state, x as in
+    /// [`Self::linearize`] (the actuators' internal states' rows and columns zero) and e one
+    /// effort per actuator (N·m, or N on a prismatic joint). The actuators that share a model
+    /// input are probed together, in the proportions the controller drives them, and each
+    /// column is its actuator's share (so the columns of one input sum to the response to a unit
+    /// effort on each of them in those proportions). The plant is left in the state it was in.
+    pub fn mechanics(&mut self) -> LinearModel {
+        let map = self.input_map.clone();
+        self.probe(|plant, rest| {
+            let m = mechanics(plant, rest, &map);
+            LinearModel {
+                a: m.a,
+                b: m.per_effort,
+            }
+        })
+    }
+
+    /// Runs `probe` on the nominal plant from its current physics, then puts it back with its
+    /// motors off until the next command.
+    fn probe(
+        &mut self,
+        probe: impl FnOnce(&mut FilePlant, &WorldSnapshot) -> LinearModel,
+    ) -> LinearModel {
+        let plant = self.nominal.as_mut().unwrap_or(&mut self.plant);
+        let before = plant.state();
+        let rest = plant.snapshot();
+        let model = probe(plant, &rest);
         plant.restore(&rest, &before);
         plant.latch(None);
         model

@@ -16,6 +16,9 @@ use crate::{Result, SimError};
 
 /// Simulated time the base settles onto its wheels when built (s).
 const SETTLE_S: f64 = 0.5;
+/// Most physics steps settling may take: [`SETTLE_S`] at 5 µs steps. A finer physics step (a
+/// control rate above 200 kHz) is refused before any work starts, instead of stepping for hours.
+pub const MAX_SETTLE_STEPS: usize = 100_000;
 
 /// The wheels of a floating base, in the plant's joint order.
 #[derive(Clone, Debug)]
@@ -37,8 +40,10 @@ pub(crate) struct Wheels {
 impl Wheels {
     /// The wheels called `names` of `world` (each a continuous joint on the root link, turning
     /// about the base's y axis, on one axle, its link a sphere of one radius), settled onto the
-    /// ground upright so that states placed later start in contact equilibrium.
-    pub fn new(world: &mut RobotWorld, names: &[String]) -> Result<Self> {
+    /// ground upright so that states placed later start in contact equilibrium. `stop` is asked
+    /// before every physics step of the settling (the one long part of building): once it
+    /// answers true the build gives up with [`SimError::Stopped`].
+    pub fn new(world: &mut RobotWorld, names: &[String], stop: &dyn Fn() -> bool) -> Result<Self> {
         let description = world.description().clone();
         let root = root_link(&description.robot)
             .ok_or_else(|| file_error(world, "no root"))?
@@ -81,7 +86,7 @@ impl Wheels {
             angle: vec![0.0; n],
             last_wrapped: vec![0.0; n],
         };
-        wheels.settle(world);
+        wheels.settle(world, stop)?;
         Ok(wheels)
     }
 
@@ -164,15 +169,37 @@ impl Wheels {
     /// Lets the soft wheel contacts take the weight with the base exactly upright, and keeps the
     /// resulting axle height (a state placed at the URDF's radius would start in a small free
     /// fall that corrupts the first steps and the linearization).
-    fn settle(&mut self, world: &mut RobotWorld) {
+    fn settle(&mut self, world: &mut RobotWorld, stop: &dyn Fn() -> bool) -> Result<()> {
+        let steps = settle_steps(world.dt())?;
         let zeros = vec![0.0; self.joints.len()];
         self.place(world, [0.0; 2], &zeros, &zeros);
-        let steps = (SETTLE_S / world.dt()).ceil() as usize;
         for _ in 0..steps {
+            if stop() {
+                return Err(SimError::Stopped {
+                    during: "settling a floating base onto its wheels",
+                });
+            }
             world.step();
         }
         self.axle_height = world.body(self.joints[0].child).translation().z as f64;
         self.place(world, [0.0; 2], &zeros, &zeros);
+        Ok(())
+    }
+}
+
+/// The physics steps settling takes at step `dt`, or why that is too many.
+fn settle_steps(dt: f64) -> Result<usize> {
+    // The physics holds its step in single precision, which can put a whole count a hair above
+    // its integer (5 µs: 100000.0025): that hair is no step of its own.
+    let steps = (SETTLE_S / dt * (1.0 - 1e-7)).ceil();
+    if steps <= MAX_SETTLE_STEPS as f64 {
+        Ok(steps as usize)
+    } else {
+        Err(SimError::InvalidConfig {
+            field: "physics_dt",
+            value: dt,
+            reason: "must be >= 5e-6 s (control rate <= 200 kHz): settling would take more than 100000 physics steps",
+        })
     }
 }
 

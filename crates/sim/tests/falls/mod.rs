@@ -1,9 +1,10 @@
 //! Fall times of the simulated robots with their motors off, shared by the tests that check them.
+//! Every robot is its files (robots/*.toml and their URDFs) in the generic simulation.
 
 #![allow(dead_code)]
 
-use upright_core::CommandFrame;
-use upright_sim::{Bbot, BbotConfig, Doggo, DoggoConfig, DoggoState};
+use upright_robot::RobotConfig;
+use upright_sim::RobotSim;
 
 /// Tilt at rest at t = 0 (rad).
 pub const START: f64 = 0.05;
@@ -13,11 +14,6 @@ pub const END: f64 = 0.5;
 const HZ: f64 = 1000.0;
 /// Longest fall looked for (s).
 const LIMIT_S: f64 = 3.0;
-
-const OFF: CommandFrame<2> = CommandFrame {
-    values: [0.0; 2],
-    enable: false,
-};
 
 /// The time at which `angle` (called once per control instant, after each `advance`) first
 /// reaches `END` in magnitude, interpolated between instants.
@@ -33,22 +29,37 @@ fn crossing(mut advance: impl FnMut() -> (f64, f64), start: (f64, f64)) -> f64 {
     }
 }
 
-/// Bbot from `START` pitch at rest to `END`, every command disabled (s).
-pub fn bbot_fall_time() -> f64 {
-    let config = BbotConfig {
-        control_hz: HZ,
-        initial_pitch: START,
-        ..BbotConfig::default()
-    };
-    let mut bot = Bbot::bbot(&config).expect("default Bbot builds");
-    let start = (0.0, bot.plant().planar_state().pitch);
+/// The robot file `robots/<file>`.
+fn robot(file: &str) -> RobotConfig {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../robots")
+        .join(file);
+    RobotConfig::from_path(&path).expect("the robot file reads")
+}
+
+/// `config`'s simulation at `HZ` from `START` at rest on the state `tilt` (the others zero),
+/// every command disabled: the time for `angle` of the state to reach `END` (s).
+fn fall(mut config: RobotConfig, tilt: usize, angle: impl Fn(&[f64]) -> f64) -> f64 {
+    config.set_rate_hz(HZ);
+    config.sim.push_at_s = None;
+    let mut sim = RobotSim::new(&config).expect("the robot builds");
+    let mut x = vec![0.0; config.states.len()];
+    x[tilt] = START;
+    sim.plant_mut().set_state(&x);
+    let off = vec![0.0; sim.actuators()];
+    let start = (0.0, angle(&sim.plant().state()));
     crossing(
         || {
-            bot.advance(&OFF).expect("stays finite");
-            (bot.time(), bot.plant().planar_state().pitch)
+            sim.advance(&off, false).expect("stays finite");
+            (sim.time(), angle(&sim.plant().state()))
         },
         start,
     )
+}
+
+/// Bbot (robots/bbot.toml) from `START` pitch at rest to `END`, every command disabled (s).
+pub fn bbot_fall_time() -> f64 {
+    fall(robot("bbot.toml"), 1, |x| x[1])
 }
 
 /// Which angle of Doggo ends its fall.
@@ -61,30 +72,14 @@ pub enum DoggoAngle {
     Body,
 }
 
-/// Doggo pinned at the feet, the straight leg and body tilted by `START` at rest, every
-/// command disabled: the time for `angle` to reach `END` (s).
+/// Doggo (robots/doggo.toml) pinned at the feet, the body tilted by `START` at rest (the knee
+/// and hip at their standing angles), every command disabled: the time for `angle` to reach
+/// `END` (s). State [θ1 θ2 φ θ̇1 θ̇2 φ̇].
 pub fn doggo_fall_time(angle: DoggoAngle) -> f64 {
-    let config = DoggoConfig {
-        control_hz: HZ,
-        initial: DoggoState {
-            phi: START,
-            ..DoggoState::default()
-        },
-        ..DoggoConfig::default()
-    };
-    let mut bot = Doggo::doggo(&config).expect("default Doggo builds");
-    let read = move |s: DoggoState| match angle {
-        DoggoAngle::Leg => s.phi - s.theta[0] - s.theta[1],
-        DoggoAngle::Body => s.phi,
-    };
-    let start = (0.0, read(bot.plant().state()));
-    crossing(
-        || {
-            bot.advance(&OFF).expect("stays finite");
-            (bot.time(), read(bot.plant().state()))
-        },
-        start,
-    )
+    fall(robot("doggo.toml"), 2, move |x| match angle {
+        DoggoAngle::Leg => x[2] - x[0] - x[1],
+        DoggoAngle::Body => x[2],
+    })
 }
 
 /// A robot that is files only (`robots/<file>`): its growth rate (1/s) from the sampled
