@@ -257,6 +257,7 @@ fn echo(role: &str) -> Result<(), String> {
         rejected: 0,
         readmitted: 0,
         publisher: [0; 2],
+        ..CommandMsg::default()
     };
     // The hello goes until the first state arrives: over iceoryx2 a sample sent before the
     // hardware end's subscriber is connected is not delivered.

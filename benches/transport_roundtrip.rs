@@ -70,6 +70,7 @@ fn echo(session: &str) -> Result<(), String> {
         rejected: 0,
         readmitted: 0,
         publisher: [0; 2],
+        ..CommandMsg::default()
     };
     loop {
         let Some(sample) = state.receive().map_err(|e| fail("receive")(&e))? else {

@@ -149,6 +149,7 @@ fn commands_from_a_foreign_controller_are_ignored() {
                 rejected: 0,
                 readmitted: 0,
                 publisher: [0; 2],
+                ..Default::default()
             };
             msg.values[0] = 50.0;
             if publisher.send_copy(msg).is_ok() {

@@ -151,6 +151,7 @@ impl LiveArgs {
             wait_clients: self.live_wait,
             backlog: self.live_backlog,
             read_only: self.live_read_only,
+            solver: false,
         }))
     }
 }

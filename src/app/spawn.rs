@@ -337,6 +337,7 @@ mod tests {
                 wait_clients: 2,
                 backlog: 64,
                 read_only: true,
+                solver: false,
             }),
         ] {
             let settings = RunSettings {

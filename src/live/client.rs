@@ -4,6 +4,7 @@
 use super::parameter_service::ParameterService;
 use super::protocol::{request, Request, SUBPROTOCOL};
 use super::summary::ClientReport;
+use crate::log::TOPICS;
 use futures_util::{SinkExt, StreamExt};
 use std::collections::HashMap;
 use std::net::SocketAddr;
@@ -24,8 +25,13 @@ const WRITE_BUFFER: usize = 16 * 1024;
 pub(crate) struct Greeting {
     /// The `serverInfo` message.
     pub(crate) server_info: String,
-    /// The `advertise` message.
+    /// The `advertise` message of the per-cycle channels.
     pub(crate) advertise: String,
+    /// The same with `/solver`: the greeting once the run has solved (or is known to solve).
+    pub(crate) advertise_with_solver: String,
+    /// The `advertise` message of `/solver` alone, sent to the clients there when the run
+    /// first solves (an LQR run never).
+    pub(crate) solver: String,
 }
 
 /// What the server and a client's task share about that client.
@@ -113,8 +119,23 @@ pub(crate) struct Service {
     pub(crate) greeting: Arc<Greeting>,
     /// The run's parameters.
     pub(crate) parameters: Arc<ParameterService>,
-    /// Channels advertised (ids 1 to this).
-    pub(crate) channels: u64,
+    /// Whether `/solver` was advertised before this client came (its greeting then says so;
+    /// otherwise the server sends the advertisement through the client's notices when the
+    /// first solve comes).
+    pub(crate) solver_known: bool,
+    /// Whether `/solver` is advertised now (it may be subscribed to from then on).
+    pub(crate) solver_advertised: Arc<AtomicBool>,
+    /// The client's notices: replies to its requests and the server's late advertisements,
+    /// written before queued data and not counted as data.
+    pub(crate) notices: mpsc::UnboundedSender<Message>,
+}
+
+impl Service {
+    /// Channels a client may subscribe to now (ids 1 to this).
+    fn channels(&self) -> u64 {
+        let solver = self.solver_advertised.load(Ordering::Acquire);
+        TOPICS.len() as u64 + u64::from(solver)
+    }
 }
 
 /// Serves one client until it leaves or its queue is closed and written out.
@@ -123,13 +144,14 @@ pub(crate) async fn serve(
     state: Arc<ClientState>,
     service: Service,
     queue: mpsc::Receiver<Message>,
+    notices: mpsc::UnboundedReceiver<Message>,
 ) {
     // A small write buffer: what a cut-off client leaves unsent there is counted as written.
     let config = WebSocketConfig::default().write_buffer_size(WRITE_BUFFER);
     if let Ok(ws) =
         tokio_tungstenite::accept_hdr_async_with_config(stream, negotiate, Some(config)).await
     {
-        converse(ws, &state, &service, queue).await;
+        converse(ws, &state, &service, queue, notices).await;
     }
     state.leave();
 }
@@ -139,19 +161,24 @@ async fn converse(
     state: &ClientState,
     service: &Service,
     queue: mpsc::Receiver<Message>,
+    notices: mpsc::UnboundedReceiver<Message>,
 ) {
     let (mut sink, mut source) = ws.split();
     let greeting = &service.greeting;
-    for text in [&greeting.server_info, &greeting.advertise] {
+    // One advertisement: a client such as `upright monitor` subscribes to what it names
+    // before the loop it holds starts.
+    let advertise = match service.solver_known {
+        true => &greeting.advertise_with_solver,
+        false => &greeting.advertise,
+    };
+    for text in [&greeting.server_info, advertise] {
         if sink.send(Message::text(text.as_str())).await.is_err() {
             return;
         }
     }
-    // Replies to parameter requests: a handful per request, sent before queued data.
-    let (replies, reply_queue) = mpsc::unbounded_channel();
     let written_out = tokio::select! {
-        () = write_queue(&mut sink, queue, reply_queue, state) => true,
-        () = read_requests(&mut source, state, service, &replies) => false,
+        () = write_queue(&mut sink, queue, notices, state) => true,
+        () = read_requests(&mut source, state, service) => false,
     };
     if written_out {
         let _ = sink.close().await;
@@ -192,13 +219,9 @@ async fn write_queue<S>(
 }
 
 /// Reads subscriptions and parameter requests until the client leaves (answering the latter
-/// through `replies`); anything else is ignored.
-async fn read_requests<S>(
-    source: &mut S,
-    state: &ClientState,
-    service: &Service,
-    replies: &mpsc::UnboundedSender<Message>,
-) where
+/// through its notices); anything else is ignored.
+async fn read_requests<S>(source: &mut S, state: &ClientState, service: &Service)
+where
     S: futures_util::Stream<Item = Result<Message, tokio_tungstenite::tungstenite::Error>> + Unpin,
 {
     let source_name = state.addr.to_string();
@@ -208,7 +231,7 @@ async fn read_requests<S>(
         }
         let reply = match request(&message) {
             Request::Subscribe(list) => {
-                state.subscribe(&list, service.channels);
+                state.subscribe(&list, service.channels());
                 None
             }
             Request::Unsubscribe(ids) => {
@@ -222,7 +245,7 @@ async fn read_requests<S>(
             Request::Other => None,
         };
         if let Some(reply) = reply {
-            let _ = replies.send(reply);
+            let _ = service.notices.send(reply);
         }
     }
 }

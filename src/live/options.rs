@@ -22,14 +22,21 @@ pub struct LiveOptions {
     /// `--live-read-only`: clients watch only (no parameters capability, every get and set
     /// refused).
     pub read_only: bool,
+    /// Advertise `/solver` from the start: the run's controller solves (an MPC), so a client
+    /// held for by `--live-wait` subscribes to it before the first solve. Without, the server
+    /// advertises it when the first solve comes (a client then misses the solves before its
+    /// subscription reaches the server).
+    pub solver: bool,
 }
 
 impl LiveOptions {
     /// These options for `robot`: read-only if the command line or the robot file's
-    /// `[live] read_only` says so (either one is enough).
+    /// `[live] read_only` says so (either one is enough), `/solver` advertised from the start
+    /// if its controller is the MPC.
     pub fn for_robot(self, robot: &upright_robot::RobotConfig) -> Self {
         Self {
             read_only: self.read_only || robot.live.read_only,
+            solver: self.solver || robot.controller.kind == upright_robot::ControllerKind::Mpc,
             ..self
         }
     }

@@ -1,7 +1,7 @@
 //! The Foxglove WebSocket protocol messages the live server sends and reads, built with the
 //! official `foxglove` crate's v1 protocol types.
 
-use crate::log::{channel_schema, LogLayout, TOPICS};
+use crate::log::{channel_schema, LogLayout, SOLVER_TOPIC, TOPICS};
 use foxglove::ws_protocol::client::ClientMessage;
 use foxglove::ws_protocol::parameter::Parameter;
 use foxglove::ws_protocol::schema::Schema;
@@ -30,22 +30,41 @@ pub(crate) fn server_info(robot: &str, parameters: bool) -> String {
     info.to_string()
 }
 
-/// The `advertise` message: every logged channel with the log's JSON schema.
-pub(crate) fn advertise(layout: &LogLayout) -> Result<String, String> {
-    let mut channels = Vec::with_capacity(TOPICS.len());
-    for (index, topic) in TOPICS.iter().enumerate() {
-        let schema = channel_schema(topic, &layout.fields(topic));
-        let channel = Channel::builder(channel_id(index), *topic, "json")
-            .with_schema(Schema::new(
-                schema.name,
-                "jsonschema",
-                schema.text.into_bytes(),
-            ))
-            .build()
-            .map_err(|e| format!("{topic}: {e}"))?;
-        channels.push(channel);
+/// The `advertise` message: every per-cycle channel with the log's JSON schema, and
+/// `/solver` after them if `solver`.
+pub(crate) fn advertise(layout: &LogLayout, solver: bool) -> Result<String, String> {
+    let mut channels = TOPICS
+        .iter()
+        .enumerate()
+        .map(|(index, topic)| channel(channel_id(index), topic, layout))
+        .collect::<Result<Vec<_>, _>>()?;
+    if solver {
+        channels.push(channel(SOLVER_CHANNEL, SOLVER_TOPIC, layout)?);
     }
     Ok(Advertise::new(channels).to_string())
+}
+
+/// The channel id of `/solver`, after the per-cycle ones.
+pub(crate) const SOLVER_CHANNEL: u64 = TOPICS.len() as u64 + 1;
+
+/// The `advertise` message of `/solver` alone: the server sends it when the run first solves,
+/// as the log adds the channel with its first solve.
+pub(crate) fn advertise_solver(layout: &LogLayout) -> Result<String, String> {
+    let solver = channel(SOLVER_CHANNEL, SOLVER_TOPIC, layout)?;
+    Ok(Advertise::new([solver]).to_string())
+}
+
+/// Channel `id` of `topic`, with the log's JSON schema of its fields in `layout`.
+fn channel(id: u64, topic: &str, layout: &LogLayout) -> Result<Channel<'static>, String> {
+    let schema = channel_schema(topic, &layout.fields(topic));
+    Channel::builder(id, topic.to_string(), "json")
+        .with_schema(Schema::new(
+            schema.name,
+            "jsonschema",
+            schema.text.into_bytes(),
+        ))
+        .build()
+        .map_err(|e| format!("{topic}: {e}"))
 }
 
 /// A binary `messageData` frame for subscription `subscription` stamped `t_ns`.

@@ -4,11 +4,13 @@
 use super::client::{self, lock, ClientState, Greeting, Service};
 use super::options::{LiveOptions, LOOP_QUEUE};
 use super::parameter_service::ParameterService;
-use super::protocol::{advertise, channel_id, message_data, server_info};
+use super::protocol::{
+    advertise, advertise_solver, channel_id, message_data, server_info, SOLVER_CHANNEL,
+};
 use super::summary::LiveSummary;
 use super::tap::LiveTap;
 use super::tuning::{Inbox, Tunables};
-use crate::log::{CycleRecord, LogLayout, RecordJson, TOPICS};
+use crate::log::{solver_json, CycleRecord, LogLayout, RecordJson, TOPICS};
 use std::net::SocketAddr;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::{Arc, Mutex};
@@ -58,6 +60,8 @@ struct ClientSlot {
     state: Arc<ClientState>,
     /// `None` once the run is over (the client's writer then ends after its last message).
     queue: Option<mpsc::Sender<Message>>,
+    /// Its notices (see [`Service::notices`]): where a late advertisement goes.
+    notices: mpsc::UnboundedSender<Message>,
     task: tokio::task::JoinHandle<()>,
 }
 
@@ -70,6 +74,9 @@ struct Shared {
     stop: AtomicBool,
     /// Cycle records taken from the loop's queue so far.
     taken: AtomicU64,
+    /// Whether `/solver` has been advertised: set, under the clients' lock, with the first
+    /// record that carries a solve.
+    solver_advertised: Arc<AtomicBool>,
 }
 
 /// The running live server; [`LiveServer::finish`] ends it and says what it did.
@@ -111,13 +118,17 @@ impl LiveServer {
             clients: Mutex::new(Vec::new()),
             greeting: Arc::new(Greeting {
                 server_info: server_info(&layout.robot, parameters.writable()),
-                advertise: advertise(layout).map_err(LiveError::Advertise)?,
+                advertise: advertise(layout, false).map_err(LiveError::Advertise)?,
+                advertise_with_solver: advertise(layout, true).map_err(LiveError::Advertise)?,
+                solver: advertise_solver(layout).map_err(LiveError::Advertise)?,
             }),
             parameters: Arc::new(parameters),
             // tokio's bound (and memory) cap it; it grows as used, it is not allocated upfront.
-            client_backlog: backlog.saturating_mul(TOPICS.len()).min(1 << 24),
+            // A cycle gives at most one message per channel and one solve.
+            client_backlog: backlog.saturating_mul(TOPICS.len() + 1).min(1 << 24),
             stop: AtomicBool::new(false),
             taken: AtomicU64::new(0),
+            solver_advertised: Arc::new(AtomicBool::new(options.solver)),
         });
         let (producer, consumer) = rtrb::RingBuffer::new(LOOP_QUEUE);
         let dropped = Arc::new(AtomicU64::new(0));
@@ -204,7 +215,7 @@ async fn serve(
     loop {
         let stopping = shared.stop.load(Ordering::Acquire);
         while let Ok(record) = records.pop() {
-            fan_out(&mut json, &record, &shared.clients);
+            fan_out(&mut json, &record, &shared);
             shared.taken.fetch_add(1, Ordering::Release);
         }
         if stopping {
@@ -242,15 +253,28 @@ async fn accept(listener: TcpListener, shared: Arc<Shared>) {
         let _ = socket2::SockRef::from(&stream).set_send_buffer_size(SEND_BUFFER);
         let state = Arc::new(ClientState::new(addr));
         let (queue, rx) = mpsc::channel(shared.client_backlog);
+        let (notices, notices_rx) = mpsc::unbounded_channel();
+        // Under the lock fan_out advertises `/solver` under: the client either learns of it in
+        // its greeting or, being in the list by then, through its notices; never both.
+        let mut clients = lock(&shared.clients);
         let service = Service {
             greeting: shared.greeting.clone(),
             parameters: shared.parameters.clone(),
-            channels: TOPICS.len() as u64,
+            solver_known: shared.solver_advertised.load(Ordering::Acquire),
+            solver_advertised: shared.solver_advertised.clone(),
+            notices: notices.clone(),
         };
-        let task = tokio::spawn(client::serve(stream, state.clone(), service, rx));
-        lock(&shared.clients).push(ClientSlot {
+        let task = tokio::spawn(client::serve(
+            stream,
+            state.clone(),
+            service,
+            rx,
+            notices_rx,
+        ));
+        clients.push(ClientSlot {
             state,
             queue: Some(queue),
+            notices,
             task,
         });
     }
@@ -259,9 +283,17 @@ async fn accept(listener: TcpListener, shared: Arc<Shared>) {
 /// Encodes `record` as the log does and offers each message to every client subscribed to its
 /// channel; a full queue loses the message for that client only (counted as offered, never
 /// written). With no subscriber nothing is encoded, and the next subscriber's first record
-/// carries the current safety state.
-fn fan_out(json: &mut RecordJson, record: &CycleRecord, clients: &Mutex<Vec<ClientSlot>>) {
-    let clients = lock(clients);
+/// carries the current safety state. The first record with a solve advertises `/solver`.
+fn fan_out(json: &mut RecordJson, record: &CycleRecord, shared: &Shared) {
+    let clients = lock(&shared.clients);
+    if record.solver.is_some() && !shared.solver_advertised.load(Ordering::Acquire) {
+        shared.solver_advertised.store(true, Ordering::Release);
+        for slot in clients.iter() {
+            let _ = slot
+                .notices
+                .send(Message::text(shared.greeting.solver.as_str()));
+        }
+    }
     if !clients
         .iter()
         .any(|c| c.queue.is_some() && c.state.subscribes())
@@ -269,8 +301,7 @@ fn fan_out(json: &mut RecordJson, record: &CycleRecord, clients: &Mutex<Vec<Clie
         json.restart_safety();
         return;
     }
-    let _ = json.encode(record, |topic, value| -> Result<(), ()> {
-        let channel = channel_id(topic);
+    let offer = |channel: u64, value: &serde_json::Value| {
         let mut payload: Option<Vec<u8>> = None;
         for slot in clients.iter() {
             let (Some(queue), Some(subscription)) =
@@ -283,8 +314,17 @@ fn fan_out(json: &mut RecordJson, record: &CycleRecord, clients: &Mutex<Vec<Clie
             slot.state.count_offered();
             let _ = queue.try_send(message_data(subscription, record.t_ns, payload));
         }
+    };
+    let _ = json.encode(record, |topic, value| -> Result<(), ()> {
+        offer(channel_id(topic), value);
         Ok(())
     });
+    if let Some(solve) = &record.solver {
+        offer(
+            SOLVER_CHANNEL,
+            &solver_json(record.t_ns, record.cycle, solve),
+        );
+    }
 }
 
 /// Waits for every client's writer to finish, cutting any that writes nothing for [`LINGER`].

@@ -1,5 +1,6 @@
 //! The live view as the monitor's source: a small blocking Foxglove WebSocket client on
-//! `tungstenite` that subscribes to every advertised channel.
+//! `tungstenite` that subscribes to every advertised channel, also one advertised later (the
+//! live view advertises `/solver` when the run first solves).
 
 use super::source::{Sample, SourceError, TelemetrySource};
 use serde_json::Value;
@@ -59,7 +60,19 @@ impl LiveSource {
             });
         }
         let advertise = read_json(&mut ws).map_err(|e| fail(e.to_string()))?;
-        let mut topics = HashMap::new();
+        let mut source = Self {
+            ws,
+            robot,
+            topics: HashMap::new(),
+        };
+        source
+            .subscribe(&advertise)
+            .map_err(|e| fail(e.to_string()))?;
+        Ok(source)
+    }
+
+    /// Subscribes to every channel `advertise` names (subscription id = channel id).
+    fn subscribe(&mut self, advertise: &Value) -> Result<(), tungstenite::Error> {
         let mut subscriptions = Vec::new();
         for channel in advertise["channels"].as_array().into_iter().flatten() {
             let (Some(id), Some(topic)) = (channel["id"].as_u64(), channel["topic"].as_str())
@@ -67,13 +80,14 @@ impl LiveSource {
                 continue;
             };
             let Ok(id) = u32::try_from(id) else { continue };
-            topics.insert(id, topic.to_string());
+            self.topics.insert(id, topic.to_string());
             subscriptions.push(serde_json::json!({"id": id, "channelId": id}));
         }
+        if subscriptions.is_empty() {
+            return Ok(());
+        }
         let subscribe = serde_json::json!({"op": "subscribe", "subscriptions": subscriptions});
-        ws.send(Message::text(subscribe.to_string()))
-            .map_err(|e| fail(e.to_string()))?;
-        Ok(Self { ws, robot, topics })
+        self.ws.send(Message::text(subscribe.to_string()))
     }
 }
 
@@ -100,6 +114,14 @@ impl TelemetrySource for LiveSource {
         let _ = self.ws.get_ref().set_read_timeout(Some(wait));
         match self.ws.read() {
             Ok(Message::Binary(frame)) => Ok(self.decode(&frame)),
+            Ok(Message::Text(text)) => {
+                // A later `advertise` (another op, or text that is not JSON, is ignored).
+                let message: Value = serde_json::from_str(text.as_str()).unwrap_or_default();
+                if message["op"] == "advertise" && self.subscribe(&message).is_err() {
+                    return Err(SourceError::Ended);
+                }
+                Ok(None)
+            }
             Ok(Message::Close(_)) => Err(SourceError::Ended),
             Ok(_) => Ok(None),
             Err(tungstenite::Error::Io(e))

@@ -15,7 +15,7 @@ mod zenoh_source;
 
 pub use args::{MonitorArgs, MonitorTransport};
 pub use source::{Sample, SourceError, TelemetrySource};
-pub use view::{MonitorView, Snapshot};
+pub use view::{MonitorView, Snapshot, SolverView};
 
 use std::io::Write as _;
 use std::process::ExitCode;

@@ -39,14 +39,21 @@ fn commands(s: &Snapshot) -> String {
 
 /// `robot=cartpole cycle=1234 t=6.170 rate_hz=200.0 period_us=5000.0 period_error_us=12.3
 /// overruns=0 pitch(pole_angle)=+0.00120 commands: belt_current=+0.1230 enabled safety=armed
-/// lost=0`: `key=value` words a script can split.
+/// lost=0`: `key=value` words a script can split; a run whose controller solves adds
+/// `solver_iterations=12 solves=1234 fallbacks=0` at the end.
 pub(crate) fn line(s: &Snapshot) -> String {
     let pitch = s.pitch.as_ref().map_or("pitch=-".into(), |(name, v)| {
         format!("pitch({name})={v:+.5}")
     });
+    let solver = s.solver.map_or(String::new(), |v| {
+        format!(
+            " solver_iterations={} solves={} fallbacks={}",
+            v.iterations, v.solves, v.fallbacks
+        )
+    });
     format!(
         "robot={} cycle={} t={} rate_hz={} period_us={} period_error_us={} overruns={} {pitch} \
-         commands: {} safety={} lost={}",
+         commands: {} safety={} lost={}{solver}",
         s.robot,
         s.cycle.map_or("-".into(), |c| c.to_string()),
         opt(s.t_s, 3),
@@ -86,5 +93,12 @@ pub(crate) fn screen(s: &Snapshot) -> String {
         "  lost         {} cycles missed by this view\r",
         s.lost
     );
+    if let Some(v) = s.solver {
+        let _ = writeln!(
+            out,
+            "  solver       {} iterations (last), {} of {} solves fell back\r",
+            v.iterations, v.fallbacks, v.solves
+        );
+    }
     out
 }

@@ -1,6 +1,7 @@
 //! What the monitor shows, gathered from the samples: the loop's rate and period error over the
 //! last second of run time, the pitch, the applied commands, the safety state, and the cycles
-//! this view missed (gaps in `/timing`'s cycle numbers: messages the server dropped for it).
+//! this view missed (gaps in `/timing`'s cycle numbers: messages the server dropped for it),
+//! and for a controller that solves, its last solve's iterations and the fallbacks seen.
 
 use super::source::Sample;
 use serde_json::{Map, Value};
@@ -25,6 +26,18 @@ pub struct MonitorView {
     pitch: Option<(String, f64)>,
     command: Map<String, Value>,
     safety: Option<Map<String, Value>>,
+    solver: Option<SolverView>,
+}
+
+/// What `/solver` said: the last solve's iterations, and the solves that fell back.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct SolverView {
+    /// Iterations of the last solve seen.
+    pub iterations: u64,
+    /// Solves seen.
+    pub solves: u64,
+    /// Of them, the cycles that used the fallback controller.
+    pub fallbacks: u64,
 }
 
 /// The view at one moment.
@@ -59,6 +72,8 @@ pub struct Snapshot {
     pub timing_messages: u64,
     /// Cycles missed (gaps in the cycle numbers).
     pub lost: u64,
+    /// The solver's, once a `/solver` message was seen (an LQR run has none).
+    pub solver: Option<SolverView>,
 }
 
 impl MonitorView {
@@ -88,6 +103,7 @@ impl MonitorView {
             "/estimate" => self.estimate(m),
             "/command" => self.command = m.clone(),
             "/safety" => self.safety = Some(m.clone()),
+            "/solver" => self.solve(m),
             _ => {}
         }
     }
@@ -114,6 +130,16 @@ impl MonitorView {
         {
             self.window.pop_front();
         }
+    }
+
+    fn solve(&mut self, m: &Map<String, Value>) {
+        let Some(iterations) = m.get("iterations").and_then(Value::as_u64) else {
+            return;
+        };
+        let solver = self.solver.get_or_insert_with(SolverView::default);
+        solver.iterations = iterations;
+        solver.solves += 1;
+        solver.fallbacks += u64::from(m.get("fallback").and_then(Value::as_bool) == Some(true));
     }
 
     fn estimate(&mut self, m: &Map<String, Value>) {
@@ -162,6 +188,7 @@ impl MonitorView {
             safety_known: self.safety.is_some(),
             timing_messages: self.timing_messages,
             lost: self.lost,
+            solver: self.solver,
         }
     }
 

@@ -114,6 +114,7 @@ where
         rejected: 0,
         readmitted: 0,
         publisher: split_id(link.identity()),
+        ..CommandMsg::default()
     };
     let mut out = ControllerNodeOutcome {
         cycles: 0,
@@ -185,16 +186,15 @@ where
                     message,
                 })?;
         let mut reply = CommandMsg {
-            controller_id: id,
             seq: msg.seq,
-            values: [0.0; MAX_ACTUATORS],
             estimate: cycle.estimate,
             enable: u32::from(cycle.command.enable),
             rejected: cycle.rejected,
             readmitted: cycle.readmitted,
-            publisher: hello.publisher,
+            ..hello
         };
         fill(&mut reply.values, &cycle.command.values);
+        reply.set_solve(cycle.solver.as_ref());
         link.send_command(&reply)?;
         out.cycles += 1;
         if msg.done != 0 {

@@ -323,7 +323,7 @@ impl<const NU: usize> Held<NU> {
             trip: status.tripped,
             rejected: command.map_or(0, |c| c.rejected),
             readmitted: command.map_or(0, |c| c.readmitted),
-            solver: None,
+            solver: command.and_then(CommandMsg::solve),
         }
     }
 }

@@ -1,6 +1,6 @@
 //! The fixed-size messages of the transport.
 
-use crate::log::record::{MAX_ACTUATORS, MAX_CHANNELS};
+use crate::log::record::{SolverSample, MAX_ACTUATORS, MAX_CHANNELS};
 use iceoryx2::prelude::ZeroCopySend;
 
 /// Sequence number of a controller's hello (its first message, before any state).
@@ -27,8 +27,8 @@ pub struct StateMsg {
     pub controller_id: u64,
 }
 
-/// A command, controller node → hardware node.
-#[derive(Debug, Clone, Copy, ZeroCopySend)]
+/// A command, controller node → hardware node (the default: all zero, no solve).
+#[derive(Debug, Clone, Copy, Default, ZeroCopySend)]
 #[repr(C)]
 pub struct CommandMsg {
     /// The sender's identity (accepted at hello).
@@ -48,6 +48,39 @@ pub struct CommandMsg {
     /// The sender's iceoryx2 command-publisher id (high, low halves of the `u128`): the
     /// hardware node watches that publisher to tell a live controller from a dead one.
     pub publisher: [u64; 2],
+    /// 1 when the controller solved an optimization this cycle (the `solver_*` fields then
+    /// hold its solve, for the hardware node's log and telemetry); 0 for an LQR.
+    pub solved: u32,
+    /// The solve's iterations.
+    pub solver_iterations: u32,
+    /// 1 when the cycle used the fallback controller.
+    pub solver_fallback: u32,
+    /// The solve's final primal residual.
+    pub primal_residual: f64,
+    /// The solve's final dual residual.
+    pub dual_residual: f64,
+}
+
+impl CommandMsg {
+    /// The controller's solve this command carries, if it solved.
+    pub fn solve(&self) -> Option<SolverSample> {
+        (self.solved != 0).then_some(SolverSample {
+            iterations: self.solver_iterations,
+            primal_residual: self.primal_residual,
+            dual_residual: self.dual_residual,
+            fallback: self.solver_fallback != 0,
+        })
+    }
+
+    /// Carries `solve` (none: the fields zeroed).
+    pub fn set_solve(&mut self, solve: Option<&SolverSample>) {
+        let s = solve.copied().unwrap_or_default();
+        self.solved = u32::from(solve.is_some());
+        self.solver_iterations = s.iterations;
+        self.solver_fallback = u32::from(s.fallback);
+        self.primal_residual = s.primal_residual;
+        self.dual_residual = s.dual_residual;
+    }
 }
 
 /// Kinds of [`EventMsg`].

@@ -3,7 +3,7 @@
 //! fits the live channels field for field.
 
 use super::layout::LogLayout;
-use super::record::{trip_name, CycleRecord};
+use super::record::{trip_name, CycleRecord, SolverSample};
 use serde_json::{json, Map, Value};
 
 /// The per-cycle topics, in channel-id order (`/safety` only on a change of safety state).
@@ -110,6 +110,16 @@ impl RecordJson {
         }
         Ok(())
     }
+}
+
+/// The `/solver` message of the solve of cycle `cycle` stamped `t_ns`: what the log's JSON
+/// encoding writes and what the live view and the Zenoh telemetry send.
+pub fn solver_json(t_ns: u64, cycle: u64, s: &SolverSample) -> Value {
+    json!({
+        "t": t_ns as f64 * 1e-9, "cycle": cycle, "iterations": s.iterations,
+        "primal_residual": s.primal_residual, "dual_residual": s.dual_residual,
+        "fallback": s.fallback,
+    })
 }
 
 fn object(t: f64) -> Map<String, Value> {

@@ -4,7 +4,7 @@
 //! the file), or JSON with JSON schemas (upright's logs before, and a layout whose names are
 //! not protobuf field names). The reader reads both.
 
-use super::channels::{channel_schema, RecordJson, TOPICS};
+use super::channels::{channel_schema, solver_json, RecordJson, TOPICS};
 use super::layout::LogLayout;
 use super::mcap_out::McapOut;
 use super::proto_message::{solver_message, stats_message, RecordProto};
@@ -104,13 +104,7 @@ impl RecordEncoder {
     pub(crate) fn solver(&self, t_ns: u64, cycle: u64, s: &SolverSample) -> Vec<u8> {
         match self {
             Self::Protobuf(_) => solver_message(t_ns, cycle, s),
-            Self::Json(_) => serde_json::json!({
-                "t": t_ns as f64 * 1e-9, "cycle": cycle, "iterations": s.iterations,
-                "primal_residual": s.primal_residual, "dual_residual": s.dual_residual,
-                "fallback": s.fallback,
-            })
-            .to_string()
-            .into_bytes(),
+            Self::Json(_) => solver_json(t_ns, cycle, s).to_string().into_bytes(),
         }
     }
 

@@ -45,7 +45,7 @@ pub mod summary;
 mod walk;
 mod writer;
 
-pub use channels::{channel_schema, ChannelSchema, RecordJson, TOPICS};
+pub use channels::{channel_schema, solver_json, ChannelSchema, RecordJson, TOPICS};
 pub use completeness::{warnings, LogWarning};
 pub use damage::{Cut, Damage, Truncation};
 pub use dataset::{channel_list, is_mcap, log_dataset, DatasetError};

@@ -16,7 +16,7 @@
 //! | key                              | from → to          | payload                              |
 //! |----------------------------------|--------------------|--------------------------------------|
 //! | `upright/S/loop/state`           | hardware → ctrl    | [`wire`] state, 176 bytes             |
-//! | `upright/S/loop/command`         | ctrl → hardware    | [`wire`] command (or hello), 236 bytes|
+//! | `upright/S/loop/command`         | ctrl → hardware    | [`wire`] command (or hello), 264 bytes|
 //! | `upright/S/loop/events`          | hardware → anyone  | [`wire`] safety event, 20 bytes       |
 //! | `upright/S/loop/hardware`        | liveliness token   | the hardware node is up               |
 //! | `upright/S/loop/controller/<id>` | liveliness token   | controller `<id>` (its hello's) is up |
@@ -55,7 +55,10 @@
 //! - `command`: `requested_<actuator>`, `applied_<actuator>`, `enabled` (bool);
 //! - `timing`: `cycle`, `period_ns`, `compute_ns`, `overrun` (bool), `rejected`, `readmitted`;
 //! - `safety`: `cycle`, `tripped` (bool), `reason` (string, empty when not tripped), sent on the
-//!   first published cycle and on every change only.
+//!   first published cycle and on every change only;
+//! - `solver` (only a run whose controller solves, the MPC: the controller node's solve, carried
+//!   in its command): `cycle`, `iterations`, `primal_residual`, `dual_residual`, `fallback`
+//!   (bool).
 //!
 //! Every `every`th cycle is published (`--zenoh-telemetry-every`, default 10), and every cycle
 //! whose safety state changed. Priority `DataLow`, congestion control `Drop`: a watcher that

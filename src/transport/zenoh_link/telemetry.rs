@@ -1,6 +1,7 @@
 //! The hardware node's telemetry: the logged channels of every `every`th cycle (and of every
 //! cycle whose safety state changed) published under `upright/<robot>/<channel>` as the same
-//! JSON the MCAP log holds, by a thread of its own.
+//! JSON the MCAP log holds, by a thread of its own; a run whose controller solves also puts
+//! each published cycle's solve on `upright/<robot>/solver`.
 //!
 //! The loop only pushes the cycle's record into a bounded lock-free queue; a full queue drops
 //! the record and counts it. The thread encodes and publishes at low priority, dropped rather
@@ -9,7 +10,7 @@
 use super::keys;
 use super::session::zerr;
 use crate::log::channels::{RecordJson, TOPICS};
-use crate::log::{CycleRecord, LogLayout};
+use crate::log::{solver_json, CycleRecord, LogLayout, SOLVER_TOPIC};
 use crate::transport::link::TransportError;
 use crate::transport::services::check_session_name_for;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
@@ -67,7 +68,7 @@ pub struct Telemetry {
     queued: u64,
     dropped: u64,
     published: Arc<AtomicU64>,
-    publishers: Arc<Vec<Publisher<'static>>>,
+    publishers: Arc<Publishers>,
     stop: Arc<AtomicBool>,
     thread: Option<std::thread::JoinHandle<()>>,
     /// Undeclared once the thread has put its last message: a watcher's sign the run ended.
@@ -92,11 +93,15 @@ impl Telemetry {
                 message: format!("{}: expected 1 to {MAX_EVERY} cycles", options.every),
             });
         }
-        let publishers = TOPICS
-            .iter()
-            .map(|topic| telemetry_publisher(session, keys::telemetry(&options.robot, topic)))
-            .collect::<Result<Vec<_>, _>>()?;
-        let publishers = Arc::new(publishers);
+        let publisher =
+            |topic| telemetry_publisher(session, keys::telemetry(&options.robot, topic));
+        let publishers = Arc::new(Publishers {
+            cycle: TOPICS
+                .iter()
+                .map(|t| publisher(t))
+                .collect::<Result<_, _>>()?,
+            solver: publisher(SOLVER_TOPIC)?,
+        });
         let (producer, consumer) = rtrb::RingBuffer::new(QUEUE);
         let stop = Arc::new(AtomicBool::new(false));
         let published = Arc::new(AtomicU64::new(0));
@@ -133,9 +138,10 @@ impl Telemetry {
         })
     }
 
-    /// Whether every channel has a subscriber somewhere on the network.
+    /// Whether every per-cycle channel has a subscriber somewhere on the network (`/solver`
+    /// is not waited for: an LQR run never publishes it).
     pub fn watched(&self) -> bool {
-        self.publishers.iter().all(|p| {
+        self.publishers.cycle.iter().all(|p| {
             p.matching_status()
                 .wait()
                 .is_ok_and(|status| status.matching())
@@ -180,6 +186,25 @@ impl Drop for Telemetry {
     }
 }
 
+/// The publishers: one per per-cycle channel, in [`TOPICS`] order, and `/solver`'s, which only a
+/// run whose controller solves puts on.
+struct Publishers {
+    cycle: Vec<Publisher<'static>>,
+    solver: Publisher<'static>,
+}
+
+impl Publishers {
+    /// Puts `value` on `publisher`, counting it in `published` if the network took it.
+    fn put(publisher: &Publisher<'static>, value: &serde_json::Value, published: &AtomicU64) {
+        let Ok(bytes) = serde_json::to_vec(value) else {
+            return;
+        };
+        if publisher.put(bytes).wait().is_ok() {
+            published.fetch_add(1, Ordering::Release);
+        }
+    }
+}
+
 fn telemetry_publisher(
     session: &zenoh::Session,
     key: String,
@@ -197,7 +222,7 @@ fn telemetry_publisher(
 fn publish(
     mut records: rtrb::Consumer<CycleRecord>,
     mut json: RecordJson,
-    publishers: &[Publisher<'static>],
+    publishers: &Publishers,
     stop: &AtomicBool,
     published: &AtomicU64,
 ) {
@@ -205,12 +230,13 @@ fn publish(
         let stopping = stop.load(Ordering::Acquire);
         while let Ok(record) = records.pop() {
             let _ = json.encode(&record, |i, value| -> Result<(), ()> {
-                let bytes = serde_json::to_vec(value).map_err(|_| ())?;
-                if publishers[i].put(bytes).wait().is_ok() {
-                    published.fetch_add(1, Ordering::Release);
-                }
+                Publishers::put(&publishers.cycle[i], value, published);
                 Ok(())
             });
+            if let Some(solve) = &record.solver {
+                let value = solver_json(record.t_ns, record.cycle, solve);
+                Publishers::put(&publishers.solver, &value, published);
+            }
         }
         if stopping {
             return;

@@ -6,7 +6,7 @@
 //! | message   | bytes | fields (type × count)                                                       |
 //! |-----------|-------|-----------------------------------------------------------------------------|
 //! | state     | 176   | seq u64, stamp_ns u64, values f64×16, fresh u8×16, count u32, done u32, controller_id u64 |
-//! | command   | 236   | controller_id u64, seq u64, values f64×8, estimate f64×16, enable u32, rejected u32, readmitted u32, publisher u64×2 |
+//! | command   | 264   | controller_id u64, seq u64, values f64×8, estimate f64×16, enable u32, rejected u32, readmitted u32, publisher u64×2, solved u32, solver_iterations u32, solver_fallback u32, primal_residual f64, dual_residual f64 |
 //! | event     | 20    | cycle u64, kind u32, controller_id u64                                      |
 
 use crate::log::record::{MAX_ACTUATORS as NA, MAX_CHANNELS as NC};
@@ -15,8 +15,8 @@ use crate::transport::messages::{CommandMsg, EventMsg, StateMsg};
 /// Bytes of an encoded [`StateMsg`] (176: the table's counts are `MAX_CHANNELS` = 16 and
 /// `MAX_ACTUATORS` = 8).
 pub const STATE_BYTES: usize = 8 + 8 + 8 * NC + NC + 4 + 4 + 8;
-/// Bytes of an encoded [`CommandMsg`] (236).
-pub const COMMAND_BYTES: usize = 8 + 8 + 8 * NA + 8 * NC + 4 + 4 + 4 + 8 * 2;
+/// Bytes of an encoded [`CommandMsg`] (264).
+pub const COMMAND_BYTES: usize = 8 + 8 + 8 * NA + 8 * NC + 4 + 4 + 4 + 8 * 2 + 4 * 3 + 8 * 2;
 /// Bytes of an encoded [`EventMsg`].
 pub const EVENT_BYTES: usize = 8 + 4 + 8;
 
@@ -100,7 +100,11 @@ pub fn encode_command(m: &CommandMsg) -> Vec<u8> {
         .u32(m.rejected)
         .u32(m.readmitted)
         .u64(m.publisher[0])
-        .u64(m.publisher[1]);
+        .u64(m.publisher[1])
+        .u32(m.solved)
+        .u32(m.solver_iterations)
+        .u32(m.solver_fallback)
+        .f64s(&[m.primal_residual, m.dual_residual]);
     w.0
 }
 
@@ -119,6 +123,11 @@ pub fn decode_command(bytes: &[u8]) -> Option<CommandMsg> {
         rejected: r.u32(),
         readmitted: r.u32(),
         publisher: [r.u64(), r.u64()],
+        solved: r.u32(),
+        solver_iterations: r.u32(),
+        solver_fallback: r.u32(),
+        primal_residual: f64::from_le_bytes(r.take()),
+        dual_residual: f64::from_le_bytes(r.take()),
     })
 }
 
@@ -148,7 +157,7 @@ mod tests {
 
     #[test]
     fn the_sizes_are_the_documented_ones() {
-        assert_eq!((STATE_BYTES, COMMAND_BYTES, EVENT_BYTES), (176, 236, 20));
+        assert_eq!((STATE_BYTES, COMMAND_BYTES, EVENT_BYTES), (176, 264, 20));
     }
 
     #[test]
@@ -193,6 +202,11 @@ mod tests {
             rejected: 2,
             readmitted: 3,
             publisher: [0x0123_4567_89ab_cdef, 9],
+            solved: 1,
+            solver_iterations: 154,
+            solver_fallback: 0,
+            primal_residual: 1.5e-7,
+            dual_residual: -0.0,
         };
         command.values[7] = f64::NAN;
         let bytes = encode_command(&command);
@@ -214,6 +228,9 @@ mod tests {
             (42, command.seq, 1, 2, 3)
         );
         assert_eq!(back.publisher, command.publisher);
+        assert_eq!(back.solve(), command.solve());
+        assert_eq!(back.solve().map(|s| s.iterations), Some(154));
+        assert_eq!(back.dual_residual.to_bits(), (-0.0f64).to_bits());
 
         let event = EventMsg {
             cycle: 9,
