@@ -7,123 +7,16 @@
 //! The client is tests/live/foxglove_client.py on `websockets` (tests/live/run.sh installs it);
 //! without it the tests that need it print why and pass, unless `UPRIGHT_REQUIRE_PEERS` is set.
 
-use serde_json::Value;
-use std::io::{BufRead, BufReader};
-use std::path::{Path, PathBuf};
-use std::process::{Child, Command, Output, Stdio};
+mod common_cli;
+mod common_live;
 
-const UPRIGHT: &str = env!("CARGO_BIN_EXE_upright");
+use common_cli::{root, text, upright, Scratch};
+use common_live::{client_run, log_messages, number};
+use std::path::Path;
 
-fn root() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-}
-
-fn python() -> PathBuf {
-    if let Some(p) = std::env::var_os("UPRIGHT_LIVE_PYTHON") {
-        return p.into();
-    }
-    let venv = root().join("target/venv-live/bin/python");
-    if venv.exists() {
-        venv
-    } else {
-        "python3".into()
-    }
-}
-
-/// The Python that runs the client, or a skip (a failure when peers are required).
-fn client_ready(test: &str) -> Option<PathBuf> {
-    let python = python();
-    let ok = Command::new(&python)
-        .args(["-c", "import websockets"])
-        .output()
-        .is_ok_and(|o| o.status.success());
-    if !ok {
-        assert!(
-            std::env::var_os("UPRIGHT_REQUIRE_PEERS").is_none(),
-            "UPRIGHT_REQUIRE_PEERS is set but {} cannot import websockets",
-            python.display()
-        );
-        eprintln!(
-            "SKIPPED {test}: {} cannot import websockets; run tests/live/run.sh",
-            python.display()
-        );
-        return None;
-    }
-    Some(python)
-}
-
-fn scratch(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("upright-livehw-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).expect("scratch dir");
-    dir
-}
-
-fn text(bytes: &[u8]) -> String {
-    String::from_utf8_lossy(bytes).into_owned()
-}
-
-/// `upright run --robot robot` with `extra` flags (a `--live` among them) in lockstep; returns
-/// it and the port its live view listens on. Its stderr is drained by a thread from then on.
-fn start_run(robot: &str, logs: &Path, extra: &[&str]) -> (Child, u16) {
-    let mut child = Command::new(UPRIGHT)
-        .args(["run", "--robot", robot, "--log"])
-        .arg(logs)
-        .args(extra)
-        .current_dir(root())
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .expect("start upright run");
-    let mut stderr = BufReader::new(child.stderr.take().expect("stderr"));
-    let mut line = String::new();
-    let mut port = None;
-    while stderr.read_line(&mut line).expect("read stderr") > 0 {
-        if let Some(at) = line.find("live view on ws://") {
-            let addr = line[at + "live view on ws://".len()..].split(' ').next();
-            port = addr.and_then(|a| a.rsplit(':').next()?.parse().ok());
-            break;
-        }
-        line.clear();
-    }
-    std::thread::spawn(move || std::io::copy(&mut stderr, &mut std::io::sink()));
-    (child, port.expect("upright says where it listens"))
-}
-
-/// The client in `mode` against a run of `robot` with `flags`, held until the client
-/// subscribed (`--live-wait 1`): the client's JSON and the run's output.
-fn client_run(mode: &str, robot: &str, logs: &Path, flags: &[&str]) -> Option<(Value, Output)> {
-    let python = client_ready(mode)?;
-    let mut args = vec!["--live", "127.0.0.1:0", "--live-wait", "1"];
-    args.extend_from_slice(flags);
-    let (run, port) = start_run(robot, logs, &args);
-    let client = Command::new(python)
-        .arg(root().join("tests/live/foxglove_client.py"))
-        .args([mode, &port.to_string()])
-        .output()
-        .expect("run the client");
-    let out = run.wait_with_output().expect("wait for upright run");
-    assert!(client.status.success(), "client: {}", text(&client.stderr));
-    let json = serde_json::from_slice(&client.stdout).expect("client's JSON");
-    Some((json, out))
-}
-
-/// Every message of `topic` in the run's log, as JSON.
-fn log_messages(logs: &Path, topic: &str) -> Vec<Value> {
-    let file = std::fs::read_dir(logs)
-        .expect("log dir")
-        .filter_map(Result::ok)
-        .map(|e| e.path())
-        .find(|p| p.extension().is_some_and(|e| e == "mcap"))
-        .expect("one log file");
-    let contents = upright::log::read_log(&file).expect("read log");
-    contents.channels.get(topic).map_or_else(Vec::new, |c| {
-        c.messages.iter().cloned().map(Value::Object).collect()
-    })
-}
-
-fn number(v: &Value) -> f64 {
-    v.as_f64().unwrap_or_else(|| panic!("a number: {v}"))
+/// A fresh folder for one test, removed when the test passes.
+fn scratch(name: &str) -> Scratch {
+    Scratch::new("livehw", name)
 }
 
 #[test]
@@ -135,13 +28,7 @@ fn a_hardware_node_serves_its_limits_and_stop_and_applies_them_between_cycles() 
         return;
     };
     let stdout = text(&out.stdout);
-    assert_eq!(client["capabilities"], serde_json::json!(["parameters"]));
-    let names: Vec<&str> = client["parameters"]["parameters"]
-        .as_array()
-        .expect("parameters")
-        .iter()
-        .filter_map(|p| p["name"].as_str())
-        .collect();
+    let names = common_live::offered_parameters(&client);
     assert_eq!(
         names,
         ["safety.tilt_limit", "actuators.belt_current.limit", "stop"]
@@ -167,12 +54,7 @@ fn a_hardware_node_serves_its_limits_and_stop_and_applies_them_between_cycles() 
     );
 
     let notes = log_messages(&logs, "/parameters");
-    let note = |name: &str, from_config: bool| {
-        notes
-            .iter()
-            .find(|n| n["name"] == name && (n["source"] == "config") == from_config)
-            .unwrap_or_else(|| panic!("a note of {name} in {notes:?}"))
-    };
+    let note = |name: &str, from_config: bool| common_live::note(&notes, name, from_config);
     let initial = note("actuators.belt_current.limit", true);
     assert_eq!(number(&initial["cycle"]), 0.0);
     let file_limit = number(&initial["value"]);
@@ -199,7 +81,6 @@ fn a_hardware_node_serves_its_limits_and_stop_and_applies_them_between_cycles() 
         (number(&last["cycle"]) as usize, &last["reason"]),
         (s, &"estop".into())
     );
-    let _ = std::fs::remove_dir_all(&logs);
 }
 
 /// `robots/cartpole.toml` with `extra` appended (its URDF copied beside it), in `dir`.
@@ -242,7 +123,6 @@ fn the_robot_files_live_read_only_makes_any_live_server_read_only() {
         assert_eq!(out.status.code(), Some(0), "{}", text(&out.stdout));
         assert_eq!(log_messages(&logs, "/timing").len(), 2000, "{transport}");
     }
-    let _ = std::fs::remove_dir_all(&dir);
 }
 
 #[test]
@@ -260,9 +140,8 @@ fn a_bad_live_key_or_value_is_named_by_file_and_line() {
         ),
     ] {
         let (robot, line) = cartpole_with(&dir, extra);
-        let out = Command::new(UPRIGHT)
+        let out = upright()
             .args(["run", "--robot", &robot, "--duration", "0.1", "--log", &log])
-            .current_dir(root())
             .output()
             .expect("run");
         let stderr = text(&out.stderr);
@@ -273,5 +152,4 @@ fn a_bad_live_key_or_value_is_named_by_file_and_line() {
         );
         assert!(stderr.contains(expected), "{extra}: {stderr}");
     }
-    let _ = std::fs::remove_dir_all(&dir);
 }

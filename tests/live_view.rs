@@ -10,93 +10,30 @@
 //! Without a Python that imports `websockets` the tests print why and pass without running,
 //! unless `UPRIGHT_REQUIRE_PEERS` is set (as scripts/test.sh does), when they fail.
 
+mod common_cli;
+mod common_live;
+
+use common_cli::{only_log, text, upright, Scratch};
+use common_live::{
+    client_run, client_script, log_messages, note, number, spawn_run, start_live_run,
+};
 use serde_json::Value;
 use std::collections::BTreeMap;
-use std::io::{BufRead, BufReader};
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::{Child, Command, Stdio};
 
-const UPRIGHT: &str = env!("CARGO_BIN_EXE_upright");
 /// The per-cycle channels of the log; `/log_stats` is written once as the file closes.
 const CYCLE_TOPICS: [&str; 5] = ["/sensors", "/estimate", "/command", "/timing", "/safety"];
+const CARTPOLE: &str = "robots/cartpole.toml";
 
-fn python() -> PathBuf {
-    if let Some(p) = std::env::var_os("UPRIGHT_LIVE_PYTHON") {
-        return p.into();
-    }
-    let venv = Path::new(env!("CARGO_MANIFEST_DIR")).join("target/venv-live/bin/python");
-    if venv.exists() {
-        venv
-    } else {
-        "python3".into()
-    }
-}
-
-/// Whether the client can run; without it, a skip unless peers are required.
-fn client_ready(test: &str) -> Option<PathBuf> {
-    let python = python();
-    let ok = Command::new(&python)
-        .args(["-c", "import websockets"])
-        .output()
-        .is_ok_and(|o| o.status.success());
-    if !ok {
-        assert!(
-            std::env::var_os("UPRIGHT_REQUIRE_PEERS").is_none(),
-            "UPRIGHT_REQUIRE_PEERS is set but {} cannot import websockets",
-            python.display()
-        );
-        eprintln!(
-            "SKIPPED {test}: {} cannot import websockets; run tests/live/run.sh",
-            python.display()
-        );
-        return None;
-    }
-    Some(python)
-}
-
-fn client_script() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/live/foxglove_client.py")
-}
-
-fn scratch(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("upright-live-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).expect("scratch dir");
-    dir
-}
-
-/// Starts `upright run` on the cart-pole in lockstep with `extra` flags; with `--live`, returns
-/// the port it says it listens on. Its stderr is drained by a thread from then on.
-fn start_run(logs: &Path, extra: &[&str]) -> (Child, Option<u16>) {
-    let mut child = Command::new(UPRIGHT)
-        .args(["run", "--robot", "robots/cartpole.toml", "--log"])
-        .arg(logs)
-        .args(extra)
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .expect("start upright run");
-    let mut port = None;
-    if extra.contains(&"--live") {
-        let mut stderr = BufReader::new(child.stderr.take().expect("stderr"));
-        let mut line = String::new();
-        while stderr.read_line(&mut line).expect("read stderr") > 0 {
-            if let Some(at) = line.find("live view on ws://") {
-                let addr = line[at + "live view on ws://".len()..].split(' ').next();
-                port = addr.and_then(|a| a.rsplit(':').next()?.parse().ok());
-                break;
-            }
-            line.clear();
-        }
-        std::thread::spawn(move || std::io::copy(&mut stderr, &mut std::io::sink()));
-    }
-    (child, port)
+/// A fresh folder for one test, removed when the test passes.
+fn scratch(name: &str) -> Scratch {
+    Scratch::new("live", name)
 }
 
 fn finish(child: Child) -> String {
     let out = child.wait_with_output().expect("wait for upright run");
-    let stdout = String::from_utf8_lossy(&out.stdout).into_owned();
+    let stdout = text(&out.stdout);
     assert!(out.status.success(), "upright run failed: {stdout}");
     stdout
 }
@@ -113,12 +50,7 @@ struct LogChannel {
 }
 
 fn read_mcap(logs: &Path) -> BTreeMap<String, LogChannel> {
-    let file = std::fs::read_dir(logs)
-        .expect("log dir")
-        .filter_map(Result::ok)
-        .map(|e| e.path())
-        .find(|p| p.extension().is_some_and(|e| e == "mcap"))
-        .expect("one log file");
+    let file = only_log(logs);
     let bytes = std::fs::read(&file).expect("read log");
     let decoded = upright::log::read_log(&file).expect("upright reads its log");
     let mut channels = BTreeMap::new();
@@ -168,36 +100,14 @@ fn count_before(text: &str, word: &str) -> u64 {
 
 #[test]
 fn a_live_client_receives_every_channel_with_the_logs_schemas_and_counts() {
-    let Some(python) = client_ready("live_view") else {
-        return;
-    };
     let logs = scratch("read");
     // The client's queue holds the whole run (2000 cycles): however slowly the client is
     // scheduled, nothing is dropped for it.
-    let (run, port) = start_run(
-        &logs,
-        &[
-            "--live",
-            "127.0.0.1:0",
-            "--live-wait",
-            "1",
-            "--live-backlog",
-            "2000",
-        ],
-    );
-    let port = port.expect("upright says where it listens");
-    let client = Command::new(python)
-        .arg(client_script())
-        .args(["read", &port.to_string()])
-        .output()
-        .expect("run the client");
-    let stdout = finish(run);
-    assert!(
-        client.status.success(),
-        "client: {}",
-        String::from_utf8_lossy(&client.stderr)
-    );
-    let live: Value = serde_json::from_slice(&client.stdout).expect("client's JSON");
+    let Some((live, run)) = client_run("read", CARTPOLE, &logs, &["--live-backlog", "2000"]) else {
+        return;
+    };
+    let stdout = text(&run.stdout);
+    assert!(run.status.success(), "upright run failed: {stdout}");
     let log = read_mcap(&logs);
     assert_eq!(live["server"], "upright cartpole");
     for topic in CYCLE_TOPICS {
@@ -237,7 +147,6 @@ fn a_live_client_receives_every_channel_with_the_logs_schemas_and_counts() {
     assert_eq!(count_before(line, "records"), 2000, "{line}");
     assert_eq!(count_before(line, "dropped"), 0, "{line}");
     assert_eq!(count_before(line, "lost"), 0, "{line}");
-    let _ = std::fs::remove_dir_all(&logs);
 }
 
 /// The lines of a summary that the run's physics and controller decide (not its wall time,
@@ -262,12 +171,17 @@ fn figures(stdout: &str) -> Vec<String> {
 
 #[test]
 fn a_stalled_client_loses_messages_counted_and_the_loop_does_not_notice() {
-    let Some(python) = client_ready("live_view") else {
+    let Some(python) = common_live::client_ready("live_view") else {
         return;
     };
     let logs = scratch("stall");
-    let alone = finish(start_run(&logs.join("alone"), &["--duration", "30"]).0);
-    let (run, port) = start_run(
+    let alone = finish(spawn_run(
+        CARTPOLE,
+        &logs.join("alone"),
+        &["--duration", "30"],
+    ));
+    let (run, port) = start_live_run(
+        CARTPOLE,
         &logs.join("watched"),
         &[
             "--duration",
@@ -280,7 +194,6 @@ fn a_stalled_client_loses_messages_counted_and_the_loop_does_not_notice() {
             "64",
         ],
     );
-    let port = port.expect("upright says where it listens");
     let mut stalled = Command::new(python)
         .arg(client_script())
         .args(["stall", &port.to_string()])
@@ -311,7 +224,6 @@ fn a_stalled_client_loses_messages_counted_and_the_loop_does_not_notice() {
     assert!(of >= 4 * 4096, "{line}");
     assert!(lost > of / 2, "{line}");
     assert_eq!(lost, of - got, "{line}");
-    let _ = std::fs::remove_dir_all(&logs);
 }
 
 #[test]
@@ -328,60 +240,23 @@ fn a_bad_live_address_is_refused_naming_the_flag() {
             "--live-backlog: 0: expected at least 1 cycle",
         ),
     ] {
-        let out = Command::new(UPRIGHT)
-            .args(["run", "--robot", "robots/cartpole.toml"])
+        let out = upright()
+            .args(["run", "--robot", CARTPOLE])
             .args(flags)
-            .current_dir(env!("CARGO_MANIFEST_DIR"))
             .output()
             .expect("run upright");
-        let stderr = String::from_utf8_lossy(&out.stderr);
+        let stderr = text(&out.stderr);
         assert_eq!(out.status.code(), Some(1), "{flags:?}: {stderr}");
         assert!(stderr.contains(expected), "{flags:?}: {stderr}");
     }
-}
-
-/// Every message of `topic` in the run's log, as JSON, read by upright's log reader (whatever
-/// the encoding of the per-cycle channels).
-fn log_messages(logs: &Path, topic: &str) -> Vec<Value> {
-    let file = std::fs::read_dir(logs)
-        .expect("log dir")
-        .filter_map(Result::ok)
-        .map(|e| e.path())
-        .find(|p| p.extension().is_some_and(|e| e == "mcap"))
-        .expect("one log file");
-    let contents = upright::log::read_log(&file).expect("read log");
-    contents.channels.get(topic).map_or_else(Vec::new, |c| {
-        c.messages.iter().cloned().map(Value::Object).collect()
-    })
 }
 
 /// Runs the client in `mode` against a cart-pole run started with `flags` (the run's
 /// `--live-wait 1` holds the loop until the client subscribed); returns the client's JSON, the
 /// run's exit code and its stdout.
 fn tuning_run(mode: &str, logs: &Path, flags: &[&str]) -> Option<(Value, Option<i32>, String)> {
-    let python = client_ready("live_view")?;
-    let mut args = vec!["--live", "127.0.0.1:0", "--live-wait", "1"];
-    args.extend_from_slice(flags);
-    let (run, port) = start_run(logs, &args);
-    let port = port.expect("upright says where it listens");
-    let client = Command::new(python)
-        .arg(client_script())
-        .args([mode, &port.to_string()])
-        .output()
-        .expect("run the client");
-    let out = run.wait_with_output().expect("wait for upright run");
-    assert!(
-        client.status.success(),
-        "client: {}",
-        String::from_utf8_lossy(&client.stderr)
-    );
-    let json = serde_json::from_slice(&client.stdout).expect("client's JSON");
-    let stdout = String::from_utf8_lossy(&out.stdout).into_owned();
-    Some((json, out.status.code(), stdout))
-}
-
-fn number(v: &Value) -> f64 {
-    v.as_f64().unwrap_or_else(|| panic!("a number: {v}"))
+    let (json, out) = client_run(mode, CARTPOLE, logs, flags)?;
+    Some((json, out.status.code(), text(&out.stdout)))
 }
 
 #[test]
@@ -391,13 +266,7 @@ fn a_client_sets_a_weight_and_a_limit_between_cycles_and_the_stop_latch_ends_the
     let Some((client, code, stdout)) = tuning_run("tune", &logs, &["--duration", "3000"]) else {
         return;
     };
-    assert_eq!(client["capabilities"], serde_json::json!(["parameters"]));
-    let names: Vec<&str> = client["parameters"]["parameters"]
-        .as_array()
-        .expect("parameters")
-        .iter()
-        .filter_map(|p| p["name"].as_str())
-        .collect();
+    let names = common_live::offered_parameters(&client);
     assert_eq!(
         names,
         [
@@ -453,12 +322,7 @@ fn a_client_sets_a_weight_and_a_limit_between_cycles_and_the_stop_latch_ends_the
     // The log: the starting values at cycle 0, then the client's change at one cycle, the gain
     // in force with each.
     let notes = log_messages(&logs, "/parameters");
-    let at = |name: &str, source_config: bool| {
-        notes
-            .iter()
-            .find(|n| n["name"] == name && (n["source"] == "config") == source_config)
-            .unwrap_or_else(|| panic!("a note of {name} in {notes:?}"))
-    };
+    let at = |name: &str, from_config: bool| note(&notes, name, from_config);
     let initial = at("lqr.q_diag[0]", true);
     assert_eq!(
         (number(&initial["cycle"]), number(&initial["value"])),
@@ -519,7 +383,6 @@ fn a_client_sets_a_weight_and_a_limit_between_cycles_and_the_stop_latch_ends_the
         (number(&last["cycle"]) as usize, &last["reason"]),
         (s, &"estop".into())
     );
-    let _ = std::fs::remove_dir_all(&logs);
 }
 
 #[test]
@@ -546,5 +409,4 @@ fn a_read_only_live_server_offers_no_parameters_and_refuses_sets() {
             .all(|n| n["source"] == "config" && n["cycle"] == 0),
         "{notes:?}"
     );
-    let _ = std::fs::remove_dir_all(&logs);
 }

@@ -3,85 +3,38 @@
 //! plain mode follows the run to its last cycle. No timing is involved: `--live-wait 1` holds
 //! the loop until the monitor has subscribed, and its queue holds the whole run.
 
-use std::collections::BTreeMap;
+mod common_cli;
+mod common_live;
+
+use common_cli::{text, upright, Scratch};
+use common_live::{
+    assert_cartpole_line_is_the_logs, cartpole_once_line, fields, live_port, log_of, spawn_run,
+};
 use std::io::{BufRead, BufReader};
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::{Child, Command, Output, Stdio};
 
-const UPRIGHT: &str = env!("CARGO_BIN_EXE_upright");
-
-fn scratch(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("upright-monitor-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).expect("scratch dir");
-    dir
+/// A fresh folder for one test, removed when the test passes.
+fn scratch(name: &str) -> Scratch {
+    Scratch::new("monitor", name)
 }
 
 /// A cart-pole run in lockstep serving its live view on a free port, held until a client
 /// subscribed; returns it and the port.
 fn start_run(logs: &Path) -> (Child, u16) {
-    let mut child = Command::new(UPRIGHT)
-        .args(["run", "--robot", "robots/cartpole.toml", "--log"])
-        .arg(logs)
-        .args(["--live", "127.0.0.1:0", "--live-wait", "1"])
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .expect("start upright run");
-    let mut stderr = BufReader::new(child.stderr.take().expect("stderr"));
-    let mut line = String::new();
-    let mut port = None;
-    while stderr.read_line(&mut line).expect("read stderr") > 0 {
-        if let Some(at) = line.find("live view on ws://") {
-            let addr = line[at + "live view on ws://".len()..].split(' ').next();
-            port = addr.and_then(|a| a.rsplit(':').next()?.parse().ok());
-            break;
-        }
-        line.clear();
-    }
-    std::thread::spawn(move || std::io::copy(&mut stderr, &mut std::io::sink()));
-    (child, port.expect("upright says where it listens"))
+    common_live::start_live_run(
+        "robots/cartpole.toml",
+        logs,
+        &["--live", "127.0.0.1:0", "--live-wait", "1"],
+    )
 }
 
 fn monitor(port: u16, flags: &[&str]) -> Output {
-    Command::new(UPRIGHT)
+    upright()
         .args(["monitor", "--live", &format!("127.0.0.1:{port}")])
         .args(flags)
         .output()
         .expect("run upright monitor")
-}
-
-/// The `key=value` words of a monitor line (`pitch(NAME)=v` as `pitch(NAME)`).
-fn fields(line: &str) -> BTreeMap<String, String> {
-    line.split_whitespace()
-        .filter_map(|w| w.split_once('='))
-        .map(|(k, v)| (k.to_string(), v.to_string()))
-        .collect()
-}
-
-fn number(fields: &BTreeMap<String, String>, key: &str) -> f64 {
-    fields
-        .get(key)
-        .and_then(|v| v.parse().ok())
-        .unwrap_or_else(|| panic!("a number {key} in {fields:?}"))
-}
-
-/// The run's log, read by upright's reader.
-fn log_of(logs: &Path) -> upright::log::LogContents {
-    let file = std::fs::read_dir(logs)
-        .expect("log dir")
-        .filter_map(Result::ok)
-        .map(|e| e.path())
-        .find(|p| p.extension().is_some_and(|e| e == "mcap"))
-        .expect("one log file");
-    upright::log::read_log(&file).expect("read log")
-}
-
-fn value_at(log: &upright::log::LogContents, topic: &str, field: &str, cycle: usize) -> f64 {
-    log.channels[topic]
-        .column(field)
-        .unwrap_or_else(|| panic!("{topic}.{field}"))[cycle]
 }
 
 #[test]
@@ -91,38 +44,11 @@ fn monitor_once_prints_the_runs_rate_pitch_command_and_safety() {
     let out = monitor(port, &["--once", "--robot", "cartpole"]);
     let run = run.wait_with_output().expect("wait for the run");
     assert!(run.status.success());
-    let stdout = String::from_utf8_lossy(&out.stdout);
-    assert!(
-        out.status.success(),
-        "{stdout} {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let lines: Vec<&str> = stdout.lines().collect();
-    assert_eq!(lines.len(), 1, "{stdout}");
-    let f = fields(lines[0]);
-    assert_eq!(f["robot"], "cartpole");
     // Lockstep: cycles per second of run time is the config's 200 Hz exactly.
-    assert_eq!(f["rate_hz"], "200.0");
-    assert_eq!(f["safety"], "armed");
-    assert_eq!(f["lost"], "0");
-    assert!(lines[0].contains(" enabled "), "{stdout}");
-    let cycle = number(&f, "cycle") as usize;
+    let (f, cycle, stdout) = cartpole_once_line(&out);
     assert!(cycle >= 9, "{stdout}");
     // What it printed is the log's at that cycle.
-    let log = log_of(&logs);
-    let t = value_at(&log, "/timing", "t", cycle);
-    assert!((number(&f, "t") - t).abs() <= 5e-4, "{stdout}: t {t}");
-    let pitch = value_at(&log, "/estimate", "pole_angle", cycle);
-    assert!(
-        (number(&f, "pitch(pole_angle)") - pitch).abs() <= 5e-6,
-        "{stdout}: pole_angle {pitch}"
-    );
-    let applied = value_at(&log, "/command", "applied_belt_current", cycle);
-    assert!(
-        (number(&f, "belt_current") - applied).abs() <= 5e-5,
-        "{stdout}: applied {applied}"
-    );
-    let _ = std::fs::remove_dir_all(&logs);
+    assert_cartpole_line_is_the_logs(&f, &log_of(&logs), cycle, &stdout);
 }
 
 #[test]
@@ -132,7 +58,7 @@ fn monitor_plain_follows_the_run_to_its_last_cycle() {
     // No --plain: its output is a pipe, not a terminal, so it prints plain lines.
     let out = monitor(port, &[]);
     assert!(run.wait_with_output().expect("wait").status.success());
-    let stdout = String::from_utf8_lossy(&out.stdout);
+    let stdout = text(&out.stdout);
     assert!(out.status.success(), "{stdout}");
     assert!(
         !stdout.contains('\x1b'),
@@ -144,7 +70,6 @@ fn monitor_plain_follows_the_run_to_its_last_cycle() {
         (last["cycle"].as_str(), last["lost"].as_str()),
         ("1999", "0")
     );
-    let _ = std::fs::remove_dir_all(&logs);
 }
 
 #[test]
@@ -152,7 +77,7 @@ fn monitor_refuses_another_robot_and_an_absent_server() {
     let logs = scratch("other");
     let (run, port) = start_run(&logs);
     let out = monitor(port, &["--once", "--robot", "bbot"]);
-    let stderr = String::from_utf8_lossy(&out.stderr);
+    let stderr = text(&out.stderr);
     assert_eq!(out.status.code(), Some(1), "{stderr}");
     assert!(
         stderr.contains("serves `cartpole`, not `bbot` (--robot)"),
@@ -162,10 +87,9 @@ fn monitor_refuses_another_robot_and_an_absent_server() {
     let out = monitor(port, &["--once"]);
     assert!(out.status.success());
     assert!(run.wait_with_output().expect("wait").status.success());
-    let _ = std::fs::remove_dir_all(&logs);
     // Nothing listens on the port once the run is over.
     let out = monitor(port, &["--once"]);
-    let stderr = String::from_utf8_lossy(&out.stderr);
+    let stderr = text(&out.stderr);
     assert_eq!(out.status.code(), Some(1), "{stderr}");
     assert!(stderr.contains("cannot connect to 127.0.0.1:"), "{stderr}");
 }
@@ -174,39 +98,20 @@ fn monitor_refuses_another_robot_and_an_absent_server() {
 fn ctrl_c_ends_the_monitor_cleanly_with_its_last_line() {
     let logs = scratch("sigint");
     // A long run: it waits for the monitor, then runs until this test stops it.
-    let mut run = Command::new(UPRIGHT)
-        .args(["run", "--robot", "robots/cartpole.toml", "--log"])
-        .arg(&logs)
-        .args([
+    let mut run = spawn_run(
+        "robots/cartpole.toml",
+        &logs,
+        &[
             "--duration",
             "3000",
             "--live",
             "127.0.0.1:0",
             "--live-wait",
             "1",
-        ])
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
-        .stdout(Stdio::null())
-        .stderr(Stdio::piped())
-        .spawn()
-        .expect("start upright run");
-    let mut stderr = BufReader::new(run.stderr.take().expect("stderr"));
-    let mut line = String::new();
-    let port: u16 = loop {
-        line.clear();
-        assert!(
-            stderr.read_line(&mut line).expect("stderr") > 0,
-            "no live line"
-        );
-        if let Some(at) = line.find("live view on ws://") {
-            let addr = line[at + "live view on ws://".len()..].split(' ').next();
-            break addr
-                .and_then(|a| a.rsplit(':').next()?.parse().ok())
-                .expect("port");
-        }
-    };
-    std::thread::spawn(move || std::io::copy(&mut stderr, &mut std::io::sink()));
-    let mut watcher = Command::new(UPRIGHT)
+        ],
+    );
+    let port = live_port(&mut run).expect("no live line");
+    let mut watcher = upright()
         .args(["monitor", "--plain", "--live", &format!("127.0.0.1:{port}")])
         .stdout(Stdio::piped())
         .spawn()
@@ -230,5 +135,4 @@ fn ctrl_c_ends_the_monitor_cleanly_with_its_last_line() {
     assert_eq!(last["robot"], "cartpole");
     interrupt(run.id());
     assert_eq!(run.wait().expect("run exits").code(), Some(130));
-    let _ = std::fs::remove_dir_all(&logs);
 }

@@ -5,17 +5,19 @@
 //! `--zenoh-telemetry-wait` holds the run's loop until the monitor has subscribed, the run is in
 //! lockstep, and Zenoh over TCP delivers in order.
 
-use std::collections::BTreeMap;
-use std::path::{Path, PathBuf};
-use std::process::{Child, Command, Output, Stdio};
+mod common_cli;
+mod common_live;
 
-const UPRIGHT: &str = env!("CARGO_BIN_EXE_upright");
+use common_cli::{text, upright, Scratch};
+use common_live::{
+    assert_cartpole_line_is_the_logs, cartpole_once_line, fields, log_of, spawn_run,
+};
+use std::path::Path;
+use std::process::{Child, Output};
 
-fn scratch(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("upright-mzenoh-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).expect("scratch dir");
-    dir
+/// A fresh folder for one test, removed when the test passes.
+fn scratch(name: &str) -> Scratch {
+    Scratch::new("mzenoh", name)
 }
 
 /// A loopback endpoint on a port that was free a moment ago.
@@ -27,21 +29,23 @@ fn free_endpoint() -> String {
 /// A 5 s cart-pole run (1000 cycles at 200 Hz) in lockstep over Zenoh, its hardware node also
 /// listening on `endpoint` and holding its loop until the telemetry has a subscriber.
 fn start_run(logs: &Path, endpoint: &str) -> Child {
-    Command::new(UPRIGHT)
-        .args(["run", "--robot", "robots/cartpole.toml", "--log"])
-        .arg(logs)
-        .args(["--duration", "5", "--transport", "zenoh", "--zenoh-listen"])
-        .arg(endpoint)
-        .arg("--zenoh-telemetry-wait")
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .expect("start upright run")
+    spawn_run(
+        "robots/cartpole.toml",
+        logs,
+        &[
+            "--duration",
+            "5",
+            "--transport",
+            "zenoh",
+            "--zenoh-listen",
+            endpoint,
+            "--zenoh-telemetry-wait",
+        ],
+    )
 }
 
 fn monitor(endpoint: &str, flags: &[&str]) -> Output {
-    Command::new(UPRIGHT)
+    upright()
         .args([
             "monitor",
             "--transport",
@@ -52,42 +56,6 @@ fn monitor(endpoint: &str, flags: &[&str]) -> Output {
         .args(flags)
         .output()
         .expect("run upright monitor")
-}
-
-fn text(bytes: &[u8]) -> String {
-    String::from_utf8_lossy(bytes).into_owned()
-}
-
-/// The `key=value` words of a monitor line (`pitch(NAME)=v` as `pitch(NAME)`).
-fn fields(line: &str) -> BTreeMap<String, String> {
-    line.split_whitespace()
-        .filter_map(|w| w.split_once('='))
-        .map(|(k, v)| (k.to_string(), v.to_string()))
-        .collect()
-}
-
-fn number(fields: &BTreeMap<String, String>, key: &str) -> f64 {
-    fields
-        .get(key)
-        .and_then(|v| v.parse().ok())
-        .unwrap_or_else(|| panic!("a number {key} in {fields:?}"))
-}
-
-/// The run's log (the hardware node writes it), read by upright's reader.
-fn log_of(logs: &Path) -> upright::log::LogContents {
-    let file = std::fs::read_dir(logs)
-        .expect("log dir")
-        .filter_map(Result::ok)
-        .map(|e| e.path())
-        .find(|p| p.extension().is_some_and(|e| e == "mcap"))
-        .expect("one log file");
-    upright::log::read_log(&file).expect("read log")
-}
-
-fn value_at(log: &upright::log::LogContents, topic: &str, field: &str, cycle: usize) -> f64 {
-    log.channels[topic]
-        .column(field)
-        .unwrap_or_else(|| panic!("{topic}.{field}"))[cycle]
 }
 
 fn finished(run: Child) -> Output {
@@ -107,35 +75,12 @@ fn monitor_once_over_zenoh_prints_the_runs_rate_pitch_command_and_safety() {
     let run = start_run(&logs, &endpoint);
     let out = monitor(&endpoint, &["--once", "--robot", "cartpole"]);
     finished(run);
-    let stdout = text(&out.stdout);
-    assert!(out.status.success(), "{stdout} {}", text(&out.stderr));
-    let lines: Vec<&str> = stdout.lines().collect();
-    assert_eq!(lines.len(), 1, "{stdout}");
-    let f = fields(lines[0]);
-    assert_eq!(f["robot"], "cartpole");
     // Lockstep: cycles per second of run time is the config's 200 Hz exactly, though only
-    // every 10th cycle is published.
-    assert_eq!(f["rate_hz"], "200.0");
-    assert_eq!(f["safety"], "armed");
-    assert_eq!(f["lost"], "0", "the decimation is not a loss: {stdout}");
-    assert!(lines[0].contains(" enabled "), "{stdout}");
-    let cycle = number(&f, "cycle") as usize;
+    // every 10th cycle is published (and the decimation is not a loss).
+    let (f, cycle, stdout) = cartpole_once_line(&out);
     // The 10th /timing message of a stream of every 10th cycle from cycle 0.
     assert_eq!(cycle, 90, "{stdout}");
-    let log = log_of(&logs);
-    let t = value_at(&log, "/timing", "t", cycle);
-    assert!((number(&f, "t") - t).abs() <= 5e-4, "{stdout}: t {t}");
-    let pitch = value_at(&log, "/estimate", "pole_angle", cycle);
-    assert!(
-        (number(&f, "pitch(pole_angle)") - pitch).abs() <= 5e-6,
-        "{stdout}: pole_angle {pitch}"
-    );
-    let applied = value_at(&log, "/command", "applied_belt_current", cycle);
-    assert!(
-        (number(&f, "belt_current") - applied).abs() <= 5e-5,
-        "{stdout}: applied {applied}"
-    );
-    let _ = std::fs::remove_dir_all(&logs);
+    assert_cartpole_line_is_the_logs(&f, &log_of(&logs), cycle, &stdout);
 }
 
 #[test]
@@ -162,7 +107,6 @@ fn monitor_plain_over_zenoh_follows_the_run_to_its_last_published_cycle() {
         summary.contains("telemetry: 100 records queued, 0 dropped"),
         "{summary}"
     );
-    let _ = std::fs::remove_dir_all(&logs);
 }
 
 #[test]
@@ -181,7 +125,6 @@ fn monitor_over_zenoh_refuses_another_robot_and_reports_no_telemetry() {
     assert!(out.status.success(), "{}", text(&out.stderr));
     assert!(text(&out.stdout).starts_with("robot=cartpole "));
     finished(run);
-    let _ = std::fs::remove_dir_all(&logs);
     // Nothing publishes there once the run is over.
     let out = monitor(&endpoint, &["--once"]);
     let stderr = text(&out.stderr);

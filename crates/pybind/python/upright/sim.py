@@ -37,8 +37,58 @@ from typing import Any, Dict, List, Tuple, Union
 from ._upright import sim as _sim
 
 Robot = _sim.Robot
-Bbot = _sim.Bbot
-Doggo = _sim.Doggo
+
+
+class Bbot(_sim._Builtin):
+    """Bbot on its two XM430 wheels (PWM mode), an IMU and the wheel speeds: the robot file
+    ``robots/bbot.toml`` (and ``bbot.urdf``, shipped in the package) at 80 Hz, simulated as any
+    robot file is.
+
+    Sensors: pitch, pitch_rate, yaw_rate, wheel_velocity_left, wheel_velocity_right. Commands:
+    Goal PWM left, right (±885 = ±100 %), or one PWM for both. State: [wheel_angle, pitch,
+    wheel_rate, pitch_rate, voltage]. Keyword arguments: ``control_hz`` (80),
+    ``max_physics_dt`` (1e-3), ``seed``, ``initial_pitch``, ``declared`` (False), input effects
+    ``deadband``, ``saturation``, ``backlash``, ``delay`` (samples), ``lag`` (s), sensor effects
+    ``sensor_noise`` (std), ``sensor_bias``, ``quantization``, ``spikes`` ((probability,
+    magnitude)), ``transport`` ((latency s, loss)), ``friction`` (N·m, or {coulomb, viscous,
+    smoothing}), ``com_offset`` ((x, y, z) m). A number applies to every channel, a sequence
+    gives one per channel (None = off).
+
+    >>> bot = upright.sim.Bbot(initial_pitch=0.02, seed=1)
+    >>> A, B = bot.linearize()
+    >>> A.shape, B.shape
+    ((5, 5), (5, 1))
+    >>> bot.step([0.0, 0.0]).shape
+    (5,)
+    """
+
+    def __new__(cls, **effects: Any) -> "Bbot":
+        return super().__new__(cls, "Bbot", **effects)
+
+
+class Doggo(_sim._Builtin):
+    """Doggo balancing on its hind legs: the robot file ``robots/doggo.toml`` (the bent leg of
+    ``doggo.urdf``, shipped in the package) pinned at the foot, ODrive current control at knee
+    and hip (40 A, about the physics' own holding currents), body angle from motion capture.
+
+    Sensors: phi (MoCap), theta1, theta2, theta1_rate, theta2_rate. Commands: knee and hip
+    current (A). State: [theta1, theta2, phi, theta1_rate, theta2_rate, phi_rate]. Keyword
+    arguments as ``Bbot`` (friction is per motor) plus ``mocap_hz`` (100), ``mount`` ('pinned'
+    or 'stand'), ``initial`` (6-vector state), ``initial_pitch`` (phi at t = 0), and
+    ``report_conditions=True`` (MoCap 50 ms late with 1.5 % loss, spiky encoder rates, the
+    0.0241 A deadband) as the starting point.
+
+    >>> dog = upright.sim.Doggo(initial_pitch=0.01)
+    >>> Ad, Bd = dog.linearize(discrete=True)
+    >>> Ad.shape, Bd.shape
+    ((6, 6), (6, 2))
+    >>> bool(max(abs(np.linalg.eigvals(Ad))) > 1)   # upright is unstable
+    True
+    """
+
+    def __new__(cls, **effects: Any) -> "Doggo":
+        return super().__new__(cls, "Doggo", **effects)
+
 
 from ._sweep import Sweep, grid, sweep  # noqa: E402  (after the classes it builds)
 

@@ -40,15 +40,33 @@ pub(crate) struct Scenario {
     pub(crate) push_impulse: Option<f64>,
 }
 
+/// What a robot's `step` commands are.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) enum Units {
+    /// Model inputs (the columns of the model's B), mapped to each actuator and clipped to its
+    /// `limit` as the runtime's controller does (`Robot(path)`).
+    ModelInputs,
+    /// The actuators' own commands (PWM, A...), one per actuator, or one per model input given
+    /// to each actuator of that input; each drive clips its own at its `limit`. The model's B is
+    /// per unit of actuator command (the built-in robots, `Bbot()` and `Doggo()`).
+    Actuators,
+}
+
 /// A robot file's simulation and the names and maps its TOML gives.
 pub(crate) struct FileRobot {
     sim: RobotSim,
     name: String,
+    units: Units,
     states: Vec<String>,
     sensors: Vec<String>,
     actuators: Vec<String>,
     maps: Vec<InputMap>,
     inputs: usize,
+    /// Whether the last period's command was enabled.
+    enabled: bool,
+    /// What reached the motors in the last period (after the input effects and the drives'
+    /// limits; zero while disabled).
+    applied: Vec<f64>,
     /// The state the tilt channel measures (where `push` acts).
     tilt: Option<usize>,
     /// The safety layer's tilt limit (rad), `[safety] tilt_limit`.
@@ -61,7 +79,7 @@ impl FileRobot {
     /// exceptions with the Rust error's text (file, line, key): `OSError` for a file that cannot
     /// be read, `ValueError` for one that is wrong.
     pub(crate) fn open(path: &Path, scenario: Scenario) -> PyResult<Self> {
-        let mut config = RobotConfig::from_path(path).map_err(config_error)?;
+        let mut config = read(path)?;
         if config.urdf.is_none() {
             // RobotSim would name only the folder; the file is what the user passed.
             return Err(PyValueError::new_err(format!(
@@ -74,10 +92,28 @@ impl FileRobot {
         }
         apply(&mut config, scenario)?;
         let sim = RobotSim::new(&config).map_err(build_error)?;
-        Ok(Self::with_sim(&config, sim))
+        let records = records(&config);
+        Ok(Self::with_sim(&config, sim, Units::ModelInputs, records))
     }
 
-    fn with_sim(config: &RobotConfig, sim: RobotSim) -> Self {
+    /// The simulation of `config` with `setup` applied to it before the first step, commanded
+    /// in actuator units, its effects `records` (a built-in robot, [`super::config`]).
+    pub(crate) fn built(
+        config: &RobotConfig,
+        setup: impl FnOnce(&mut RobotSim) -> Result<(), SimError>,
+        records: Vec<EffectRecord>,
+    ) -> PyResult<Self> {
+        let mut sim = RobotSim::new(config).map_err(build_error)?;
+        setup(&mut sim).map_err(build_error)?;
+        Ok(Self::with_sim(config, sim, Units::Actuators, records))
+    }
+
+    fn with_sim(
+        config: &RobotConfig,
+        sim: RobotSim,
+        units: Units,
+        records: Vec<EffectRecord>,
+    ) -> Self {
         let states = if config.states.is_empty() {
             (0..config.lqr.q_diag.get_ref().len())
                 .map(|i| format!("x{i}"))
@@ -97,6 +133,9 @@ impl FileRobot {
         Self {
             sim,
             name: config.name.clone(),
+            units,
+            enabled: true,
+            applied: vec![0.0; config.actuators.len()],
             states,
             sensors: config.sensors.iter().map(|s| s.name.clone()).collect(),
             actuators: config.actuators.iter().map(|a| a.name.clone()).collect(),
@@ -104,7 +143,7 @@ impl FileRobot {
             inputs: config.lqr.r_diag.get_ref().len(),
             tilt: tilt_state(config),
             tilt_limit: config.safety.tilt_limit,
-            records: records(config),
+            records,
         }
     }
 
@@ -123,10 +162,29 @@ impl FileRobot {
         &mut self.sim
     }
 
+    /// How `step` is commanded.
+    pub(crate) fn units(&self) -> Units {
+        self.units
+    }
+
     /// Applies actuator commands for one control period; the sensors at the next instant.
     pub(crate) fn step(&mut self, command: &[f64], enable: bool) -> Result<Frame, SimError> {
         self.sim.advance(command, enable)?;
+        self.enabled = enable;
+        let reached = self.sim.applied();
+        for ((out, m), &u) in self.applied.iter_mut().zip(&self.maps).zip(reached) {
+            *out = if enable {
+                u.clamp(-m.limit, m.limit)
+            } else {
+                0.0
+            };
+        }
         self.frame()
+    }
+
+    /// The actuator commands of the last period as the motors received them.
+    pub(crate) fn applied(&self) -> &[f64] {
+        &self.applied
     }
 
     /// What the sensors have delivered at the current instant (clears the fresh flags).
@@ -140,19 +198,75 @@ impl FileRobot {
         Ok(frame)
     }
 
-    /// The actuator commands for model inputs `u`, or `None` for a wrong length.
+    /// The actuator commands for `u` (see [`Units`]), or `None` for a wrong length.
     pub(crate) fn command(&self, u: &[f64]) -> Option<Vec<f64>> {
-        (u.len() == self.inputs).then(|| {
-            self.maps
-                .iter()
-                .map(|m| (m.gain * u[m.input]).clamp(-m.limit, m.limit))
-                .collect()
-        })
+        match self.units {
+            Units::ModelInputs => (u.len() == self.inputs).then(|| {
+                self.maps
+                    .iter()
+                    .map(|m| (m.gain * u[m.input]).clamp(-m.limit, m.limit))
+                    .collect()
+            }),
+            Units::Actuators if u.len() == self.maps.len() => Some(u.to_vec()),
+            Units::Actuators if u.len() == self.inputs => {
+                let reference = self.reference_gains();
+                Some(
+                    self.maps
+                        .iter()
+                        .map(|m| u[m.input] * m.gain / reference[m.input])
+                        .collect(),
+                )
+            }
+            Units::Actuators => None,
+        }
+    }
+
+    /// Each model input's actuator units per model unit: the gain of the first actuator that
+    /// takes it (1 for an input none takes). An input's actuators in actuator units are its
+    /// value times their gain over this one.
+    pub(crate) fn reference_gains(&self) -> Vec<f64> {
+        let mut gains = vec![None; self.inputs];
+        for m in &self.maps {
+            if m.gain != 0.0 {
+                gains[m.input].get_or_insert(m.gain);
+            }
+        }
+        gains.into_iter().map(|g| g.unwrap_or(1.0)).collect()
+    }
+
+    /// How many entries a command may have, for error messages.
+    pub(crate) fn command_lengths(&self) -> String {
+        let (inputs, actuators) = (self.inputs, self.maps.len());
+        match self.units {
+            Units::ModelInputs => format!("{inputs} entries, one per model input"),
+            Units::Actuators if inputs < actuators => format!(
+                "{inputs} (one per model input, to each of its actuators) or {actuators} entries"
+            ),
+            Units::Actuators => format!("{actuators} entries"),
+        }
+    }
+
+    /// The rows a gain `K` may have: `rows` if they are accepted (one per model input, or in
+    /// actuator units one per actuator too), else the count to ask for.
+    pub(crate) fn gain_rows(&self, rows: usize) -> usize {
+        match self.units {
+            Units::Actuators if rows == self.maps.len() => rows,
+            _ => self.inputs,
+        }
+    }
+
+    /// The largest |command| per entry of a `step` command that reaches the motors unclipped:
+    /// each actuator's limit (actuator units), or each model input's (model units).
+    pub(crate) fn command_limits(&self) -> Vec<f64> {
+        match self.units {
+            Units::ModelInputs => self.input_limits(),
+            Units::Actuators => self.maps.iter().map(|m| m.limit).collect(),
+        }
     }
 
     /// The largest |model input| each actuator's limit lets through (the smallest over the
     /// actuators it drives; infinite for an input no actuator takes).
-    pub(crate) fn input_limits(&self) -> Vec<f64> {
+    fn input_limits(&self) -> Vec<f64> {
         let mut limits = vec![f64::INFINITY; self.inputs];
         for m in &self.maps {
             if m.gain != 0.0 {
@@ -160,11 +274,6 @@ impl FileRobot {
             }
         }
         limits
-    }
-
-    /// Number of model inputs.
-    pub(crate) fn inputs(&self) -> usize {
-        self.inputs
     }
 
     /// Names of the state vector's entries (`[[states]]`).
@@ -198,8 +307,14 @@ impl FileRobot {
     }
 }
 
+/// Reads the robot file `path`: `OSError` for a file that cannot be read, `ValueError` (file,
+/// line, key) for one that is wrong.
+pub(crate) fn read(path: &Path) -> PyResult<RobotConfig> {
+    RobotConfig::from_path(path).map_err(config_error)
+}
+
 /// The state the file's tilt channel measures.
-fn tilt_state(config: &RobotConfig) -> Option<usize> {
+pub(crate) fn tilt_state(config: &RobotConfig) -> Option<usize> {
     let name = config.safety.tilt_channel.as_ref()?;
     config.sensors.iter().find(|s| &s.name == name)?.state
 }
@@ -272,7 +387,7 @@ fn config_error(e: ConfigError) -> PyErr {
 }
 
 /// A robot file the simulation cannot build (its URDF unreadable or not what the file says).
-fn build_error(e: SimError) -> PyErr {
+pub(crate) fn build_error(e: SimError) -> PyErr {
     match e {
         SimError::Io { ref source, .. } => io_error(source.kind(), e.to_string()),
         other => PyValueError::new_err(other.to_string()),

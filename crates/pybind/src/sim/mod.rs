@@ -1,13 +1,12 @@
 //! `upright.sim`: the simulated robots (`upright-sim`), stepped or rolled out from Python.
 //!
-//! Files: [`kwargs`] (reading keyword arguments), [`config`] (keywords to `BbotConfig` /
-//! `DoggoConfig`), [`file_robot`] (a robot from its TOML and URDF), [`machine`] (every robot
-//! behind one interface, frames sized at run time), [`applied`] (what reached the motors),
+//! Files: [`kwargs`] (reading keyword arguments), [`config`] (a built-in robot: its robot file
+//! and its keywords put onto it), [`file_robot`] (a robot from its TOML and URDF), [`machine`]
+//! (every robot behind one interface, frames sized at run time),
 //! [`continuous`] (a sampled model's continuous-time counterpart), [`rollout`] (closed loops),
 //! [`spec`] (how a robot was built) and [`journal`] (what was done to it since: copies and
 //! pickles); this file holds the Python classes and the submodule.
 
-pub(crate) mod applied;
 pub(crate) mod config;
 pub(crate) mod continuous;
 pub(crate) mod file_robot;
@@ -493,9 +492,9 @@ impl PyRobot {
     fn __repr__(slf: &Bound<'_, Self>) -> PyResult<String> {
         let name = slf.get_type().name()?.to_string();
         let me = slf.borrow();
-        let name = match &me.machine {
-            Machine::File(f) => format!("{name}('{}', ", f.name()),
-            _ => format!("{name}("),
+        let name = match &me.spec {
+            Spec::File { .. } => format!("{name}('{}', ", me.machine.name()),
+            Spec::Builtin { .. } => format!("{name}("),
         };
         Ok(format!(
             "upright.sim.{name}t={:.4} s, dt={} s, {} effects)",
@@ -506,74 +505,29 @@ impl PyRobot {
     }
 }
 
-/// Bbot on its two XM430 wheels (PWM mode), an IMU and the wheel speeds.
-///
-/// Sensors: pitch, pitch_rate, yaw_rate, wheel_velocity_left, wheel_velocity_right. Commands:
-/// Goal PWM left, right (±885 = ±100 %). State: [wheel_angle, pitch, wheel_rate, pitch_rate,
-/// voltage]. Keyword arguments: `control_hz` (80), `max_physics_dt` (1e-3), `seed`,
-/// `initial_pitch`, `declared` (False), input effects `deadband`, `saturation`, `backlash`,
-/// `delay` (samples), `lag` (s), sensor effects `sensor_noise` (std), `sensor_bias`,
-/// `quantization`, `spikes` ((probability, magnitude)), `transport` ((latency s, loss)),
-/// `friction` (N·m, or {coulomb, viscous, smoothing}), `com_offset` ((x, y, z) m). A number
-/// applies to every channel, a sequence gives one per channel (None = off).
-///
-/// >>> bot = upright.sim.Bbot(initial_pitch=0.02, seed=1)
-/// >>> A, B = bot.linearize()
-/// >>> A.shape, B.shape
-/// ((5, 5), (5, 1))
-/// >>> bot.step([0.0, 0.0]).shape
-/// (5,)
-#[pyclass(name = "Bbot", module = "upright.sim", extends = PyRobot)]
-pub(crate) struct PyBbot;
+/// The base of the built-in robots (`upright.sim.Bbot`, `upright.sim.Doggo`, defined in
+/// `upright/sim.py`): the robot file the package ships for the class called `class_name`, with
+/// the class's keyword arguments (effects, rates, initial state...) put onto it.
+#[pyclass(name = "_Builtin", module = "upright.sim", extends = PyRobot, subclass)]
+pub(crate) struct PyBuiltin;
 
 #[pymethods]
-impl PyBbot {
+impl PyBuiltin {
     #[new]
-    #[pyo3(signature = (**effects))]
+    #[pyo3(signature = (class_name, /, **effects))]
     fn new(
         py: Python<'_>,
+        class_name: &str,
         effects: Option<&Bound<'_, PyDict>>,
     ) -> PyResult<PyClassInitializer<Self>> {
-        let robot = PyRobot::new(py, Spec::bbot(py, effects)?)?;
+        let robot = PyRobot::new(py, Spec::builtin(py, class_name, effects)?)?;
         Ok(PyClassInitializer::from(robot).add_subclass(Self))
     }
 }
 
-/// Doggo balancing on its hind legs: planar leg pinned at the foot, ODrive current control at
-/// knee and hip, body angle from motion capture.
-///
-/// Sensors: phi (MoCap), theta1, theta2, theta1_rate, theta2_rate. Commands: knee and hip
-/// current (A). State: [theta1, theta2, phi, theta1_rate, theta2_rate, phi_rate]. Keyword
-/// arguments as `Bbot` (friction is per motor) plus `mocap_hz` (100), `mount` ('pinned' or
-/// 'stand'), `initial` (6-vector state), `initial_pitch` (phi at t = 0), and
-/// `report_conditions=True` (MoCap 50 ms late with 1.5 % loss, spiky encoder rates, the
-/// 0.0241 A deadband) as the starting point.
-///
-/// >>> dog = upright.sim.Doggo(initial_pitch=0.01)
-/// >>> Ad, Bd = dog.linearize(discrete=True)
-/// >>> Ad.shape, Bd.shape
-/// ((6, 6), (6, 2))
-/// >>> bool(max(abs(np.linalg.eigvals(Ad))) > 1)   # upright is unstable
-/// True
-#[pyclass(name = "Doggo", module = "upright.sim", extends = PyRobot)]
-pub(crate) struct PyDoggo;
-
-#[pymethods]
-impl PyDoggo {
-    #[new]
-    #[pyo3(signature = (**effects))]
-    fn new(
-        py: Python<'_>,
-        effects: Option<&Bound<'_, PyDict>>,
-    ) -> PyResult<PyClassInitializer<Self>> {
-        let robot = PyRobot::new(py, Spec::doggo(py, effects)?)?;
-        Ok(PyClassInitializer::from(robot).add_subclass(Self))
-    }
-}
-
-/// Simulated robots (rapier3d physics built from the URDFs) with unmodeled effects.
+/// Simulated robots (rapier3d physics built from their robot files) with unmodeled effects.
 #[pymodule(name = "sim")]
 pub(crate) mod sim_module {
     #[pymodule_export]
-    use super::{PyBbot, PyDoggo, PyRobot};
+    use super::{PyBuiltin, PyRobot};
 }

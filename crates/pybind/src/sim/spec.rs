@@ -6,21 +6,21 @@ use std::path::PathBuf;
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
-use upright_sim::motor_xm430::PWM_FULL_SCALE;
-use upright_sim::{Bbot, Doggo};
 
-use super::applied::Applied;
-use super::config;
+use super::config::{self, Class};
 use super::file_robot::{FileRobot, Scenario};
-use super::machine::{Machine, DOGGO_STATES, STATE_TOLERANCE};
-use crate::errors::{compute, sim_error};
+use super::machine::{Machine, STATE_TOLERANCE};
+use crate::errors::compute;
 
 /// A robot's construction arguments.
 pub(crate) enum Spec {
-    /// `Bbot(**effects)`.
-    Bbot(Py<PyDict>),
-    /// `Doggo(**effects)`.
-    Doggo(Py<PyDict>),
+    /// A built-in robot, `Bbot(**effects)` or `Doggo(**effects)`: its class and keywords.
+    Builtin {
+        /// The class (its robot file and defaults).
+        class: &'static Class,
+        /// The keyword arguments.
+        kwargs: Py<PyDict>,
+    },
     /// `Robot(path, **scenario)`, the path made absolute (a copy may run in another directory).
     File {
         /// The robot TOML.
@@ -30,23 +30,21 @@ pub(crate) enum Spec {
     },
 }
 
-/// A copy of the keyword arguments (the caller's dict may change later).
-fn own(py: Python<'_>, effects: Option<&Bound<'_, PyDict>>) -> PyResult<Py<PyDict>> {
-    Ok(match effects {
-        Some(d) => d.copy()?.unbind(),
-        None => PyDict::new(py).unbind(),
-    })
-}
-
 impl Spec {
-    /// `Bbot(**effects)`'s spec.
-    pub(crate) fn bbot(py: Python<'_>, effects: Option<&Bound<'_, PyDict>>) -> PyResult<Self> {
-        Ok(Self::Bbot(own(py, effects)?))
-    }
-
-    /// `Doggo(**effects)`'s spec.
-    pub(crate) fn doggo(py: Python<'_>, effects: Option<&Bound<'_, PyDict>>) -> PyResult<Self> {
-        Ok(Self::Doggo(own(py, effects)?))
+    /// The spec of the built-in class `name` called with `effects` (a copy: the caller's dict
+    /// may change later).
+    pub(crate) fn builtin(
+        py: Python<'_>,
+        name: &str,
+        effects: Option<&Bound<'_, PyDict>>,
+    ) -> PyResult<Self> {
+        let class = config::class(name)
+            .ok_or_else(|| PyValueError::new_err(format!("no built-in robot `{name}`")))?;
+        let kwargs = match effects {
+            Some(d) => d.copy()?.unbind(),
+            None => PyDict::new(py).unbind(),
+        };
+        Ok(Self::Builtin { class, kwargs })
     }
 
     /// `Robot(path, ...)`'s spec.
@@ -58,13 +56,12 @@ impl Spec {
     /// The same spec with another seed.
     pub(crate) fn with_seed(&self, py: Python<'_>, seed: u64) -> PyResult<Self> {
         Ok(match self {
-            Spec::Bbot(kw) | Spec::Doggo(kw) => {
-                let kw = kw.bind(py).copy()?;
-                kw.set_item("seed", seed)?;
-                if matches!(self, Spec::Bbot(_)) {
-                    Spec::Bbot(kw.unbind())
-                } else {
-                    Spec::Doggo(kw.unbind())
+            Spec::Builtin { class, kwargs } => {
+                let kwargs = kwargs.bind(py).copy()?;
+                kwargs.set_item("seed", seed)?;
+                Spec::Builtin {
+                    class,
+                    kwargs: kwargs.unbind(),
                 }
             }
             Spec::File { path, scenario } => Spec::File {
@@ -77,11 +74,13 @@ impl Spec {
         })
     }
 
-    /// A copy of the same spec.
+    /// A copy of the spec.
     pub(crate) fn with_seed_kept(&self, py: Python<'_>) -> PyResult<Self> {
         Ok(match self {
-            Spec::Bbot(kw) => Spec::Bbot(kw.bind(py).copy()?.unbind()),
-            Spec::Doggo(kw) => Spec::Doggo(kw.bind(py).copy()?.unbind()),
+            Spec::Builtin { class, kwargs } => Spec::Builtin {
+                class,
+                kwargs: kwargs.bind(py).copy()?.unbind(),
+            },
             Spec::File { path, scenario } => Spec::File {
                 path: path.clone(),
                 scenario: *scenario,
@@ -92,57 +91,31 @@ impl Spec {
     /// Builds the robot.
     pub(crate) fn build(&self, py: Python<'_>) -> PyResult<Machine> {
         match self {
-            Spec::Bbot(kw) => {
-                let config = config::bbot_config(Some(kw.bind(py)))?;
-                let inputs = config.inputs;
-                let bot =
-                    compute(py, move || Bbot::bbot(&config))?.map_err(|e| sim_error(py, e))?;
-                let dt = bot.timing().control_period;
-                let applied =
-                    Applied::new(&inputs, dt, PWM_FULL_SCALE).map_err(|e| sim_error(py, e))?;
-                Ok(Machine::Bbot {
-                    sim: Box::new(bot),
-                    applied,
-                })
-            }
-            Spec::Doggo(kw) => {
-                let kw = kw.bind(py);
-                let mut config = config::doggo_config(Some(kw))?;
-                let amps_per_nm = config.odrive.amps_per_nm;
-                let (inputs, limit) = (config.inputs, config.odrive.current_limit);
+            Spec::Builtin { class, kwargs } => {
+                let path = config::robot_file(py, class)?;
+                let built = config::builtin(class, &path, Some(kwargs.bind(py)))?;
+                let initial = built.initial.clone();
+                let robot = compute(py, move || {
+                    let mut built = built;
+                    built
+                        .solve_holds()
+                        .map_err(super::file_robot::build_error)?;
+                    FileRobot::built(&built.config, |sim| built.setup(sim), built.records.clone())
+                })??;
+                let mut machine = Machine::new(robot);
                 // A full initial state is set as `reset(state=...)` sets one, on the robot
                 // built at rest: the same calls, so the same run bit for bit.
-                let initial = kw
-                    .get_item("initial")?
-                    .is_some()
-                    .then(|| std::mem::take(&mut config.initial));
-                let dog =
-                    compute(py, move || Doggo::doggo(&config))?.map_err(|e| sim_error(py, e))?;
-                let dt = dog.timing().control_period;
-                let applied = Applied::new(&inputs, dt, limit).map_err(|e| sim_error(py, e))?;
-                let mut machine = Machine::Doggo {
-                    sim: Box::new(dog),
-                    amps_per_nm,
-                    applied,
-                };
-                if let Some(s) = initial {
-                    let want = [
-                        s.theta[0],
-                        s.theta[1],
-                        s.phi,
-                        s.theta_rate[0],
-                        s.theta_rate[1],
-                        s.phi_rate,
-                    ];
+                if let Some(want) = initial {
                     machine.set_state(&want);
-                    refuse_dropped("Doggo(initial=...)", &want, &machine.state())?;
+                    let what = format!("{}(initial=...)", class.name);
+                    refuse_dropped(&what, &machine.state_names(), &want, &machine.state())?;
                 }
                 Ok(machine)
             }
             Spec::File { path, scenario } => {
                 let (path, scenario) = (path.clone(), *scenario);
                 let robot = compute(py, move || FileRobot::open(&path, scenario))??;
-                Ok(Machine::File(Box::new(robot)))
+                Ok(Machine::new(robot))
             }
         }
     }
@@ -154,8 +127,7 @@ impl Spec {
         py: Python<'py>,
     ) -> PyResult<(&'static str, Bound<'py, PyAny>)> {
         Ok(match self {
-            Spec::Bbot(kw) => ("Bbot", kw.bind(py).copy()?.into_any()),
-            Spec::Doggo(kw) => ("Doggo", kw.bind(py).copy()?.into_any()),
+            Spec::Builtin { class, kwargs } => (class.name, kwargs.bind(py).copy()?.into_any()),
             Spec::File { path, scenario } => {
                 let d = PyDict::new(py);
                 d.set_item("seed", scenario.seed)?;
@@ -169,8 +141,13 @@ impl Spec {
 }
 
 /// `ValueError` naming the entries of `want` the simulation did not take (read back as `got`).
-pub(crate) fn refuse_dropped(what: &str, want: &[f64], got: &[f64]) -> PyResult<()> {
-    let dropped: Vec<String> = DOGGO_STATES
+pub(crate) fn refuse_dropped(
+    what: &str,
+    names: &[String],
+    want: &[f64],
+    got: &[f64],
+) -> PyResult<()> {
+    let dropped: Vec<String> = names
         .iter()
         .zip(want.iter().zip(got))
         .filter(|(_, (w, g))| (**w - **g).abs() > STATE_TOLERANCE * w.abs().max(1.0))

@@ -9,7 +9,7 @@ use super::dof::Dofs;
 use super::link_path::LinkPath;
 use super::motor::{LinearDrive, Motor};
 use super::wheels::Wheels;
-use crate::effects::ComOffset;
+use crate::effects::{ComOffset, Friction};
 use crate::robot_world::{
     body_rate, pitch_of, RobotWorld, RotaryJoint, WorldOptions, WorldSnapshot,
 };
@@ -66,6 +66,8 @@ pub struct FilePlant {
     gyros: Vec<Option<(RigidBodyHandle, usize)>>,
     /// On a fixed base, the chain to the link whose pitch is a state.
     link_path: Option<LinkPath>,
+    /// Per actuator: friction on its joint (empty: none), [`Self::set_friction`].
+    friction: Vec<Option<Friction>>,
 }
 
 impl FilePlant {
@@ -86,10 +88,15 @@ impl FilePlant {
         let mut description = RobotDescription::load(&urdf)?;
         let floating = config.base == Base::Floating;
         if let Some([x, y, z]) = config.sim.com_offset {
+            // The body whose tilt is watched (on a fixed base the root is the world, massless),
+            // else the root link.
+            let tilted = super::sim::tilt_state(config)
+                .and_then(|t| config.states.get(t))
+                .and_then(|s| s.link.clone());
             let root = upright_robot::root_link(&description.robot)
                 .unwrap_or_default()
                 .to_string();
-            ComOffset { x, y, z }.apply(&mut description, &root)?;
+            ComOffset { x, y, z }.apply(&mut description, &tilted.unwrap_or(root))?;
         }
         let joint_names: Vec<String> = description
             .robot
@@ -151,6 +158,7 @@ impl FilePlant {
             push: None,
             gyros,
             link_path,
+            friction: Vec::new(),
         })
     }
 
@@ -311,6 +319,8 @@ impl FilePlant {
             let rate = self.velocity(j);
             let command = self.command.as_ref().map(|c| c[i]);
             let prismatic = matches!(&self.frame, Frame::Chain(d) if d.at(j).prismatic);
+            let f = self.friction.get(i).copied().flatten();
+            let friction = |rate: f64| f.map_or(0.0, |f| f.torque(rate));
             let motor = &mut self.motors[i].1;
             match implicit
                 .then(|| motor.implicit(command, rate, dt))
@@ -320,14 +330,18 @@ impl FilePlant {
                     let cap = joint.limits.effort;
                     self.world
                         .set_dc_motor(&joint, drive.free_speed, drive.damping, cap);
+                    self.apply_friction(&joint, friction(rate));
                 }
-                Some(None) => self.world.release_motor(&joint),
+                Some(None) => {
+                    self.world.release_motor(&joint);
+                    self.apply_friction(&joint, friction(rate));
+                }
                 None if prismatic => {
-                    let effort = motor.effort(command, rate, dt);
+                    let effort = motor.effort(command, rate, dt) + friction(rate);
                     self.world.apply_joint_force(&joint, effort);
                 }
                 None => {
-                    let effort = motor.effort(command, rate, dt);
+                    let effort = motor.effort(command, rate, dt) + friction(rate);
                     self.world.apply_joint_torque(&joint, effort);
                 }
             }
@@ -340,6 +354,30 @@ impl FilePlant {
         if let Frame::Wheeled(w) = &mut self.frame {
             w.track(&self.world);
         }
+    }
+
+    /// Friction on each actuator's joint (one entry per actuator; `None`: none): a torque (or
+    /// force) against the joint's rate on top of the motor's, every physics step.
+    pub fn set_friction(&mut self, friction: &[Option<Friction>]) {
+        self.friction = friction.to_vec();
+    }
+
+    /// Friction beside rapier's implicit motor, as an explicit torque (none: nothing applied,
+    /// so a run without friction is the same bit for bit).
+    fn apply_friction(&mut self, joint: &RotaryJoint, torque: f64) {
+        if torque != 0.0 {
+            self.world.apply_joint_torque(joint, torque);
+        }
+    }
+
+    /// Sets the physics step (s).
+    pub fn set_physics_dt(&mut self, dt: f64) {
+        self.world.physics.integration_parameters.dt = dt as Real;
+    }
+
+    /// Turns gravity off.
+    pub fn without_gravity(&mut self) {
+        self.world.physics.gravity = Vector::ZERO;
     }
 
     /// What each entry of the state vector is, in `[[states]]` order.

@@ -16,6 +16,8 @@ use crate::sensor_channel::{ChannelSpec, SensorChannel, SensorEffects};
 use crate::timing::Timing;
 use crate::{Result, SimError};
 
+mod adjust;
+
 /// Largest physics step (s): the control period is cut into steps no longer than this.
 const MAX_PHYSICS_DT: f64 = 1e-3;
 
