@@ -13,9 +13,10 @@
 //!
 //! Run: `cargo bench --bench link_roundtrip` (from the repository root).
 
+mod support;
+
 use std::process::{Command, ExitCode};
 use std::time::{Duration, Instant};
-use upright::log::record::{MAX_ACTUATORS, MAX_CHANNELS};
 use upright::log::LogLayout;
 use upright::runner::Percentiles;
 use upright::transport::messages::HELLO;
@@ -23,11 +24,10 @@ use upright::transport::shm_link::{ShmController, ShmHardware};
 use upright::transport::zenoh_link::{
     ZenohController, ZenohEndpoints, ZenohHardware, ZenohHardwareOptions,
 };
-use upright::transport::{CommandMsg, ControllerLink, HardwareLink, StateMsg};
+use upright::transport::{ControllerLink, HardwareLink};
 
 /// The child's role: `shm SESSION` or `zenoh SESSION ENDPOINT`, space-separated.
 const ECHO_ENV: &str = "UPRIGHT_BENCH_LINK_ECHO";
-const WARMUP: u64 = 2_000;
 /// How long one answer may take before the run is called hung (not a measurement).
 const PATIENCE: Duration = Duration::from_secs(30);
 
@@ -78,10 +78,7 @@ fn bench() -> Result<(), String> {
         for (name, results) in [("iceoryx2", &mut shm), ("zenoh", &mut zenoh)] {
             let ns = one_round(name, round, samples)?;
             let p = Percentiles::of_ns(&ns);
-            println!(
-                "round {round} {name:8}: p50 {:.2} µs, p99 {:.2} µs, p99.9 {:.2} µs, max {:.0} µs",
-                p.p50, p.p99, p.p999, p.max
-            );
+            println!("round {round} {name:8}: {}", support::percentiles_line(&p));
             results.rounds.push(p);
             results.pooled.extend(ns);
         }
@@ -118,11 +115,9 @@ fn bench() -> Result<(), String> {
     for (name, r) in [("iceoryx2", &shm), ("zenoh", &zenoh)] {
         let p = Percentiles::of_ns(&r.pooled);
         println!(
-            "{name} pooled ({} samples): p50 {:.2} µs, p99 {:.2} µs, p99.9 {:.2} µs",
+            "{name} pooled ({} samples): {}",
             r.pooled.len(),
-            p.p50,
-            p.p99,
-            p.p999
+            support::percentiles_line(&p)
         );
     }
     Ok(())
@@ -202,35 +197,17 @@ fn time_round_trips(link: &mut dyn HardwareLink, samples: u64) -> Result<Vec<u64
         Ok(Some(c)) if c.seq == HELLO => {}
         other => return Err(format!("expected the echo's hello, got {other:?}")),
     }
-    let mut msg = StateMsg {
-        seq: 0,
-        stamp_ns: 0,
-        values: [0.0; MAX_CHANNELS],
-        fresh: [1; MAX_CHANNELS],
-        count: 5,
-        done: 0,
-        controller_id: 1,
-    };
-    let total = WARMUP + samples;
-    let mut ns = Vec::with_capacity(samples as usize);
-    for seq in 0..total {
-        msg.seq = seq;
-        msg.done = u32::from(seq + 1 == total);
-        let start = Instant::now();
-        link.send_state(&msg).map_err(|e| e.to_string())?;
+    support::time_exchanges(samples, |msg| {
+        link.send_state(msg).map_err(|e| e.to_string())?;
         loop {
             match link.next_command(Instant::now() + PATIENCE) {
-                Ok(Some(c)) if c.seq == seq => break,
+                Ok(Some(c)) if c.seq == msg.seq => return Ok(()),
                 Ok(Some(_)) => continue,
-                Ok(None) => return Err(format!("no answer to state {seq}")),
+                Ok(None) => return Err(format!("no answer to state {}", msg.seq)),
                 Err(e) => return Err(e.to_string()),
             }
         }
-        if seq >= WARMUP {
-            ns.push(u64::try_from(start.elapsed().as_nanos()).unwrap_or(u64::MAX));
-        }
-    }
-    Ok(ns)
+    })
 }
 
 /// The child: a controller end that says hello, then answers every state with a command of
@@ -248,17 +225,7 @@ fn echo(role: &str) -> Result<(), String> {
         }
         _ => return Err(format!("{ECHO_ENV}={role}: not a role")),
     };
-    let mut command = CommandMsg {
-        controller_id: 1,
-        seq: HELLO,
-        values: [0.0; MAX_ACTUATORS],
-        estimate: [0.0; MAX_CHANNELS],
-        enable: 1,
-        rejected: 0,
-        readmitted: 0,
-        publisher: [0; 2],
-        ..CommandMsg::default()
-    };
+    let mut command = support::command(HELLO);
     // The hello goes until the first state arrives: over iceoryx2 a sample sent before the
     // hardware end's subscriber is connected is not delivered.
     let first = loop {

@@ -5,16 +5,16 @@
 //!
 //! Run: `cargo bench --bench transport_roundtrip` (from the repository root).
 
+mod support;
+
 use std::process::{Command, ExitCode};
 use std::time::{Duration, Instant};
-use upright::log::record::{MAX_ACTUATORS, MAX_CHANNELS};
 use upright::runner::Percentiles;
 use upright::transport::services::Session;
 use upright::transport::{CommandMsg, StateMsg};
 
 /// The child process's role is passed in this variable (its value is the session name).
 const ECHO_ENV: &str = "UPRIGHT_BENCH_ECHO_SESSION";
-const WARMUP: u64 = 2_000;
 const ROUND_TRIPS: u64 = 100_000;
 /// Sim seconds of the lockstep Bbot runs (1 kHz).
 const BBOT_SECONDS: &str = "10";
@@ -61,17 +61,7 @@ fn echo(session: &str) -> Result<(), String> {
         .publisher_builder()
         .create()
         .map_err(|e| fail("cmd pub")(&e))?;
-    let mut msg = CommandMsg {
-        controller_id: 1,
-        seq: 0,
-        values: [0.0; MAX_ACTUATORS],
-        estimate: [0.0; MAX_CHANNELS],
-        enable: 1,
-        rejected: 0,
-        readmitted: 0,
-        publisher: [0; 2],
-        ..CommandMsg::default()
-    };
+    let mut msg = support::command(0);
     loop {
         let Some(sample) = state.receive().map_err(|e| fail("receive")(&e))? else {
             std::hint::spin_loop();
@@ -106,34 +96,19 @@ fn round_trip() -> Result<(), String> {
         .env(ECHO_ENV, &session)
         .spawn()
         .map_err(|e| format!("spawn the echo process: {e}"))?;
-    let mut msg = StateMsg {
-        seq: 0,
-        stamp_ns: 0,
-        values: [0.0; MAX_CHANNELS],
-        fresh: [1; MAX_CHANNELS],
-        count: 5,
-        done: 0,
-        controller_id: 1,
-    };
-    let mut samples = Vec::with_capacity(ROUND_TRIPS as usize);
-    let total = WARMUP + ROUND_TRIPS;
-    for seq in 0..total {
-        msg.seq = seq;
-        msg.done = u32::from(seq + 1 == total);
-        let start = Instant::now();
-        if !exchange(&state, &command, &msg, seq == 0)? {
+    let samples = support::time_exchanges(ROUND_TRIPS, |msg| {
+        if exchange(&state, &command, msg, msg.seq == 0)? {
+            Ok(())
+        } else {
             let _ = child.kill();
-            return Err(format!("no answer to state {seq}"));
+            Err(format!("no answer to state {}", msg.seq))
         }
-        if seq >= WARMUP {
-            samples.push(u64::try_from(start.elapsed().as_nanos()).unwrap_or(u64::MAX));
-        }
-    }
+    })?;
     let status = child.wait().map_err(|e| e.to_string())?;
     let p = Percentiles::of_ns(&samples);
     println!(
-        "round trip state→command over iceoryx2, two processes, busy-polling, {ROUND_TRIPS} samples:\n  p50 {:.2} µs, p99 {:.2} µs, p99.9 {:.2} µs, max {:.1} µs (echo exit: {status})",
-        p.p50, p.p99, p.p999, p.max
+        "round trip state→command over iceoryx2, two processes, busy-polling, {ROUND_TRIPS} samples:\n  {} (echo exit: {status})",
+        support::percentiles_line(&p)
     );
     Ok(())
 }
