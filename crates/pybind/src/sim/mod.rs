@@ -312,11 +312,12 @@ impl PyRobot {
     /// model's (Bbot: one common-mode PWM; Doggo: knee and hip current in A; a robot file: its
     /// model inputs).
     ///
-    /// `discrete=False`: continuous-time (Bbot, Doggo: by finite differences on the physics; a
-    /// robot file: the matrix logarithm of its sampled model, the continuous model whose ZOH it
-    /// is; `ValueError` if it has none). `discrete=True`: the sampled model over one control
-    /// period (Doggo and robot files: measured on the physics itself, solver substeps included,
-    /// what their controllers are designed on; Bbot: the exact ZOH of the continuous model).
+    /// `discrete=False`: continuous-time (Bbot, Doggo: the mechanics probed on the physics with
+    /// each motor's linear model, per unit of actuator command; a robot file: the matrix
+    /// logarithm of its sampled model, the continuous model whose ZOH it is; `ValueError` if it
+    /// has none). `discrete=True`: the sampled model over one control period (measured on the
+    /// physics itself, solver substeps included, what the controllers are designed on; Bbot,
+    /// whose servos rapier runs implicitly: the exact ZOH of the continuous model).
     /// The run's state is restored afterwards.
     #[pyo3(signature = (discrete = false))]
     fn linearize<'py>(&mut self, py: Python<'py>, discrete: bool) -> PyResult<Model<'py>> {
