@@ -8,8 +8,10 @@
 //! Without a Python that imports them the tests print why and pass without running, unless
 //! `UPRIGHT_REQUIRE_PEERS` is set (as scripts/test.sh does), when they fail.
 
+mod common_cli;
 mod common_log;
 
+use common_cli::python_peer::PythonPeer;
 use common_log::temp;
 use serde_json::Value;
 use std::path::{Path, PathBuf};
@@ -18,38 +20,17 @@ use upright::log::reader::number;
 use upright::log::{read_log, CycleRecord, FieldKind, LogContents, LogHandle, LogLayout, TOPICS};
 use upright_core::TripReason;
 
-fn python() -> PathBuf {
-    if let Some(p) = std::env::var_os("UPRIGHT_LOG_PYTHON") {
-        return p.into();
-    }
-    let venv = Path::new(env!("CARGO_MANIFEST_DIR")).join("target/venv-log/bin/python");
-    if venv.exists() {
-        venv
-    } else {
-        "python3".into()
-    }
-}
+/// The official MCAP reader and its protobuf decoder (tests/log_python/run.sh installs them).
+const READER: PythonPeer = PythonPeer {
+    env: "UPRIGHT_LOG_PYTHON",
+    venv: "target/venv-log",
+    imports: "mcap.reader, mcap_protobuf.decoder",
+    setup: "tests/log_python/run.sh",
+};
 
 /// The Python that can decode, or a skip (a failure when peers are required).
 fn decoder_ready(test: &str) -> Option<PathBuf> {
-    let python = python();
-    let ok = Command::new(&python)
-        .args(["-c", "import mcap.reader, mcap_protobuf.decoder"])
-        .output()
-        .is_ok_and(|o| o.status.success());
-    if !ok {
-        assert!(
-            std::env::var_os("UPRIGHT_REQUIRE_PEERS").is_none(),
-            "UPRIGHT_REQUIRE_PEERS is set but {} cannot import mcap and mcap_protobuf",
-            python.display()
-        );
-        eprintln!(
-            "SKIPPED {test}: {} cannot import mcap_protobuf; run tests/log_python/run.sh",
-            python.display()
-        );
-        return None;
-    }
-    Some(python)
+    READER.ready(test)
 }
 
 /// What the Python reader found in `path` (tests/log_python/decode_log.py's JSON).

@@ -8,8 +8,10 @@
 //! `UPRIGHT_REQUIRE_PEERS` is set (as scripts/test.sh does), when it fails.
 
 mod common_cart;
+mod common_cli;
 
 use common_cart::{cart_controller, cart_limits, Cart};
+use common_cli::python_peer::PythonPeer;
 use serde_json::Value;
 use std::io::{BufRead, BufReader, Write};
 use std::path::{Path, PathBuf};
@@ -25,38 +27,17 @@ use upright::transport::zenoh_link::{
 use upright::transport::{run_controller_node_on, run_hardware_node_on, HardwareNodeOptions};
 use upright_core::Safety;
 
-fn python() -> PathBuf {
-    if let Some(p) = std::env::var_os("UPRIGHT_ZENOH_PYTHON") {
-        return p.into();
-    }
-    let venv = Path::new(env!("CARGO_MANIFEST_DIR")).join("target/venv-zenoh/bin/python");
-    if venv.exists() {
-        venv
-    } else {
-        "python3".into()
-    }
-}
+/// The official Zenoh Python API (tests/transport_zenoh_python/run.sh installs it).
+const SUBSCRIBER: PythonPeer = PythonPeer {
+    env: "UPRIGHT_ZENOH_PYTHON",
+    venv: "target/venv-zenoh",
+    imports: "zenoh",
+    setup: "tests/transport_zenoh_python/run.sh",
+};
 
 /// The Python that can subscribe, or a skip (a failure when peers are required).
 fn subscriber_ready(test: &str) -> Option<PathBuf> {
-    let python = python();
-    let ok = Command::new(&python)
-        .args(["-c", "import zenoh"])
-        .output()
-        .is_ok_and(|o| o.status.success());
-    if !ok {
-        assert!(
-            std::env::var_os("UPRIGHT_REQUIRE_PEERS").is_none(),
-            "UPRIGHT_REQUIRE_PEERS is set but {} cannot import zenoh",
-            python.display()
-        );
-        eprintln!(
-            "SKIPPED {test}: {} cannot import zenoh; run tests/transport_zenoh_python/run.sh",
-            python.display()
-        );
-        return None;
-    }
-    Some(python)
+    SUBSCRIBER.ready(test)
 }
 
 /// A loopback endpoint on a port that was free a moment ago.

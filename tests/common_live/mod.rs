@@ -5,6 +5,7 @@
 
 #![allow(dead_code)] // each test file uses part of this
 
+use crate::common_cli::python_peer::PythonPeer;
 use crate::common_cli::{only_log, root, upright};
 use serde_json::Value;
 use std::collections::BTreeMap;
@@ -12,41 +13,18 @@ use std::io::{BufRead, BufReader};
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Output, Stdio};
 
-/// The Python for the client: `UPRIGHT_LIVE_PYTHON` (scripts/test.sh sets it), else the venv
-/// tests/live/run.sh makes, else `python3`.
-fn python() -> PathBuf {
-    if let Some(p) = std::env::var_os("UPRIGHT_LIVE_PYTHON") {
-        return p.into();
-    }
-    let venv = root().join("target/venv-live/bin/python");
-    if venv.exists() {
-        venv
-    } else {
-        "python3".into()
-    }
-}
+/// The client's Python: tests/live/run.sh installs `websockets` in its venv.
+const CLIENT: PythonPeer = PythonPeer {
+    env: "UPRIGHT_LIVE_PYTHON",
+    venv: "target/venv-live",
+    imports: "websockets",
+    setup: "tests/live/run.sh",
+};
 
 /// The Python that runs the client, or `None` (the test `test` prints why and passes) when it
 /// cannot import `websockets`; with `UPRIGHT_REQUIRE_PEERS` set that is a failure instead.
 pub fn client_ready(test: &str) -> Option<PathBuf> {
-    let python = python();
-    let ok = Command::new(&python)
-        .args(["-c", "import websockets"])
-        .output()
-        .is_ok_and(|o| o.status.success());
-    if !ok {
-        assert!(
-            std::env::var_os("UPRIGHT_REQUIRE_PEERS").is_none(),
-            "UPRIGHT_REQUIRE_PEERS is set but {} cannot import websockets",
-            python.display()
-        );
-        eprintln!(
-            "SKIPPED {test}: {} cannot import websockets; run tests/live/run.sh",
-            python.display()
-        );
-        return None;
-    }
-    Some(python)
+    CLIENT.ready(test)
 }
 
 /// The client's script.
