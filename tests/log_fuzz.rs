@@ -7,9 +7,11 @@
 //! The properties also pin the verdicts: in a finished log any flipped byte is an error, a cut
 //! is never called corruption, and a length set past the end always is.
 
+mod common_cli;
 mod common_log;
 
-use common_log::{temp, top_level_records, with_length, write_log, MAGIC};
+use common_cli::Scratch;
+use common_log::{top_level_records, with_length, write_log, MAGIC};
 use proptest::prelude::*;
 use std::path::Path;
 use std::sync::OnceLock;
@@ -18,7 +20,10 @@ use upright::log::{parse_log, LogContents, LogReadError, MessageEncoding};
 /// A real, finished log of 60 cycles in several chunks (written once per test run).
 fn good_log() -> &'static [u8] {
     static LOG: OnceLock<Vec<u8>> = OnceLock::new();
-    LOG.get_or_init(|| write_log(&temp("fuzz.mcap"), 60, 2))
+    LOG.get_or_init(|| {
+        let dir = Scratch::new("logtest", "fuzz");
+        write_log(&dir.join("fuzz.mcap"), 60, 2)
+    })
 }
 
 fn parse(bytes: &[u8]) -> Result<LogContents, LogReadError> {

@@ -9,10 +9,9 @@
 //! `UPRIGHT_REQUIRE_PEERS` is set (as scripts/test.sh does), when they fail.
 
 mod common_cli;
-mod common_log;
 
 use common_cli::python_peer::PythonPeer;
-use common_log::temp;
+use common_cli::{only_log, text, upright, Scratch};
 use serde_json::Value;
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -227,7 +226,8 @@ fn the_official_reader_decodes_every_field_of_every_record_bit_for_bit() {
         return;
     };
     let (layout, records) = (layout(), records(3000));
-    let path = temp("python-bits.mcap");
+    let dir = Scratch::new("logtest", "python-bits");
+    let path = dir.join("python-bits.mcap");
     let mut log = LogHandle::start_with_capacity(&path, layout.clone(), "", "[]", 4000)
         .expect("start the log");
     for (k, r) in records.iter().enumerate() {
@@ -287,7 +287,6 @@ fn the_official_reader_decodes_every_field_of_every_record_bit_for_bit() {
     assert_eq!(stats[1], 3000);
     assert_eq!(stats[2], 0);
     assert_same_as_upright(&py, &read_log(&path).expect("upright reads it"));
-    std::fs::remove_file(&path).ok();
 }
 
 #[test]
@@ -295,26 +294,15 @@ fn a_real_run_reads_the_same_in_python_and_in_upright() {
     let Some(python) = decoder_ready("log_python") else {
         return;
     };
-    let dir = temp("python-run");
-    let _ = std::fs::remove_dir_all(&dir);
-    let out = Command::new(env!("CARGO_BIN_EXE_upright"))
+    let dir = Scratch::new("logtest", "python-run");
+    let out = upright()
         .args(["run", "--robot", "robots/bbot.toml", "--duration", "0.3"])
         .arg("--log")
         .arg(&dir)
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
         .output()
         .expect("run upright");
-    assert!(
-        out.status.success(),
-        "upright run: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let path = std::fs::read_dir(&dir)
-        .expect("log dir")
-        .filter_map(Result::ok)
-        .map(|e| e.path())
-        .find(|p| p.extension().is_some_and(|e| e == "mcap"))
-        .expect("a log");
+    assert!(out.status.success(), "upright run: {}", text(&out.stderr));
+    let path = only_log(&dir);
     let py = decode_in_python(&python, &path);
     let ours = read_log(&path).expect("upright reads it");
     assert_eq!(ours.channels["/timing"].messages.len(), 300);
@@ -322,5 +310,4 @@ fn a_real_run_reads_the_same_in_python_and_in_upright() {
         assert_eq!(py["channels"][topic]["message_encoding"], "protobuf");
     }
     assert_same_as_upright(&py, &ours);
-    let _ = std::fs::remove_dir_all(&dir);
 }

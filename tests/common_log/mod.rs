@@ -3,7 +3,7 @@
 
 #![allow(dead_code)] // each test file uses part of this
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use upright::log::{CycleRecord, LogHandle, LogLayout};
 
 /// The MCAP magic, at both ends of a finished file.
@@ -36,11 +36,6 @@ pub fn record(k: u64) -> CycleRecord {
     r.fresh[0] = true;
     r.estimate[0] = 0.01 * k as f64;
     r
-}
-
-/// A unique scratch path for this test process.
-pub fn temp(name: &str) -> PathBuf {
-    std::env::temp_dir().join(format!("upright-logtest-{}-{name}", std::process::id()))
 }
 
 /// Writes a finished log of `cycles` cycles at `path`; `pauses` times along the way the writer
