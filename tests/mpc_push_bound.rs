@@ -12,7 +12,10 @@
 //! (planning within the limit) both command exactly full PWM through the whole catch and both
 //! reach the bound to within the bisection's resolution.
 
-use std::path::{Path, PathBuf};
+mod common_cli;
+
+use common_cli::{root, Scratch};
+use std::path::Path;
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 
 use nalgebra::{DMatrix, DVector};
@@ -26,21 +29,13 @@ const PITCH: usize = 1;
 /// When the push lands (s), as `[sim] push_at_s` says.
 const PUSH_AT: f64 = 3.0;
 
-fn root() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-}
-
 /// `robots/bbot_mpc.toml` at `rate_hz`, with the LQR instead when `lqr`, pushed by `impulse`
-/// from upright, in a scratch folder of its own (tests run in parallel) beside its URDF.
-fn bbot(tag: &str, rate_hz: f64, lqr: bool, impulse: f64) -> (LoadedRobot, PathBuf) {
+/// from upright, in a scratch folder of its own (tests run in parallel) beside its URDF; the
+/// folder goes when the returned `Scratch` is dropped.
+fn bbot(tag: &str, rate_hz: f64, lqr: bool, impulse: f64) -> (LoadedRobot, Scratch) {
     static FOLDERS: AtomicUsize = AtomicUsize::new(0);
     let n = FOLDERS.fetch_add(1, Ordering::Relaxed);
-    let dir = std::env::temp_dir().join(format!(
-        "upright-push-bound-{}-{tag}-{n}",
-        std::process::id()
-    ));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
+    let dir = Scratch::new("push-bound", &format!("{tag}-{n}"));
     std::fs::copy(root().join("robots/bbot.urdf"), dir.join("bbot.urdf")).unwrap();
     let mut text = std::fs::read_to_string(root().join("robots/bbot_mpc.toml")).unwrap();
     let swap = |text: &mut String, from: &str, to: String| {
@@ -96,7 +91,7 @@ fn full_pwm_catches(rate_hz: f64, impulse: f64) -> bool {
             break;
         }
     }
-    std::fs::remove_dir_all(dir).unwrap();
+    drop(dir);
     caught.expect("the body neither came back nor fell in 10 s")
 }
 
@@ -127,7 +122,7 @@ fn linear_bound(rate_hz: f64) -> f64 {
         sim.advance(&[0.0, 0.0], true).unwrap();
     }
     let x = DVector::from_vec(sim.plant().state());
-    std::fs::remove_dir_all(dir).unwrap();
+    drop(dir);
     let (mu, w) = unstable_left_eigenvector(&model.ad);
     // Both wheels realize the one model input (common-mode PWM, scale 1).
     let beta = (w.transpose() * &model.bd)[(0, 0)];
@@ -254,8 +249,5 @@ fn at_80_hz_the_lqr_and_the_mpc_both_hold_full_pwm_through_the_catch_and_never_e
             lqr_u[first][2] > 2.0 * LIMIT,
             "the LQR asks far beyond the limit"
         );
-        for dir in [lqr_dir, mpc_dir] {
-            std::fs::remove_dir_all(dir).unwrap();
-        }
     }
 }
