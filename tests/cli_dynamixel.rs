@@ -3,11 +3,12 @@
 //! runs them, two processes on one pseudo-terminal: the run balances the simulated Bbot through
 //! Protocol 2.0 bytes, through the push at 3 s (6 s runs: the last second is the settled tail), and the emulator stops cleanly on SIGINT.
 
-use std::process::{Child, Command, Output};
+use std::process::{Child, Output};
 
+mod common_cli;
 mod common_emulator;
 
-const UPRIGHT: &str = env!("CARGO_BIN_EXE_upright");
+use common_cli::{run, text, Scratch};
 
 /// Starts `upright emulate dynamixel ARGS`; returns it and its terminal's path.
 fn emulator(args: &[&str]) -> (Child, String) {
@@ -19,17 +20,10 @@ fn stop(child: Child) -> Output {
     common_emulator::stop(child)
 }
 
+/// `upright ARGS`: whether it succeeded, stdout, stderr.
 fn upright(args: &[&str]) -> (bool, String, String) {
-    let out = Command::new(UPRIGHT)
-        .args(args)
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
-        .output()
-        .expect("run upright");
-    (
-        out.status.success(),
-        String::from_utf8_lossy(&out.stdout).into_owned(),
-        String::from_utf8_lossy(&out.stderr).into_owned(),
-    )
+    let out = run(args);
+    (out.status.success(), text(&out.stdout), text(&out.stderr))
 }
 
 #[test]
@@ -112,8 +106,8 @@ fn probe_reports_each_wheel_direction() {
 #[test]
 fn run_balances_the_emulated_bbot_over_the_protocol() {
     let (emulator, pty) = emulator(&["--physics", "bbot", "--robot", "robots/bbot.toml"]);
-    let logs = std::env::temp_dir().join(format!("upright-cli-dxl-{}", std::process::id()));
-    let run = Command::new(UPRIGHT)
+    let logs = Scratch::new("cli-dxl", "run");
+    let run = common_cli::upright()
         .args([
             "run",
             "--robot",
@@ -125,12 +119,10 @@ fn run_balances_the_emulated_bbot_over_the_protocol() {
         ])
         .args(["--duration", "6", "--log"])
         .arg(&logs)
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
         .output()
         .expect("run upright");
     let emulated = stop(emulator);
-    let stdout = String::from_utf8_lossy(&run.stdout);
-    let stderr = String::from_utf8_lossy(&run.stderr);
+    let (stdout, stderr) = (text(&run.stdout), text(&run.stderr));
     assert!(run.status.success(), "{stdout}\n{stderr}");
     assert!(stdout.contains("on the Dynamixel bus at /dev/"), "{stdout}");
     assert!(stdout.contains("6000 in"), "all cycles ran: {stdout}");
@@ -143,11 +135,10 @@ fn run_balances_the_emulated_bbot_over_the_protocol() {
         .and_then(|v| v.parse().ok())
         .expect("a peak after the push");
     assert!(peak > 0.01, "the emulator applied the push: peak {peak}");
-    let emulator_err = String::from_utf8_lossy(&emulated.stderr);
+    let emulator_err = text(&emulated.stderr);
     assert!(emulated.status.success(), "{emulator_err}");
     assert!(
         emulator_err.contains("6001 control periods simulated"),
         "{emulator_err}"
     );
-    let _ = std::fs::remove_dir_all(logs);
 }
