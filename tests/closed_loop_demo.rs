@@ -3,13 +3,16 @@
 //! better than the declared one, and compensating the deadband brings every closed-loop figure
 //! within 25 % of the run without it. Three 10 s runs at 1 kHz of sim time.
 
+mod common_cli;
+
+use common_cli::Scratch;
 use std::path::Path;
 use std::sync::atomic::AtomicBool;
 use upright::closed_loop_demo::{run_closed_loop_demo, HIDDEN_DEADBAND};
 
 #[test]
 fn the_demo_finds_the_hidden_deadband_and_compensating_it_helps() {
-    let runs = std::env::temp_dir().join(format!("upright-demo-{}", std::process::id()));
+    let runs = Scratch::new("demo", "runs");
     let demo = run_closed_loop_demo(
         upright::demo::BBOT_TOML,
         Path::new("robots/bbot.toml"),
@@ -55,5 +58,4 @@ fn the_demo_finds_the_hidden_deadband_and_compensating_it_helps() {
     assert!(std::fs::read_to_string(&demo.html)
         .unwrap_or_default()
         .contains("<svg"));
-    let _ = std::fs::remove_dir_all(runs);
 }
