@@ -1,35 +1,35 @@
 //! Issue #12: Doggo from its files (the generic simulation of robots/doggo.toml and doggo.urdf:
 //! a fixed base whose first joint is the passive foot pin, φ the body link's pitch, the knee's
 //! hold current; the file's controller on its sampled model) against the dedicated Doggo path
-//! (upright-sim's `Doggo`, `doggo_discrete_model`, `build_controller_discrete`), same file, same
-//! seed, in lockstep.
+//! it replaced (upright-sim's `Doggo` plant, `doggo_discrete_model` and the dedicated design),
+//! by the figures that path gave on the same file and seed. The dedicated path is gone; its
+//! figures below were measured by this test's earlier version, which ran both side by side in
+//! lockstep (commit 952bfd3), and the files must keep reproducing them: a drift of the files'
+//! model (the URDF's masses or lengths, the hold, the sampled linearization) or of the
+//! simulation fails here.
 //!
-//! The two simulations are one physics: under the same commands they follow the same path, and
-//! linearized the same way (through the rates the next step integrates) their sampled models'
-//! unstable poles and input matrices agree within 1 %, so under one controller their
-//! closed-loop figures agree within noise. The dedicated path's own design does not: it reads
-//! the rates from the links, one solver substep (1/40 of a 5 ms period) behind, so its sampled
-//! model's unstable poles are 1.2 % low (51.36/12.85/4.70 against 52.01/13.01/4.76 1/s, the
-//! Lagrangian's), its gain 1-3 % off, and on the same file the figures differ by more than
-//! noise: body angle RMS from the shipped 0.004 rad 0.0156 against 0.0147 rad (peak 0.0871 /
-//! 0.0869), peak after a 0.01 N·s push 0.0541 against 0.0469 rad, the fall from 0.006 rad
-//! tripping at cycle 72 against 62, and the largest start tilt recovered 0.0046 against
-//! 0.0042 rad. The files' design is the correct one; the dedicated figures stay as they are
-//! until a change of them is decided.
+//! The two simulations were one physics: under the same commands they followed the same path
+//! (within 1e-4 of each state's range), and linearized the same way (through the rates the
+//! next step integrates) their sampled models' unstable poles and input matrices agreed within
+//! 1 % (52.013/13.010/4.757 1/s), so under one controller their closed-loop figures agreed
+//! within noise. The dedicated path's own design did not: it read the rates from the links,
+//! one solver substep (1/40 of a 5 ms period) behind, so its sampled model's unstable poles
+//! were 1.2 % low (51.36/12.85/4.70 1/s), its gain 1-3 % off, and on the same file its
+//! figures differed by more than noise: body angle RMS from the shipped 0.004 rad 0.0156
+//! against the files' 0.0147 rad (peak 0.0871 / 0.0869), the fall from 0.006 rad tripping at
+//! cycle 72 against 62, and the largest start tilt recovered 0.0046 against 0.0042 rad. The
+//! files' design is the correct one. The analytic Lagrangian of the bent leg (its holding
+//! torque and unstable poles) is checked against robots/doggo.urdf in
+//! crates/sim/tests/doggo_bent_leg.rs.
 
-use nalgebra::DMatrix;
 use std::path::PathBuf;
 use upright::app::file_controller::file_controller;
 use upright::app::{LoadedRobot, RunSettings};
-use upright::backend::doggo_sim::doggo_sim;
 use upright::config::RobotConfig;
-use upright::robot::controller_builder::build_controller_discrete;
 use upright::robot::BalanceStats;
 use upright::runner::LoopController;
-use upright_core::{CommandFrame, Controller, Hardware, SensorFrame};
-use upright_sim::linearize_discrete;
-use upright_sim::rapier3d::math::{Real, Vector};
-use upright_sim::{Doggo, DoggoPlant, DoggoState, RobotSim, SimError};
+use upright_core::{Hardware, SensorFrame};
+use upright_sim::RobotSim;
 
 /// What one run did.
 #[derive(Clone, Copy, Debug)]
@@ -43,6 +43,72 @@ struct Figures {
     rejected: u64,
 }
 
+/// What a run of the dedicated plant gave (commit 952bfd3).
+#[derive(Clone, Copy, Debug)]
+struct Recorded {
+    /// Largest |φ| over the run, and after the push (rad).
+    peak: f64,
+    peak_after_push: f64,
+    /// RMS of φ over the run (rad).
+    rms: f64,
+    /// True knee and hip angles at the end (rad).
+    theta: [f64; 2],
+    tripped: u64,
+    rejected: u64,
+    /// The last second within 0.02 rad.
+    settled: bool,
+}
+
+/// The dedicated plant's sampled model through the generalized rates: its unstable growth
+/// rates (1/s, largest first).
+const DEDICATED_UNSTABLE: [f64; 3] = [52.01343441410109, 13.00974548883231, 4.756986339682865];
+/// The dedicated design's own sampled model (the links' rates, one substep late).
+const DEDICATED_DESIGN_UNSTABLE: [f64; 3] =
+    [51.362493158754276, 12.846072724475793, 4.697239685842523];
+/// The dedicated plant's sampled input matrix (inputs in N·m), state `[θ1 θ2 φ θ̇1 θ̇2 φ̇]`.
+const DEDICATED_BD: [[f64; 2]; 6] = [
+    [0.023458, -0.015966],
+    [-0.015967, 0.011772],
+    [-0.000436, 0.000825],
+    [9.204822, -6.265158],
+    [-6.265364, 4.617685],
+    [-0.171288, 0.322522],
+];
+/// The largest |state| of the dedicated plant (generalized rates) over the 0.2 s path of
+/// [`under_the_commands_of_the_dedicated_path_the_files_reach_the_same_extremes`].
+const DEDICATED_PATH_EXTREMES: [f64; 6] = [
+    2.000002003012393,
+    1.5336721748723092,
+    0.062134551256871944,
+    19.84307861328125,
+    14.326098442077637,
+    1.0122435968369246,
+];
+/// The files' controller on the dedicated plant from the shipped 0.004 rad.
+const ONE_CONTROLLER_SHIPPED: Recorded = Recorded {
+    peak: 0.08574391762826893,
+    peak_after_push: 0.0,
+    rms: 0.014583562034224855,
+    theta: [2.5033947821371854e-6, -2.7573725497087047e-5],
+    tripped: 0,
+    rejected: 0,
+    settled: true,
+};
+/// The same with a 0.01 N·s push at 2 s from upright.
+const ONE_CONTROLLER_PUSH: Recorded = Recorded {
+    peak: 0.046445451176613334,
+    peak_after_push: 0.046445451176613334,
+    rms: 0.015351814416501778,
+    theta: [4.529952462909527e-6, -4.330526796244787e-5],
+    tripped: 0,
+    rejected: 0,
+    settled: true,
+};
+/// The same from 0.006 rad: the first tripped cycle and the cycles tripped in 2 s.
+const ONE_CONTROLLER_FALL: (u64, u64) = (63, 337);
+/// The dedicated design on the dedicated plant from the shipped 0.004 rad: its peak (rad).
+const OWN_DESIGN_SHIPPED_PEAK: f64 = 0.08711669006430564;
+
 fn path() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("robots/doggo.toml")
 }
@@ -51,34 +117,8 @@ fn doggo() -> String {
     std::fs::read_to_string(path()).expect("doggo.toml")
 }
 
-/// The dedicated simulation with the file's `[sim]` push, which it does not apply itself:
-/// `impulse` N·s forward on the body over the first physics step of cycle `at`'s period, as the
-/// generic simulation applies it.
-struct PushedDoggo {
-    bot: Doggo,
-    push: Option<(u64, f64)>,
-    cycle: u64,
-}
-
-impl Hardware<5, 2> for PushedDoggo {
-    type Error = SimError;
-
-    fn read(&mut self, sensors: &mut SensorFrame<5>) -> Result<(), SimError> {
-        self.bot.read(sensors)
-    }
-
-    fn write(&mut self, command: &CommandFrame<2>) -> Result<(), SimError> {
-        if let Some((at, impulse)) = self.push {
-            if self.cycle == at {
-                let world = self.bot.plant_mut().world_mut();
-                let body = world.link("body")?;
-                let force = Vector::new((impulse / world.dt()) as Real, 0.0, 0.0);
-                world.body_mut(body).add_force(force, true);
-            }
-        }
-        self.cycle += 1;
-        self.bot.write(command)
-    }
+fn loaded(text: &str) -> LoadedRobot {
+    LoadedRobot::from_text(text, &path(), &RunSettings::default()).expect("robot file")
 }
 
 /// Runs `hardware` under `controller` for the file's duration; `theta` reads the true joint
@@ -121,39 +161,9 @@ where
     }
 }
 
-/// `bot` with the push of `config`'s `[sim]`.
-fn pushed(bot: Doggo, config: &RobotConfig) -> PushedDoggo {
-    let rate = *config.loop_.rate_hz.get_ref();
-    let push = config
-        .sim
-        .push_at_s
-        .zip(config.sim.push_impulse)
-        .map(|(t, impulse)| ((t * rate).round() as u64, impulse));
-    PushedDoggo {
-        bot,
-        push,
-        cycle: 0,
-    }
-}
-
-/// The dedicated path's simulation and its sampled model (Ad, Bd; inputs in N·m).
-fn dedicated_model(config: &RobotConfig) -> (Doggo, DMatrix<f64>, DMatrix<f64>) {
-    doggo_sim(config).expect("dedicated sim")
-}
-
-fn dedicated(text: &str) -> Figures {
-    let config = RobotConfig::from_str_at(text, &path()).expect("config");
-    let (bot, a, b) = dedicated_model(&config);
-    let (mut c, _): (Controller<nalgebra::U6, 2, 5>, _) =
-        build_controller_discrete(&config, a, b).expect("design");
-    let mut hardware = pushed(bot, &config);
-    run(&config, &mut hardware, &mut c, |h: &PushedDoggo| {
-        h.bot.plant().state().theta
-    })
-}
-
+/// The file's controller, designed on its simulation's sampled model, on that simulation.
 fn from_files(text: &str) -> Figures {
-    let robot = LoadedRobot::from_text(text, &path(), &RunSettings::default()).expect("config");
+    let robot = loaded(text);
     let mut sim = RobotSim::new(&robot.config).expect("sim");
     let (mut c, _) = file_controller::<5, 2>(&robot, &mut sim).expect("design");
     run(&robot.config, &mut sim, &mut c, |s: &RobotSim| {
@@ -162,32 +172,29 @@ fn from_files(text: &str) -> Figures {
     })
 }
 
-/// Each figure of `f` within `rel` of `d`'s (or `abs` for values near zero).
-fn agree(what: &str, d: &Figures, f: &Figures, rel: f64, abs: f64) {
+/// Each figure of `f` within `rel` of the recorded `d` (or `abs` for values near zero).
+fn agree(what: &str, d: &Recorded, f: &Figures, rel: f64, abs: f64) {
     eprintln!("{what}:\n  dedicated  {d:?}\n  from files {f:?}");
     let close = |x: f64, y: f64| (x - y).abs() <= (rel * y.abs()).max(abs);
     assert!(
-        close(f.stats.peak_after_push, d.stats.peak_after_push),
+        close(f.stats.peak_after_push, d.peak_after_push),
         "{what}: peak after the push"
     );
-    assert!(close(f.stats.peak, d.stats.peak), "{what}: peak");
-    assert!(
-        close(f.stats.pitch_rms(), d.stats.pitch_rms()),
-        "{what}: RMS"
-    );
+    assert!(close(f.stats.peak, d.peak), "{what}: peak");
+    assert!(close(f.stats.pitch_rms(), d.rms), "{what}: RMS");
     for j in 0..2 {
         assert!(
             close(f.theta[j], d.theta[j]),
             "{what}: joint {j} at the end"
         );
     }
-    assert_eq!(f.stats.settled(), d.stats.settled(), "{what}: settled");
+    assert_eq!(f.stats.settled(), d.settled, "{what}: settled");
     assert_eq!(f.tripped, d.tripped, "{what}: tripped cycles");
     assert_eq!(f.rejected, d.rejected, "{what}: rejections");
 }
 
 /// The continuous growth rates (1/s) of a sampled model's unstable modes, largest first.
-fn unstable_rates(ad: &DMatrix<f64>, rate_hz: f64) -> Vec<f64> {
+fn unstable_rates(ad: &nalgebra::DMatrix<f64>, rate_hz: f64) -> Vec<f64> {
     let mut rates: Vec<f64> = ad
         .complex_eigenvalues()
         .iter()
@@ -198,71 +205,25 @@ fn unstable_rates(ad: &DMatrix<f64>, rate_hz: f64) -> Vec<f64> {
     rates
 }
 
-/// The dedicated plant's sampled model over one period as `doggo_discrete_model` takes it
-/// (the same steps, about the hold, inputs in N·m), but each state read through the rates the
-/// next step integrates ([`generalized_state`]).
-fn dedicated_generalized_model(bot: &mut Doggo, dt: f64) -> (DMatrix<f64>, DMatrix<f64>) {
-    let plant = bot.plant_mut();
-    let hold = plant.holding_torque();
-    let hx = [1e-3, 1e-3, 1e-3, 1e-2, 1e-2, 1e-2];
-    let model = linearize_discrete(&[0.0; 6], &hold, &hx, 0.1, dt, |x, u| {
-        let state = DoggoState {
-            theta: [x[0], x[1]],
-            phi: x[2],
-            theta_rate: [x[3], x[4]],
-            phi_rate: x[5],
-        };
-        plant.advance_state(&state, [u[0], u[1]], dt);
-        generalized_state(plant)
-    });
-    (model.ad, model.bd)
-}
-
-/// The dedicated plant's state with the rates the next step integrates, its multibody's
-/// generalized velocities (what the generic simulation reads as its state), in the report's
-/// order. Every joint of the chain turns about +y, so the body's pitch rate is their sum.
-fn generalized_state(plant: &DoggoPlant) -> Vec<f64> {
-    let s = plant.state();
-    let [foot, knee, hip] = plant.joint_rates();
-    vec![s.theta[0], s.theta[1], s.phi, knee, hip, foot + knee + hip]
-}
-
-fn loaded(text: &str) -> LoadedRobot {
-    LoadedRobot::from_text(text, &path(), &RunSettings::default()).expect("robot file")
-}
-
 #[test]
-fn under_the_same_commands_both_simulations_follow_the_same_path() {
+fn under_the_commands_of_the_dedicated_path_the_files_reach_the_same_extremes() {
     let robot = loaded(&doggo());
-    let (mut bot, _, _) = dedicated_model(&robot.config);
     let mut sim = RobotSim::new(&robot.config).expect("sim");
     // From the shipped 0.004 rad: 0.2 s of knee and hip currents about the hold, the knee's
     // swinging through ±2 A and the hip's through ±1 A, the leg folding and the body tipping.
+    // Side by side, the two simulations' states differed by at most 1e-4 of these extremes.
     let mut largest = [0.0f64; 6];
-    let mut worst = [0.0f64; 6];
     for k in 0..40 {
         let t = k as f64 / 200.0;
         let values = [2.0 * (20.0 * t).sin(), -(13.0 * t).cos()];
-        bot.write(&CommandFrame {
-            values,
-            enable: true,
-        })
-        .expect("dedicated step");
         sim.advance(&values, true).expect("files step");
-        let d = generalized_state(bot.plant());
-        let f = sim.plant().state();
-        for i in 0..6 {
-            largest[i] = largest[i].max(d[i].abs());
-            worst[i] = worst[i].max((f[i] - d[i]).abs());
+        for (l, x) in largest.iter_mut().zip(sim.plant().state()) {
+            *l = l.max(x.abs());
         }
     }
-    eprintln!("largest {largest:?}\nlargest difference {worst:?}");
-    for i in 0..6 {
-        assert!(largest[i] > 1e-3, "state {i} moved: {largest:?}");
-        assert!(
-            worst[i] <= 1e-4 * largest[i],
-            "state {i}: {worst:?} of {largest:?}"
-        );
+    eprintln!("largest {largest:?}\ndedicated {DEDICATED_PATH_EXTREMES:?}");
+    for (i, (f, d)) in largest.iter().zip(DEDICATED_PATH_EXTREMES).enumerate() {
+        assert!((f - d).abs() <= 1e-4 * d, "state {i}: {f} against {d}");
     }
 }
 
@@ -270,54 +231,41 @@ fn under_the_same_commands_both_simulations_follow_the_same_path() {
 fn the_sampled_models_unstable_poles_and_input_matrices_agree_within_1_percent() {
     let robot = loaded(&doggo());
     let rate = *robot.config.loop_.rate_hz.get_ref();
-    let (mut bot, shipped_ad, _) = dedicated_model(&robot.config);
-    let (ad, bd) = dedicated_generalized_model(&mut bot, 1.0 / rate);
     let model = RobotSim::new(&robot.config).expect("sim").linearize();
-    let (dedicated, files) = (unstable_rates(&ad, rate), unstable_rates(&model.ad, rate));
-    let shipped = unstable_rates(&shipped_ad, rate);
-    eprintln!("unstable rates (1/s): dedicated {dedicated:?}, from files {files:?}, the dedicated design's {shipped:?}");
-    // The leg collapsing, the body on the hip, the whole robot over the foot.
-    assert_eq!(dedicated.len(), 3, "{dedicated:?}");
-    assert_eq!(files.len(), 3, "{files:?}");
-    assert_eq!(shipped.len(), 3, "{shipped:?}");
-    for ((f, d), s) in files.iter().zip(&dedicated).zip(&shipped) {
-        assert!((f - d).abs() <= 0.01 * d, "unstable rate {f} against {d}");
-        // The dedicated design reads the rates one solver substep late: 1.2 % slow.
-        assert!(
-            s < d && d - s <= 0.015 * d,
-            "the dedicated design's {s} against {d}"
-        );
-    }
-    let largest = bd.amax();
-    eprintln!("Bd dedicated {bd:.6}Bd from files {:.6}", model.bd);
-    for (f, d) in model.bd.iter().zip(bd.iter()) {
-        assert!(
-            (f - d).abs() <= 0.01 * d.abs().max(0.01 * largest),
-            "Bd entry {f} against {d}"
-        );
-    }
-}
-
-/// The file's controller (designed on the generic simulation's model) on the dedicated
-/// simulation and on the generic one.
-fn one_controller(text: &str) -> (Figures, Figures) {
-    let robot = loaded(text);
-    let mut sim = RobotSim::new(&robot.config).expect("sim");
-    let (mut on_dedicated, _) = file_controller::<5, 2>(&robot, &mut sim).expect("design");
-    let (mut on_files, _) = file_controller::<5, 2>(&robot, &mut sim).expect("design");
-    let (bot, _, _) = dedicated_model(&robot.config);
-    let mut hardware = pushed(bot, &robot.config);
-    let d = run(
-        &robot.config,
-        &mut hardware,
-        &mut on_dedicated,
-        |h: &PushedDoggo| h.bot.plant().state().theta,
+    let files = unstable_rates(&model.ad, rate);
+    eprintln!(
+        "unstable rates (1/s): from files {files:?}, dedicated {DEDICATED_UNSTABLE:?}, \
+         the dedicated design's {DEDICATED_DESIGN_UNSTABLE:?}"
     );
-    let f = run(&robot.config, &mut sim, &mut on_files, |s: &RobotSim| {
-        let x = s.plant().state();
-        [x[0], x[1]]
-    });
-    (d, f)
+    // The leg collapsing, the body on the hip, the whole robot over the foot.
+    assert_eq!(files.len(), 3, "{files:?}");
+    for ((f, d), s) in files
+        .iter()
+        .zip(DEDICATED_UNSTABLE)
+        .zip(DEDICATED_DESIGN_UNSTABLE)
+    {
+        assert!((f - d).abs() <= 0.01 * d, "unstable rate {f} against {d}");
+        // The dedicated design read the rates one solver substep late: 1.2 % slow.
+        assert!(
+            s < *f && f - s <= 0.015 * f,
+            "the dedicated design's {s} against {f}"
+        );
+    }
+    let largest = DEDICATED_BD
+        .iter()
+        .flatten()
+        .fold(0.0f64, |m, d| m.max(d.abs()));
+    eprintln!("Bd from files {:.6}", model.bd);
+    assert_eq!(model.bd.shape(), (6, 2));
+    for (i, row) in DEDICATED_BD.iter().enumerate() {
+        for (j, d) in row.iter().enumerate() {
+            let f = model.bd[(i, j)];
+            assert!(
+                (f - d).abs() <= 0.01 * d.abs().max(0.01 * largest),
+                "Bd ({i}, {j}): {f} against {d}"
+            );
+        }
+    }
 }
 
 fn push_text() -> String {
@@ -335,16 +283,14 @@ fn fall_text() -> String {
 
 #[test]
 fn under_one_controller_the_start_tilt_and_the_push_agree_within_noise() {
-    // 2 %: the dedicated plant's encoder rates are the links' (one solver substep late), the
+    // 2 %: the dedicated plant's encoder rates were the links' (one solver substep late), the
     // generic one's the generalized rates (peak 0.0857 against 0.0869 rad from the start tilt).
-    let (d, f) = one_controller(&doggo());
-    agree("shipped 0.004 rad", &d, &f, 0.02, 1e-4);
-    assert_eq!(d.tripped, 0, "the shipped tilt is caught: {d:?}");
-    assert!(d.stats.settled(), "{d:?}");
-    let (d, f) = one_controller(&push_text());
-    agree("push 0.01 N·s at 2 s", &d, &f, 0.02, 1e-4);
-    assert_eq!(d.tripped, 0, "the push is recovered: {d:?}");
-    assert!(d.stats.peak_after_push > 0.01, "{d:?}");
+    let f = from_files(&doggo());
+    agree("shipped 0.004 rad", &ONE_CONTROLLER_SHIPPED, &f, 0.02, 1e-4);
+    assert_eq!(f.tripped, 0, "the shipped tilt is caught: {f:?}");
+    let f = from_files(&push_text());
+    agree("push 0.01 N·s at 2 s", &ONE_CONTROLLER_PUSH, &f, 0.02, 1e-4);
+    assert!(f.stats.peak_after_push > 0.01, "{f:?}");
 }
 
 #[test]
@@ -353,20 +299,18 @@ fn under_one_controller_a_tilt_beyond_the_current_limit_trips_alike() {
     // layer must trip within one MoCap sample (two cycles: φ is read at 100 Hz in the 200 Hz
     // loop, so a trip falls on one cycle of two). What the limp chain does after that (a triple
     // pendulum swinging about the pin) is chaotic, so only the fall is compared.
-    let (d, f) = one_controller(&fall_text());
-    eprintln!("0.006 rad:\n  dedicated  {d:?}\n  from files {f:?}");
-    let (Some(fd), Some(ff)) = (d.first_trip, f.first_trip) else {
-        panic!("both trip: {d:?} {f:?}");
-    };
+    let f = from_files(&fall_text());
+    let (first, tripped) = ONE_CONTROLLER_FALL;
+    eprintln!("0.006 rad: dedicated first trip {first}, {tripped} tripped; from files {f:?}");
+    let ff = f.first_trip.expect("the files trip");
     assert!(
-        fd.abs_diff(ff) <= 2,
-        "first trip at cycle {ff} against {fd}"
+        first.abs_diff(ff) <= 2,
+        "first trip at cycle {ff} against {first}"
     );
     assert!(
-        d.tripped.abs_diff(f.tripped) <= 2,
-        "{} against {}",
-        f.tripped,
-        d.tripped
+        tripped.abs_diff(f.tripped) <= 2,
+        "{} against {tripped}",
+        f.tripped
     );
 }
 
@@ -374,14 +318,12 @@ fn under_one_controller_a_tilt_beyond_the_current_limit_trips_alike() {
 fn each_paths_own_design_balances_the_shipped_tilt_and_falls_from_the_same_one() {
     // The figures differ by the dedicated design's late rates (see the module's doc), not
     // within noise: here only what both must do.
-    let text = doggo();
-    let (d, f) = (dedicated(&text), from_files(&text));
-    eprintln!("shipped:\n  dedicated  {d:?}\n  from files {f:?}");
-    assert_eq!((d.tripped, f.tripped), (0, 0));
-    assert!(d.stats.settled() && f.stats.settled());
-    assert!((d.stats.peak - f.stats.peak).abs() <= 0.01 * d.stats.peak);
-    let text = fall_text();
-    let (d, f) = (dedicated(&text), from_files(&text));
-    eprintln!("0.006 rad:\n  dedicated  {d:?}\n  from files {f:?}");
-    assert!(d.tripped > 0 && f.tripped > 0);
+    let f = from_files(&doggo());
+    eprintln!("shipped: dedicated peak {OWN_DESIGN_SHIPPED_PEAK}; from files {f:?}");
+    assert_eq!(f.tripped, 0);
+    assert!(f.stats.settled());
+    assert!((OWN_DESIGN_SHIPPED_PEAK - f.stats.peak).abs() <= 0.01 * OWN_DESIGN_SHIPPED_PEAK);
+    let f = from_files(&fall_text());
+    eprintln!("0.006 rad: from files {f:?}");
+    assert!(f.tripped > 0);
 }

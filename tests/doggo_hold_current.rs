@@ -163,6 +163,6 @@ fn the_file_odrive_backend_adds_the_hold_the_emulated_board_does_not() {
 fn the_doggo_boards_carry_the_knees_hold() {
     let text = std::fs::read_to_string(root().join("robots/doggo.toml")).unwrap();
     let config = RobotConfig::from_str_at(&text, Path::new("robots/doggo.toml")).unwrap();
-    let boards = upright::backend::DoggoOdriveConfig::from_robot(&config).unwrap();
-    assert_eq!(boards.hold_currents, [10.2777, 0.0]);
+    let boards = FileOdriveBus::from_robot(&config).unwrap();
+    assert_eq!(boards.holds, [10.2777, 0.0]);
 }

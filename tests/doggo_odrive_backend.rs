@@ -1,5 +1,6 @@
 #![cfg(unix)]
-//! `DoggoOdrive` against emulated ODrive boards in memory (no pseudo-terminal, no physics):
+//! The generic ODrive backend (`FileOdrive`) on robots/doggo.toml's boards against emulated
+//! ODrive boards in memory (no pseudo-terminal, no physics):
 //! how encoder readings become sensor channels (order, units, each motor's encoder
 //! direction), how currents become axis commands under each firmware's naming (0.4.x
 //! `current_setpoint` in A, 0.5.x `input_torque` in N·m), what a corrupted MoCap packet and a
@@ -11,7 +12,7 @@ use std::f64::consts::TAU;
 use std::path::Path;
 use std::time::Duration;
 
-use upright::backend::{doggo_boards, DoggoOdrive, DoggoOdriveConfig, DoggoOdriveError};
+use upright::backend::{emulated_boards, FileOdrive, FileOdriveBus, FileOdriveError};
 use upright::config::RobotConfig;
 use upright_core::{CommandFrame, Hardware, SensorFrame};
 use upright_drivers::odrive::firmware::{AXIS_STATE_CLOSED_LOOP_CONTROL, AXIS_STATE_IDLE};
@@ -68,7 +69,7 @@ impl Transport for Radio {
     }
 }
 
-type Backend = DoggoOdrive<Lossy, Radio, 5>;
+type Backend = FileOdrive<Lossy, Radio>;
 
 fn config_from(text: &str) -> RobotConfig {
     RobotConfig::from_str_at(text, Path::new("robots/doggo.toml")).unwrap()
@@ -92,20 +93,30 @@ fn links(devices: Vec<EmulatedOdrive>) -> Vec<Lossy> {
         .collect()
 }
 
-fn connect(firmware: FirmwareVersion) -> (DoggoOdriveConfig, Backend) {
-    let config = config(firmware);
-    let boards = DoggoOdriveConfig::from_robot(&config).unwrap();
-    let devices = doggo_boards(&boards).unwrap();
+fn bus(config: &RobotConfig) -> FileOdriveBus {
+    FileOdriveBus::from_robot(config).unwrap_or_else(|e| panic!("{e}"))
+}
+
+fn connect(firmware: FirmwareVersion) -> (FileOdriveBus, Backend) {
+    let boards = bus(&config(firmware));
+    let devices = emulated_boards(&boards).unwrap();
     let client = ClientConfig::new(Framing::Stream);
-    let backend = Backend::connect_boards(
+    let backend = Backend::connect_with_mocap(
         links(devices),
-        Radio::default(),
-        &config,
+        Some(Radio::default()),
         boards.clone(),
         &client,
     )
     .unwrap();
     (boards, backend)
+}
+
+fn read(backend: &mut Backend, sensors: &mut SensorFrame<5>) -> Result<(), FileOdriveError> {
+    Hardware::<5, 2>::read(backend, sensors)
+}
+
+fn write(backend: &mut Backend, command: &CommandFrame<2>) -> Result<(), FileOdriveError> {
+    Hardware::<5, 2>::write(backend, command)
 }
 
 fn device(backend: &mut Backend, board: usize) -> &mut EmulatedOdrive {
@@ -137,15 +148,15 @@ fn mocap_packet(sequence: u8, phi: f32) -> [u8; 32] {
 }
 
 fn push(backend: &mut Backend, bytes: &[u8]) {
-    backend.mocap_mut().source_mut().0.extend(bytes);
+    backend.mocap_mut().unwrap().source_mut().0.extend(bytes);
 }
 
 #[test]
 fn setup_arms_every_driven_axis_and_shutdown_idles_them() {
     for firmware in [FirmwareVersion::V0_4, FirmwareVersion::V0_5] {
         let (boards, mut backend) = connect(firmware);
-        assert_eq!(boards.boards(), 2);
-        assert_eq!(boards.motors.len(), 4);
+        assert_eq!(boards.ports.len(), 2);
+        assert_eq!(boards.axes.len(), 4);
         for board in 0..2 {
             for axis in 0..2 {
                 let state = device(&mut backend, board).current_state(axis).unwrap();
@@ -155,12 +166,14 @@ fn setup_arms_every_driven_axis_and_shutdown_idles_them() {
                 );
             }
         }
-        backend
-            .write(&CommandFrame {
+        write(
+            &mut backend,
+            &CommandFrame {
                 values: [2.0, 2.0],
                 enable: true,
-            })
-            .unwrap();
+            },
+        )
+        .unwrap();
         backend.shutdown().unwrap();
         for board in 0..2 {
             for axis in 0..2 {
@@ -196,7 +209,7 @@ fn readings_become_channels_in_config_order_with_each_encoders_direction() {
         }
         push(&mut backend, &mocap_packet(0, 0.2));
         let mut sensors = SensorFrame::<5>::default();
-        backend.read(&mut sensors).unwrap();
+        read(&mut backend, &mut sensors).unwrap();
         let expected = [0.2, 0.1 * TAU, -0.05 * TAU, 0.5 * TAU, 0.25 * TAU];
         for (i, (&got, want)) in sensors.values.iter().zip(expected).enumerate() {
             assert!(
@@ -206,7 +219,7 @@ fn readings_become_channels_in_config_order_with_each_encoders_direction() {
         }
         assert_eq!(sensors.fresh, [true; 5]);
         // No new MoCap sample: the body angle is stale and keeps its value.
-        backend.read(&mut sensors).unwrap();
+        read(&mut backend, &mut sensors).unwrap();
         assert_eq!(sensors.fresh, [false, true, true, true, true]);
         assert!((sensors.values[0] - 0.2).abs() < 1e-6);
     }
@@ -220,7 +233,7 @@ fn currents_become_each_firmwares_command_with_each_motors_direction() {
             values: [1.0, -0.5],
             enable: true,
         };
-        backend.write(&command).unwrap();
+        write(&mut backend, &command).unwrap();
         let per_unit = match firmware {
             FirmwareVersion::V0_4 => 1.0,               // current_setpoint, A
             FirmwareVersion::V0_5 => 1.0 / AMPS_PER_NM, // input_torque, N·m
@@ -247,17 +260,19 @@ fn currents_become_each_firmwares_command_with_each_motors_direction() {
         }
         // Clamped to the actuator's 20 A limit about the hold; NaN is the hold alone, the safe
         // (disabled) command zero current.
-        backend
-            .write(&CommandFrame {
+        write(
+            &mut backend,
+            &CommandFrame {
                 values: [1000.0, f64::NAN],
                 enable: true,
-            })
-            .unwrap();
+            },
+        )
+        .unwrap();
         let device0 = device(&mut backend, 0);
         let knee = f64::from(device0.commanded_current(0).unwrap());
         assert!((knee - 20.0 - KNEE_HOLD).abs() < 1e-3, "{knee}");
         assert_eq!(device0.commanded_current(1).unwrap(), 0.0);
-        backend.write(&CommandFrame::SAFE).unwrap();
+        write(&mut backend, &CommandFrame::SAFE).unwrap();
         assert_eq!(device(&mut backend, 1).commanded_current(0).unwrap(), 0.0);
     }
 }
@@ -267,12 +282,12 @@ fn a_corrupted_or_foreign_mocap_packet_leaves_the_body_angle_stale() {
     let (_, mut backend) = connect(FirmwareVersion::V0_5);
     let mut sensors = SensorFrame::<5>::default();
     push(&mut backend, &mocap_packet(0, 0.1));
-    backend.read(&mut sensors).unwrap();
+    read(&mut backend, &mut sensors).unwrap();
     assert!(sensors.fresh[0]);
     let mut corrupt = mocap_packet(1, 0.3);
     corrupt[12] ^= 0x10;
     push(&mut backend, &corrupt);
-    backend.read(&mut sensors).unwrap();
+    read(&mut backend, &mut sensors).unwrap();
     assert!(!sensors.fresh[0], "a corrupted packet is no sample");
     assert!(
         (sensors.values[0] - 0.1).abs() < 1e-6,
@@ -281,13 +296,13 @@ fn a_corrupted_or_foreign_mocap_packet_leaves_the_body_angle_stale() {
     let mut foreign = RigidBodyPose::decode(&mocap_packet(2, 0.3)).unwrap();
     foreign.body_id = 7;
     push(&mut backend, &foreign.encode());
-    backend.read(&mut sensors).unwrap();
+    read(&mut backend, &mut sensors).unwrap();
     assert!(!sensors.fresh[0], "another rigid body is not Doggo");
     push(&mut backend, &mocap_packet(4, 0.25));
-    backend.read(&mut sensors).unwrap();
+    read(&mut backend, &mut sensors).unwrap();
     assert!(sensors.fresh[0]);
     assert!((sensors.values[0] - 0.25).abs() < 1e-6);
-    let stats = backend.mocap_stats();
+    let stats = backend.mocap_stats().unwrap();
     assert!(stats.corrupted >= 1, "{stats:?}");
     let gaps = "body 1 saw 0 then 4: 1 (corrupted), 2 (another body's), 3 (lost)";
     assert_eq!(stats.missed, 3, "{gaps}: {stats:?}");
@@ -297,19 +312,17 @@ fn a_corrupted_or_foreign_mocap_packet_leaves_the_body_angle_stale() {
 fn a_lost_reply_makes_the_boards_channels_stale_and_the_next_read_recovers() {
     let (_, mut backend) = connect(FirmwareVersion::V0_5);
     let mut sensors = SensorFrame::<5>::default();
-    backend.read(&mut sensors).unwrap();
+    read(&mut backend, &mut sensors).unwrap();
     assert_eq!(sensors.fresh[1..], [true; 4]);
     backend.client_mut(1).unwrap().transport_mut().lose_reads = 1;
-    backend
-        .read(&mut sensors)
-        .expect("a lost reply is not an error");
+    read(&mut backend, &mut sensors).expect("a lost reply is not an error");
     assert_eq!(backend.lost_replies(), 1);
     assert_eq!(
         sensors.fresh[1..],
         [false; 4],
         "board 1 has a motor of every joint"
     );
-    backend.read(&mut sensors).expect("the next read recovers");
+    read(&mut backend, &mut sensors).expect("the next read recovers");
     assert_eq!(sensors.fresh[1..], [true; 4]);
 }
 
@@ -319,12 +332,11 @@ fn replies_lost_on_too_many_cycles_in_a_row_end_the_run_with_boards_silent() {
     let mut sensors = SensorFrame::<5>::default();
     backend.client_mut(0).unwrap().transport_mut().lose_reads = u32::MAX;
     for cycle in 1..boards.lost_reply_limit {
-        backend
-            .read(&mut sensors)
+        read(&mut backend, &mut sensors)
             .unwrap_or_else(|e| panic!("cycle {cycle} is within the limit: {e}"));
     }
-    let error = backend.read(&mut sensors).unwrap_err();
-    let DoggoOdriveError::BoardsSilent {
+    let error = read(&mut backend, &mut sensors).unwrap_err();
+    let FileOdriveError::BoardsSilent {
         cycles,
         limit,
         last,
@@ -340,9 +352,10 @@ fn replies_lost_on_too_many_cycles_in_a_row_end_the_run_with_boards_silent() {
     assert!(
         matches!(
             **last,
-            DoggoOdriveError::Cycle {
+            FileOdriveError::Board {
                 board: 0,
-                source: OdriveError::Timeout { .. }
+                source: OdriveError::Timeout { .. },
+                ..
             }
         ),
         "{last:?}"
@@ -352,64 +365,52 @@ fn replies_lost_on_too_many_cycles_in_a_row_end_the_run_with_boards_silent() {
 
 #[test]
 fn configs_and_boards_the_backend_cannot_serve_are_typed_errors() {
-    let unknown = config_from(&DOGGO_TOML.replace("name = \"theta2_rate\"", "name = \"hip_rate\""));
-    let boards = DoggoOdriveConfig::from_robot(&unknown).unwrap();
-    let devices = doggo_boards(&boards).unwrap();
-    let client = ClientConfig::new(Framing::Stream);
-    let result =
-        Backend::connect_boards(links(devices), Radio::default(), &unknown, boards, &client);
-    assert_eq!(
-        result.err(),
-        Some(DoggoOdriveError::UnknownSensor {
-            index: 4,
-            name: "hip_rate".into()
-        })
+    // The generic backend reads each sensor from the state it measures, not by its name: a
+    // sensor of a state the boards and the radio do not give (the body's rate) is refused.
+    let rate = DOGGO_TOML.replacen(
+        "name = \"theta2_rate\"\nstate = 4",
+        "name = \"theta2_rate\"\nstate = 5",
+        1,
+    );
+    assert_ne!(rate, DOGGO_TOML);
+    let error = FileOdriveBus::from_robot(&config_from(&rate)).unwrap_err();
+    assert!(
+        error.starts_with("sensors.theta2_rate.state:") && error.contains("not its rate"),
+        "{error}"
     );
     let mirrored = DOGGO_TOML.replacen(
         "direction = -1\nencoder_direction",
         "direction = 2\nencoder_direction",
         1,
     );
-    let error = DoggoOdriveConfig::from_robot(&config_from(&mirrored)).unwrap_err();
-    assert!(
-        matches!(
-            error,
-            DoggoOdriveError::Config {
-                field: "backend.odrive.motors.direction",
-                ..
-            }
-        ),
-        "{error}"
+    let error = FileOdriveBus::from_robot(&config_from(&mirrored)).unwrap_err();
+    assert_eq!(
+        error,
+        "backend.odrive.motors.right_knee.direction: 2, expected 1 or -1"
     );
-    assert!(error.to_string().contains("right_knee: 2"), "{error}");
     let twice = DOGGO_TOML.replacen("board = 1\naxis = 1", "board = 1\naxis = 0", 1);
-    let error = DoggoOdriveConfig::from_robot(&config_from(&twice)).unwrap_err();
+    let error = FileOdriveBus::from_robot(&config_from(&twice)).unwrap_err();
     assert!(
-        error.to_string().contains("both on board 1 axis 0"),
+        error.contains("board 1 axis 0 already drives motor `right_knee`"),
         "{error}"
     );
     let cut = DOGGO_TOML.split("[backend.odrive]").next().unwrap();
-    assert!(matches!(
-        DoggoOdriveConfig::from_robot(&config_from(cut)),
-        Err(DoggoOdriveError::Config {
-            field: "backend.odrive",
-            ..
-        })
-    ));
+    let error = FileOdriveBus::from_robot(&config_from(cut)).unwrap_err();
+    assert!(error.starts_with("backend.odrive:"), "{error}");
     // The config says 0.4.x, the boards run 0.5.x.
-    let old = config(FirmwareVersion::V0_4);
-    let boards_04 = DoggoOdriveConfig::from_robot(&old).unwrap();
-    let boards_05 = DoggoOdriveConfig::from_robot(&config(FirmwareVersion::V0_5)).unwrap();
-    let devices = doggo_boards(&boards_05).unwrap();
+    let boards_04 = bus(&config(FirmwareVersion::V0_4));
+    let devices = emulated_boards(&bus(&config(FirmwareVersion::V0_5))).unwrap();
+    let client = ClientConfig::new(Framing::Stream);
     let result =
-        Backend::connect_boards(links(devices), Radio::default(), &old, boards_04, &client);
-    assert_eq!(
-        result.err(),
-        Some(DoggoOdriveError::Firmware {
-            board: 0,
-            actual: "0.5.x".into(),
-            expected: "0.4.x".into()
-        })
+        Backend::connect_with_mocap(links(devices), Some(Radio::default()), boards_04, &client);
+    let error = result.err().expect("the firmware differs");
+    assert!(
+        matches!(
+            &error,
+            FileOdriveError::Firmware { board: 0, actual, expected }
+                if actual == "0.5.x" && expected == "0.4.x"
+        ),
+        "{error:?}"
     );
 }
 
@@ -429,13 +430,12 @@ impl Transport for Kept {
 
 #[test]
 fn a_board_that_fails_setup_leaves_the_boards_already_armed_idle() {
-    let config = config(FirmwareVersion::V0_5);
-    let boards = DoggoOdriveConfig::from_robot(&config).unwrap();
+    let boards = bus(&config(FirmwareVersion::V0_5));
     // Board 1 runs 0.4.x: its setup fails after board 0 was armed.
-    let old = DoggoOdriveConfig::from_robot(&self::config(FirmwareVersion::V0_4)).unwrap();
+    let old = bus(&config(FirmwareVersion::V0_4));
     let devices = [
-        doggo_boards(&boards).unwrap().remove(0),
-        doggo_boards(&old).unwrap().remove(1),
+        emulated_boards(&boards).unwrap().remove(0),
+        emulated_boards(&old).unwrap().remove(1),
     ];
     let links: Vec<Kept> = devices
         .into_iter()
@@ -445,15 +445,14 @@ fn a_board_that_fails_setup_leaves_the_boards_already_armed_idle() {
         })
         .collect();
     let client = ClientConfig::new(Framing::Stream);
-    let result = DoggoOdrive::<Kept, Radio, 5>::connect_boards(
+    let result = FileOdrive::<Kept, Radio>::connect_with_mocap(
         links.clone(),
-        Radio::default(),
-        &config,
+        Some(Radio::default()),
         boards,
         &client,
     );
     assert!(
-        matches!(result, Err(DoggoOdriveError::Firmware { board: 1, .. })),
+        matches!(result, Err(FileOdriveError::Firmware { board: 1, .. })),
         "{:?}",
         result.err()
     );

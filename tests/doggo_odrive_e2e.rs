@@ -3,35 +3,45 @@
 //! emulated ODrive boards (one per hind leg, knee and hip axes, the right leg mirrored), each
 //! served on its own pseudo-terminal, and an emulated MoCap radio on a third one (100 Hz,
 //! 2 % of packets lost, one corrupted); the simulation steps once both boards have their commands. The loop
-//! runs in lockstep against `DoggoOdrive` over `SerialTransport`s opened on the terminals'
-//! paths, with the controller designed on the sim's sampled linearization from
-//! robots/doggo.toml as shipped (the report's Q and R, the config's estimator noise and initial
-//! body angle: what `upright run --robot robots/doggo.toml` designs). 10 s of sim time (2000 cycles at 200 Hz) take a few seconds in a debug build. Timing is
-//! measured and printed, never asserted.
+//! runs in lockstep against the generic ODrive backend (`FileOdrive`) over `SerialTransport`s
+//! opened on the terminals' paths of the generic emulator (`FileOdriveEmulator`, what
+//! `upright emulate --robot FILE` serves), with the controller designed on the simulation of
+//! robots/doggo.toml's files sampled at the loop rate (the report's Q and R, the config's
+//! estimator noise and initial body angle: what `upright run --robot robots/doggo.toml`
+//! designs). 10 s of sim time (2000 cycles at 200 Hz) take a few seconds in a debug build.
+//! Timing is measured and printed, never asserted.
 //!
 //! The MoCap stream has no latency here: this estimator does not model it, and with as little
 //! as 5 ms (one cycle) of MoCap latency this LQR (about 4000 A/rad of body angle against a
 //! 20 A limit) loses the robot. Balancing through Doggo's 50 ms needs a latency-aware
-//! estimator; `MocapEmission::latency_s` is there to test one.
+//! estimator; the MoCap sensor's `latency_s` is there to test one.
+//!
+//! The radio's losses are seeded by the file's `[sim] seed` (0), as `upright emulate odrive`
+//! seeds them. The first packet goes out before the backend opens the radio's port (which
+//! discards it), so φ first arrives on cycle 2; the shipped 0.004 rad is 95 % of the largest
+//! tilt this design recovers (0.0042 rad), and a seed whose losses also take the packet of
+//! cycle 2 (seed 7 of 0-9, which this test used with the dedicated Doggo path, whose own design
+//! recovered 0.0046 rad) leaves the filter without φ for the first 20 ms and loses the robot;
+//! the nine others balance with the figures asserted here.
 
 use std::ops::Range;
 use std::path::Path;
 use std::sync::atomic::AtomicBool;
 use std::time::Duration;
 
-use upright::backend::doggo_emulated_odrives::lock_physics;
-use upright::backend::doggo_sim::doggo_sim;
-use upright::backend::{
-    DoggoEmulator, DoggoOdrive, DoggoOdriveConfig, EmulateDoggoReport, MocapEmission,
-};
+use upright::app::file_controller::file_controller;
+use upright::app::{LoadedRobot, RunSettings};
+use upright::backend::mocap_emitter::MocapEmitterStats;
+use upright::backend::{FileOdrive, FileOdriveBus, FileOdriveEmulator, OdriveSource};
 use upright::config::RobotConfig;
-use upright::robot::build_controller_discrete;
 use upright::runner::{run_loop, Pace, RealtimeOptions, RunOptions};
+use upright_core::{CommandFrame, Hardware, SensorFrame};
 use upright_drivers::odrive::firmware::AXIS_STATE_IDLE;
 use upright_drivers::odrive::mocap::MocapStats;
 use upright_drivers::odrive::pty_server::lock_device;
 use upright_drivers::odrive::serial_transport::DEFAULT_BAUD_RATE;
 use upright_drivers::odrive::{ClientConfig, Framing, SerialTransport};
+use upright_sim::RobotSim;
 
 const DOGGO_TOML: &str = include_str!("../robots/doggo.toml");
 /// Sim time (s) of the run: 1200 cycles at 200 Hz.
@@ -55,6 +65,16 @@ fn patient() -> ClientConfig {
     }
 }
 
+/// What the emulator did by the end of a run.
+struct Report {
+    /// Control periods simulated.
+    steps: u64,
+    /// Why the simulation stopped stepping, if it did.
+    failure: Option<String>,
+    /// The radio's counters.
+    mocap: MocapEmitterStats,
+}
+
 /// What one run did.
 struct Run {
     cycles: u64,
@@ -67,7 +87,7 @@ struct Run {
     lost_responses: u64,
     /// MoCap stream as the backend received it.
     received: MocapStats,
-    report: EmulateDoggoReport,
+    report: Report,
     /// True body angle: RMS, peak, peak over the last second, at the end (rad).
     rms: f64,
     peak: f64,
@@ -75,6 +95,43 @@ struct Run {
     final_phi: f64,
     /// Every axis idle after shutdown.
     idle: bool,
+}
+
+fn parse(toml: &str) -> RobotConfig {
+    RobotConfig::from_str_at(toml, Path::new("robots/doggo.toml")).unwrap()
+}
+
+/// The config the emulated radio runs on: the file's, its MoCap sensor's packets delivered
+/// without latency and 2 % of them lost, as `upright emulate odrive --physics doggo
+/// --mocap-latency 0 --mocap-loss 0.02` sends them (the losses seeded by the file's `[sim]
+/// seed`; the simulation itself is built from the file as it is).
+fn radio_config(config: &RobotConfig, bus: &FileOdriveBus) -> RobotConfig {
+    let mut emulated = config.clone();
+    for (sensor, source) in emulated.sensors.iter_mut().zip(&bus.sensors) {
+        if *source == OdriveSource::Mocap {
+            sensor.latency_s = Some(0.0);
+            sensor.loss = Some(0.02);
+        }
+    }
+    emulated
+}
+
+/// The index of the body angle φ in the file's state vector.
+fn phi_state(config: &RobotConfig) -> usize {
+    config
+        .states
+        .iter()
+        .position(|s| s.name == "phi")
+        .expect("the file names phi")
+}
+
+/// The generic emulator of `config`'s files behind its boards and radio.
+fn start_emulator(config: &RobotConfig) -> (FileOdriveBus, FileOdriveEmulator) {
+    let bus = FileOdriveBus::from_robot(config).unwrap_or_else(|e| panic!("{e}"));
+    let sim = RobotSim::new(config).unwrap();
+    let emulator = FileOdriveEmulator::start(sim, &bus, &radio_config(config, &bus))
+        .unwrap_or_else(|e| panic!("{e}"));
+    (bus, emulator)
 }
 
 /// Runs `cycles` lockstep cycles; at each cycle of `lose` one response of board 1 is lost,
@@ -92,39 +149,29 @@ fn run_config(
     corrupt_at: Option<u64>,
 ) -> Run {
     // The config as shipped: its initial body angle, its estimator's noise, its Q and R.
-    let config = RobotConfig::from_str_at(toml, Path::new("robots/doggo.toml")).unwrap();
+    let robot = LoadedRobot::from_text(
+        toml,
+        Path::new("robots/doggo.toml"),
+        &RunSettings::default(),
+    )
+    .unwrap_or_else(|e| panic!("{e}"));
+    let config = &robot.config;
     assert!(config.sim.initial_pitch > 0.0, "the run starts tilted");
-    let (bot, ad, bd) = doggo_sim(&config).unwrap();
     let (mut controller, _) =
-        build_controller_discrete::<nalgebra::U6, 2, 5>(&config, ad, bd).unwrap();
-    let boards = DoggoOdriveConfig::from_robot(&config).unwrap();
-    let mocap = MocapEmission {
-        loss: 0.02,
-        latency_s: 0.0,
-        seed: 7,
-        ..MocapEmission::default()
-    };
-    let emulator = DoggoEmulator::start(bot, &boards, mocap, &[]).unwrap();
-    let transports = (0..boards.boards())
+        file_controller::<5, 2>(&robot, &mut RobotSim::new(config).unwrap()).unwrap();
+    let (bus, emulator) = start_emulator(config);
+    let boards = bus.ports.len();
+    let transports = (0..boards)
         .map(|board| open(emulator.board_path(board).unwrap()))
         .collect();
+    let radio = open(emulator.mocap_path().expect("a terminal for the radio"));
     // Setup and every cycle outside the losses wait patiently, so a host or an emulator
     // descheduled on a loaded machine loses nothing there; only around the injected losses is
     // the timeout `timeout`, to keep them quick (a spurious timeout there is one more loss
     // inside the window, which changes nothing).
-    let client = ClientConfig {
-        response_timeout: PATIENT,
-        ..ClientConfig::new(Framing::Stream)
-    };
     let (short_from, short_to) = (lose.start.saturating_sub(2), lose.end + 1);
-    let mut hardware: DoggoOdrive<_, _, 5> = DoggoOdrive::connect_boards(
-        transports,
-        open(emulator.mocap_path()),
-        &config,
-        boards.clone(),
-        &client,
-    )
-    .unwrap();
+    let mut hardware = FileOdrive::connect_with_mocap(transports, Some(radio), bus, &patient())
+        .unwrap_or_else(|e| panic!("{e}"));
     let rate = *config.loop_.rate_hz.get_ref();
     let options = RunOptions {
         pace: Pace::Lockstep,
@@ -132,10 +179,10 @@ fn run_config(
         cycles,
         realtime: RealtimeOptions::default(),
     };
-    let physics = emulator.physics().clone();
-    let devices: Vec<_> = (0..boards.boards())
+    let devices: Vec<_> = (0..boards)
         .map(|board| emulator.device(board).unwrap())
         .collect();
+    let phi_at = phi_state(config);
     let tail_start = cycles.saturating_sub(rate as u64);
     let (mut sum_sq, mut peak, mut tail_peak) = (0.0, 0.0f64, 0.0f64);
     let mut first_disabled = None;
@@ -145,7 +192,7 @@ fn run_config(
         &options,
         &AtomicBool::new(false),
         None,
-        |cycle, hw: &mut DoggoOdrive<_, _, 5>, _, command| {
+        |cycle, hw: &mut FileOdrive<_, _>, _: &SensorFrame<5>, command: &CommandFrame<2>| {
             if !command.enable && first_disabled.is_none() {
                 first_disabled = Some(cycle);
             }
@@ -154,7 +201,7 @@ fn run_config(
                 c if c == short_to && !lose.is_empty() => Some(PATIENT),
                 _ => None,
             };
-            for board in 0..boards.boards() {
+            for board in 0..boards {
                 if let (Some(w), Some(client)) = (wait, hw.client_mut(board)) {
                     client.set_response_timeout(w);
                 }
@@ -162,11 +209,12 @@ fn run_config(
             if lose.contains(&cycle) {
                 lock_device(&devices[1]).lose_responses(1);
             }
-            let mut physics = lock_physics(&physics);
-            if corrupt_at == Some(cycle) {
-                physics.mocap_mut().corrupt_next();
-            }
-            let phi = physics.bot().plant().state().phi;
+            let phi = emulator.with_physics(|physics| {
+                if corrupt_at == Some(cycle) {
+                    assert!(physics.corrupt_next_mocap(), "a sensor reads the radio");
+                }
+                physics.true_state()[phi_at]
+            });
             sum_sq += phi * phi;
             peak = peak.max(phi.abs());
             if cycle >= tail_start {
@@ -175,7 +223,7 @@ fn run_config(
         },
     )
     .expect("lost replies are not a run error below the limit");
-    let received = hardware.mocap_stats();
+    let received = hardware.mocap_stats().expect("the backend reads the radio");
     let lost_replies = hardware.lost_replies();
     hardware
         .shutdown()
@@ -187,8 +235,9 @@ fn run_config(
     let idle = devices.iter().all(|device| {
         (0..2).all(|axis| lock_device(device).current_state(axis) == Ok(AXIS_STATE_IDLE))
     });
-    let final_phi = lock_physics(&physics).bot().plant().state().phi;
-    let report = emulator.stop().unwrap();
+    let final_phi = emulator.with_physics(|physics| physics.true_state()[phi_at]);
+    let mocap = emulator.mocap_stats().expect("the radio emits");
+    let (steps, failure) = emulator.stop().unwrap();
     Run {
         cycles,
         rms: (sum_sq / cycles as f64).sqrt(),
@@ -197,14 +246,17 @@ fn run_config(
         lost_replies,
         lost_responses,
         received,
-        report,
+        report: Report {
+            steps,
+            failure,
+            mocap,
+        },
         peak,
         tail_peak,
         final_phi,
         idle,
     }
 }
-
 #[test]
 fn doggo_balances_through_two_odrives_and_a_lossy_mocap_stream_over_ptys() {
     let cycles = (DURATION_S * RATE_HZ).round() as u64;
@@ -277,27 +329,44 @@ fn doggo_balances_on_firmware_0_4_current_setpoints_and_encoder_counts() {
 }
 
 /// The bent knee carries 10.28 A on hardware: the backend adds the file's `hold_current` to
-/// every command it writes, and the emulated boards' plant adds nothing of its own (its holding
-/// current is zero), so the emulated Doggo stands only through the backend's hold. Without the
-/// key the knee folds under the body and the safety layer trips.
+/// every command it writes, and the emulated boards add nothing of their own (the simulation
+/// is handed the boards' current less the file's hold, which its motors add back), so the
+/// emulated Doggo stands only through the backend's hold. Without the key the knee folds under
+/// the body and the safety layer trips.
 #[test]
 fn the_emulated_doggo_stands_on_the_backends_hold_current() {
-    let config = RobotConfig::from_str_at(DOGGO_TOML, Path::new("robots/doggo.toml")).unwrap();
+    let config = parse(DOGGO_TOML);
     let hold = config.actuators[0].hold_current;
     assert!((hold - 10.2777).abs() < 1e-9, "{hold}");
-    let boards = DoggoOdriveConfig::from_robot(&config).unwrap();
-    assert_eq!(boards.hold_currents, [hold, 0.0]);
-    let (bot, _, _) = doggo_sim(&config).unwrap();
-    let emulator = DoggoEmulator::start(bot, &boards, MocapEmission::default(), &[]).unwrap();
-    let plant_hold = lock_physics(emulator.physics())
-        .bot()
-        .plant()
-        .holding_current();
-    assert_eq!(
-        plant_hold,
-        [0.0, 0.0],
-        "behind the boards the plant adds no hold"
+    let (bus, emulator) = start_emulator(&config);
+    assert_eq!(bus.holds, [hold, 0.0]);
+    // One enabled zero command: every knee axis carries the hold, the simulation is handed
+    // zero about it.
+    let transports = (0..bus.ports.len())
+        .map(|board| open(emulator.board_path(board).unwrap()))
+        .collect();
+    let radio = open(emulator.mocap_path().unwrap());
+    let mut hardware =
+        FileOdrive::connect_with_mocap(transports, Some(radio), bus.clone(), &patient()).unwrap();
+    let mut frame = SensorFrame::<5>::default();
+    Hardware::<5, 2>::read(&mut hardware, &mut frame).unwrap();
+    let zero = CommandFrame {
+        values: [0.0, 0.0],
+        enable: true,
+    };
+    Hardware::<5, 2>::write(&mut hardware, &zero).unwrap();
+    Hardware::<5, 2>::read(&mut hardware, &mut frame).unwrap();
+    for (board, sign) in [(0, 1.0), (1, -1.0)] {
+        let device = emulator.device(board).unwrap();
+        let knee = f64::from(lock_device(&device).commanded_current(0).unwrap());
+        assert!((knee - sign * hold).abs() < 1e-3, "board {board}: {knee} A");
+    }
+    let handed = emulator.with_physics(|physics| physics.last_command().to_vec());
+    assert!(
+        handed.iter().all(|c| c.abs() < 1e-3),
+        "behind the boards the simulation gets no second hold: {handed:?}"
     );
+    hardware.shutdown().unwrap();
     emulator.stop().unwrap();
 
     let with = run(1000, PATIENT, 0..0, None);
@@ -335,7 +404,7 @@ fn one_lost_odrive_reply_makes_one_cycle_stale_and_the_run_goes_on() {
 
 #[test]
 fn losing_a_boards_replies_trips_the_stale_sensor_watchdog_and_disables_the_motors() {
-    let config = RobotConfig::from_str_at(DOGGO_TOML, Path::new("robots/doggo.toml")).unwrap();
+    let config = parse(DOGGO_TOML);
     let max_stale = config
         .sensors
         .iter()
@@ -362,7 +431,7 @@ fn losing_a_boards_replies_trips_the_stale_sensor_watchdog_and_disables_the_moto
 }
 
 #[test]
-fn emulate_doggo_prints_the_boards_and_the_mocap_terminal_and_stops_on_the_flag() {
+fn emulating_the_boards_prints_the_boards_and_the_mocap_terminal_and_stops_on_the_flag() {
     use std::io::Write;
     use std::sync::atomic::Ordering;
     use std::sync::{Arc, Mutex};
@@ -379,13 +448,15 @@ fn emulate_doggo_prints_the_boards_and_the_mocap_terminal_and_stops_on_the_flag(
         }
     }
 
-    let config = RobotConfig::from_str_at(DOGGO_TOML, Path::new("robots/doggo.toml")).unwrap();
+    let config = parse(DOGGO_TOML);
     let stop = Arc::new(AtomicBool::new(false));
     let out = Shared::default();
     let thread = {
         let (stop, mut out) = (Arc::clone(&stop), out.clone());
         std::thread::spawn(move || {
-            upright::backend::emulate_doggo(&config, MocapEmission::default(), &[], &stop, &mut out)
+            // `upright emulate odrive --physics doggo`'s default radio: 50 ms, 2 % lost.
+            let delivery = Some((0.05, 0.02));
+            upright::app::emulate_robot::emulate_odrive_boards(&config, delivery, &stop, &mut out)
         })
     };
     let lines = loop {
@@ -405,7 +476,10 @@ fn emulate_doggo_prints_the_boards_and_the_mocap_terminal_and_stops_on_the_flag(
     client.connect().unwrap();
     assert_eq!(client.read("vbus_voltage").unwrap().as_f64(), 24.0);
     stop.store(true, Ordering::Release);
-    let report = thread.join().unwrap().unwrap();
-    assert_eq!(report.steps, 0, "nothing commanded the axes");
-    assert!(report.failure.is_none());
+    let summary = thread.join().unwrap().unwrap();
+    assert!(
+        summary.starts_with("0 control periods simulated"),
+        "nothing commanded the axes: {summary}"
+    );
+    assert!(!summary.contains("stopped"), "{summary}");
 }

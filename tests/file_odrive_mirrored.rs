@@ -2,22 +2,21 @@
 //! The generic ODrive backend (`FileOdrive`) on a robot file with Doggo's boards: two boards,
 //! each joint driven by a mirrored pair of motors (the right leg's motor and encoder directions
 //! -1), the knee's `hold_current`, encoder velocities and the body's pitch from the MoCap radio.
-//! Driven cycle by cycle against in-memory emulated boards side by side with the dedicated Doggo
-//! backend on the same readings, radio bytes, commands and lost replies, it gives the same
-//! sensor channels (values and freshness), the same command on every axis, and gives up on the
-//! same cycle when a board falls silent.
-//! (Measured against the dedicated backend's own cycle in 9f76b99; since then Doggo's backend
-//! is this generic one on the boards of doggo.toml, and these tests hold the two configs'
-//! readings of the same boards together.)
+//! Driven cycle by cycle against in-memory emulated boards, the robot of its files
+//! (robots/doggo_report_conditions.toml with doggo.toml's boards) side by side with
+//! robots/doggo.toml on the same readings, radio bytes, commands and lost replies, it gives
+//! the same sensor channels (values and freshness), the same command on every axis, and gives
+//! up on the same cycle when a board falls silent.
+//! (Measured against the dedicated Doggo backend's own cycle in 9f76b99; that backend was
+//! then this generic one on the boards of doggo.toml, and is gone: these tests hold the two
+//! configs' readings of the same boards together.)
 
 use std::collections::VecDeque;
+use std::f64::consts::TAU;
 use std::path::Path;
 use std::time::Duration;
 
-use upright::backend::{
-    doggo_boards, emulated_boards, DoggoOdrive, DoggoOdriveConfig, FileOdrive, FileOdriveBus,
-    FileOdriveError, OdriveSource,
-};
+use upright::backend::{emulated_boards, FileOdrive, FileOdriveBus, FileOdriveError, OdriveSource};
 use upright::config::RobotConfig;
 use upright_core::{CommandFrame, Hardware, SensorFrame};
 use upright_drivers::odrive::mocap::{Quaternion, RigidBodyPose};
@@ -71,7 +70,8 @@ impl Transport for Radio {
     }
 }
 
-type Dedicated = DoggoOdrive<Lossy, Radio, 5>;
+/// robots/doggo.toml's boards (what the dedicated Doggo backend read).
+type Dedicated = FileOdrive<Lossy, Radio>;
 type Generic = FileOdrive<Lossy, Radio>;
 
 fn version(firmware: FirmwareVersion) -> &'static str {
@@ -131,11 +131,10 @@ fn client() -> ClientConfig {
 }
 
 fn connect(firmware: FirmwareVersion) -> (Dedicated, Generic) {
-    let config = dedicated_config(firmware);
-    let boards = DoggoOdriveConfig::from_robot(&config).unwrap();
-    let devices = doggo_boards(&boards).unwrap();
+    let boards = FileOdriveBus::from_robot(&dedicated_config(firmware)).unwrap();
+    let devices = emulated_boards(&boards).unwrap();
     let dedicated =
-        Dedicated::connect_boards(links(devices), Radio::default(), &config, boards, &client())
+        Dedicated::connect_with_mocap(links(devices), Some(Radio::default()), boards, &client())
             .unwrap();
     let bus = FileOdriveBus::from_robot(&files_config(firmware)).unwrap();
     let devices = emulated_boards(&bus).unwrap();
@@ -229,11 +228,15 @@ fn mirrored_pairs_hold_and_mocap_match_the_dedicated_backend_cycle_by_cycle() {
         let mut random = Lcg(7);
         let (mut a, mut b) = (SensorFrame::<5>::default(), SensorFrame::<5>::default());
         for cycle in 0..60u8 {
-            // Both legs' encoders, the right one mirrored and a little apart from the left.
+            // Both legs' encoders, the right one mirrored and a little apart from the left;
+            // per axis (knee, hip) the sum of both legs' angle and rate (turns, turns/s).
+            let mut sums = [[0.0; 2]; 2];
             for board in 0..2 {
                 let sign = if board == 0 { 1.0 } else { -1.0 };
-                for axis in 0..2 {
+                for (axis, sum) in sums.iter_mut().enumerate() {
                     let (p, v) = (0.2 * random.next(), 3.0 * random.next());
+                    sum[0] += f64::from((p * unit) as f32) / unit;
+                    sum[1] += f64::from((v * unit) as f32) / unit;
                     let (p, v) = ((sign * p * unit) as f32, (sign * v * unit) as f32);
                     dedicated_device(&mut dedicated, board)
                         .set_encoder(axis, p, v)
@@ -245,7 +248,7 @@ fn mirrored_pairs_hold_and_mocap_match_the_dedicated_backend_cycle_by_cycle() {
             }
             if cycle % 3 == 0 {
                 let packet = mocap_packet(cycle, (0.3 * random.next()) as f32);
-                dedicated.mocap_mut().source_mut().0.extend(packet);
+                dedicated.mocap_mut().unwrap().source_mut().0.extend(packet);
                 generic.mocap_mut().unwrap().source_mut().0.extend(packet);
             }
             if cycle % 17 == 5 {
@@ -255,6 +258,19 @@ fn mirrored_pairs_hold_and_mocap_match_the_dedicated_backend_cycle_by_cycle() {
             Hardware::<5, 2>::read(&mut dedicated, &mut a).unwrap();
             Hardware::<5, 2>::read(&mut generic, &mut b).unwrap();
             assert_eq!(a.fresh, b.fresh, "{firmware} cycle {cycle}");
+            // Each joint's channels are the mean of its two legs' readings in rad, rad/s.
+            if b.fresh[1] {
+                let mean = |axis: usize, rate: usize| sums[axis][rate] / 2.0 * TAU;
+                let want = [mean(0, 0), mean(1, 0), mean(0, 1), mean(1, 1)];
+                for (i, want) in want.into_iter().enumerate() {
+                    let got = b.values[i + 1];
+                    assert!(
+                        (got - want).abs() < 1e-4 * want.abs().max(1.0),
+                        "{firmware} cycle {cycle} channel {}: {got} vs {want}",
+                        i + 1
+                    );
+                }
+            }
             for i in 0..5 {
                 assert!(
                     (a.values[i] - b.values[i]).abs() < 1e-12,
@@ -288,7 +304,7 @@ fn mirrored_pairs_hold_and_mocap_match_the_dedicated_backend_cycle_by_cycle() {
         assert_eq!(dedicated.lost_replies(), generic.lost_replies());
         assert_eq!(dedicated.lost_replies(), 4, "cycles 5, 22, 39, 56");
         assert_eq!(
-            dedicated.mocap_stats().packets,
+            dedicated.mocap_stats().unwrap().packets,
             generic.mocap_stats().unwrap().packets
         );
         dedicated.shutdown().unwrap();
@@ -303,7 +319,7 @@ fn a_silent_board_ends_both_on_the_same_cycle() {
     generic.client_mut(0).unwrap().transport_mut().lose_reads = u32::MAX;
     let mut sensors = SensorFrame::<5>::default();
     let limit = generic.bus().lost_reply_limit;
-    assert_eq!(limit, dedicated.boards().lost_reply_limit);
+    assert_eq!(limit, dedicated.bus().lost_reply_limit);
     for cycle in 1..limit {
         Hardware::<5, 2>::read(&mut dedicated, &mut sensors)
             .unwrap_or_else(|e| panic!("cycle {cycle}: {e}"));

@@ -28,8 +28,11 @@ pub enum Physics {
 /// What the emulated ODrives are coupled to.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
 pub enum OdrivePhysics {
-    /// The simulated Doggo of `--robot`: its two boards and its MoCap radio.
-    Doggo,
+    /// The simulation of the robot file `--robot`: its boards, its MoCap radio and body IMU
+    /// when a sensor reads them. Spelled `--physics doggo` on the command line, the name tools
+    /// and scripts already use.
+    #[value(name = "doggo")]
+    RobotFile,
 }
 
 /// `upright emulate odrive`.
@@ -66,7 +69,7 @@ pub struct EmulateOdriveArgs {
 /// Runs `upright emulate odrive` until `stop` is raised.
 pub fn emulate_odrive_command(args: &EmulateOdriveArgs, stop: &AtomicBool) -> ExitCode {
     let result = match args.physics {
-        Some(OdrivePhysics::Doggo) => emulate_doggo_boards(args, stop),
+        Some(OdrivePhysics::RobotFile) => emulate_robot_file_boards(args, stop),
         None => emulate_plain_odrive(args, stop),
     };
     match result {
@@ -83,7 +86,10 @@ pub fn emulate_odrive_command(args: &EmulateOdriveArgs, stop: &AtomicBool) -> Ex
 
 /// `--physics doggo`: the boards (and MoCap radio) of `--robot`, served as `upright emulate
 /// --robot FILE` serves any robot file's, the radio's delivery from the command line.
-fn emulate_doggo_boards(args: &EmulateOdriveArgs, stop: &AtomicBool) -> Result<String, String> {
+fn emulate_robot_file_boards(
+    args: &EmulateOdriveArgs,
+    stop: &AtomicBool,
+) -> Result<String, String> {
     if let Some(axis) = args.flip_axis.first() {
         return Err(format!(
             "--flip-axis {axis} is for a plain board; with --physics doggo, give the emulator a \
@@ -105,7 +111,7 @@ fn emulate_doggo_boards(args: &EmulateOdriveArgs, stop: &AtomicBool) -> Result<S
     }
     let config = RobotConfig::from_path(&args.robot).map_err(|e| e.to_string())?;
     let delivery = Some((args.mocap_latency, args.mocap_loss));
-    super::emulate_robot::emulate_odrive_boards(&config, delivery, stop)
+    super::emulate_robot::emulate_odrive_boards(&config, delivery, stop, &mut std::io::stdout())
         .map_err(|e| format!("{}: {e}", args.robot.display()))
 }
 

@@ -33,7 +33,7 @@ fn emulate_robot(path: &Path, flip: &[u8], stop: &AtomicBool) -> Result<String, 
         if !flip.is_empty() {
             return Err("--flip-id: the file's bus is ODrive boards, not Dynamixel servos".into());
         }
-        return emulate_odrive_boards(&robot.config, None, stop);
+        return emulate_odrive_boards(&robot.config, None, stop, &mut std::io::stdout());
     }
     serve_dynamixel_bus(&robot.config, flip, None, stop)
 }
@@ -76,16 +76,19 @@ pub(crate) fn serve_dynamixel_bus(
 
 /// The MoCap radio's delivery as `upright emulate odrive --physics` sets it: latency (s) and
 /// fraction of packets lost, in place of the MoCap sensor's `latency_s` and `loss`.
-pub(crate) type MocapDelivery = (f64, f64);
+pub type MocapDelivery = (f64, f64);
 
-/// The file's ODrive boards, one terminal each (paths one per line, in board order, then the
-/// MoCap radio's when a sensor reads it, then the body IMU's bus when one does), until `stop`
-/// is raised. `mocap`: the radio's latency and loss instead of the file's.
+/// The file's ODrive boards, one terminal each, until `stop` is raised: their paths are the
+/// first lines of `out` (one per line, in board order, then the MoCap radio's when a sensor
+/// reads it, then the body IMU's bus when one does). `mocap`: the radio's latency and loss
+/// instead of the file's. Returns the summary line (control periods simulated, the radio's
+/// counters, why the simulation stopped if it did).
 #[cfg(unix)]
-pub(crate) fn emulate_odrive_boards(
+pub fn emulate_odrive_boards(
     config: &RobotConfig,
     mocap: Option<MocapDelivery>,
     stop: &AtomicBool,
+    out: &mut dyn std::io::Write,
 ) -> Result<String, String> {
     use crate::backend::{FileOdriveBus, FileOdriveEmulator, OdriveSource};
     use std::sync::atomic::Ordering;
@@ -116,7 +119,6 @@ pub(crate) fn emulate_odrive_boards(
     if let Some(path) = emulator.imu_path() {
         lines.push_str(&format!("{}\n", path.display()));
     }
-    let mut out = std::io::stdout();
     out.write_all(lines.as_bytes())
         .and_then(|()| out.flush())
         .map_err(|e| format!("print the terminals' paths: {e}"))?;
@@ -134,11 +136,13 @@ pub(crate) fn emulate_odrive_boards(
     Ok(format!("{steps} control periods simulated{radio}{failure}"))
 }
 
+/// Emulated ODrive boards need pseudo-terminals: an error off Unix.
 #[cfg(not(unix))]
-pub(crate) fn emulate_odrive_boards(
+pub fn emulate_odrive_boards(
     _: &RobotConfig,
     _: Option<MocapDelivery>,
     _: &AtomicBool,
+    _: &mut dyn std::io::Write,
 ) -> Result<String, String> {
     Err("emulated ODrive boards need pseudo-terminals (Unix)".into())
 }

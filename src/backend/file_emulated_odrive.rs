@@ -61,6 +61,8 @@ pub struct FileOdrivePhysics {
     readings: (Vec<f64>, Vec<bool>),
     axis_sensors: Vec<[Option<usize>; 2]>,
     steps: u64,
+    /// Per actuator: the command (A, about its hold) the last step handed the simulation.
+    last_command: Vec<f64>,
     failure: Option<SimError>,
 }
 
@@ -135,6 +137,7 @@ impl FileOdrivePhysics {
             command_ids,
             units_per_turn,
             steps: 0,
+            last_command: vec![0.0; bus.actuators.len()],
             failure: None,
         })
     }
@@ -147,6 +150,29 @@ impl FileOdrivePhysics {
     /// Why the simulation stopped stepping, if it did.
     pub fn failure(&self) -> Option<&SimError> {
         self.failure.as_ref()
+    }
+
+    /// The simulation's true state now, in the file's state order: what its sensors measure
+    /// before their effects, for a test to judge a run by (the body's real pitch, not the
+    /// radio's).
+    pub fn true_state(&self) -> Vec<f64> {
+        self.sim.plant().state()
+    }
+
+    /// Per actuator, the command (A, about the file's `hold_current`) the last step handed
+    /// the simulation: the boards' current less the hold the backend added.
+    pub fn last_command(&self) -> &[f64] {
+        &self.last_command
+    }
+
+    /// Makes the radio's next delivered packet arrive corrupted (a fault a test injects to
+    /// see a backend reject it); `false` when no sensor reads the radio.
+    pub fn corrupt_next_mocap(&mut self) -> bool {
+        let Some((emitter, _)) = self.mocap.as_mut() else {
+            return false;
+        };
+        emitter.corrupt_next();
+        true
     }
 
     /// Writes the initial encoders into the devices (before serving) and takes the first
@@ -279,6 +305,7 @@ impl FileOdrivePhysics {
         for ((c, n), hold) in command.iter_mut().zip(&motors).zip(&self.holds) {
             *c = *c / n.max(1.0_f64) - hold;
         }
+        self.last_command.clone_from(&command);
         if let Err(error) = self.sim.advance(&command, enable) {
             self.failure = Some(error);
             return;
@@ -382,6 +409,20 @@ impl FileOdriveEmulator {
     /// Board `board`'s terminal.
     pub fn board_path(&self, board: usize) -> Option<&std::path::Path> {
         self.server.path(board)
+    }
+
+    /// Board `board`'s emulated device while it is served (lock it with
+    /// [`lock_device`]): to read its axes' state and counters, or to inject a fault such as a
+    /// lost response.
+    pub fn device(&self, board: usize) -> Option<SharedOdrive> {
+        self.server.device(board)
+    }
+
+    /// Runs `f` on the coupled simulation under its lock, so that it sees no half-done step
+    /// (between a lockstep host's cycles the simulation waits for the next commands): a test
+    /// reads the true state through it, or corrupts the next MoCap packet.
+    pub fn with_physics<R>(&self, f: impl FnOnce(&mut FileOdrivePhysics) -> R) -> R {
+        f(&mut lock(&self.physics))
     }
 
     /// Whether the server still runs.

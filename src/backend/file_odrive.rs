@@ -119,6 +119,15 @@ impl FileOdriveBus {
                 .joint
                 .clone()
                 .ok_or(format!("actuators.{}.joint: names no joint", m.actuator))?;
+            // A sign, not a gain: a 2 would drive the motor at twice the loop's current.
+            for (what, sign) in [
+                ("direction", m.direction),
+                ("encoder_direction", m.encoder_direction),
+            ] {
+                if sign != 1 && sign != -1 {
+                    return Err(format!("{key}.{what}: {sign}, expected 1 or -1"));
+                }
+            }
             axes.push(OdriveAxis {
                 board: m.board,
                 axis: m.axis,

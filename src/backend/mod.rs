@@ -13,12 +13,10 @@
 //!   one board (batches, setup and arming, idle).
 //! - [`file_emulated_odrive`]: a robot file's simulation behind its emulated boards and, when a
 //!   sensor reads it, its emulated MoCap radio ([`mocap_emitter`]) and body IMU (its own
-//!   Dynamixel bus; [`odrive_body_imu`] reads it on the ODrive backend).
-//! - [`odrive_doggo`]: Doggo's four hind-leg motors on two ODrive boards (native protocol,
-//!   one pipelined batch per board per cycle) and its MoCap stream.
-//! - [`doggo_emulated_odrives`]: the simulated Doggo behind emulated boards and an emulated
-//!   MoCap radio, stepped by the host's commands; [`emulate_doggo()`] serves it on
-//!   pseudo-terminals (`upright emulate odrive --physics doggo`).
+//!   Dynamixel bus; [`odrive_body_imu`] reads it on the ODrive backend), served on
+//!   pseudo-terminals by `upright emulate --robot FILE` and `upright emulate odrive --physics
+//!   doggo --robot FILE`; a test reaches its devices and its simulation's true state through
+//!   [`FileOdriveEmulator::device`] and [`FileOdriveEmulator::with_physics`].
 
 pub mod file_bus;
 pub mod file_dynamixel;
@@ -40,25 +38,9 @@ pub use file_emulated_bus::{file_bus_devices, FileBusPhysics};
 pub use file_emulated_odrive::{emulated_boards, FileOdriveEmulator};
 pub use file_odrive::{FileOdrive, FileOdriveBus, FileOdriveError, OdriveSource};
 
-pub mod doggo_channels;
-#[cfg(unix)]
-pub mod doggo_emulated_odrives;
-pub mod doggo_odrive_config;
-pub mod doggo_odrive_error;
-pub mod doggo_sim;
-#[cfg(unix)]
-pub mod emulate_doggo;
 pub mod odrive_axes;
-pub mod odrive_doggo;
 
-#[cfg(unix)]
-pub use doggo_emulated_odrives::{doggo_boards, DoggoOdrivePhysics};
-pub use doggo_odrive_config::DoggoOdriveConfig;
-pub use doggo_odrive_error::DoggoOdriveError;
-#[cfg(unix)]
-pub use emulate_doggo::{emulate_doggo, DoggoEmulator, EmulateDoggoError, EmulateDoggoReport};
 pub use mocap_emitter::MocapEmission;
-pub use odrive_doggo::DoggoOdrive;
 
 /// Consecutive cycles with a lost reply after which a backend takes its bus for gone: twice the
 /// largest `max_stale_cycles` of the config's sensors (at least 2). Below it a lost reply only
