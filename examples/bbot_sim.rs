@@ -7,12 +7,12 @@
 use std::path::Path;
 use std::process::ExitCode;
 use std::sync::atomic::AtomicBool;
-use upright::demo::{run_bbot_demo, BBOT_TOML};
+use upright::demo::{run_demo, DEMO_TOML};
 
 fn main() -> ExitCode {
     let stop = AtomicBool::new(false);
-    match run_bbot_demo(
-        BBOT_TOML,
+    match run_demo(
+        DEMO_TOML,
         Path::new("robots/bbot.toml"),
         Path::new("runs"),
         &stop,

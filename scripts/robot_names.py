@@ -25,7 +25,7 @@ IDENT = re.compile(r"[A-Za-z_][A-Za-z0-9_]*")
 # Crates whose sources name no robot.
 CLEAN = ["crates/core", "crates/drivers", "crates/log", "crates/robot", "crates/sysid"]
 # What remains elsewhere, per tree: identifiers (counted once per occurrence).
-CEILING = {"src": 69, "crates/sim": 120, "crates/pybind": 0}
+CEILING = {"src": 0, "crates/sim": 120, "crates/pybind": 0}
 
 
 def strip_literals(text):

@@ -7,11 +7,12 @@ use crate::app::{run_inproc, AppError, InprocSummary, LoadedRobot, RunSettings};
 use std::path::Path;
 use std::sync::atomic::AtomicBool;
 
-/// The default robot, embedded so the demo needs no file.
-pub const BBOT_TOML: &str = include_str!("../robots/bbot.toml");
+/// The demo's robot file (robots/bbot.toml), embedded so the demo needs no file but its URDF.
+pub const DEMO_TOML: &str = include_str!("../robots/bbot.toml");
 
-/// Runs the Bbot demo with `config_text` (named `config_name` in errors), logging under `runs`.
-pub fn run_bbot_demo(
+/// Runs the demo with `config_text` (named `config_name` in errors, its URDF found beside it),
+/// logging under `runs`.
+pub fn run_demo(
     config_text: &str,
     config_name: &Path,
     runs: &Path,

@@ -315,7 +315,7 @@ fn demo() -> ExitCode {
          three runs: no deadband, a hidden wheel deadband, and that deadband identified and compensated\n"
     );
     match upright::closed_loop_demo::run_closed_loop_demo(
-        upright::demo::BBOT_TOML,
+        upright::demo::DEMO_TOML,
         &demo_robot_path(),
         std::path::Path::new("runs"),
         &stop,

@@ -18,8 +18,7 @@ use std::time::Duration;
 
 use upright::backend::{file_bus_devices, FileBus, FileBusPhysics, FileDynamixel};
 use upright::config::RobotConfig;
-use upright::robot::bbot_sim::bbot_sim;
-use upright::robot::build_controller;
+use upright::robot::build_controller_discrete;
 use upright::runner::{run_loop, Pace, RealtimeOptions, RunOptions};
 use upright_core::Controller;
 use upright_drivers::dynamixel::control_table::address;
@@ -36,13 +35,14 @@ const WATCHDOG: Duration = Duration::from_millis(2540);
 
 type BbotController = Controller<nalgebra::U5, 2, 5>;
 
-/// The robot config, the controller designed on the sim's linearization, and the simulation
-/// built from the robot's files.
+/// The robot config, the controller designed on the sampled linearization of the simulation
+/// built from the robot's files (as `upright run` designs), and that simulation.
 fn robot() -> (RobotConfig, BbotController, RobotSim) {
     let config = RobotConfig::from_str_at(BBOT_TOML, Path::new("robots/bbot.toml")).unwrap();
-    let (_, a, b) = bbot_sim(&config).unwrap();
-    let (controller, _) = build_controller::<nalgebra::U5, 2, 5>(&config, &a, &b).unwrap();
-    let sim = RobotSim::new(&config).unwrap();
+    let mut sim = RobotSim::new(&config).unwrap();
+    let model = sim.linearize();
+    let (controller, _) =
+        build_controller_discrete::<nalgebra::U5, 2, 5>(&config, model.ad, model.bd).unwrap();
     (config, controller, sim)
 }
 

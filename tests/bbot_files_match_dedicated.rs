@@ -1,22 +1,20 @@
 //! Issue #12: Bbot from its files (the generic simulation of robots/bbot.toml and bbot.urdf, the
-//! file's controller on its sampled model: what every simulated Bbot run now is) against the
-//! dedicated Bbot simulation it replaced (upright-sim's `Bbot`, its continuous model,
-//! `build_regulator`), same file, same seed, in lockstep with the file's start tilt and push.
-//! Each figure the Bbot tests assert must agree within noise.
+//! file's controller on its sampled model: what every Bbot run now is) against the figures of
+//! the dedicated Bbot simulation it replaced (upright-sim's `Bbot`, its continuous model,
+//! `build_regulator`; since removed), same file, same seed, in lockstep with the file's start
+//! tilt and push. The dedicated figures below were recorded from that path (commit 952bfd3,
+//! the last with it); each figure the Bbot tests assert must stay within noise of them, so a
+//! drift of the files' model (URDF, motor model, contacts, sampling) fails here.
 //!
-//! Measured side by side: peak after the push 0.0737 / 0.0736 rad at 1 kHz, 0.0806 / 0.0804 at
-//! 80 Hz; the CoM 5 mm forward leaves the wheel 5.221 / 5.221 rad off its start, and with the
-//! integrator 0.0009 / 0.0009; with the demo's 60 PWM deadband compensated at 60.1 the wheel
-//! ends 0.00947 / 0.00939 rad from zero.
+//! Measured side by side when recorded (dedicated / files): peak after the push 0.07368 /
+//! 0.07357 rad at 1 kHz, 0.08057 / 0.08044 at 80 Hz; the CoM 5 mm forward leaves the wheel
+//! 5.2212 / 5.2209 rad off its start, and with the integrator 0.00090 / 0.00088; with the demo's
+//! 60 PWM deadband compensated at 60.1 the wheel ends 0.00947 / 0.00939 rad from zero.
 
-use nalgebra::{U5, U6};
 use std::path::PathBuf;
 use upright::app::file_controller::file_controller;
 use upright::app::{LoadedRobot, RunSettings};
-use upright::config::RobotConfig;
-use upright::robot::bbot_sim::bbot_sim;
-use upright::robot::controller_builder::build_regulator;
-use upright::robot::{BalanceStats, BbotScenario};
+use upright::robot::BalanceStats;
 use upright::runner::LoopController;
 use upright_core::{Hardware, SensorFrame};
 use upright_sim::RobotSim;
@@ -31,23 +29,82 @@ struct Figures {
     rejected: u64,
 }
 
+/// What the dedicated path did on the same file (recorded, see the module's doc).
+#[derive(Clone, Copy, Debug)]
+struct Recorded {
+    /// Pitch RMS over the run (rad).
+    rms: f64,
+    /// Largest |pitch| after the push (rad).
+    peak_after_push: f64,
+    /// Wheel angle relative to the body at the end (rad).
+    wheel: f64,
+    /// Whether the last second stayed within 0.02 rad.
+    settled: bool,
+    tripped: u64,
+    rejected: u64,
+}
+
+const AT_1_KHZ: Recorded = Recorded {
+    rms: 0.0139288,
+    peak_after_push: 0.0736798,
+    wheel: 0.00818775,
+    settled: true,
+    tripped: 0,
+    rejected: 3,
+};
+const AT_80_HZ: Recorded = Recorded {
+    rms: 0.0203142,
+    peak_after_push: 0.0805688,
+    wheel: 0.297869,
+    settled: true,
+    tripped: 0,
+    rejected: 3,
+};
+const AT_200_HZ: Recorded = Recorded {
+    rms: 0.0187338,
+    peak_after_push: 0.0758285,
+    wheel: 0.261486,
+    settled: true,
+    tripped: 0,
+    rejected: 3,
+};
+/// The CoM 5 mm forward: the robot leans about 0.05 rad to balance it, so its last second is
+/// not within the 0.02 rad of "settled".
+const COM_5_MM: Recorded = Recorded {
+    rms: 0.055204,
+    peak_after_push: 0.126577,
+    wheel: 5.22119,
+    settled: false,
+    tripped: 0,
+    rejected: 1,
+};
+const COM_5_MM_INTEGRAL: Recorded = Recorded {
+    rms: 0.0570863,
+    peak_after_push: 0.166625,
+    wheel: 0.000902262,
+    settled: false,
+    tripped: 0,
+    rejected: 1,
+};
+const DEADBAND_COMPENSATED: Recorded = Recorded {
+    rms: 0.0143506,
+    peak_after_push: 0.0758197,
+    wheel: 0.00946913,
+    settled: true,
+    tripped: 0,
+    rejected: 3,
+};
+
 fn path() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("robots/bbot.toml")
 }
 
-/// Runs `hardware` under `controller` for the file's duration; `wheel` reads the true wheel
-/// angle at the end.
-fn run<H, C>(
-    config: &RobotConfig,
-    hardware: &mut H,
-    controller: &mut C,
-    wheel: impl Fn(&H) -> f64,
-) -> Figures
-where
-    H: Hardware<5, 2>,
-    H::Error: std::fmt::Debug,
-    C: LoopController<5, 2>,
-{
+/// Runs the simulation of `text`'s files under the file's controller for the file's duration.
+fn from_files(text: &str) -> Figures {
+    let robot = LoadedRobot::from_text(text, &path(), &RunSettings::default()).expect("config");
+    let mut sim = RobotSim::new(&robot.config).expect("sim");
+    let (mut controller, _) = file_controller::<5, 2>(&robot, &mut sim).expect("design");
+    let config = &robot.config;
     let rate = *config.loop_.rate_hz.get_ref();
     let cycles = (config.loop_.duration_s * rate).round() as u64;
     let push = config.sim.push_at_s.map(|t| (t * rate).round() as u64);
@@ -56,61 +113,34 @@ where
     let mut stats = BalanceStats::default();
     let (mut tripped, mut rejected) = (0, 0);
     for cycle in 0..cycles {
-        hardware.read(&mut frame).expect("read");
+        Hardware::<5, 2>::read(&mut sim, &mut frame).expect("read");
         stats.add(cycle, frame.values[0], push, tail);
         let out = controller.cycle(&frame).expect("cycle");
         tripped += u64::from(out.trip.is_some());
         rejected += u64::from(out.rejected);
-        hardware.write(&out.command).expect("write");
+        Hardware::<5, 2>::write(&mut sim, &out.command).expect("write");
     }
     Figures {
         stats,
-        wheel: wheel(hardware),
+        wheel: sim.plant().state()[0],
         tripped,
         rejected,
     }
 }
 
-fn dedicated(text: &str) -> Figures {
-    let config = RobotConfig::from_str_at(text, &path()).expect("config");
-    let (bot, a, b) = bbot_sim(&config).expect("sim");
-    let cycles = (config.loop_.duration_s * config.loop_.rate_hz.get_ref()).round() as u64;
-    let mut hardware = BbotScenario::new(bot, &config, cycles);
-    let wheel = |h: &BbotScenario| h.bot().plant().planar_state().wheel_angle;
-    if config.estimator.reading_offset.is_some() {
-        let (mut c, _) = build_regulator::<U6, 2, 5>(&config, &a, &b).expect("design");
-        return run(&config, &mut hardware, &mut c, wheel);
-    }
-    let (mut c, _) = build_regulator::<U5, 2, 5>(&config, &a, &b).expect("design");
-    run(&config, &mut hardware, &mut c, wheel)
-}
-
-fn from_files(text: &str) -> Figures {
-    // Another name: the file then runs as a robot that is files only.
-    let text = text.replacen("name = \"bbot\"", "name = \"bbot_files\"", 1);
-    let robot = LoadedRobot::from_text(&text, &path(), &RunSettings::default()).expect("config");
-    let mut sim = RobotSim::new(&robot.config).expect("sim");
-    let (mut c, _) = file_controller::<5, 2>(&robot, &mut sim).expect("design");
-    run(&robot.config, &mut sim, &mut c, |s: &RobotSim| {
-        s.plant().state()[0]
-    })
-}
-
-/// Both paths on `text`, each figure within `rel` (or `abs` for values near zero).
-fn agree(what: &str, text: &str, rel: f64, abs: f64) {
-    let (d, f) = (dedicated(text), from_files(text));
+/// The files' run of `text` against the dedicated path's `d`, each figure within `rel` (or
+/// `abs` for values near zero).
+fn agree(what: &str, text: &str, d: Recorded, rel: f64, abs: f64) {
+    let f = from_files(text);
     eprintln!("{what}:\n  dedicated  {d:?}\n  from files {f:?}");
     let close = |x: f64, y: f64| (x - y).abs() <= (rel * y.abs()).max(abs);
     assert!(
-        close(f.stats.peak_after_push, d.stats.peak_after_push),
+        close(f.stats.peak_after_push, d.peak_after_push),
         "{what}: peak after the push"
     );
-    assert!(
-        close(f.stats.pitch_rms(), d.stats.pitch_rms()),
-        "{what}: RMS"
-    );
+    assert!(close(f.stats.pitch_rms(), d.rms), "{what}: RMS");
     assert!(close(f.wheel, d.wheel), "{what}: wheel angle");
-    assert_eq!(f.stats.settled(), d.stats.settled(), "{what}: settled");
+    assert_eq!(f.stats.settled(), d.settled, "{what}: settled");
     assert_eq!(f.tripped, d.tripped, "{what}: tripped cycles");
     assert_eq!(f.rejected, d.rejected, "{what}: rejections");
 }
@@ -121,24 +151,24 @@ fn bbot() -> String {
 
 #[test]
 fn the_nominal_run_and_the_gate_runs_at_80_and_200_hz_agree() {
-    agree("1 kHz", &bbot(), 0.01, 1e-3);
-    for rate in [80.0, 200.0] {
+    agree("1 kHz", &bbot(), AT_1_KHZ, 0.01, 1e-3);
+    for (rate, recorded) in [(80.0, AT_80_HZ), (200.0, AT_200_HZ)] {
         let text = bbot()
             .replace("rate_hz = 1000.0", &format!("rate_hz = {rate:.1}"))
             .replace("duration_s = 10.0", "duration_s = 6.0");
-        agree(&format!("{rate} Hz"), &text, 0.02, 1e-3);
+        agree(&format!("{rate} Hz"), &text, recorded, 0.02, 1e-3);
     }
 }
 
 #[test]
 fn an_offset_centre_of_mass_with_and_without_the_integrator_agrees() {
     let shifted = bbot().replace("[sim]\n", "[sim]\ncom_offset = [5e-3, 0.0, 0.0]\n");
-    agree("5 mm", &shifted, 0.01, 1e-3);
+    agree("5 mm", &shifted, COM_5_MM, 0.01, 1e-3);
     let integral = shifted.replace(
         "r_diag = [1e-4]\n",
         "r_diag = [1e-4]\nintegral = { state = 0, weight = 10.0, limit = 100.0 }\n",
     );
-    agree("5 mm, integral", &integral, 0.01, 1e-3);
+    agree("5 mm, integral", &integral, COM_5_MM_INTEGRAL, 0.01, 1e-3);
 }
 
 #[test]
@@ -152,5 +182,11 @@ fn the_demos_compensated_deadband_agrees_at_one_width() {
             "limit = 885.0",
             "limit = 885.0\ndeadband_compensation = 60.1",
         );
-    agree("deadband compensated at 60.1", &text, 0.02, 1e-4);
+    agree(
+        "deadband compensated at 60.1",
+        &text,
+        DEADBAND_COMPENSATED,
+        0.02,
+        1e-4,
+    );
 }

@@ -10,10 +10,9 @@ use nalgebra::U5;
 use std::path::PathBuf;
 use std::process::Command;
 use upright::config::RobotConfig;
-use upright::robot::{build_controller, BalanceStats, BbotScenario};
+use upright::robot::{build_controller_discrete, BalanceStats};
 use upright_core::{CommandFrame, Controller, Hardware, SensorFrame};
-use upright_sim::effects::{Effect, GaussianNoise, Spikes};
-use upright_sim::{bbot_linear_model, Bbot, BbotConfig, BbotPlanarState, Plant, SensorEffects};
+use upright_sim::RobotSim;
 
 /// Sensor order of the sim and the config.
 const PITCH: usize = 0;
@@ -141,56 +140,48 @@ impl std::fmt::Display for Figures {
 }
 
 /// Noise as the config's sensor variances say on every channel, and on both wheel encoders
-/// [`SPIKE_PROBABILITY`] of the samples spiked by ±[`SPIKE`].
-fn sensor_effects(config: &RobotConfig) -> [SensorEffects; 5] {
-    core::array::from_fn(|i| SensorEffects {
-        noise: Some(Effect::declared(GaussianNoise {
-            std: config.sensors[i].noise_variance.sqrt(),
-        })),
-        spikes: WHEELS.contains(&i).then(|| {
-            Effect::undeclared(Spikes {
-                probability: SPIKE_PROBABILITY,
-                magnitude: SPIKE,
-            })
-        }),
-        ..SensorEffects::default()
-    })
+/// (the sensors that read a joint's rate) [`SPIKE_PROBABILITY`] of the samples spiked by
+/// ±[`SPIKE`]: `[sim] sensor_noise` and `velocity_spikes` of the robot file.
+fn with_noise_and_spikes(text: &str) -> String {
+    let out = text.replacen(
+        "[sim]\n",
+        &format!(
+            "[sim]\nsensor_noise = true\nvelocity_spikes = {{ probability = {SPIKE_PROBABILITY}, \
+             magnitude = {SPIKE} }}\n"
+        ),
+        1,
+    );
+    assert!(out.contains("velocity_spikes"));
+    out
 }
 
 /// Runs Bbot at `rate_hz` with `seed` and the spikes in lockstep, as `upright run` would (the
-/// same sim, controller and scenario), counting what the gate did to each spike.
+/// simulation of its files with the file's push, the controller designed on its sampled
+/// linearization), counting what the gate did to each spike.
 fn run_with_spikes(rate_hz: f64, seed: u64) -> Figures {
     let path = root().join("robots/bbot.toml");
-    let config = RobotConfig::from_str_at(&config_text(rate_hz, seed), &path).expect("config");
-    let sim = BbotConfig {
-        control_hz: rate_hz,
-        seed: config.sim.seed,
-        initial_pitch: config.sim.initial_pitch,
-        sensors: sensor_effects(&config),
-        ..BbotConfig::default()
-    };
-    let mut bot = Bbot::bbot(&sim).expect("sim");
-    let model = bbot_linear_model(bot.plant_mut());
-    bot.plant_mut().set_planar_state(&BbotPlanarState {
-        pitch: sim.initial_pitch,
-        ..BbotPlanarState::default()
-    });
+    let text = with_noise_and_spikes(&config_text(rate_hz, seed));
+    let config = RobotConfig::from_str_at(&text, &path).expect("config");
+    let mut hardware = RobotSim::new(&config).expect("sim");
+    let model = hardware.linearize();
     let (mut controller, _): (Controller<U5, 2, 5>, _) =
-        build_controller(&config, &model.a, &model.b).expect("controller");
+        build_controller_discrete(&config, model.ad, model.bd).expect("controller");
+    // The true value each sensor reads: the state it measures.
+    let measured: Vec<Option<usize>> = config.sensors.iter().map(|s| s.state).collect();
     let cycles = (DURATION_S * rate_hz).round() as u64;
     let push = config.sim.push_at_s.map(|t| (t * rate_hz).round() as u64);
     let tail = cycles.saturating_sub(rate_hz as u64);
-    let mut hardware = BbotScenario::new(bot, &config, cycles);
     let mut frame = SensorFrame::<5>::default();
     let mut figures = Figures::default();
     for cycle in 0..cycles {
-        hardware.read(&mut frame).expect("read");
-        let truth = hardware.bot().plant().truth();
+        Hardware::<5, 2>::read(&mut hardware, &mut frame).expect("read");
+        let state = hardware.plant().state();
         let before = *controller.estimator().rejections();
         let out = controller.step(&frame).expect("step");
-        hardware.write(&out.command).expect("write");
+        Hardware::<5, 2>::write(&mut hardware, &out.command).expect("write");
         for i in WHEELS {
-            if (frame.values[i] - truth[i]).abs() > SPIKE / 2.0 {
+            let truth = state[measured[i].expect("a wheel sensor measures a state")];
+            if (frame.values[i] - truth).abs() > SPIKE / 2.0 {
                 figures.spikes += 1;
                 let rejected = controller.estimator().rejections()[i] > before[i];
                 figures.spikes_rejected += u64::from(rejected);
@@ -204,7 +195,7 @@ fn run_with_spikes(rate_hz: f64, seed: u64) -> Figures {
         figures.rejected += u64::from(out.update.rejected);
         figures.readmitted += u64::from(out.update.readmitted);
     }
-    hardware.write(&CommandFrame::SAFE).expect("safe");
+    Hardware::<5, 2>::write(&mut hardware, &CommandFrame::SAFE).expect("safe");
     figures
 }
 

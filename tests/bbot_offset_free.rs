@@ -6,17 +6,14 @@
 //! wheels 5.2 rad from where they started, 10 mm 10.4 rad, 20 mm falls. With `[lqr] integral` on
 //! the wheel angle the robot comes back to its start and stays up.
 
-use nalgebra::{Const, DefaultAllocator, U5, U6};
+use nalgebra::{Const, DMatrix, DefaultAllocator, U5, U6};
 use std::path::PathBuf;
 use upright::config::RobotConfig;
-use upright::robot::bbot_sim::bbot_sim;
-use upright::robot::controller_builder::{build_controller, build_regulator};
-use upright::robot::BbotScenario;
+use upright::robot::controller_builder::{build_controller_discrete, build_regulator_discrete};
 use upright_core::dims::SquareDim;
 use upright_core::kalman::KalmanAlloc;
 use upright_core::{CommandFrame, Hardware, OffsetFreeController, SensorFrame};
-use upright_sim::effects::{ComOffset, Effect, GaussianNoise};
-use upright_sim::{bbot_linear_model, Bbot, BbotConfig, BbotPlanarState, SensorEffects};
+use upright_sim::RobotSim;
 
 /// The integral action the tests switch on (robots/README.md describes the key).
 const INTEGRAL: &str = "integral = { state = 0, weight = 10.0, limit = 100.0 }";
@@ -45,6 +42,15 @@ fn config(offset_mm: f64, integral: bool) -> RobotConfig {
     RobotConfig::from_str_at(&text, &path).expect("config")
 }
 
+/// The simulation of `config`'s files (the CoM offset applied, the start tilt and the push of
+/// `[sim]`) and the sampled linearization of the robot as described (without the offset), the
+/// model every run designs on.
+fn sim(config: &RobotConfig) -> (RobotSim, DMatrix<f64>, DMatrix<f64>) {
+    let mut sim = RobotSim::new(config).expect("sim");
+    let model = sim.linearize();
+    (sim, model.ad, model.bd)
+}
+
 /// Where one run ended.
 #[derive(Clone, Copy, Debug)]
 struct Ending {
@@ -66,10 +72,10 @@ impl Ending {
     }
 }
 
-/// Runs `bot` under `controller` for the config's duration, the push included.
+/// Runs `hardware` under `controller` for the config's duration, the push included.
 fn run<NX: SquareDim>(
     config: &RobotConfig,
-    bot: Bbot,
+    mut hardware: RobotSim,
     mut controller: OffsetFreeController<NX, 2, 5>,
 ) -> Ending
 where
@@ -77,22 +83,22 @@ where
 {
     let rate = *config.loop_.rate_hz.get_ref();
     let cycles = (config.loop_.duration_s * rate).round() as u64;
-    let start = bot.plant().planar_state();
-    let mut hardware = BbotScenario::new(bot, config, cycles);
+    // The file's states: [wheel_angle, pitch, wheel_rate, pitch_rate, voltage].
+    let start = hardware.plant().state();
     let mut frame = SensorFrame::<5>::default();
     let mut fell = false;
     for _ in 0..cycles {
-        hardware.read(&mut frame).expect("read");
+        Hardware::<5, 2>::read(&mut hardware, &mut frame).expect("read");
         let out = controller.step(&frame).expect("step");
         fell |= out.safety.tripped.is_some();
-        hardware.write(&out.command).expect("write");
+        Hardware::<5, 2>::write(&mut hardware, &out.command).expect("write");
     }
-    hardware.write(&CommandFrame::SAFE).expect("safe");
-    let end = hardware.bot().plant().planar_state();
+    Hardware::<5, 2>::write(&mut hardware, &CommandFrame::SAFE).expect("safe");
+    let end = hardware.plant().state();
     Ending {
-        wheel: end.wheel_angle - start.wheel_angle,
-        rolled: (end.wheel_angle + end.pitch) - (start.wheel_angle + start.pitch),
-        pitch: end.pitch,
+        wheel: end[0] - start[0],
+        rolled: (end[0] + end[1]) - (start[0] + start[1]),
+        pitch: end[1],
         fell,
         z: controller.integral().map_or(0.0, |i| i.value()),
     }
@@ -101,8 +107,8 @@ where
 /// `upright run`'s Bbot (the sim and the model from the TOML) with the CoM `offset_mm` forward.
 fn run_from_toml(offset_mm: f64, integral: bool) -> Ending {
     let config = config(offset_mm, integral);
-    let (bot, a, b) = bbot_sim(&config).expect("sim");
-    let (controller, _) = build_regulator::<U5, 2, 5>(&config, &a, &b).expect("controller");
+    let (bot, a, b) = sim(&config);
+    let (controller, _) = build_regulator_discrete::<U5, 2, 5>(&config, a, b).expect("controller");
     let ending = run(&config, bot, controller);
     eprintln!("{offset_mm} mm, integral {integral}: {ending:?}");
     ending
@@ -144,15 +150,17 @@ fn with_integral_action_bbot_returns_to_its_start_with_the_com_5_and_10_mm_forwa
 fn the_plain_controller_is_unchanged_when_no_integral_is_configured() {
     // build_regulator without `integral` is build_controller, step for step.
     let config = config(5.0, false);
-    let (bot, a, b) = bbot_sim(&config).expect("sim");
-    let (plain, _) = build_controller::<U5, 2, 5>(&config, &a, &b).expect("plain");
-    let (regulator, _) = build_regulator::<U5, 2, 5>(&config, &a, &b).expect("regulator");
+    let (bot, a, b) = sim(&config);
+    let (plain, _) =
+        build_controller_discrete::<U5, 2, 5>(&config, a.clone(), b.clone()).expect("plain");
+    let (regulator, _) =
+        build_regulator_discrete::<U5, 2, 5>(&config, a.clone(), b.clone()).expect("regulator");
     assert!(regulator.integral().is_none());
     assert_eq!(regulator.controller(), &plain);
     drop(bot);
     // And the plain builder refuses a config asking for an integrator it would not run.
     let config = self::config(5.0, true);
-    let err = build_controller::<U5, 2, 5>(&config, &a, &b).unwrap_err();
+    let err = build_controller_discrete::<U5, 2, 5>(&config, a, b).unwrap_err();
     assert!(err.to_string().contains("lqr.integral"), "{err}");
 }
 
@@ -160,48 +168,26 @@ fn the_plain_controller_is_unchanged_when_no_integral_is_configured() {
 /// `seed`, the controller designed on the robot as described (no offset), integral action on.
 fn run_noisy(offset_mm: f64, seed: u64) -> Ending {
     let config = config(offset_mm, true);
-    let (bot, model) = noisy_bbot(&config, offset_mm, seed, config.sim.initial_pitch);
-    let (controller, _) =
-        build_regulator::<U5, 2, 5>(&config, &model.a, &model.b).expect("controller");
+    let (bot, a, b) = noisy_bbot(&config, offset_mm, seed, config.sim.initial_pitch);
+    let (controller, _) = build_regulator_discrete::<U5, 2, 5>(&config, a, b).expect("controller");
     run(&config, bot, controller)
 }
 
 /// Bbot of `config` with the CoM `offset_mm` forward, started at `initial_pitch`, with sensor
-/// noise of the config's variances drawn from `seed`, and the nominal robot's linear model.
+/// noise of the config's variances drawn from `seed` (`[sim] sensor_noise`), and the sampled
+/// model of the nominal robot.
 fn noisy_bbot(
     config: &RobotConfig,
     offset_mm: f64,
     seed: u64,
     initial_pitch: f64,
-) -> (Bbot, upright_sim::LinearModel) {
-    let sim = BbotConfig {
-        control_hz: *config.loop_.rate_hz.get_ref(),
-        seed,
-        initial_pitch,
-        sensors: core::array::from_fn(|i| SensorEffects {
-            noise: Some(Effect::declared(GaussianNoise {
-                std: config.sensors[i].noise_variance.sqrt(),
-            })),
-            ..SensorEffects::default()
-        }),
-        ..BbotConfig::default()
-    };
-    let mut nominal = Bbot::bbot(&sim).expect("nominal sim");
-    let model = bbot_linear_model(nominal.plant_mut());
-    let shifted = BbotConfig {
-        com_offset: Some(Effect::undeclared(ComOffset {
-            x: offset_mm * 1e-3,
-            y: 0.0,
-            z: 0.0,
-        })),
-        ..sim
-    };
-    let mut bot = Bbot::bbot(&shifted).expect("sim");
-    bot.plant_mut().set_planar_state(&BbotPlanarState {
-        pitch: shifted.initial_pitch,
-        ..BbotPlanarState::default()
-    });
-    (bot, model)
+) -> (RobotSim, DMatrix<f64>, DMatrix<f64>) {
+    let mut noisy = config.clone();
+    noisy.sim.seed = seed;
+    noisy.sim.initial_pitch = initial_pitch;
+    noisy.sim.sensor_noise = true;
+    noisy.sim.com_offset = Some([offset_mm * 1e-3, 0.0, 0.0]);
+    sim(&noisy)
 }
 
 /// `seeds` seeds at each offset; returns how many came home.
@@ -327,8 +313,8 @@ fn run_with_pitch_offset_state(offset_mm: f64, initial_pitch: f64) -> Ending {
         );
     assert!(text.contains(READING_OFFSET) && text.contains(INTEGRAL));
     let config = RobotConfig::from_str_at(&text, &path).expect("config");
-    let (bot, a, b) = bbot_sim(&config).expect("sim");
-    let (controller, _) = build_regulator::<U6, 2, 5>(&config, &a, &b).expect("controller");
+    let (bot, a, b) = sim(&config);
+    let (controller, _) = build_regulator_discrete::<U6, 2, 5>(&config, a, b).expect("controller");
     let ending = run(&config, bot, controller);
     eprintln!("{offset_mm} mm from {initial_pitch} rad, pitch-offset state: {ending:?}");
     ending
@@ -340,8 +326,8 @@ fn at_20_mm_started_at_its_lean_only_the_pitch_offset_state_keeps_bbot_up() {
     // PWM and falls; with the offset estimated it stands, recovers the push and comes home.
     let mut config = config(20.0, true);
     config.sim.initial_pitch = -0.2;
-    let (bot, a, b) = bbot_sim(&config).expect("sim");
-    let (controller, _) = build_regulator::<U5, 2, 5>(&config, &a, &b).expect("controller");
+    let (bot, a, b) = sim(&config);
+    let (controller, _) = build_regulator_discrete::<U5, 2, 5>(&config, a, b).expect("controller");
     let alone = run(&config, bot, controller);
     assert!(alone.fell, "{alone:?}");
     for start in [-0.2, -0.1] {
@@ -356,8 +342,8 @@ fn at_20_mm_started_at_its_lean_only_the_pitch_offset_state_keeps_bbot_up() {
     assert!(run_with_pitch_offset_state(20.0, 0.05).fell);
     let mut nominal = self::config(0.0, false);
     nominal.sim.initial_pitch = 0.2;
-    let (bot, a, b) = bbot_sim(&nominal).expect("sim");
-    let (controller, _) = build_regulator::<U5, 2, 5>(&nominal, &a, &b).expect("controller");
+    let (bot, a, b) = sim(&nominal);
+    let (controller, _) = build_regulator_discrete::<U5, 2, 5>(&nominal, a, b).expect("controller");
     assert!(run(&nominal, bot, controller).fell);
 }
 
@@ -386,14 +372,15 @@ fn bad_reading_offsets_are_refused_and_other_run_paths_refuse_the_key() {
     let text = std::fs::read_to_string(&path).expect("bbot.toml");
     let text = text.replace("[estimator]\n", &format!("[estimator]\n{READING_OFFSET}\n"));
     let config = RobotConfig::from_str_at(&text, &path).expect("config");
-    let (_, a, b) = bbot_sim(&config).expect("sim");
-    let err = build_controller::<nalgebra::U6, 2, 5>(&config, &a, &b).unwrap_err();
+    let (_, a, b) = sim(&config);
+    let err =
+        build_controller_discrete::<nalgebra::U6, 2, 5>(&config, a.clone(), b.clone()).unwrap_err();
     assert!(
         err.to_string().contains("estimator.reading_offset"),
         "{err}"
     );
     // And a five-state controller cannot hold the sixth state.
-    let err = build_regulator::<U5, 2, 5>(&config, &a, &b).unwrap_err();
+    let err = build_regulator_discrete::<U5, 2, 5>(&config, a, b).unwrap_err();
     assert!(err.to_string().contains("reading_offset"), "{err}");
 }
 
@@ -415,9 +402,9 @@ fn battery_over_seeds_at_15_and_20_mm_started_at_the_lean_with_the_pitch_offset_
             RobotConfig::from_str_at(&text, &root().join("robots/bbot.toml")).expect("config");
         let mut home = 0;
         for seed in 1..=10u64 {
-            let (bot, model) = noisy_bbot(&config, mm, seed, lean);
+            let (bot, a, b) = noisy_bbot(&config, mm, seed, lean);
             let (controller, _) =
-                build_regulator::<U6, 2, 5>(&config, &model.a, &model.b).expect("controller");
+                build_regulator_discrete::<U6, 2, 5>(&config, a, b).expect("controller");
             let e = run(&config, bot, controller);
             if e.home() {
                 home += 1;

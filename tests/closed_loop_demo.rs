@@ -14,7 +14,7 @@ use upright::closed_loop_demo::{run_closed_loop_demo, HIDDEN_DEADBAND};
 fn the_demo_finds_the_hidden_deadband_and_compensating_it_helps() {
     let runs = Scratch::new("demo", "runs");
     let demo = run_closed_loop_demo(
-        upright::demo::BBOT_TOML,
+        upright::demo::DEMO_TOML,
         Path::new("robots/bbot.toml"),
         &runs,
         &AtomicBool::new(false),

@@ -142,7 +142,7 @@ const DEDICATED: Figures = Figures {
 fn a_renamed_bbot_balances_through_its_imu_and_wheel_servos_on_the_generic_bus() {
     let dir = scratch("balance");
     let robot = load(&wheelbot(&dir, &[]));
-    assert_eq!(robot.kind, upright::app::RobotKind::FromFiles);
+    assert_eq!(robot.title(), "Wheelbot");
     let (rate, cycles) = (robot.rate_hz(), robot.cycles());
     let push = (robot.config.sim.push_at_s.unwrap() * rate).round() as u64;
     let mut hardware = file_backend(&robot, |p| p);

@@ -3,18 +3,15 @@
 //! the report and exits non-zero when the robot cannot run as configured.
 
 use super::args::BackendKind;
-use super::bbot_setup::BBOT_STATES;
 use super::error::AppError;
-use super::settings::{LoadedRobot, RobotKind, RunSettings};
+use super::settings::{LoadedRobot, RunSettings};
 use crate::check::{check, ActuatorLimit, CheckInput, CheckReport, Disturbance, DynamixelBus};
 use crate::config::{ActuatorKind, RobotConfig};
-use crate::robot::bbot_sim::bbot_sim;
 use nalgebra::DMatrix;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::time::Duration;
 use upright_drivers::dynamixel::wire_time::LinkTiming;
-use upright_sim::{BbotPlanarState, Plant};
 
 /// Exit status of a robot that cannot run as configured.
 pub const EXIT_CANNOT_RUN: u8 = 2;
@@ -112,46 +109,26 @@ pub fn check_input(robot: &LoadedRobot) -> Result<CheckInput, AppError> {
 
 type Model = (DMatrix<f64>, DMatrix<f64>, Vec<String>, Option<Disturbance>);
 
-/// The sampled model at the loop rate, the state names, and the state just after the
-/// configured push where the simulation can apply one.
+/// The sampled model at the loop rate (the file's simulation linearized, as every run designs
+/// on), the state names, and the state just after the configured push.
 fn model(robot: &LoadedRobot) -> Result<Model, AppError> {
-    let names = |n: &[&str]| n.iter().map(|s| s.to_string()).collect::<Vec<_>>();
-    match robot.kind {
-        RobotKind::Bbot => {
-            let (mut bot, a, b) = bbot_sim(&robot.config)?;
-            let dt = 1.0 / robot.rate_hz();
-            let (ad, bd) = upright_core::zoh::<nalgebra::Dyn, nalgebra::Dyn>(&a, &b, dt)
-                .map_err(|e| AppError::Build(crate::robot::BuildError::Model(e)))?;
-            let push = robot.config.sim.push_impulse.map(|impulse| {
-                let plant = bot.plant_mut();
-                plant.set_planar_state(&BbotPlanarState::default());
-                plant.latch(None);
-                plant.push(impulse);
-                let physics_dt = plant.world().dt();
-                plant.substep(physics_dt);
-                let s = plant.planar_state();
-                Disturbance {
-                    label: format!("a push of {impulse} N·s"),
-                    x0: vec![s.wheel_angle, s.pitch, s.wheel_rate, s.pitch_rate, 0.0],
-                }
-            });
-            Ok((ad, bd, names(&BBOT_STATES), push))
-        }
-        // Doggo is its files: the model the run designs on, a push as for any robot file.
-        RobotKind::Doggo | RobotKind::FromFiles => {
-            let mut sim = upright_sim::RobotSim::new(&robot.config)?;
-            let model = sim.linearize();
-            let states = robot.config.states.iter().map(|s| s.name.clone()).collect();
-            let push = robot.config.sim.push_impulse.and_then(|impulse| {
-                let x0 = sim.state_after_push(tilt_state(&robot.config)?, impulse);
-                Some(Disturbance {
-                    label: format!("a push of {impulse} N·s"),
-                    x0,
-                })
-            });
-            Ok((model.ad, model.bd, states, push))
-        }
-    }
+    // The model does not depend on the sensors; one that gives the simulation nothing to read
+    // (mapped to no state, no gyro) is judged by the observability check, not refused here.
+    let mut modelled = robot.config.clone();
+    modelled
+        .sensors
+        .retain(|s| s.state.is_some() || s.link.is_some());
+    let mut sim = crate::robot::setup_stop::robot_sim(&modelled)?;
+    let model = sim.linearize();
+    let states = robot.config.states.iter().map(|s| s.name.clone()).collect();
+    let push = robot.config.sim.push_impulse.and_then(|impulse| {
+        let x0 = sim.state_after_push(tilt_state(&robot.config)?, impulse);
+        Some(Disturbance {
+            label: format!("a push of {impulse} N·s"),
+            x0,
+        })
+    });
+    Ok((model.ad, model.bd, states, push))
 }
 
 /// The state the safety layer's tilt channel measures.

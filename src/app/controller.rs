@@ -44,7 +44,7 @@ fn run_file_robot_controller<const NY: usize, const NU: usize>(
     settings: &ControllerSettings,
     stop: &AtomicBool,
 ) -> Result<(ControllerNodeOutcome, RealtimeReport), AppError> {
-    let mut sim = upright_sim::RobotSim::new(&robot.config)?;
+    let mut sim = crate::robot::setup_stop::robot_sim(&robot.config)?;
     let (mut controller, _) = file_controller::<NY, NU>(robot, &mut sim)?;
     serve::<_, NY, NU>(&mut controller, settings, stop)
 }

@@ -21,8 +21,10 @@ use upright_drivers::odrive::{serve_device_until_stopped, EmulatorOptions};
 /// What the emulated servos are coupled to.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
 pub enum Physics {
-    /// The simulated Bbot of `--robot`.
-    Bbot,
+    /// The simulation of the robot file `--robot` (any robot's bus; spelt `bbot`, the robot
+    /// file it was first written for, which scripts and tests name).
+    #[value(name = "bbot")]
+    RobotFile,
 }
 
 /// What the emulated ODrives are coupled to.
@@ -166,7 +168,7 @@ pub struct EmulateDynamixelArgs {
 /// Runs `upright emulate dynamixel` until `stop` is raised.
 pub fn emulate_dynamixel_command(args: &EmulateDynamixelArgs, stop: &AtomicBool) -> ExitCode {
     let result = match args.physics {
-        Some(Physics::Bbot) => emulate_physics(args, stop),
+        Some(Physics::RobotFile) => emulate_physics(args, stop),
         None => emulate_plain(args, stop),
     };
     match result {

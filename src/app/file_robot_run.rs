@@ -16,13 +16,13 @@ use super::summary::InprocSummary;
 use crate::backend::{FileBus, FileDynamixel};
 use crate::check::check;
 use crate::robot::effects_log::records_json;
+use crate::robot::setup_stop::robot_sim;
 use crate::robot::Design;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::AtomicBool;
 use std::time::Duration;
 use upright_core::Hardware;
 use upright_drivers::dynamixel::{Master, SerialTransport};
-use upright_sim::RobotSim;
 
 /// Runs the robot of a robot file in one process with `settings` until done or `stop` is raised.
 pub fn run_inproc_file_robot(
@@ -93,7 +93,7 @@ fn run_sized<const NY: usize, const NU: usize>(
     settings: &RunSettings,
     stop: &AtomicBool,
 ) -> Result<InprocSummary, AppError> {
-    let mut sim = RobotSim::new(&robot.config)?;
+    let mut sim = robot_sim(&robot.config)?;
     let design = file_controller::<NY, NU>(robot, &mut sim)?;
     let effects = records_json(sim.records());
     let backend = "simulated".to_string();
@@ -168,7 +168,7 @@ fn run_on_dynamixel<const NY: usize, const NU: usize>(
         path: robot.path.clone(),
         message: m,
     })?;
-    let design = file_controller::<NY, NU>(robot, &mut RobotSim::new(&robot.config)?)?;
+    let design = file_controller::<NY, NU>(robot, &mut robot_sim(&robot.config)?)?;
     let mut hardware = open_file_bus(robot, &port, bus, settings.pace)?;
     let backend = (format!("on the Dynamixel bus at {}", port.display()), "[]");
     let run = run_on(robot, settings, &mut hardware, design, backend, stop);
@@ -231,7 +231,7 @@ fn run_on_odrive<const NY: usize, const NU: usize>(
         ports.to_vec()
     };
     let first = ports.first().cloned().unwrap_or_default();
-    let design = file_controller::<NY, NU>(robot, &mut RobotSim::new(&robot.config)?)?;
+    let design = file_controller::<NY, NU>(robot, &mut robot_sim(&robot.config)?)?;
     let mut hardware = open_file_odrive(robot, &ports, mocap, bus, timeout)?;
     let list: Vec<String> = ports.iter().map(|p| p.display().to_string()).collect();
     let backend = (format!("on the ODrive boards at {}", list.join(", ")), "[]");

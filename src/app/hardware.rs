@@ -78,7 +78,7 @@ fn run_file_robot_hardware<const NY: usize, const NU: usize>(
 ) -> Result<HardwareSummary, AppError> {
     refuse_what_check_fails(robot)?;
     let config = &robot.config;
-    let sim = upright_sim::RobotSim::new(config)?;
+    let sim = crate::robot::setup_stop::robot_sim(config)?;
     let effects = crate::robot::effects_log::records_json(sim.records());
     let mut bot = Watched::new(sim, config, tilt_sensor(config), robot.cycles());
     let mut safety = Safety::new(safety_limits::<NY, NU>(config))

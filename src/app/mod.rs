@@ -1,10 +1,9 @@
 //! Running a robot: `upright run` in one process or split over two (`upright node hardware` and
 //! `upright node controller` over iceoryx2), with the MCAP log, the progress bar and the
-//! reports. The demo is `upright run` on the embedded Bbot with the default settings.
+//! reports. The demo is `upright run` on robots/bbot.toml with the default settings.
 
 pub mod args;
 pub mod balance_run;
-pub mod bbot_setup;
 pub mod check_command;
 pub mod commands;
 pub mod controller;
@@ -37,4 +36,4 @@ pub mod zenoh_nodes;
 pub use error::AppError;
 pub use hardware::{run_hardware, HardwareSettings, HardwareSummary};
 pub use inproc::{run_inproc, InprocSummary};
-pub use settings::{Backend, LoadedRobot, PaceKind, RobotKind, RunSettings};
+pub use settings::{Backend, LoadedRobot, PaceKind, RunSettings};

@@ -14,7 +14,7 @@ use super::args::LOCKSTEP_REPLY_TIMEOUT_MS;
 use super::error::AppError;
 use super::file_robot_run::{open_file_bus, open_file_odrive};
 use super::robot_size::with_robot_size;
-use super::settings::{LoadedRobot, PaceKind, RobotKind, RunSettings};
+use super::settings::{LoadedRobot, PaceKind, RunSettings};
 use crate::backend::{FileBus, FileOdriveBus};
 use nalgebra::{DMatrix, DVector};
 use std::path::{Path, PathBuf};
@@ -27,7 +27,7 @@ pub const EXIT_DISAGREES: u8 = 3;
 /// `upright probe`.
 #[derive(Clone, Debug, PartialEq, clap::Args)]
 pub struct ProbeArgs {
-    /// The robot file (a robot that is files only, on a Dynamixel bus).
+    /// The robot file (any robot, on its Dynamixel bus or its ODrive boards).
     #[arg(long, value_name = "FILE")]
     pub robot: PathBuf,
     /// The bus's serial port; absent: the file's `backend.port`.
@@ -113,14 +113,6 @@ fn probe(args: &ProbeArgs) -> Result<Vec<SensorVerdict>, AppError> {
         ));
     }
     let robot = LoadedRobot::from_path(&args.robot, &RunSettings::default())?;
-    if robot.kind != RobotKind::FromFiles {
-        return Err(AppError::Unsupported {
-            path: robot.path.clone(),
-            message: "upright probe takes a robot that is files only; Bbot's servos have \
-                      `upright dynamixel probe`, Doggo's axes `upright odrive probe`"
-                .into(),
-        });
-    }
     with_robot_size!(&robot, probe_sized(&robot, args))
 }
 
@@ -133,7 +125,7 @@ fn probe_sized<const NY: usize, const NU: usize>(
         path: robot.path.clone(),
         message,
     };
-    let model = upright_sim::RobotSim::new(config)?.linearize();
+    let model = crate::robot::setup_stop::robot_sim(config)?.linearize();
     let steps = ((args.seconds * robot.rate_hz()).round() as usize).max(1);
     let probe = Probe {
         robot,

@@ -2,7 +2,7 @@
 //! reading the config with those overrides applied.
 
 use super::error::AppError;
-use crate::config::{ModelConfig, RobotConfig};
+use crate::config::RobotConfig;
 use crate::runner::Pace;
 use std::path::{Path, PathBuf};
 use std::time::Duration;
@@ -85,14 +85,14 @@ pub enum Backend {
     /// The simulation in the same process.
     #[default]
     Sim,
-    /// Bbot's Dynamixel bus on a serial port (a U2D2, or the pseudo-terminal of
-    /// `upright emulate dynamixel --physics bbot`), at the config's `backend.baud`.
+    /// The robot file's Dynamixel bus on a serial port (a U2D2, or the pseudo-terminal of
+    /// `upright emulate --robot FILE`), at the config's `backend.baud`.
     Dynamixel {
         /// The serial port; `None`: the config's `backend.port`.
         port: Option<PathBuf>,
     },
-    /// Doggo's ODrive boards (one serial port each) and its MoCap radio (the real ones, or the
-    /// pseudo-terminals of `upright emulate odrive --physics doggo`).
+    /// The robot file's ODrive boards (one serial port each) and its MoCap radio (the real ones,
+    /// or the pseudo-terminals of `upright emulate --robot FILE`).
     Odrive {
         /// One port per board, in board order; empty: the config's `backend.odrive.ports`.
         ports: Vec<PathBuf>,
@@ -103,41 +103,20 @@ pub enum Backend {
     },
 }
 
-/// Which robot a config describes, and so which models, backends and log layout a run uses.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum RobotKind {
-    /// Bbot (`name = "bbot"`, `model.source = "sim"`): the simulation or its Dynamixel bus.
-    Bbot,
-    /// Stanford Doggo (`name = "doggo"`): the simulation or its ODrive boards.
-    Doggo,
-    /// Any robot whose file names its `urdf` and `[[states]]`: the simulation built from them.
-    FromFiles,
-}
-
-impl RobotKind {
-    /// The kind `config` (read from `path`) describes, or why it cannot run.
-    pub fn of(config: &RobotConfig, path: &Path) -> Result<Self, AppError> {
-        match (config.name.as_str(), &config.model) {
-            ("bbot", ModelConfig::Sim) => Ok(Self::Bbot),
-            ("doggo", _) => Ok(Self::Doggo),
-            (_, ModelConfig::Sim) if config.urdf.is_some() => Ok(Self::FromFiles),
-            (name, _) => Err(AppError::Unsupported {
-                path: path.to_path_buf(),
-                message: format!(
-                    "robot `{name}`: `upright run` runs a robot whose file names its `urdf` with `model.source = \"sim\"` (robots/README.md), Bbot (name = \"bbot\", model.source = \"sim\") and Doggo (name = \"doggo\")"
-                ),
-            }),
-        }
+/// Whether `config` (read from `path`) describes a robot `upright run` can run: one whose file
+/// names its `urdf` (the run designs on the simulation of its files, whatever `[model]` says).
+fn runnable(config: &RobotConfig, path: &Path) -> Result<(), AppError> {
+    if config.urdf.is_some() {
+        return Ok(());
     }
-
-    /// The robot's name in reports.
-    pub fn title(self) -> &'static str {
-        match self {
-            Self::Bbot => "Bbot",
-            Self::Doggo => "Doggo",
-            Self::FromFiles => "robot",
-        }
-    }
+    Err(AppError::Unsupported {
+        path: path.to_path_buf(),
+        message: format!(
+            "robot `{}`: `upright run` runs a robot whose file names its `urdf` and its \
+             `[[states]]` (robots/README.md); this one names no `urdf`",
+            config.name
+        ),
+    })
 }
 
 /// A robot config ready to run: parsed, overridden, checked to be runnable.
@@ -149,8 +128,6 @@ pub struct LoadedRobot {
     pub text: String,
     /// Where it came from.
     pub path: PathBuf,
-    /// Which robot it is.
-    pub kind: RobotKind,
 }
 
 impl LoadedRobot {
@@ -168,7 +145,7 @@ impl LoadedRobot {
     /// Parses `text` (named `path` in errors) and applies `settings`.
     pub fn from_text(text: &str, path: &Path, settings: &RunSettings) -> Result<Self, AppError> {
         let mut config = RobotConfig::from_str_at(text, path)?;
-        let kind = RobotKind::of(&config, path)?;
+        runnable(&config, path)?;
         if let Some(d) = settings.duration_s {
             // The same rule as the config's loop.duration_s: finite, bounded, one cycle or more.
             crate::config::run_cycles(d, *config.loop_.rate_hz.get_ref()).map_err(|allowed| {
@@ -186,16 +163,17 @@ impl LoadedRobot {
             config,
             text: text.to_string(),
             path: path.to_path_buf(),
-            kind,
         })
     }
 
-    /// The robot's name in reports: Bbot, Doggo, or the file's `name`.
+    /// The robot's name in reports: the file's `name` with its first letter capitalized
+    /// (`bbot` is reported as Bbot).
     pub fn title(&self) -> String {
-        match self.kind {
-            RobotKind::FromFiles => self.config.name.clone(),
-            kind => kind.title().to_string(),
-        }
+        let mut chars = self.config.name.chars();
+        chars
+            .next()
+            .map(|first| first.to_uppercase().chain(chars).collect())
+            .unwrap_or_default()
     }
 
     /// Control rate (Hz).
@@ -241,21 +219,26 @@ mod tests {
     }
 
     #[test]
-    fn the_shipped_robots_have_their_kinds() {
-        assert_eq!(load(BBOT).map(|r| r.kind).ok(), Some(RobotKind::Bbot));
-        assert_eq!(load(DOGGO).map(|r| r.kind).ok(), Some(RobotKind::Doggo));
+    fn the_shipped_robots_load_with_their_titles() {
+        assert_eq!(load(BBOT).map(|r| r.title()).ok().as_deref(), Some("Bbot"));
+        assert_eq!(
+            load(DOGGO).map(|r| r.title()).ok().as_deref(),
+            Some("Doggo")
+        );
     }
 
     #[test]
-    fn another_robot_is_refused_naming_the_file_and_the_robots_that_run() {
-        let text = DOGGO.replacen("name = \"doggo\"", "name = \"cart\"", 1);
-        assert_ne!(text, DOGGO);
+    fn a_robot_file_without_a_urdf_is_refused_naming_the_file() {
+        let text = DOGGO
+            .replacen("name = \"doggo\"", "name = \"cart\"", 1)
+            .replacen("urdf = \"doggo.urdf\"", "", 1);
+        assert!(!text.contains("urdf ="));
         let message = load(&text).err().map(|e| e.to_string()).unwrap_or_default();
         assert!(
             message.starts_with("robots/robot.toml: robot `cart`"),
             "{message}"
         );
-        assert!(message.contains("Doggo (name = \"doggo\")"), "{message}");
+        assert!(message.contains("names no `urdf`"), "{message}");
     }
 
     #[test]

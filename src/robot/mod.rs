@@ -2,8 +2,6 @@
 //! backend, and the names the log uses.
 
 pub mod balance_stats;
-pub mod bbot_scenario;
-pub mod bbot_sim;
 pub mod controller_builder;
 pub mod effects_log;
 pub mod mpc_builder;
@@ -11,7 +9,6 @@ pub mod setup_stop;
 pub mod watched;
 
 pub use balance_stats::BalanceStats;
-pub use bbot_scenario::BbotScenario;
 pub use controller_builder::{
     build_controller, build_controller_discrete, safety_limits, BuildError, Design,
 };

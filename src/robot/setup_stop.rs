@@ -1,13 +1,15 @@
 //! The stop flag that interrupts building a simulated robot.
 //!
-//! Building the simulated Bbot settles it onto its wheels (up to 100,000 physics steps, over a
-//! second at the highest loop rate) before any loop, and so before any stop flag a loop is
-//! given. The process's SIGINT/SIGTERM flag is registered here once, by `main`, so every
+//! Building the simulation of a robot whose base floats settles it onto its wheels (half a
+//! second of physics, up to 100,000 steps at the highest loop rate) before any loop, and so
+//! before any stop flag a loop is given. The process's SIGINT/SIGTERM flag is registered here once, by `main`, so every
 //! command that builds a simulation (`run`, both nodes, `emulate`, `demo`) stops within a
 //! physics step of the signal, without each caller passing it down.
 
+use crate::config::RobotConfig;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, OnceLock};
+use upright_sim::{RobotSim, SimError};
 
 static FLAG: OnceLock<Arc<AtomicBool>> = OnceLock::new();
 
@@ -20,4 +22,10 @@ pub fn stop_setup_on(flag: Arc<AtomicBool>) {
 /// Whether the registered flag is raised (`false` when none was registered).
 pub fn setup_stopped() -> bool {
     FLAG.get().is_some_and(|f| f.load(Ordering::Relaxed))
+}
+
+/// The simulation of the robot file `config`, as every run builds it, giving up with
+/// [`SimError::Stopped`] once the registered flag is raised.
+pub fn robot_sim(config: &RobotConfig) -> Result<RobotSim, SimError> {
+    RobotSim::new_until(config, &setup_stopped)
 }

@@ -10,7 +10,7 @@ use std::sync::Arc;
 use upright_core::{CommandFrame, Hardware, SensorFrame};
 
 /// A backend that keeps a run's tilt statistics and a cycle counter (the hardware node reports
-/// both): [`Watched`] and Bbot's scenario.
+/// both): [`Watched`].
 pub trait RunWatch {
     /// Commands written so far, shared (for a progress display).
     fn counter(&self) -> Arc<AtomicU64>;
