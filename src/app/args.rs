@@ -44,8 +44,8 @@ pub enum BackendKind {
     /// The simulation in the same process.
     #[default]
     Sim,
-    /// Bbot's Dynamixel bus on `--port` (or the config's `backend.port`): real servos, or the
-    /// emulated bus of `upright emulate dynamixel --physics bbot` on its pseudo-terminal.
+    /// The robot file's Dynamixel bus on `--port` (or the config's `backend.port`): real
+    /// servos, or the emulated bus of `upright emulate --robot FILE` on its pseudo-terminal.
     Dynamixel,
     /// Doggo's two ODrive boards on `--port` (once per board, in board order; or the config's
     /// `backend.odrive.ports`) and its MoCap radio on `--mocap-port` (or
