@@ -6,7 +6,7 @@ in the runtime and its crates may be named after one. Comments and string litera
 robot (a doc line may say what Bbot's numbers are; an error may quote a file), and so may tests
 (`#[cfg(test)]` items, tests/, benches/, examples/): they are not the runtime.
 
-Each crate listed in CLEAN must have none. The rest may not have more than their CEILING, which
+Each tree listed in CLEAN must have none. The rest may not have more than their CEILING, which
 only goes down as the remaining robot-specific code becomes data; the script fails when a count
 rises above it (a new robot-named identifier); when it falls, the script says so, and the
 ceiling is lowered to the new count so that it cannot rise again unnoticed.
@@ -22,10 +22,18 @@ from pathlib import Path
 ROBOT = re.compile(r"bbot|doggo", re.IGNORECASE)
 IDENT = re.compile(r"[A-Za-z_][A-Za-z0-9_]*")
 
-# Crates whose sources name no robot.
-CLEAN = ["crates/core", "crates/drivers", "crates/log", "crates/robot", "crates/sysid"]
+# Trees whose sources name no robot: the runtime and the crates.
+CLEAN = [
+    "src",
+    "crates/core",
+    "crates/drivers",
+    "crates/log",
+    "crates/pybind",
+    "crates/robot",
+    "crates/sysid",
+]
 # What remains elsewhere, per tree: identifiers (counted once per occurrence).
-CEILING = {"src": 0, "crates/sim": 120, "crates/pybind": 0}
+CEILING = {"crates/sim": 120}
 
 
 def strip_literals(text):
