@@ -4,12 +4,11 @@
 
 use std::io::{BufRead, BufReader};
 use std::path::Path;
-use std::process::{Child, Command, Stdio};
-use std::time::{Duration, Instant};
 use upright::log::{read_log, LogContents};
 
 mod common_cli;
-use common_cli::{only_log, root, run, text, upright, Scratch};
+use common_cli::running::{read_until, signal, spawn_piped, wait_for_log_growth};
+use common_cli::{only_log, root, run, text, Scratch};
 
 /// A fresh folder for one test, removed when the test ends.
 fn scratch(name: &str) -> Scratch {
@@ -111,53 +110,6 @@ fn first_difference(x: &[f64], y: &[f64]) -> Option<(usize, f64, f64)> {
         .enumerate()
         .find(|(_, (a, b))| a != b)
         .map(|(i, (a, b))| (i, *a, *b))
-}
-
-/// Waits until `path`'s file in `dir` holds more than `bytes` (the loop is running and logging).
-fn wait_for_log_growth(dir: &Path, bytes: u64) {
-    let until = Instant::now() + Duration::from_secs(60);
-    while Instant::now() < until {
-        let size = std::fs::read_dir(dir)
-            .into_iter()
-            .flatten()
-            .flatten()
-            .filter_map(|e| e.metadata().ok())
-            .map(|m| m.len())
-            .max()
-            .unwrap_or(0);
-        if size > bytes {
-            return;
-        }
-        std::thread::sleep(Duration::from_millis(20));
-    }
-    panic!("no log grew past {bytes} bytes in {}", dir.display());
-}
-
-fn spawn_piped(args: &[&str]) -> Child {
-    upright()
-        .args(args)
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .expect("spawn upright")
-}
-
-/// Reads stdout lines until one starts with `prefix`; returns the rest of that line.
-fn read_until(lines: &mut impl Iterator<Item = String>, prefix: &str) -> String {
-    for line in lines.by_ref() {
-        if let Some(rest) = line.strip_prefix(prefix) {
-            return rest.to_string();
-        }
-    }
-    panic!("stdout ended before a line starting with {prefix:?}");
-}
-
-fn signal(pid: u32, sig: &str) {
-    let ok = Command::new("kill")
-        .args([sig, &pid.to_string()])
-        .status()
-        .expect("kill");
-    assert!(ok.success(), "kill {sig} {pid} failed");
 }
 
 #[test]

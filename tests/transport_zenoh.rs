@@ -10,10 +10,11 @@ mod common_cart;
 mod common_cli;
 
 use common_cart::{cart_controller, cart_limits, Cart};
+use common_cli::running::{read_until, signal, spawn_piped, wait_for_log_growth};
 use common_cli::{only_log, text, upright, Scratch};
 use std::io::{BufRead, BufReader};
 use std::path::Path;
-use std::process::{Child, Command, Output, Stdio};
+use std::process::Output;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 use std::thread::JoinHandle;
@@ -554,52 +555,6 @@ fn bbot_balances_10_s_over_zenoh_with_the_same_figures_as_over_shm() {
     let _ = std::fs::remove_dir_all(&zenoh_dir);
 }
 
-fn spawn_piped(args: &[&str]) -> Child {
-    upright()
-        .args(args)
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .expect("spawn upright")
-}
-
-fn read_until(lines: &mut impl Iterator<Item = String>, prefix: &str) -> String {
-    for line in lines.by_ref() {
-        if let Some(rest) = line.strip_prefix(prefix) {
-            return rest.to_string();
-        }
-    }
-    panic!("stdout ended before a line starting with {prefix:?}");
-}
-
-/// Waits until a log in `dir` holds more than `bytes` (the loop is running and logging).
-fn wait_for_log_growth(dir: &Path, bytes: u64) {
-    let until = Instant::now() + Duration::from_secs(120);
-    while Instant::now() < until {
-        let size = std::fs::read_dir(dir)
-            .into_iter()
-            .flatten()
-            .flatten()
-            .filter_map(|e| e.metadata().ok())
-            .map(|m| m.len())
-            .max()
-            .unwrap_or(0);
-        if size > bytes {
-            return;
-        }
-        std::thread::sleep(Duration::from_millis(20));
-    }
-    panic!("no log grew past {bytes} bytes in {}", dir.display());
-}
-
-fn kill(pid: u32) {
-    let ok = Command::new("kill")
-        .args(["-KILL", &pid.to_string()])
-        .status()
-        .expect("kill");
-    assert!(ok.success(), "kill {pid} failed");
-}
-
 #[test]
 fn killing_the_controller_over_zenoh_trips_the_watchdog_within_three_cycles() {
     let dir = scratch("kill");
@@ -622,7 +577,7 @@ fn killing_the_controller_over_zenoh_trips_the_watchdog_within_three_cycles() {
         .parse()
         .expect("controller pid");
     wait_for_log_growth(&dir, 64 * 1024);
-    kill(pid);
+    signal(pid, "-KILL");
     let rest: Vec<String> = lines.collect();
     let status = child.wait().expect("wait");
     let report = rest.join("\n");
@@ -688,7 +643,7 @@ fn killing_the_hardware_node_over_zenoh_ends_the_controller_with_exit_4() {
         "3600",
     ]);
     wait_for_log_growth(&dir, 64 * 1024);
-    kill(hardware.id());
+    signal(hardware.id(), "-KILL");
     let hw = hardware.wait_with_output().expect("wait hardware");
     assert!(!hw.status.success());
     let out = controller.wait_with_output().expect("wait controller");

@@ -1,10 +1,11 @@
 //! What the command-line tests share: the `upright` binary run from the repository root, a
-//! scratch folder per test that is removed when the test ends, the one log a run wrote, and
-//! the independent Python peers some tests run against.
+//! scratch folder per test that is removed when the test ends, the one log a run wrote, a run
+//! talked to while it runs, and the independent Python peers some tests run against.
 
 #![allow(dead_code)] // each test file uses part of this
 
 pub mod python_peer;
+pub mod running;
 
 use std::ffi::OsStr;
 use std::ops::Deref;
