@@ -4,11 +4,11 @@
 
 mod common_cart;
 
+use common_cart::lockstep::{inproc_trajectory, node_options};
 use common_cart::{cart_controller, cart_limits, Cart};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 use std::time::Duration;
-use upright::runner::{run_loop, Pace, RealtimeOptions, RunOptions};
 use upright::transport::{run_controller_node, run_hardware_node, HardwareNodeOptions};
 use upright_core::{Safety, TripReason};
 
@@ -17,31 +17,7 @@ fn session(name: &str) -> String {
 }
 
 fn hw_options(cycles: u64) -> HardwareNodeOptions {
-    HardwareNodeOptions {
-        pace: Pace::Lockstep,
-        period: Duration::from_millis(10),
-        cycles,
-        connect_timeout: Duration::from_secs(10),
-        // Lockstep waits for every command of a live controller; this only bounds a hung one.
-        lockstep_command_timeout: Duration::from_secs(60),
-        stop_after_trip: None,
-    }
-}
-
-/// The cart's trajectory under its controller in one process, in lockstep: the reference a
-/// split run must follow exactly.
-fn inproc_trajectory(cycles: u64) -> Vec<f64> {
-    let mut cart = Cart::new(1.0);
-    let mut ctl = cart_controller();
-    let opts = RunOptions {
-        pace: Pace::Lockstep,
-        period: Duration::from_millis(10),
-        cycles,
-        realtime: RealtimeOptions::default(),
-    };
-    let stop = AtomicBool::new(false);
-    run_loop(&mut cart, &mut ctl, &opts, &stop, None, |_, _, _, _| {}).unwrap();
-    cart.trajectory
+    node_options(cycles, Duration::from_secs(10))
 }
 
 #[test]

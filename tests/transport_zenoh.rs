@@ -9,6 +9,7 @@
 mod common_cart;
 mod common_cli;
 
+use common_cart::lockstep::{inproc_trajectory, layout, node_options};
 use common_cart::{cart_controller, cart_limits, Cart};
 use common_cli::running::{read_until, signal, spawn_piped, wait_for_log_growth};
 use common_cli::{only_log, text, upright, Scratch};
@@ -19,8 +20,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
-use upright::log::{read_log, LogContents, LogLayout};
-use upright::runner::{run_loop, Pace, RealtimeOptions, RunOptions};
+use upright::log::{read_log, LogContents};
 use upright::transport::zenoh_link::{
     CommandLoss, TelemetryOptions, ZenohController, ZenohEndpoints, ZenohHardware,
     ZenohHardwareOptions,
@@ -43,24 +43,7 @@ fn free_endpoint() -> String {
 }
 
 fn hw_options(cycles: u64) -> HardwareNodeOptions {
-    HardwareNodeOptions {
-        pace: Pace::Lockstep,
-        period: Duration::from_millis(10),
-        cycles,
-        connect_timeout: Duration::from_secs(30),
-        // Lockstep waits for every command of a live controller; this only bounds a hung one.
-        lockstep_command_timeout: Duration::from_secs(60),
-        stop_after_trip: None,
-    }
-}
-
-fn cart_layout() -> LogLayout {
-    LogLayout {
-        robot: "cart".into(),
-        sensors: vec!["x".into()],
-        states: vec!["x".into(), "v".into()],
-        actuators: vec!["push".into()],
-    }
+    node_options(cycles, Duration::from_secs(30))
 }
 
 /// The hardware node's end of `name`, listening on `endpoint`.
@@ -84,7 +67,7 @@ fn hardware_link(
         }),
         command_loss: loss,
     };
-    ZenohHardware::open(name, &options, &cart_layout()).expect("hardware link")
+    ZenohHardware::open(name, &options, &layout()).expect("hardware link")
 }
 
 fn connect_to(endpoint: &str) -> ZenohEndpoints {
@@ -109,21 +92,6 @@ fn zenoh_controller(
         let mut ctl = cart_controller();
         run_controller_node_on::<_, _, 1, 1>(&mut link, &mut ctl, id, silence, &stop)
     })
-}
-
-/// The cart's trajectory under its controller in one process, in lockstep.
-fn inproc_trajectory(cycles: u64) -> Vec<f64> {
-    let mut cart = Cart::new(1.0);
-    let mut ctl = cart_controller();
-    let opts = RunOptions {
-        pace: Pace::Lockstep,
-        period: Duration::from_millis(10),
-        cycles,
-        realtime: RealtimeOptions::default(),
-    };
-    let stop = AtomicBool::new(false);
-    run_loop(&mut cart, &mut ctl, &opts, &stop, None, |_, _, _, _| {}).expect("inproc run");
-    cart.trajectory
 }
 
 /// The cart from 1.0 for `cycles` over Zenoh: the hardware node's outcome and the cart.
@@ -320,7 +288,7 @@ fn a_second_hardware_node_on_a_session_is_refused() {
     // Its connection is made in the background: ask until it is up (a refusal is final).
     let until = Instant::now() + Duration::from_secs(60);
     let message = loop {
-        match ZenohHardware::open(&name, &options, &cart_layout()) {
+        match ZenohHardware::open(&name, &options, &layout()) {
             Err(e) => break e.to_string(),
             Ok(_) if Instant::now() < until => std::thread::sleep(Duration::from_millis(50)),
             Ok(_) => panic!("a second hardware node was accepted for 60 s"),

@@ -10,6 +10,7 @@
 mod common_cart;
 mod common_cli;
 
+use common_cart::lockstep::{layout, node_options};
 use common_cart::{cart_controller, cart_limits, Cart};
 use common_cli::python_peer::PythonPeer;
 use serde_json::Value;
@@ -19,12 +20,10 @@ use std::process::{Command, Stdio};
 use std::sync::atomic::AtomicBool;
 use std::sync::Arc;
 use std::time::{Duration, Instant};
-use upright::log::LogLayout;
-use upright::runner::Pace;
 use upright::transport::zenoh_link::{
     TelemetryOptions, ZenohController, ZenohEndpoints, ZenohHardware, ZenohHardwareOptions,
 };
-use upright::transport::{run_controller_node_on, run_hardware_node_on, HardwareNodeOptions};
+use upright::transport::{run_controller_node_on, run_hardware_node_on};
 use upright_core::Safety;
 
 /// The official Zenoh Python API (tests/transport_zenoh_python/run.sh installs it).
@@ -46,15 +45,6 @@ fn free_endpoint() -> String {
     format!("tcp/127.0.0.1:{}", l.local_addr().expect("addr").port())
 }
 
-fn cart_layout() -> LogLayout {
-    LogLayout {
-        robot: "cart".into(),
-        sensors: vec!["x".into()],
-        states: vec!["x".into(), "v".into()],
-        actuators: vec!["push".into()],
-    }
-}
-
 /// The cart's hardware node end of `session`, listening on `endpoint`, publishing every
 /// `every`th cycle's telemetry.
 fn hardware_link(session: &str, endpoint: &str, every: u64) -> ZenohHardware {
@@ -72,7 +62,7 @@ fn hardware_link(session: &str, endpoint: &str, every: u64) -> ZenohHardware {
         }),
         command_loss: None,
     };
-    ZenohHardware::open(session, &options, &cart_layout()).expect("hardware link")
+    ZenohHardware::open(session, &options, &layout()).expect("hardware link")
 }
 
 /// One message as the Python subscriber printed it.
@@ -146,14 +136,7 @@ fn a_python_eclipse_zenoh_subscriber_receives_every_telemetry_message() {
     });
     let mut cart = Cart::new(1.0);
     let mut safety = Safety::new(cart_limits()).expect("limits");
-    let options = HardwareNodeOptions {
-        pace: Pace::Lockstep,
-        period: Duration::from_millis(10),
-        cycles,
-        connect_timeout: Duration::from_secs(30),
-        lockstep_command_timeout: Duration::from_secs(60),
-        stop_after_trip: None,
-    };
+    let options = node_options(cycles, Duration::from_secs(30));
     let out = run_hardware_node_on(&mut link, &mut cart, &mut safety, &options, &stop, None)
         .expect("hardware node");
     controller.join().expect("join").expect("controller node");

@@ -1,6 +1,8 @@
 //! A cart measured in position, advanced one 10 ms period per write: a plant for loop tests.
 #![allow(dead_code)]
 
+pub mod lockstep;
+
 use nalgebra::{Matrix1, Matrix2, Matrix2x1, RowVector2, Vector2, U2};
 use upright_core::{
     ActuatorMap, CommandFrame, Controller, Hardware, Kalman, Safety, SafetyLimits, SensorFrame,
