@@ -2,12 +2,11 @@
 //! trajectory; killing the controller node trips the hardware node's watchdog within 3 cycles;
 //! SIGINT finalizes the log; a bad config is named with its line.
 
-use std::io::{BufRead, BufReader};
 use std::path::Path;
 use upright::log::{read_log, LogContents};
 
 mod common_cli;
-use common_cli::running::{read_until, signal, spawn_piped, wait_for_log_growth};
+use common_cli::running::{kill_the_controller, signal, spawn_piped, wait_for_log_growth};
 use common_cli::{only_log, root, run, text, Scratch};
 
 /// A fresh folder for one test, removed when the test ends.
@@ -115,45 +114,16 @@ fn first_difference(x: &[f64], y: &[f64]) -> Option<(usize, f64, f64)> {
 #[test]
 fn killing_the_controller_trips_the_watchdog_within_three_cycles() {
     let dir = scratch("kill");
-    let dir_arg = dir.display().to_string();
-    let mut child = spawn_piped(&[
-        "run",
-        "--robot",
-        "robots/bbot.toml",
-        "--transport",
-        "shm",
-        "--duration",
-        "600",
-        "--log",
-        &dir_arg,
-    ]);
-    let stdout = child.stdout.take().expect("stdout");
-    let mut lines = BufReader::new(stdout).lines().map_while(Result::ok);
-    let pid: u32 = read_until(&mut lines, "controller node pid ")
-        .trim()
-        .parse()
-        .expect("controller pid");
-    wait_for_log_growth(&dir, 64 * 1024);
-    signal(pid, "-KILL");
-    let rest: Vec<String> = lines.collect();
-    let status = child.wait().expect("wait");
-    let report = rest.join("\n");
+    let killed = kill_the_controller("shm", &dir);
+    let (report, trip, last) = (killed.report(), killed.trip, killed.last);
     assert!(
-        !status.success(),
+        !killed.status.success(),
         "the run must fail when its controller dies:\n{report}"
     );
     assert!(
         report.contains("controller node exit: signal: 9"),
         "parent did not report the kill:\n{report}"
     );
-    let line = rest
-        .iter()
-        .find_map(|l| l.strip_prefix("watchdog: tripped at cycle "))
-        .unwrap_or_else(|| panic!("no watchdog trip reported:\n{report}"));
-    let (trip, last) = line
-        .split_once(", last command at cycle ")
-        .expect("trip line format");
-    let (trip, last): (u64, u64) = (trip.parse().expect("trip"), last.parse().expect("last"));
     assert!(
         trip > last && trip - last <= 3,
         "last command {last}, trip {trip}"
@@ -191,7 +161,6 @@ fn killing_the_controller_trips_the_watchdog_within_three_cycles() {
         !after.is_empty() && after.iter().all(|&e| e == 0.0),
         "actuators enabled after the trip"
     );
-    let _ = std::fs::remove_dir_all(&dir);
 }
 
 /// The arguments of a real-time Bbot run of `seconds`, logging into `log_dir`.

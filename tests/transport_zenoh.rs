@@ -11,9 +11,8 @@ mod common_cli;
 
 use common_cart::lockstep::{inproc_trajectory, layout, node_options};
 use common_cart::{cart_controller, cart_limits, Cart};
-use common_cli::running::{read_until, signal, spawn_piped, wait_for_log_growth};
+use common_cli::running::{kill_the_controller, signal, spawn_piped, wait_for_log_growth};
 use common_cli::{only_log, text, upright, Scratch};
-use std::io::{BufRead, BufReader};
 use std::path::Path;
 use std::process::Output;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -526,31 +525,10 @@ fn bbot_balances_10_s_over_zenoh_with_the_same_figures_as_over_shm() {
 #[test]
 fn killing_the_controller_over_zenoh_trips_the_watchdog_within_three_cycles() {
     let dir = scratch("kill");
-    let dir_arg = dir.display().to_string();
-    let mut child = spawn_piped(&[
-        "run",
-        "--robot",
-        "robots/bbot.toml",
-        "--transport",
-        "zenoh",
-        "--duration",
-        "600",
-        "--log",
-        &dir_arg,
-    ]);
-    let stdout = child.stdout.take().expect("stdout");
-    let mut lines = BufReader::new(stdout).lines().map_while(Result::ok);
-    let pid: u32 = read_until(&mut lines, "controller node pid ")
-        .trim()
-        .parse()
-        .expect("controller pid");
-    wait_for_log_growth(&dir, 64 * 1024);
-    signal(pid, "-KILL");
-    let rest: Vec<String> = lines.collect();
-    let status = child.wait().expect("wait");
-    let report = rest.join("\n");
+    let killed = kill_the_controller("zenoh", &dir);
+    let (report, trip, last) = (killed.report(), killed.trip, killed.last);
     assert_eq!(
-        status.code(),
+        killed.status.code(),
         Some(3),
         "the watchdog's exit status:\n{report}"
     );
@@ -562,16 +540,7 @@ fn killing_the_controller_over_zenoh_trips_the_watchdog_within_three_cycles() {
         report.contains("controller node exit: signal: 9"),
         "{report}"
     );
-    let line = rest
-        .iter()
-        .find_map(|l| l.strip_prefix("watchdog: tripped at cycle "))
-        .unwrap_or_else(|| panic!("no watchdog trip reported:\n{report}"));
-    let (trip, last) = line
-        .split_once(", last command at cycle ")
-        .expect("trip line format");
-    let (trip, last): (u64, u64) = (trip.parse().expect("trip"), last.parse().expect("last"));
     assert_eq!(trip - last, 3, "last command {last}, trip {trip}");
-    let _ = std::fs::remove_dir_all(&dir);
 }
 
 #[test]

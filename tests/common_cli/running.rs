@@ -1,8 +1,10 @@
 //! An `upright` process the test talks to while it runs: started with its output piped, read
-//! line by line until it says something, signalled, and watched until its log grows.
+//! line by line until it says something, signalled, and watched until its log grows; and the
+//! split run whose controller node is killed under it.
 
+use std::io::{BufRead, BufReader};
 use std::path::Path;
-use std::process::{Child, Command, Stdio};
+use std::process::{Child, Command, ExitStatus, Stdio};
 use std::time::{Duration, Instant};
 
 /// Longest a test waits for a running process's log to grow: only a bound on a hung run.
@@ -55,4 +57,66 @@ pub fn wait_for_log_growth(dir: &Path, bytes: u64) {
         std::thread::sleep(Duration::from_millis(20));
     }
     panic!("no log grew past {bytes} bytes in {}", dir.display());
+}
+
+/// What a split run said once its controller node was killed.
+pub struct KilledController {
+    /// How the run (the parent of both nodes) ended.
+    pub status: ExitStatus,
+    /// Its stdout after the kill, line by line.
+    pub lines: Vec<String>,
+    /// The cycle the hardware node's watchdog tripped at.
+    pub trip: u64,
+    /// The cycle of the last command it had.
+    pub last: u64,
+}
+
+impl KilledController {
+    /// The stdout after the kill, as one text.
+    pub fn report(&self) -> String {
+        self.lines.join("\n")
+    }
+}
+
+/// `upright run` of robots/bbot.toml over `transport` (two processes) for 600 s, logging into
+/// `dir`; once its log has grown, its controller node (the pid it prints) is killed with
+/// SIGKILL. Returns how the run ended and the watchdog's trip it reported.
+pub fn kill_the_controller(transport: &str, dir: &Path) -> KilledController {
+    let dir_arg = dir.display().to_string();
+    let mut child = spawn_piped(&[
+        "run",
+        "--robot",
+        "robots/bbot.toml",
+        "--transport",
+        transport,
+        "--duration",
+        "600",
+        "--log",
+        &dir_arg,
+    ]);
+    let stdout = child.stdout.take().expect("stdout");
+    let mut lines = BufReader::new(stdout).lines().map_while(Result::ok);
+    let pid: u32 = read_until(&mut lines, "controller node pid ")
+        .trim()
+        .parse()
+        .expect("controller pid");
+    wait_for_log_growth(dir, 64 * 1024);
+    signal(pid, "-KILL");
+    let lines: Vec<String> = lines.collect();
+    let status = child.wait().expect("wait");
+    let report = lines.join("\n");
+    let line = lines
+        .iter()
+        .find_map(|l| l.strip_prefix("watchdog: tripped at cycle "))
+        .unwrap_or_else(|| panic!("no watchdog trip reported:\n{report}"));
+    let (trip, last) = line
+        .split_once(", last command at cycle ")
+        .expect("trip line format");
+    let (trip, last) = (trip.parse().expect("trip"), last.parse().expect("last"));
+    KilledController {
+        status,
+        lines,
+        trip,
+        last,
+    }
 }
