@@ -9,7 +9,7 @@ mod common_cli;
 use common_cli::running::{kill_the_controller, signal, spawn_piped, wait_for_log_growth};
 use common_cli::{only_log, root, run, text, Scratch};
 
-/// A fresh folder for one test, removed when the test ends.
+/// A fresh folder for one test, removed when the test passes.
 fn scratch(name: &str) -> Scratch {
     Scratch::new("cli-run", name)
 }
@@ -97,9 +97,6 @@ fn inproc_and_shm_lockstep_runs_follow_the_same_trajectory() {
         "{} did not change",
         a[1].0
     );
-    for name in ["same-inproc", "same-shm", "same-other"] {
-        let _ = std::fs::remove_dir_all(scratch(name));
-    }
 }
 
 /// The first sample where `x` and `y` differ, with both values.
@@ -208,7 +205,6 @@ fn sigint_stops_a_realtime_run_and_finalizes_its_log() {
         log.metadata["upright.summary"]["records"],
         printed.to_string()
     );
-    let _ = std::fs::remove_dir_all(&dir);
 }
 
 #[test]
@@ -242,7 +238,6 @@ fn a_config_with_an_unknown_key_is_named_with_file_and_line() {
             "{transport}: key not named: {stderr}"
         );
     }
-    let _ = std::fs::remove_dir_all(&dir);
 }
 
 #[test]
@@ -289,7 +284,6 @@ fn the_controller_node_reports_a_dead_hardware_node_and_fails() {
         "no last cycle named: {stderr}"
     );
     assert!(stderr.contains("hardware node gone"), "{stderr}");
-    let _ = std::fs::remove_dir_all(&dir);
 }
 
 /// `--cpus-awake` either holds the PM QoS request for the run and says so, or says why not and
@@ -330,5 +324,4 @@ fn cpus_awake_is_reported_as_granted_or_refused_with_the_reason() {
         stdout.contains("  real time            priority normal"),
         "{stdout}"
     );
-    let _ = std::fs::remove_dir_all(&dir);
 }

@@ -518,8 +518,6 @@ fn bbot_balances_10_s_over_zenoh_with_the_same_figures_as_over_shm() {
         stdout.contains("telemetry: 1000 records queued, 0 dropped"),
         "{stdout}"
     );
-    let _ = std::fs::remove_dir_all(&shm_dir);
-    let _ = std::fs::remove_dir_all(&zenoh_dir);
 }
 
 #[test]
@@ -588,7 +586,6 @@ fn killing_the_hardware_node_over_zenoh_ends_the_controller_with_exit_4() {
     assert_eq!(out.status.code(), Some(4), "{stderr}");
     assert!(stderr.contains("lost the hardware node"), "{stderr}");
     assert!(stderr.contains("hardware node gone"), "{stderr}");
-    let _ = std::fs::remove_dir_all(&dir);
 }
 
 #[test]
