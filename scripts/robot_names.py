@@ -30,10 +30,12 @@ CLEAN = [
     "crates/log",
     "crates/pybind",
     "crates/robot",
+    "crates/sim",
     "crates/sysid",
 ]
-# What remains elsewhere, per tree: identifiers (counted once per occurrence).
-CEILING = {"crates/sim": 120}
+# What remains elsewhere, per tree: identifiers (counted once per occurrence). None since
+# crates/sim's dedicated plants went: every tree is CLEAN.
+CEILING = {}
 
 
 def strip_literals(text):

@@ -1,9 +1,10 @@
 //! upright-sim: the simulated robots of upright.
 //!
-//! A rapier3d world is built from each robot's URDF; actuator models (Dynamixel XM430 in PWM
-//! mode, ODrive current control), sensor streams and a catalogue of unmodeled effects sit around
-//! it; the result implements [`upright_core::Hardware`] and a lockstep API, so the same control
-//! loop runs against it and against the real robots.
+//! A rapier3d world is built from a robot file's URDF ([`RobotSim`], [`FilePlant`]: any robot a
+//! TOML and a URDF describe); actuator models (Dynamixel XM430 in PWM or current mode, ODrive
+//! current control, an ideal torque), sensor streams and a catalogue of unmodeled effects sit
+//! around it; the result implements [`upright_core::Hardware`] and a lockstep API, so the same
+//! control loop runs against it and against the real robots.
 #![warn(missing_docs)]
 #![forbid(unsafe_code)]
 
@@ -31,21 +32,12 @@ pub use linearize::{linearize, linearize_discrete, DiscreteLinearModel, LinearMo
 pub use motor_odrive::OdriveParams;
 pub use motor_xm430::{Xm430, Xm430Params};
 pub use timing::Timing;
-pub mod bbot;
 pub mod lockstep;
 
-pub use bbot::{Bbot, BbotConfig, BbotPlanarState, BbotPlant};
 pub use lockstep::{ChannelNames, Lockstep, Plant};
-pub mod bbot_model;
-pub use bbot_model::{bbot_linear_model, bbot_mechanics};
 pub mod bench_scenario;
 pub use bench_scenario::{run_bench, BenchConfig, BenchRun, MotorBench};
-pub mod doggo;
-pub use doggo::{Doggo, DoggoConfig, DoggoPlant, DoggoState, Mount};
-pub mod doggo_model;
-pub use doggo_model::{doggo_linearization, DoggoComparison};
 pub mod current_sweep;
 pub mod generic;
 pub use generic::{FilePlant, RobotSim};
-pub mod doggo_kinematics;
 pub use current_sweep::{current_sweep, SweepConfig, SweepRecord};

@@ -3,8 +3,9 @@
 //!
 //! Reading the generalized coordinates (not the links' poses) matters: rapier writes the links'
 //! velocities back from the generalized velocities before each solver substep but not after the
-//! last, so body rates lag one substep (the cause of Doggo's 6.6 % low growth rate, see
-//! `doggo.rs`). A continuous joint's coordinate is not wrapped, so a wheel's angle accumulates.
+//! last, so body rates lag one substep (read through them, one physics step of Doggo's leg showed
+//! a growth rate 6.6 % low: 65.5 against the free triple pendulum's 70.05 1/s). A continuous
+//! joint's coordinate is not wrapped, so a wheel's angle accumulates.
 
 use rapier3d::math::Real;
 use rapier3d::prelude::{JointAxesMask, Multibody, MultibodyJointHandle};
