@@ -39,5 +39,5 @@ pub mod bench_scenario;
 pub use bench_scenario::{run_bench, BenchConfig, BenchRun, MotorBench};
 pub mod current_sweep;
 pub mod generic;
-pub use generic::{FilePlant, RobotSim};
 pub use current_sweep::{current_sweep, SweepConfig, SweepRecord};
+pub use generic::{FilePlant, RobotSim};
