@@ -57,30 +57,33 @@ fn solver_fields(line: &BTreeMap<String, String>) -> (usize, usize, u64) {
     )
 }
 
-#[test]
-fn the_live_view_advertises_solver_with_the_first_solve_and_the_monitor_counts_every_one() {
-    let logs = scratch("live");
-    let (run, port) = start_live_run(
-        MPC_ROBOT,
-        logs.path(),
-        &[
-            "--duration",
-            "2",
-            "--live",
-            "127.0.0.1:0",
-            "--live-wait",
-            "1",
-        ],
-    );
+/// `robot` run for `duration` s with its live view, held until `upright monitor --plain`
+/// subscribed: the monitor's last line, once both ended well.
+fn monitored_live_run(robot: &str, logs: &Scratch, duration: &str) -> BTreeMap<String, String> {
+    let flags = [
+        "--duration",
+        duration,
+        "--live",
+        "127.0.0.1:0",
+        "--live-wait",
+        "1",
+    ];
+    let (run, port) = start_live_run(robot, logs.path(), &flags);
     let out = upright()
         .args(["monitor", "--live", &format!("127.0.0.1:{port}"), "--plain"])
         .output()
         .expect("run upright monitor");
     let run = run.wait_with_output().expect("wait for the run");
     assert!(run.status.success(), "{}", text(&run.stderr));
-    let line = last_line(&out);
-    // The monitor subscribed before the loop started, so before the first solve: it learnt of
-    // /solver from the late advertisement and took all 160 solves of 2 s at 80 Hz.
+    last_line(&out)
+}
+
+#[test]
+fn the_live_view_advertises_solver_from_the_start_and_the_monitor_counts_every_solve() {
+    let logs = scratch("live");
+    let line = monitored_live_run(MPC_ROBOT, &logs, "2");
+    // The robot file's controller is the MPC, so /solver is in the greeting and the monitor
+    // subscribed to it before the loop started: it took all 160 solves of 2 s at 80 Hz.
     let logged = logged_solves(logs.path(), 1);
     assert_eq!(logged.0, 160);
     assert_eq!(solver_fields(&line), logged, "{line:?}");
@@ -93,24 +96,7 @@ fn the_live_view_advertises_solver_with_the_first_solve_and_the_monitor_counts_e
 #[test]
 fn an_lqr_runs_monitor_line_has_no_solver_words() {
     let logs = scratch("lqr");
-    let (run, port) = start_live_run(
-        "robots/cartpole.toml",
-        logs.path(),
-        &[
-            "--duration",
-            "1",
-            "--live",
-            "127.0.0.1:0",
-            "--live-wait",
-            "1",
-        ],
-    );
-    let out = upright()
-        .args(["monitor", "--live", &format!("127.0.0.1:{port}"), "--plain"])
-        .output()
-        .expect("run upright monitor");
-    run.wait_with_output().expect("wait for the run");
-    let line = last_line(&out);
+    let line = monitored_live_run("robots/cartpole.toml", &logs, "1");
     assert!(!line.contains_key("solves"), "{line:?}");
     assert!(log_messages(logs.path(), "/solver").is_empty());
 }

@@ -1,5 +1,6 @@
 //! The server against a client of this crate's own websocket library: subscriptions filter
-//! the channels, and a client that subscribes late gets the current safety state first.
+//! the channels, a client that subscribes late gets the current safety state first, and
+//! `/solver` is advertised once to each client, in its greeting or when the run first solves.
 
 use super::{LiveOptions, LiveServer};
 use crate::log::{CycleRecord, LogLayout, RecordTee};
@@ -10,6 +11,23 @@ use tokio_tungstenite::tungstenite::http::HeaderValue;
 use tokio_tungstenite::tungstenite::Message;
 use upright_core::TripReason;
 
+/// A Foxglove client connected to the server on `port`.
+async fn connect(
+    port: u16,
+) -> tokio_tungstenite::WebSocketStream<tokio_tungstenite::MaybeTlsStream<tokio::net::TcpStream>> {
+    let mut request = format!("ws://127.0.0.1:{port}")
+        .into_client_request()
+        .expect("request");
+    request.headers_mut().insert(
+        "sec-websocket-protocol",
+        HeaderValue::from_static("foxglove.websocket.v1"),
+    );
+    let (ws, _) = tokio_tungstenite::connect_async(request)
+        .await
+        .expect("connect");
+    ws
+}
+
 /// Connects to `port`, subscribes to channel 5 (`/safety`) as subscription 7 and returns every
 /// binary frame until the server closes.
 fn safety_watcher(port: u16) -> std::thread::JoinHandle<Vec<Vec<u8>>> {
@@ -19,16 +37,7 @@ fn safety_watcher(port: u16) -> std::thread::JoinHandle<Vec<Vec<u8>>> {
             .build()
             .expect("runtime");
         runtime.block_on(async move {
-            let mut request = format!("ws://127.0.0.1:{port}")
-                .into_client_request()
-                .expect("request");
-            request.headers_mut().insert(
-                "sec-websocket-protocol",
-                HeaderValue::from_static("foxglove.websocket.v1"),
-            );
-            let (mut ws, _) = tokio_tungstenite::connect_async(request)
-                .await
-                .expect("connect");
+            let mut ws = connect(port).await;
             let subscribe = r#"{"op":"subscribe","subscriptions":[{"id":7,"channelId":5}]}"#;
             ws.send(Message::text(subscribe)).await.expect("subscribe");
             let mut frames = Vec::new();
@@ -98,16 +107,7 @@ fn solver_watcher(
             .build()
             .expect("runtime");
         runtime.block_on(async move {
-            let mut request = format!("ws://127.0.0.1:{port}")
-                .into_client_request()
-                .expect("request");
-            request.headers_mut().insert(
-                "sec-websocket-protocol",
-                HeaderValue::from_static("foxglove.websocket.v1"),
-            );
-            let (mut ws, _) = tokio_tungstenite::connect_async(request)
-                .await
-                .expect("connect");
+            let mut ws = connect(port).await;
             let (mut texts, mut frames) = (Vec::<String>::new(), Vec::new());
             while texts.len() < 2 {
                 if let Some(Ok(Message::Text(t))) = ws.next().await {
