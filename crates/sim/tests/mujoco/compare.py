@@ -129,7 +129,7 @@ def doggo_figures(urdf, dt):
     The growth rate is taken in the standing posture (zero joint angles, the knee bent by the
     URDF's joint origins) held by the constant generalized forces that keep it at rest
     (mj_inverse at zero acceleration: the motors' holding torques, upright's
-    `DoggoPlant::holding_torque`); the knee's is printed as `doggo.holding_torque_knee` (N m).
+    `RobotSim::holding_commands`); the knee's is printed as `doggo.holding_torque_knee` (N m).
 
     The falls are with the motors off. The leg buckles faster than the body tips: the knee
     reaches its stop while phi is still small, so phi's fall to 0.5 rad mostly happens against
