@@ -383,10 +383,28 @@ fn configs_and_boards_the_backend_cannot_serve_are_typed_errors() {
         "direction = 2\nencoder_direction",
         1,
     );
-    let error = FileOdriveBus::from_robot(&config_from(&mirrored)).unwrap_err();
-    assert_eq!(
-        error,
-        "backend.odrive.motors.right_knee.direction: 2, expected 1 or -1"
+    // A sign, not a gain: refused when the file is read, at its line.
+    let line = mirrored[..mirrored.find("direction = 2").unwrap()]
+        .matches('\n')
+        .count()
+        + 1;
+    let error = RobotConfig::from_str_at(&mirrored, Path::new("robots/doggo.toml"))
+        .unwrap_err()
+        .to_string();
+    assert!(
+        error.contains(&format!(
+            "robots/doggo.toml:{line}: key `backend.odrive.motors.right_knee.direction`"
+        )) && error.contains("1 or -1"),
+        "{error}"
+    );
+    let unsigned = DOGGO_TOML.replacen("encoder_direction = -1", "encoder_direction = 0", 1);
+    assert_ne!(unsigned, DOGGO_TOML);
+    let error = RobotConfig::from_str_at(&unsigned, Path::new("robots/doggo.toml"))
+        .unwrap_err()
+        .to_string();
+    assert!(
+        error.contains("encoder_direction`") && error.contains("1 or -1"),
+        "{error}"
     );
     let twice = DOGGO_TOML.replacen("board = 1\naxis = 1", "board = 1\naxis = 0", 1);
     let error = FileOdriveBus::from_robot(&config_from(&twice)).unwrap_err();

@@ -231,7 +231,7 @@ pub(crate) fn check_safety(c: &Checker<'_>, config: &RobotConfig) -> Result<(), 
 }
 
 /// `[backend]`: what can be checked without the hardware (the backends check the rest when
-/// they connect): a positive baud rate, ODrive axes 0 and 1.
+/// they connect): a positive baud rate, ODrive axes 0 and 1, ±1 motor and encoder directions.
 pub(crate) fn check_backend(c: &Checker<'_>, config: &RobotConfig) -> Result<(), ConfigError> {
     let backend = &config.backend;
     if backend.baud == Some(0) {
@@ -272,6 +272,25 @@ pub(crate) fn check_backend(c: &Checker<'_>, config: &RobotConfig) -> Result<(),
         ];
         let key = format!("backend.odrive.motors.{}.axis", m.name);
         return Err(c.out_of_range(&at, &key, m.axis.to_string(), "0 or 1".into()));
+    }
+    // A sign, not a gain: a 2 would drive the motor at twice the loop's current.
+    for (i, m) in motors.iter().enumerate() {
+        for (field, sign) in [
+            ("direction", m.direction),
+            ("encoder_direction", m.encoder_direction),
+        ] {
+            if sign != 1 && sign != -1 {
+                let at = [
+                    Key("backend"),
+                    Key("odrive"),
+                    Key("motors"),
+                    Item(i),
+                    Key(field),
+                ];
+                let key = format!("backend.odrive.motors.{}.{field}", m.name);
+                return Err(c.out_of_range(&at, &key, sign.to_string(), "1 or -1".into()));
+            }
+        }
     }
     let boards = backend.odrive.as_ref().map_or(0, |o| o.ports.len());
     if let Some((i, m)) = motors.iter().enumerate().find(|(_, m)| m.board >= boards) {
