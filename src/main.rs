@@ -49,17 +49,18 @@ enum Command {
     Sysid(upright::sysid_command::SysidArgs),
     /// Run a robot: the loop in one process, or split over two processes over shared memory.
     ///
-    /// Runs Bbot (robots/bbot.toml: `--backend sim` or `dynamixel`) and Doggo
-    /// (robots/doggo.toml: `--backend sim` or `odrive`, in one process). The default backend is
-    /// the simulation. `--backend odrive` takes Doggo's boards from `--port`, given once per
-    /// board in board order (default: the config's `backend.odrive.ports`), and its MoCap radio
-    /// from `--mocap-port` (default: `backend.odrive.mocap_port`); `upright emulate odrive
-    /// --physics doggo` prints the two boards' terminals, then the MoCap terminal. `--transport
-    /// shm` (Bbot only) starts `upright node hardware` and `upright node controller` as two child
-    /// processes sharing one session, waits for both and reports each exit; `--transport zenoh`
-    /// does the same over Zenoh on a free loopback port (the hardware node also publishes
-    /// telemetry under upright/<robot>/<channel>). SIGINT/SIGTERM stop the loop cleanly and
-    /// finalize the MCAP log.
+    /// Runs any robot file that names its `urdf` (robots/README.md): Bbot, Doggo, the cart-pole,
+    /// the reaction wheel or a team's own. The default backend is the simulation of its files;
+    /// `--backend dynamixel` runs the file's Dynamixel bus (`--port`, default
+    /// `backend.port`), `--backend odrive` its ODrive boards from `--port`, given once per board
+    /// in board order (default: the config's `backend.odrive.ports`), and its MoCap radio from
+    /// `--mocap-port` (default: `backend.odrive.mocap_port`); `upright emulate --robot FILE`
+    /// serves a file's buses on terminals and prints their paths. `--transport shm` starts
+    /// `upright node hardware` and `upright node controller` as two child processes sharing one
+    /// session, waits for both and reports each exit; `--transport zenoh` does the same over
+    /// Zenoh on a free loopback port (the hardware node also publishes telemetry under
+    /// upright/<robot>/<channel>). SIGINT/SIGTERM stop the loop cleanly and finalize the MCAP
+    /// log.
     ///
     /// Example: upright run --robot robots/bbot.toml --transport shm --duration 2 --seed 7 --log runs/
     ///
