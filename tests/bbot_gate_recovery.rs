@@ -6,9 +6,10 @@
 //! Before the fix the gate locked the truth out after the push: at 80 Hz the tilt reached 179°
 //! (523 tripped cycles, 1936 rejections), at 200 Hz 179.6° (1241 tripped cycles).
 
+mod common_cli;
+
+use common_cli::{only_log, root, upright, Scratch};
 use nalgebra::U5;
-use std::path::PathBuf;
-use std::process::Command;
 use upright::config::RobotConfig;
 use upright::robot::{build_controller_discrete, BalanceStats};
 use upright_core::{CommandFrame, Controller, Hardware, SensorFrame};
@@ -27,10 +28,6 @@ const JUMP_WINDOW: u64 = 4;
 /// Run length (s): the push at 3 s, the verdict on the last second, as `upright run` judges.
 const DURATION_S: f64 = 6.0;
 
-fn root() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-}
-
 /// `robots/bbot.toml` at `rate_hz` with `seed`, run for [`DURATION_S`].
 fn config_text(rate_hz: f64, seed: u64) -> String {
     let text = std::fs::read_to_string(root().join("robots/bbot.toml")).expect("bbot.toml");
@@ -47,16 +44,14 @@ fn config_text(rate_hz: f64, seed: u64) -> String {
 
 #[test]
 fn upright_run_recovers_the_configs_push_with_the_gate_on_at_80_and_200_hz() {
-    let dir = std::env::temp_dir().join(format!("upright-gate-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).expect("scratch dir");
+    let scratch = Scratch::new("gate", "push");
+    let dir = scratch.path();
     // The robot file names its URDF beside it.
     std::fs::copy(root().join("robots/bbot.urdf"), dir.join("bbot.urdf")).expect("copy URDF");
     for rate in [80.0, 200.0] {
         let robot = dir.join(format!("bbot_{rate}.toml"));
         std::fs::write(&robot, config_text(rate, 1)).expect("write config");
-        let out = Command::new(env!("CARGO_BIN_EXE_upright"))
-            .current_dir(root())
+        let out = upright()
             .args(["run", "--robot", &robot.display().to_string(), "--log"])
             .arg(dir.join(format!("log_{rate}")))
             .output()
@@ -79,12 +74,7 @@ fn upright_run_recovers_the_configs_push_with_the_gate_on_at_80_and_200_hz() {
             counted > 0,
             "{rate} Hz: the push re-admits measurements:\n{stdout}"
         );
-        let log = std::fs::read_dir(dir.join(format!("log_{rate}")))
-            .expect("the log folder")
-            .filter_map(Result::ok)
-            .map(|e| e.path())
-            .find(|p| p.extension().is_some_and(|x| x == "mcap"))
-            .expect("a log");
+        let log = only_log(&dir.join(format!("log_{rate}")));
         let contents = upright::log::read_log(&log).expect("the log reads");
         let timing = &contents.channels["/timing"];
         let logged: f64 = timing
@@ -97,7 +87,6 @@ fn upright_run_recovers_the_configs_push_with_the_gate_on_at_80_and_200_hz() {
             "{rate} Hz: the log's /timing.readmitted"
         );
     }
-    let _ = std::fs::remove_dir_all(&dir);
 }
 
 /// What one run did.

@@ -187,8 +187,30 @@ fn emulate_prints_the_path_first_links_it_and_stops_on_the_flag() {
     assert!(!link.exists(), "the link is removed on exit");
 }
 
-fn fake_sysfs(device: &str, contents: &str) -> PathBuf {
-    let root = temp_path(&format!("sysfs-{device}"));
+/// A test's own folder under the temp dir, removed when the test passes (kept to look at when
+/// it fails).
+struct Scratch(PathBuf);
+
+impl Scratch {
+    fn new(test: &str) -> Self {
+        let dir = temp_path(test);
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(&dir).unwrap();
+        Self(dir)
+    }
+}
+
+impl Drop for Scratch {
+    fn drop(&mut self) {
+        if !std::thread::panicking() {
+            let _ = std::fs::remove_dir_all(&self.0);
+        }
+    }
+}
+
+/// A sysfs tree in `scratch` whose `device` has the latency timer `contents`.
+fn fake_sysfs(scratch: &Scratch, device: &str, contents: &str) -> PathBuf {
+    let root = scratch.0.join(format!("sysfs-{device}"));
     let dir = root.join(device);
     std::fs::create_dir_all(&dir).unwrap();
     std::fs::write(dir.join("latency_timer"), contents).unwrap();
@@ -197,7 +219,8 @@ fn fake_sysfs(device: &str, contents: &str) -> PathBuf {
 
 #[test]
 fn latency_timer_warns_with_the_exact_fix_above_one_ms() {
-    let root = fake_sysfs("ttyUSB0", "16\n");
+    let scratch = Scratch::new("latency-timer");
+    let root = fake_sysfs(&scratch, "ttyUSB0", "16\n");
     let check = LatencyTimer::of_port_in(&root, Path::new("/dev/ttyUSB0"));
     let file = root.join("ttyUSB0/latency_timer");
     assert_eq!(
@@ -218,13 +241,13 @@ fn latency_timer_warns_with_the_exact_fix_above_one_ms() {
     );
     assert!(warning.contains("ATTR{latency_timer}=\"1\""), "{warning}");
 
-    let root = fake_sysfs("ttyUSB1", "1\n");
+    let root = fake_sysfs(&scratch, "ttyUSB1", "1\n");
     let fine = LatencyTimer::of_port_in(&root, Path::new("/dev/ttyUSB1"));
     assert_eq!(fine.hold_back(), Duration::from_millis(1));
     assert!(!fine.is_too_high());
     assert_eq!(fine.warning(), None);
 
-    let root = fake_sysfs("ttyUSB2", "fast");
+    let root = fake_sysfs(&scratch, "ttyUSB2", "fast");
     let unreadable = LatencyTimer::of_port_in(&root, Path::new("/dev/ttyUSB2"));
     assert!(matches!(unreadable, LatencyTimer::Unreadable { .. }));
     assert_eq!(unreadable.hold_back(), Duration::from_millis(16));
@@ -239,13 +262,15 @@ fn latency_timer_warns_with_the_exact_fix_above_one_ms() {
 
 #[test]
 fn latency_timer_follows_links_to_the_device() {
-    let root = fake_sysfs("ttyUSB3", "2");
-    let device = temp_path("ttyUSB3");
+    let scratch = Scratch::new("latency-links");
+    let root = fake_sysfs(&scratch, "ttyUSB3", "2");
+    let device = scratch.0.join("dev-ttyUSB3");
     std::fs::write(&device, "").unwrap();
-    let by_id = temp_path("usb-FTDI_USB__-__Serial_Converter-if00-port0");
-    let _ = std::fs::remove_file(&by_id);
+    let by_id = scratch
+        .0
+        .join("usb-FTDI_USB__-__Serial_Converter-if00-port0");
     std::os::unix::fs::symlink(&device, &by_id).unwrap();
-    // The resolved file name is "upright-dxl-<pid>-ttyUSB3"; point sysfs at that name.
+    // The resolved file name is "dev-ttyUSB3"; point sysfs at that name.
     let resolved = std::fs::canonicalize(&by_id).unwrap();
     let name = resolved.file_name().unwrap().to_str().unwrap().to_owned();
     std::fs::rename(root.join("ttyUSB3"), root.join(&name)).unwrap();
