@@ -7,7 +7,9 @@
 //! lost reply do to the channels, and the typed errors of bad configs, a board on the wrong
 //! firmware and boards gone silent.
 
-use std::collections::VecDeque;
+mod common_odrive;
+
+use common_odrive::{connect_memory, device, links, mocap_packet, push, MemoryOdrive, Radio};
 use std::f64::consts::TAU;
 use std::path::Path;
 use std::time::Duration;
@@ -16,10 +18,10 @@ use upright::backend::{emulated_boards, FileOdrive, FileOdriveBus, FileOdriveErr
 use upright::config::RobotConfig;
 use upright_core::{CommandFrame, Hardware, SensorFrame};
 use upright_drivers::odrive::firmware::{AXIS_STATE_CLOSED_LOOP_CONTROL, AXIS_STATE_IDLE};
-use upright_drivers::odrive::mocap::{Quaternion, RigidBodyPose};
+use upright_drivers::odrive::mocap::RigidBodyPose;
 use upright_drivers::odrive::{
-    AxisSignal, ClientConfig, EmulatedOdrive, FirmwareVersion, Framing, Link, LoopbackTransport,
-    OdriveError, Transport, Value,
+    AxisSignal, ClientConfig, FirmwareVersion, Framing, Link, LoopbackTransport, OdriveError,
+    Transport, Value,
 };
 
 const DOGGO_TOML: &str = include_str!("../robots/doggo.toml");
@@ -27,49 +29,7 @@ const AMPS_PER_NM: f64 = 39.5388;
 /// doggo.toml's `hold_current` of the knee (A): the backend adds it to every enabled command.
 const KNEE_HOLD: f64 = 10.2777;
 
-/// A loopback board link that can lose the responses of the next few batches.
-struct Lossy {
-    inner: LoopbackTransport,
-    lose_reads: u32,
-}
-
-impl Transport for Lossy {
-    fn write(&mut self, bytes: &[u8]) -> Result<(), OdriveError> {
-        self.inner.write(bytes)
-    }
-
-    fn read(&mut self, buf: &mut [u8], timeout: Duration) -> Result<usize, OdriveError> {
-        if self.lose_reads > 0 {
-            self.lose_reads -= 1;
-            while self.inner.read(buf, timeout).is_ok() {}
-            return Err(OdriveError::TransportTimeout { waited: timeout });
-        }
-        self.inner.read(buf, timeout)
-    }
-}
-
-/// The MoCap radio in memory: bytes pushed by the test.
-#[derive(Default)]
-struct Radio(VecDeque<u8>);
-
-impl Transport for Radio {
-    fn write(&mut self, _: &[u8]) -> Result<(), OdriveError> {
-        Ok(())
-    }
-
-    fn read(&mut self, buf: &mut [u8], timeout: Duration) -> Result<usize, OdriveError> {
-        if self.0.is_empty() {
-            return Err(OdriveError::TransportTimeout { waited: timeout });
-        }
-        let n = buf.len().min(self.0.len());
-        for (slot, byte) in buf.iter_mut().zip(self.0.drain(..n)) {
-            *slot = byte;
-        }
-        Ok(n)
-    }
-}
-
-type Backend = FileOdrive<Lossy, Radio>;
+type Backend = MemoryOdrive;
 
 fn config_from(text: &str) -> RobotConfig {
     RobotConfig::from_str_at(text, Path::new("robots/doggo.toml")).unwrap()
@@ -83,32 +43,13 @@ fn config(firmware: FirmwareVersion) -> RobotConfig {
     config_from(&DOGGO_TOML.replace("firmware = \"0.5\"", &format!("firmware = \"{version}\"")))
 }
 
-fn links(devices: Vec<EmulatedOdrive>) -> Vec<Lossy> {
-    devices
-        .into_iter()
-        .map(|device| Lossy {
-            inner: LoopbackTransport::new(device, Link::Stream),
-            lose_reads: 0,
-        })
-        .collect()
-}
-
 fn bus(config: &RobotConfig) -> FileOdriveBus {
     FileOdriveBus::from_robot(config).unwrap_or_else(|e| panic!("{e}"))
 }
 
 fn connect(firmware: FirmwareVersion) -> (FileOdriveBus, Backend) {
     let boards = bus(&config(firmware));
-    let devices = emulated_boards(&boards).unwrap();
-    let client = ClientConfig::new(Framing::Stream);
-    let backend = Backend::connect_with_mocap(
-        links(devices),
-        Some(Radio::default()),
-        boards.clone(),
-        &client,
-    )
-    .unwrap();
-    (boards, backend)
+    (boards.clone(), connect_memory(boards))
 }
 
 fn read(backend: &mut Backend, sensors: &mut SensorFrame<5>) -> Result<(), FileOdriveError> {
@@ -119,36 +60,8 @@ fn write(backend: &mut Backend, command: &CommandFrame<2>) -> Result<(), FileOdr
     Hardware::<5, 2>::write(backend, command)
 }
 
-fn device(backend: &mut Backend, board: usize) -> &mut EmulatedOdrive {
-    backend
-        .client_mut(board)
-        .unwrap()
-        .transport_mut()
-        .inner
-        .device_mut()
-}
-
 fn name(firmware: FirmwareVersion, axis: usize, signal: AxisSignal) -> String {
     firmware.axis_path(axis, signal).unwrap()
-}
-
-fn mocap_packet(sequence: u8, phi: f32) -> [u8; 32] {
-    RigidBodyPose {
-        body_id: 1,
-        sequence,
-        position: [0.0; 3],
-        orientation: Quaternion {
-            w: (phi / 2.0).cos(),
-            x: 0.0,
-            y: (phi / 2.0).sin(),
-            z: 0.0,
-        },
-    }
-    .encode()
-}
-
-fn push(backend: &mut Backend, bytes: &[u8]) {
-    backend.mocap_mut().unwrap().source_mut().0.extend(bytes);
 }
 
 #[test]

@@ -11,68 +11,24 @@
 //! then this generic one on the boards of doggo.toml, and is gone: these tests hold the two
 //! configs' readings of the same boards together.)
 
-use std::collections::VecDeque;
+mod common_odrive;
+
+use common_odrive::{client, connect_memory, device, links, mocap_packet, push, MemoryOdrive};
 use std::f64::consts::TAU;
 use std::path::Path;
-use std::time::Duration;
 
-use upright::backend::{emulated_boards, FileOdrive, FileOdriveBus, FileOdriveError, OdriveSource};
+use upright::backend::{emulated_boards, FileOdriveBus, FileOdriveError, OdriveSource};
 use upright::config::RobotConfig;
 use upright_core::{CommandFrame, Hardware, SensorFrame};
-use upright_drivers::odrive::mocap::{Quaternion, RigidBodyPose};
-use upright_drivers::odrive::{
-    AxisSignal, ClientConfig, EmulatedOdrive, FirmwareVersion, Framing, Link, LoopbackTransport,
-    OdriveError, Transport, Value,
-};
+use upright_drivers::odrive::{AxisSignal, EmulatedOdrive, FirmwareVersion, OdriveError, Value};
 
 const DEDICATED: &str = include_str!("../robots/doggo.toml");
 const FROM_FILES: &str = include_str!("../robots/doggo_report_conditions.toml");
 
-/// A loopback board link that can lose the responses of the next few batches.
-struct Lossy {
-    inner: LoopbackTransport,
-    lose_reads: u32,
-}
-
-impl Transport for Lossy {
-    fn write(&mut self, bytes: &[u8]) -> Result<(), OdriveError> {
-        self.inner.write(bytes)
-    }
-
-    fn read(&mut self, buf: &mut [u8], timeout: Duration) -> Result<usize, OdriveError> {
-        if self.lose_reads > 0 {
-            self.lose_reads -= 1;
-            while self.inner.read(buf, timeout).is_ok() {}
-            return Err(OdriveError::TransportTimeout { waited: timeout });
-        }
-        self.inner.read(buf, timeout)
-    }
-}
-
-/// The MoCap radio in memory: bytes pushed by the test.
-#[derive(Default)]
-struct Radio(VecDeque<u8>);
-
-impl Transport for Radio {
-    fn write(&mut self, _: &[u8]) -> Result<(), OdriveError> {
-        Ok(())
-    }
-
-    fn read(&mut self, buf: &mut [u8], timeout: Duration) -> Result<usize, OdriveError> {
-        if self.0.is_empty() {
-            return Err(OdriveError::TransportTimeout { waited: timeout });
-        }
-        let n = buf.len().min(self.0.len());
-        for (slot, byte) in buf.iter_mut().zip(self.0.drain(..n)) {
-            *slot = byte;
-        }
-        Ok(n)
-    }
-}
-
-/// robots/doggo.toml's boards (what the dedicated Doggo backend read).
-type Dedicated = FileOdrive<Lossy, Radio>;
-type Generic = FileOdrive<Lossy, Radio>;
+/// robots/doggo.toml's boards (what the dedicated Doggo backend read) and the file's, both
+/// in memory.
+type Dedicated = MemoryOdrive;
+type Generic = MemoryOdrive;
 
 fn version(firmware: FirmwareVersion) -> &'static str {
     match firmware {
@@ -116,65 +72,10 @@ fn dedicated_config(firmware: FirmwareVersion) -> RobotConfig {
     RobotConfig::from_str_at(&text, Path::new("robots/doggo.toml")).unwrap()
 }
 
-fn links(devices: Vec<EmulatedOdrive>) -> Vec<Lossy> {
-    devices
-        .into_iter()
-        .map(|device| Lossy {
-            inner: LoopbackTransport::new(device, Link::Stream),
-            lose_reads: 0,
-        })
-        .collect()
-}
-
-fn client() -> ClientConfig {
-    ClientConfig::new(Framing::Stream)
-}
-
 fn connect(firmware: FirmwareVersion) -> (Dedicated, Generic) {
     let boards = FileOdriveBus::from_robot(&dedicated_config(firmware)).unwrap();
-    let devices = emulated_boards(&boards).unwrap();
-    let dedicated =
-        Dedicated::connect_with_mocap(links(devices), Some(Radio::default()), boards, &client())
-            .unwrap();
     let bus = FileOdriveBus::from_robot(&files_config(firmware)).unwrap();
-    let devices = emulated_boards(&bus).unwrap();
-    let generic =
-        Generic::connect_with_mocap(links(devices), Some(Radio::default()), bus, &client())
-            .unwrap();
-    (dedicated, generic)
-}
-
-fn dedicated_device(backend: &mut Dedicated, board: usize) -> &mut EmulatedOdrive {
-    backend
-        .client_mut(board)
-        .unwrap()
-        .transport_mut()
-        .inner
-        .device_mut()
-}
-
-fn generic_device(backend: &mut Generic, board: usize) -> &mut EmulatedOdrive {
-    backend
-        .client_mut(board)
-        .unwrap()
-        .transport_mut()
-        .inner
-        .device_mut()
-}
-
-fn mocap_packet(sequence: u8, phi: f32) -> [u8; 32] {
-    RigidBodyPose {
-        body_id: 1,
-        sequence,
-        position: [0.0; 3],
-        orientation: Quaternion {
-            w: (phi / 2.0).cos(),
-            x: 0.0,
-            y: (phi / 2.0).sin(),
-            z: 0.0,
-        },
-    }
-    .encode()
+    (connect_memory(boards), connect_memory(bus))
 }
 
 /// A deterministic sequence in [-1, 1) (a 64-bit LCG).
@@ -238,18 +139,16 @@ fn mirrored_pairs_hold_and_mocap_match_the_dedicated_backend_cycle_by_cycle() {
                     sum[0] += f64::from((p * unit) as f32) / unit;
                     sum[1] += f64::from((v * unit) as f32) / unit;
                     let (p, v) = ((sign * p * unit) as f32, (sign * v * unit) as f32);
-                    dedicated_device(&mut dedicated, board)
+                    device(&mut dedicated, board)
                         .set_encoder(axis, p, v)
                         .unwrap();
-                    generic_device(&mut generic, board)
-                        .set_encoder(axis, p, v)
-                        .unwrap();
+                    device(&mut generic, board).set_encoder(axis, p, v).unwrap();
                 }
             }
             if cycle % 3 == 0 {
                 let packet = mocap_packet(cycle, (0.3 * random.next()) as f32);
-                dedicated.mocap_mut().unwrap().source_mut().0.extend(packet);
-                generic.mocap_mut().unwrap().source_mut().0.extend(packet);
+                push(&mut dedicated, &packet);
+                push(&mut generic, &packet);
             }
             if cycle % 17 == 5 {
                 dedicated.client_mut(1).unwrap().transport_mut().lose_reads = 1;
@@ -291,9 +190,8 @@ fn mirrored_pairs_hold_and_mocap_match_the_dedicated_backend_cycle_by_cycle() {
             Hardware::<5, 2>::write(&mut generic, &command).unwrap();
             for board in 0..2 {
                 for axis in 0..2 {
-                    let want =
-                        command_value(dedicated_device(&mut dedicated, board), firmware, axis);
-                    let got = command_value(generic_device(&mut generic, board), firmware, axis);
+                    let want = command_value(device(&mut dedicated, board), firmware, axis);
+                    let got = command_value(device(&mut generic, board), firmware, axis);
                     assert!(
                         (want - got).abs() <= 1e-6 * want.abs().max(1.0),
                         "{firmware} cycle {cycle} board {board} axis {axis}: {got} vs {want}"
