@@ -328,6 +328,41 @@ impl ArxModel {
     }
 }
 
+/// A record of the second-order plant `x[k] = 1.8 x[k-1] - 0.82 x[k-2] + 0.01 (u[k-1] + u[k-2])`
+/// (unit DC gain) under a held random input, its output `y = x + noise·uniform`, and the
+/// least-squares ARX(2, 2, 1) fit that output noise biases: the instrumental-variable and
+/// output-error refinements are each tested on removing that bias, from the same record.
+#[cfg(test)]
+pub(crate) fn noisy_second_order(
+    seed: u64,
+    n: usize,
+    noise: f64,
+) -> (Vec<f64>, Vec<f64>, ArxModel) {
+    // Xorshift64: a fixed seed gives the same record on every machine.
+    let mut s = seed;
+    let mut uniform = || {
+        s ^= s << 13;
+        s ^= s >> 7;
+        s ^= s << 17;
+        (s >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+    };
+    let u: Vec<f64> = (0..n / 10)
+        .flat_map(|_| vec![2.0 * uniform(); 10])
+        .collect();
+    let mut x = vec![0.0; n];
+    for k in 2..n {
+        x[k] = 1.8 * x[k - 1] - 0.82 * x[k - 2] + 0.01 * u[k - 1] + 0.01 * u[k - 2];
+    }
+    let y: Vec<f64> = x.iter().map(|v| v + noise * uniform()).collect();
+    let orders = ArxOrders {
+        na: 2,
+        nb: 2,
+        nk: 1,
+    };
+    let ls = ArxModel::fit(orders, ArxTerms::default(), &u, &y, &[]).unwrap();
+    (u, y, ls)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -81,32 +81,11 @@ pub fn refine(model: &ArxModel, u: &[f64], y: &[f64], excluded: &[bool]) -> Opti
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::arx::{ArxOrders, ArxTerms};
+    use crate::arx::noisy_second_order;
 
     #[test]
     fn output_noise_biases_least_squares_but_not_the_instruments() {
-        let mut s = 0x2545_f491_4f6c_dd1d_u64;
-        let mut uniform = || {
-            s ^= s << 13;
-            s ^= s >> 7;
-            s ^= s << 17;
-            (s >> 11) as f64 / (1u64 << 53) as f64 - 0.5
-        };
-        let n = 6000;
-        let u: Vec<f64> = (0..n / 10)
-            .flat_map(|_| vec![2.0 * uniform(); 10])
-            .collect();
-        let mut x = vec![0.0; n];
-        for k in 2..n {
-            x[k] = 1.8 * x[k - 1] - 0.82 * x[k - 2] + 0.01 * u[k - 1] + 0.01 * u[k - 2];
-        }
-        let y: Vec<f64> = x.iter().map(|v| v + 0.05 * uniform()).collect();
-        let orders = ArxOrders {
-            na: 2,
-            nb: 2,
-            nk: 1,
-        };
-        let ls = ArxModel::fit(orders, ArxTerms::default(), &u, &y, &[]).unwrap();
+        let (u, y, ls) = noisy_second_order(0x2545_f491_4f6c_dd1d, 6000, 0.05);
         let iv = refine(&ls, &u, &y, &[]).unwrap();
         let gain = |m: &ArxModel| m.dc_gain();
         assert!((gain(&ls) - 1.0).abs() > 0.1, "LS gain {}", gain(&ls));
