@@ -1,39 +1,13 @@
 //! `DelayedKalman::step` must not touch the heap, in on-time cycles and in cycles that rewind
 //! 50 cycles for Doggo's MoCap at 1 kHz: a counting global allocator proves it.
 
+mod counting;
+
+use counting::allocations_in;
 use nalgebra::{SMatrix, SVector, U6};
-use std::alloc::{GlobalAlloc, Layout, System};
 use upright_core::delayed::{Channel, DelayedKalman, Measurement};
 use upright_core::kalman::CHI2_1DOF_999;
 use upright_core::{Gate, Kalman, SensorFrame};
-
-struct Counting;
-
-std::thread_local! {
-    // Only the test's own thread counts, into its own counter: the harness allocates on its
-    // threads, and the two tests run side by side.
-    static COUNTED: core::cell::Cell<bool> = const { core::cell::Cell::new(false) };
-    static ALLOCATIONS: core::cell::Cell<usize> = const { core::cell::Cell::new(0) };
-}
-
-fn allocations() -> usize {
-    ALLOCATIONS.with(|c| c.get())
-}
-
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        if COUNTED.with(|c| c.get()) {
-            ALLOCATIONS.with(|c| c.set(c.get() + 1));
-        }
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        unsafe { System.dealloc(ptr, layout) }
-    }
-}
-
-#[global_allocator]
-static GLOBAL: Counting = Counting;
 
 /// Doggo-sized at 1 kHz: MoCap (channel 0) 100 Hz and 50 ms late, four encoders on time.
 fn doggo(steady: bool) -> DelayedKalman<U6, 2, 5, 64> {
@@ -63,7 +37,6 @@ fn doggo(steady: bool) -> DelayedKalman<U6, 2, 5, 64> {
 
 #[test]
 fn delayed_step_allocates_nothing() {
-    COUNTED.with(|c| c.set(true));
     for steady in [false, true] {
         let mut f = doggo(steady);
         let u = SVector::<f64, 2>::new(0.1, -0.1);
@@ -73,30 +46,25 @@ fn delayed_step_allocates_nothing() {
             stamp_ns: 0,
         };
         f.step_frame(&u, &frame).unwrap(); // warm-up outside the count
-        let before = allocations();
-        for k in 0..1000u64 {
-            frame.values[1] = 0.001 * ((k % 7) as f64 - 3.0);
-            frame.fresh[0] = k % 10 == 0;
-            frame.fresh[3] = k % 10 != 3;
-            let report = f.step_frame(&u, &frame).unwrap();
-            // And a stamped packet overtaken by a later one, now and then.
-            if k % 50 == 25 && k > 100 {
-                let late = Measurement {
-                    channel: 0,
-                    value: 0.02,
-                    taken: f.now() - 57,
-                };
-                std::hint::black_box(f.step(&u, &[late]).unwrap());
+        let n = allocations_in(|| {
+            for k in 0..1000u64 {
+                frame.values[1] = 0.001 * ((k % 7) as f64 - 3.0);
+                frame.fresh[0] = k % 10 == 0;
+                frame.fresh[3] = k % 10 != 3;
+                let report = f.step_frame(&u, &frame).unwrap();
+                // And a stamped packet overtaken by a later one, now and then.
+                if k % 50 == 25 && k > 100 {
+                    let late = Measurement {
+                        channel: 0,
+                        value: 0.02,
+                        taken: f.now() - 57,
+                    };
+                    std::hint::black_box(f.step(&u, &[late]).unwrap());
+                }
+                std::hint::black_box(report);
             }
-            std::hint::black_box(report);
-        }
-        let after = allocations();
-        assert_eq!(
-            after - before,
-            0,
-            "steady={steady}: {} allocations",
-            after - before
-        );
+        });
+        assert_eq!(n, 0, "steady={steady}: {n} allocations");
         let s = f.stats();
         assert!(s.replays >= 90 && s.channels[0].out_of_order > 0, "{s:?}");
     }
@@ -105,7 +73,6 @@ fn delayed_step_allocates_nothing() {
 #[test]
 fn a_controller_with_the_delayed_filter_allocates_nothing() {
     use upright_core::{ActuatorMap, Controller, Safety, SafetyLimits, Window};
-    COUNTED.with(|c| c.set(true));
     let limits = SafetyLimits {
         command: [Window {
             min: -10.0,
@@ -128,13 +95,13 @@ fn a_controller_with_the_delayed_filter_allocates_nothing() {
         stamp_ns: 0,
     };
     ctl.step(&frame).unwrap(); // warm-up outside the count
-    let before = allocations();
-    for k in 0..1000u64 {
-        frame.values[1] = 0.001 * ((k % 7) as f64 - 3.0);
-        frame.fresh[0] = k % 10 == 0;
-        std::hint::black_box(ctl.step(&frame).unwrap());
-    }
-    let after = allocations();
-    assert_eq!(after - before, 0, "{} allocations", after - before);
+    let n = allocations_in(|| {
+        for k in 0..1000u64 {
+            frame.values[1] = 0.001 * ((k % 7) as f64 - 3.0);
+            frame.fresh[0] = k % 10 == 0;
+            std::hint::black_box(ctl.step(&frame).unwrap());
+        }
+    });
+    assert_eq!(n, 0, "{n} allocations");
     assert!(ctl.estimator().stats().replays >= 90);
 }

@@ -1,38 +1,15 @@
 //! `OffsetFreeController::step` (the controller with integral action) must not touch the heap:
 //! a counting global allocator proves it, saturated steps (anti-windup) included.
 
+mod counting;
+
+use counting::allocations_in;
 use nalgebra::{SMatrix, SVector, U6};
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::sync::atomic::{AtomicUsize, Ordering};
 use upright_core::kalman::CHI2_1DOF_999;
 use upright_core::{
     ActuatorMap, Controller, Gate, IntegralAction, Kalman, OffsetFreeController, Safety,
     SafetyLimits, SensorFrame, Window,
 };
-
-struct Counting;
-static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
-
-std::thread_local! {
-    // Only the test's own thread counts: the harness allocates on its threads meanwhile (its
-    // "running for over 60 seconds" notices on a loaded machine were counted once).
-    static COUNTED: core::cell::Cell<bool> = const { core::cell::Cell::new(false) };
-}
-
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        if COUNTED.with(|c| c.get()) {
-            ALLOCATIONS.fetch_add(1, Ordering::SeqCst);
-        }
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        unsafe { System.dealloc(ptr, layout) }
-    }
-}
-
-#[global_allocator]
-static GLOBAL: Counting = Counting;
 
 /// A Doggo-sized controller (6 states, 2 inputs, 5 sensors) with an integrator on state 0.
 fn controller() -> OffsetFreeController<U6, 2, 5> {
@@ -78,7 +55,6 @@ fn controller() -> OffsetFreeController<U6, 2, 5> {
 
 #[test]
 fn offset_free_step_allocates_nothing() {
-    COUNTED.with(|c| c.set(true));
     let mut ctl = controller();
     let mut frame = SensorFrame::<5> {
         values: [0.01; 5],
@@ -86,21 +62,16 @@ fn offset_free_step_allocates_nothing() {
         stamp_ns: 0,
     };
     ctl.step(&frame).unwrap(); // warm-up outside the count
-    let before = ALLOCATIONS.load(Ordering::SeqCst);
-    for k in 0..1000 {
-        // Every 100 steps a large reading drives the commands into their clamp.
-        let big = if k % 100 < 10 { 50.0 } else { 0.0 };
-        frame.values[1] = 0.01 * ((k % 7) as f64 - 3.0) + big;
-        frame.fresh[3] = k % 10 != 0;
-        std::hint::black_box(ctl.step(&frame).unwrap());
-    }
-    let after = ALLOCATIONS.load(Ordering::SeqCst);
-    assert_eq!(
-        after - before,
-        0,
-        "{} allocations in 1000 steps",
-        after - before
-    );
+    let n = allocations_in(|| {
+        for k in 0..1000 {
+            // Every 100 steps a large reading drives the commands into their clamp.
+            let big = if k % 100 < 10 { 50.0 } else { 0.0 };
+            frame.values[1] = 0.01 * ((k % 7) as f64 - 3.0) + big;
+            frame.fresh[3] = k % 10 != 0;
+            std::hint::black_box(ctl.step(&frame).unwrap());
+        }
+    });
+    assert_eq!(n, 0, "{n} allocations in 1000 steps");
     let frozen = ctl.integral().unwrap().frozen_steps();
     assert!(frozen > 0, "the clamp was reached (anti-windup ran)");
 }

@@ -1,34 +1,12 @@
 //! `Mpc::solve` and `MpcController::step` must not touch the heap: a counting global allocator
 //! proves it, over unconstrained, saturated and unconverged solves and the LQR fallback.
 
+mod counting;
+
+use counting::allocations_in;
 use nalgebra::{SMatrix, SVector, U2, U6};
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::sync::atomic::{AtomicUsize, Ordering};
 use upright_core::mpc::{Mpc, MpcBounds, MpcController, MpcModel, MpcSettings, Stage};
 use upright_core::{ActuatorMap, Kalman, Safety, SafetyLimits, SensorFrame, Window};
-
-struct Counting;
-static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
-
-std::thread_local! {
-    // Only the test's own thread counts: the harness allocates on its threads meanwhile.
-    static COUNTED: core::cell::Cell<bool> = const { core::cell::Cell::new(false) };
-}
-
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        if COUNTED.with(|c| c.get()) {
-            ALLOCATIONS.fetch_add(1, Ordering::SeqCst);
-        }
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        unsafe { System.dealloc(ptr, layout) }
-    }
-}
-
-#[global_allocator]
-static GLOBAL: Counting = Counting;
 
 type Stages = [Stage<U6, U2>; 20];
 
@@ -63,15 +41,6 @@ fn mpc(settings: MpcSettings) -> (Mpc<U6, U2, Stages>, SMatrix<f64, 2, 6>) {
     (mpc, lqr.k)
 }
 
-fn count(mut body: impl FnMut()) -> usize {
-    COUNTED.with(|c| c.set(true));
-    let before = ALLOCATIONS.load(Ordering::SeqCst);
-    body();
-    let after = ALLOCATIONS.load(Ordering::SeqCst);
-    COUNTED.with(|c| c.set(false));
-    after - before
-}
-
 #[test]
 fn mpc_solve_allocates_nothing() {
     for max_iterations in [2, 200] {
@@ -80,7 +49,7 @@ fn mpc_solve_allocates_nothing() {
             ..MpcSettings::default()
         });
         let (mut converged, mut unconstrained, mut iterated) = (0, 0, 0);
-        let n = count(|| {
+        let n = allocations_in(|| {
             for k in 0..300 {
                 // Small states (no bound active), large ones (saturated), one bad one.
                 let scale = if k % 3 == 0 { 1e-3 } else { 2.0 };
@@ -152,7 +121,7 @@ fn mpc_controller_step_allocates_nothing_and_falls_back() {
         stamp_ns: 0,
     };
     ctl.step(&frame).unwrap(); // warm-up outside the count
-    let n = count(|| {
+    let n = allocations_in(|| {
         for k in 0..1000 {
             let big = if k % 100 < 10 { 3.0 } else { 0.0 };
             frame.values[1] = 0.01 * ((k % 7) as f64 - 3.0) + big;
@@ -197,7 +166,7 @@ fn rate_limited_solve_allocates_nothing() {
     .unwrap();
     let mut u_prev = SVector::<f64, 2>::zeros();
     let mut iterated = 0;
-    let n = count(|| {
+    let n = allocations_in(|| {
         for k in 0..300 {
             let scale = if k % 3 == 0 { 1e-4 } else { 1.0 };
             let x0 = SVector::<f64, 6>::from_fn(|i, _| scale * (((k + i) % 7) as f64 - 3.0));

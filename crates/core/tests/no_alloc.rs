@@ -1,36 +1,13 @@
 //! `Controller::step` must not touch the heap: a counting global allocator proves it.
 
+mod counting;
+
+use counting::allocations_in;
 use nalgebra::{SMatrix, SVector, U6};
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::sync::atomic::{AtomicUsize, Ordering};
 use upright_core::kalman::CHI2_1DOF_999;
 use upright_core::{
     ActuatorMap, Controller, Gate, Kalman, Safety, SafetyLimits, SensorFrame, Window,
 };
-
-struct Counting;
-static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
-
-std::thread_local! {
-    // Only the test's own thread counts: the harness allocates on its threads meanwhile (its
-    // "running for over 60 seconds" notices on a loaded machine were counted once).
-    static COUNTED: core::cell::Cell<bool> = const { core::cell::Cell::new(false) };
-}
-
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        if COUNTED.with(|c| c.get()) {
-            ALLOCATIONS.fetch_add(1, Ordering::SeqCst);
-        }
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        unsafe { System.dealloc(ptr, layout) }
-    }
-}
-
-#[global_allocator]
-static GLOBAL: Counting = Counting;
 
 fn doggo_controller(steady: bool) -> Controller<U6, 2, 5> {
     let dt = 0.005;
@@ -76,7 +53,6 @@ fn doggo_controller(steady: bool) -> Controller<U6, 2, 5> {
 
 #[test]
 fn controller_step_allocates_nothing() {
-    COUNTED.with(|c| c.set(true));
     for steady in [false, true] {
         let mut ctl = doggo_controller(steady);
         let mut frame = SensorFrame::<5> {
@@ -85,19 +61,14 @@ fn controller_step_allocates_nothing() {
             stamp_ns: 0,
         };
         ctl.step(&frame).unwrap(); // warm-up outside the count
-        let before = ALLOCATIONS.load(Ordering::SeqCst);
-        for k in 0..1000 {
-            frame.values[0] = 0.01 * ((k % 7) as f64 - 3.0) * 0.01;
-            frame.fresh[3] = k % 10 != 0;
-            let out = ctl.step(&frame).unwrap();
-            std::hint::black_box(out);
-        }
-        let after = ALLOCATIONS.load(Ordering::SeqCst);
-        assert_eq!(
-            after - before,
-            0,
-            "steady={steady}: {} allocations in 1000 steps",
-            after - before
-        );
+        let n = allocations_in(|| {
+            for k in 0..1000 {
+                frame.values[0] = 0.01 * ((k % 7) as f64 - 3.0) * 0.01;
+                frame.fresh[3] = k % 10 != 0;
+                let out = ctl.step(&frame).unwrap();
+                std::hint::black_box(out);
+            }
+        });
+        assert_eq!(n, 0, "steady={steady}: {n} allocations in 1000 steps");
     }
 }
