@@ -127,25 +127,16 @@ where
     /// screen. A failed estimator update (covariance gone bad) is returned as an error after the
     /// safety layer has been tripped, so the caller can log it while the actuators are safe.
     pub fn step(&mut self, sensors: &SensorFrame<NY>) -> Result<StepOutput<NX, NU>, E::Error> {
-        let update = match self.estimator.estimate(&self.applied, sensors) {
-            Ok(report) => report,
-            Err(e) => {
-                self.safety.estop();
-                self.applied.fill(0.0);
-                return Err(e);
-            }
-        };
+        let update = estimate_or_trip(
+            &mut self.estimator,
+            &mut self.safety,
+            &mut self.applied,
+            sensors,
+        )?;
         let x = self.estimator.state();
         let u = &self.u_ref - &self.gain * (x - &self.x_ref);
-        let requested: [f64; NU] = core::array::from_fn(|i| self.maps[i].to_actuator(u[i]));
-        let (command, safety) = self.safety.check(sensors, &requested);
-        for i in 0..NU {
-            self.applied[i] = if command.enable {
-                self.maps[i].to_model(command.values[i])
-            } else {
-                0.0
-            };
-        }
+        let (requested, command, safety) =
+            actuate(&self.maps, &mut self.safety, &mut self.applied, sensors, &u);
         Ok(StepOutput {
             command,
             requested,
@@ -154,4 +145,47 @@ where
             update,
         })
     }
+}
+
+/// The estimator's cycle on last cycle's applied input. On failure (covariance gone bad) the
+/// safety layer is tripped and the applied input zeroed before the error is returned, so the
+/// actuators are safe while the caller logs it and the next prediction assumes no push. Shared
+/// by every controller of the loop ([`Controller`], [`crate::mpc::MpcController`]).
+pub(crate) fn estimate_or_trip<NX: SquareDim, const NU: usize, const NY: usize, E>(
+    estimator: &mut E,
+    safety: &mut Safety<NY, NU>,
+    applied: &mut OVector<f64, Const<NU>>,
+    sensors: &SensorFrame<NY>,
+) -> Result<UpdateReport, E::Error>
+where
+    DefaultAllocator: nalgebra::allocator::Allocator<NX>,
+    E: Estimator<NX, NU, NY>,
+{
+    estimator.estimate(applied, sensors).inspect_err(|_| {
+        safety.estop();
+        applied.fill(0.0);
+    })
+}
+
+/// The regulator's command `u` (model units) mapped to actuator units and screened by safety;
+/// `applied` becomes what the hardware receives, back in model units (zero while disabled),
+/// since that, not `u`, is what the estimator must predict with next cycle. Returns the
+/// requested actuator values, the screened command and what safety did.
+pub(crate) fn actuate<const NU: usize, const NY: usize>(
+    maps: &[ActuatorMap; NU],
+    safety: &mut Safety<NY, NU>,
+    applied: &mut OVector<f64, Const<NU>>,
+    sensors: &SensorFrame<NY>,
+    u: &OVector<f64, Const<NU>>,
+) -> ([f64; NU], CommandFrame<NU>, SafetyStatus<NU>) {
+    let requested: [f64; NU] = core::array::from_fn(|i| maps[i].to_actuator(u[i]));
+    let (command, status) = safety.check(sensors, &requested);
+    for i in 0..NU {
+        applied[i] = if command.enable {
+            maps[i].to_model(command.values[i])
+        } else {
+            0.0
+        };
+    }
+    (requested, command, status)
 }

@@ -8,7 +8,7 @@ use super::error::MpcError;
 use super::planner::Planner;
 use super::solver::MpcReport;
 use crate::actuator::ActuatorMap;
-use crate::controller::StepOutput;
+use crate::controller::{actuate, estimate_or_trip, StepOutput};
 use crate::dims::SquareDim;
 use crate::estimator::Estimator;
 use crate::hardware::SensorFrame;
@@ -126,24 +126,15 @@ where
     /// estimate and that input (or fall back to the saturated LQR), map, screen. A failed
     /// estimator update is returned as an error after the safety layer has been tripped.
     pub fn step(&mut self, sensors: &SensorFrame<NY>) -> Result<StepOutput<NX, NU>, E::Error> {
-        let update = match self.estimator.estimate(&self.applied, sensors) {
-            Ok(report) => report,
-            Err(e) => {
-                self.safety.estop();
-                self.applied.fill(0.0);
-                return Err(e);
-            }
-        };
+        let update = estimate_or_trip(
+            &mut self.estimator,
+            &mut self.safety,
+            &mut self.applied,
+            sensors,
+        )?;
         let u = self.regulate();
-        let requested: [f64; NU] = core::array::from_fn(|i| self.maps[i].to_actuator(u[i]));
-        let (command, safety) = self.safety.check(sensors, &requested);
-        for i in 0..NU {
-            self.applied[i] = if command.enable {
-                self.maps[i].to_model(command.values[i])
-            } else {
-                0.0
-            };
-        }
+        let (requested, command, safety) =
+            actuate(&self.maps, &mut self.safety, &mut self.applied, sensors, &u);
         Ok(StepOutput {
             command,
             requested,
