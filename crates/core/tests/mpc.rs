@@ -1,32 +1,12 @@
 //! The constrained MPC: exact LQR when no bound is active, bounds never violated, agreement
 //! with an independent solver of the condensed QP, warm start, typed errors.
 
+mod doggo_plant;
+
+use doggo_plant::doggo;
 use nalgebra::{DMatrix, DVector, SMatrix, SVector, U2, U6};
+use upright_core::dlqr;
 use upright_core::mpc::{Mpc, MpcBounds, MpcError, MpcModel, MpcSettings, Stage};
-use upright_core::{dlqr, zoh};
-
-type A6 = SMatrix<f64, 6, 6>;
-type B6 = SMatrix<f64, 6, 2>;
-
-/// Doggo's linearization (the report's matrices) sampled at its 200 Hz, with its weights.
-fn doggo() -> (A6, B6, A6, SMatrix<f64, 2, 2>) {
-    #[rustfmt::skip]
-    let a = A6::from_row_slice(&[
-        0., 0., 0., 1., 0., 0.,
-        0., 0., 0., 0., 1., 0.,
-        0., 0., 0., 0., 0., 1.,
-        125., 125., -33., 0., 0., 0.,
-        125., 125., -33., 0., 0., 0.,
-        64., 64., 0., 0., 0., 0.,
-    ]);
-    #[rustfmt::skip]
-    let b = B6::from_row_slice(&[0., 0., 0., 0., 0., 0., 41., 39., 39., 41., 22., 22.]);
-    let (ad, bd) = zoh(&a, &b, 0.005).expect("zoh");
-    let q = A6::from_diagonal(&SVector::<f64, 6>::from_row_slice(&[
-        1000., 1., 1., 1., 1., 1.,
-    ]));
-    (ad, bd, q, SMatrix::<f64, 2, 2>::identity() * 100.0)
-}
 
 type DoggoMpc<const N: usize> = Mpc<U6, U2, [Stage<U6, U2>; N]>;
 

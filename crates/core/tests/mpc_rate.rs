@@ -3,32 +3,12 @@
 //! plan it returns satisfies the rate limits between its own inputs; it runs on fixed sizes
 //! (Doggo's 6 states and 2 inputs, 8 augmented states) without allocating (see mpc_no_alloc).
 
+mod doggo_plant;
+
+use doggo_plant::doggo;
 use nalgebra::{DMatrix, DVector, Dyn, SMatrix, SVector, U2, U6, U8};
+use upright_core::dlqr;
 use upright_core::mpc::{MpcBounds, MpcError, MpcModel, MpcSettings, RateMpc, Stage};
-use upright_core::{dlqr, zoh};
-
-type A6 = SMatrix<f64, 6, 6>;
-type B6 = SMatrix<f64, 6, 2>;
-
-/// Doggo's linearization (the report's matrices) at 200 Hz with its weights.
-fn doggo() -> (A6, B6, A6, SMatrix<f64, 2, 2>) {
-    #[rustfmt::skip]
-    let a = A6::from_row_slice(&[
-        0., 0., 0., 1., 0., 0.,
-        0., 0., 0., 0., 1., 0.,
-        0., 0., 0., 0., 0., 1.,
-        125., 125., -33., 0., 0., 0.,
-        125., 125., -33., 0., 0., 0.,
-        64., 64., 0., 0., 0., 0.,
-    ]);
-    #[rustfmt::skip]
-    let b = B6::from_row_slice(&[0., 0., 0., 0., 0., 0., 41., 39., 39., 41., 22., 22.]);
-    let (ad, bd) = zoh(&a, &b, 0.005).expect("zoh");
-    let q = A6::from_diagonal(&SVector::<f64, 6>::from_row_slice(&[
-        1000., 1., 1., 1., 1., 1.,
-    ]));
-    (ad, bd, q, SMatrix::<f64, 2, 2>::identity() * 100.0)
-}
 
 type DoggoRate = RateMpc<U6, U2, [Stage<U8, U2>; 20]>;
 
