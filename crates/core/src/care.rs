@@ -14,7 +14,7 @@ use crate::dare::undiagnosed_dare;
 use crate::dims::{Alloc, SquareDim};
 use crate::eig::{self, Domain};
 use crate::expm::{exp_and_integral, norm1};
-use crate::riccati::{diagnose, solution, validate, LqrError, LqrSolution};
+use crate::riccati::{diagnose, prepare, solution, LqrError, LqrSolution};
 use crate::stein::{cayley_shift, solve_lyapunov_with, symmetric_part, SteinError};
 use nalgebra::allocator::Allocator;
 use nalgebra::{DefaultAllocator, Dim, OMatrix};
@@ -49,11 +49,7 @@ pub fn care_with<N: SquareDim, M: Dim>(
 where
     DefaultAllocator: Alloc<N, M> + Allocator<N, nalgebra::U0>,
 {
-    let v = validate(a, b, q, r)?;
-    if let Some(mode) = eig::unobservable_mode_with(a, q, Domain::Continuous, true, cancel)? {
-        return Err(LqrError::NotDetectable { mode });
-    }
-    let g = symmetric_part(&(b * v.chol_r.solve(&b.transpose())));
+    let (v, g) = prepare(a, b, q, r, Domain::Continuous, cancel)?;
     let fail = |e: LqrError| match e {
         LqrError::Cancelled => e,
         _ => diagnose(a, b, q, Domain::Continuous, e, cancel),

@@ -18,7 +18,7 @@
 use crate::cancel::{check, Cancel, Cancelled, Never};
 use crate::dims::{Alloc, SquareAlloc, SquareDim};
 use crate::eig::{self, Domain};
-use crate::riccati::{diagnose, solution, validate, LqrError, LqrSolution};
+use crate::riccati::{diagnose, prepare, solution, LqrError, LqrSolution};
 use crate::stein::{solve_stein_with, symmetric_part, SteinError};
 use nalgebra::{Cholesky, DefaultAllocator, Dim, OMatrix};
 
@@ -74,11 +74,7 @@ pub(crate) fn undiagnosed_dare<N: SquareDim, M: Dim>(
 where
     DefaultAllocator: Alloc<N, M>,
 {
-    let v = validate(a, b, q, r)?;
-    if let Some(mode) = eig::unobservable_mode_with(a, q, Domain::Discrete, true, cancel)? {
-        return Err(LqrError::NotDetectable { mode });
-    }
-    let g = symmetric_part(&(b * v.chol_r.solve(&b.transpose())));
+    let (_, g) = prepare(a, b, q, r, Domain::Discrete, cancel)?;
     let (p, iterations) = stabilizing_start(a, b, q, r, &g, cancel)?;
     let (p, k, residual) = match newton_refine(a, b, q, r, p, cancel) {
         Ok(Some(refined)) => refined,

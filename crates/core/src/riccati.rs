@@ -4,6 +4,7 @@
 use crate::cancel::{Cancel, Cancelled};
 use crate::dims::{expect_finite, expect_shape, Alloc, NonFiniteError, ShapeError, SquareDim};
 use crate::eig::{self, Domain};
+use crate::stein::symmetric_part;
 use nalgebra::{Cholesky, Complex, DefaultAllocator, Dim, OMatrix, OVector};
 
 /// Most states a Riccati problem may have. The work grows as the cube of the size and the PBH
@@ -173,6 +174,31 @@ where
     DefaultAllocator: nalgebra::allocator::Allocator<M, M>,
 {
     pub chol_r: Cholesky<f64, M>,
+}
+
+/// The validated inputs and `G = B R⁻¹ Bᵀ`, as [`prepare`] gives them.
+pub(crate) type Prepared<N, M> = (Validated<M>, OMatrix<f64, N, N>);
+
+/// What the continuous and the discrete solver both establish before iterating: valid inputs
+/// (with `R`'s Cholesky factor), a detectable `(A, Q)` in `domain` (else no stabilizing solution
+/// exists and [`LqrError::NotDetectable`] names the mode), and `G = B R⁻¹ Bᵀ`.
+pub(crate) fn prepare<N: SquareDim, M: Dim>(
+    a: &OMatrix<f64, N, N>,
+    b: &OMatrix<f64, N, M>,
+    q: &OMatrix<f64, N, N>,
+    r: &OMatrix<f64, M, M>,
+    domain: Domain,
+    cancel: &dyn Cancel,
+) -> Result<Prepared<N, M>, LqrError>
+where
+    DefaultAllocator: Alloc<N, M>,
+{
+    let v = validate(a, b, q, r)?;
+    if let Some(mode) = eig::unobservable_mode_with(a, q, domain, true, cancel)? {
+        return Err(LqrError::NotDetectable { mode });
+    }
+    let g = symmetric_part(&(b * v.chol_r.solve(&b.transpose())));
+    Ok((v, g))
 }
 
 /// Checks shapes, finiteness, symmetry, `Q ⪰ 0` and `R ≻ 0`.
