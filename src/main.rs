@@ -53,9 +53,11 @@ enum Command {
     /// the reaction wheel or a team's own. The default backend is the simulation of its files;
     /// `--backend dynamixel` runs the file's Dynamixel bus (`--port`, default
     /// `backend.port`), `--backend odrive` its ODrive boards from `--port`, given once per board
-    /// in board order (default: the config's `backend.odrive.ports`), and its MoCap radio from
-    /// `--mocap-port` (default: `backend.odrive.mocap_port`); `upright emulate --robot FILE`
-    /// serves a file's buses on terminals and prints their paths. `--transport shm` starts
+    /// in board order (default: the config's `backend.odrive.ports`), its MoCap radio from
+    /// `--mocap-port` (default: `backend.odrive.mocap_port`) and the body IMU's Dynamixel bus
+    /// of a file that gives `backend.imu_id` from `--imu-port` (default: `backend.port`);
+    /// `upright emulate --robot FILE` serves a file's buses on terminals and prints their paths
+    /// (the boards', then the MoCap radio's and the IMU bus's, those the file reads). `--transport shm` starts
     /// `upright node hardware` and `upright node controller` as two child processes sharing one
     /// session, waits for both and reports each exit; `--transport zenoh` does the same over
     /// Zenoh on a free loopback port (the hardware node also publishes telemetry under
@@ -70,6 +72,9 @@ enum Command {
     ///
     /// Example: upright run --robot robots/doggo.toml --backend odrive --port /dev/pts/3
     ///          --port /dev/pts/4 --mocap-port /dev/pts/5 --duration 3
+    ///
+    /// Example: upright run --robot robots/doggo_imu.toml --backend odrive --port /dev/pts/3
+    ///          --port /dev/pts/4 --imu-port /dev/pts/5 --duration 3
     ///
     /// Exit status: 0 done; 1 bad config or setup failure; 3 the hardware node's command watchdog
     /// tripped; 4 the controller node lost the hardware node; 5 a live client set the `stop`
@@ -179,6 +184,8 @@ enum EmulateDevice {
     Odrive(upright::app::emulate::EmulateOdriveArgs),
 }
 
+// Parsed once per process: the hardware node's larger arguments cost nothing worth boxing.
+#[allow(clippy::large_enum_variant)]
 #[derive(Subcommand)]
 enum NodeRole {
     /// The hardware node: owns the backend, runs the safety layer last, logs every cycle, and

@@ -49,9 +49,21 @@ pub enum BackendKind {
     Dynamixel,
     /// Doggo's two ODrive boards on `--port` (once per board, in board order; or the config's
     /// `backend.odrive.ports`) and its MoCap radio on `--mocap-port` (or
-    /// `backend.odrive.mocap_port`): the real boards, or the pseudo-terminals of
-    /// `upright emulate odrive --physics doggo`.
+    /// `backend.odrive.mocap_port`), or its body IMU's Dynamixel bus on `--imu-port` (or
+    /// `backend.port`, with `backend.imu_id`): the real boards, or the pseudo-terminals of
+    /// `upright emulate odrive --physics doggo` or `upright emulate --robot FILE`.
     Odrive,
+}
+
+impl BackendKind {
+    /// The name as given to `--backend`.
+    fn name(self) -> &'static str {
+        match self {
+            Self::Sim => "sim",
+            Self::Dynamixel => "dynamixel",
+            Self::Odrive => "odrive",
+        }
+    }
 }
 
 /// What every run takes: the robot, pace, duration, seed and log directory.
@@ -87,6 +99,12 @@ pub struct RunCommon {
     /// Example: --mocap-port /dev/pts/5
     #[arg(long, value_name = "PATH")]
     pub mocap_port: Option<PathBuf>,
+    /// Serial port of the body IMU's Dynamixel bus (`--backend odrive` with a file that gives
+    /// `backend.imu_id`), instead of the config's `backend.port`.
+    ///
+    /// Example: --imu-port /dev/pts/6
+    #[arg(long, value_name = "PATH")]
+    pub imu_port: Option<PathBuf>,
     /// Milliseconds to wait for an ODrive board's reply (`--backend odrive`) before that
     /// cycle's readings count as stale (default 100 in real time, 2000 in lockstep).
     ///
@@ -205,6 +223,17 @@ impl RunCommon {
                     "only --backend odrive has a MoCap radio",
                 ));
             }
+            if self.imu_port.is_some() {
+                return Err(flag_error(
+                    "imu-port",
+                    &format!(
+                        "{}: only --backend odrive reads a body IMU on a bus of its own \
+                         (backend.imu_id on backend.port); this run is --backend {}",
+                        self.robot.display(),
+                        self.backend.name()
+                    ),
+                ));
+            }
             if self.reply_timeout_ms.is_some() {
                 return Err(flag_error(
                     "reply-timeout-ms",
@@ -227,6 +256,7 @@ impl RunCommon {
             BackendKind::Odrive => Ok(Backend::Odrive {
                 ports: self.port.clone(),
                 mocap_port: self.mocap_port.clone(),
+                imu_port: self.imu_port.clone(),
                 reply_timeout: Duration::from_millis(self.reply_timeout_ms.unwrap_or(
                     match self.pace {
                         PaceKind::Lockstep => LOCKSTEP_REPLY_TIMEOUT_MS,

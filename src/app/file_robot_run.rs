@@ -43,13 +43,14 @@ pub fn run_inproc_file_robot(
         Backend::Odrive {
             ports,
             mocap_port,
+            imu_port,
             reply_timeout,
         } => {
             let (ports, timeout) = (ports.clone(), *reply_timeout);
-            let mocap = mocap_port.clone();
+            let sensors = (mocap_port.as_deref(), imu_port.as_deref());
             with_robot_size!(
                 robot,
-                run_on_odrive(robot, settings, &ports, mocap.as_deref(), timeout, stop)
+                run_on_odrive(robot, settings, &ports, sensors, timeout, stop)
             )
         }
     }
@@ -211,12 +212,13 @@ fn bus_error(port: &Path, e: &dyn std::fmt::Display) -> AppError {
 }
 
 /// The run of a robot file on its ODrive boards at `ports` (empty: the file's
-/// `backend.odrive.ports`), each reply awaited `timeout`.
+/// `backend.odrive.ports`), its MoCap radio and body IMU at `sensors` (each `None`: the file's
+/// port), each reply awaited `timeout`.
 fn run_on_odrive<const NY: usize, const NU: usize>(
     robot: &LoadedRobot,
     settings: &RunSettings,
     ports: &[PathBuf],
-    mocap: Option<&Path>,
+    sensors: (Option<&Path>, Option<&Path>),
     timeout: Duration,
     stop: &AtomicBool,
 ) -> Result<InprocSummary, AppError> {
@@ -232,7 +234,7 @@ fn run_on_odrive<const NY: usize, const NU: usize>(
     };
     let first = ports.first().cloned().unwrap_or_default();
     let design = file_controller::<NY, NU>(robot, &mut robot_sim(&robot.config)?)?;
-    let mut hardware = open_file_odrive(robot, &ports, mocap, bus, timeout)?;
+    let mut hardware = open_file_odrive(robot, &ports, sensors, bus, timeout)?;
     let list: Vec<String> = ports.iter().map(|p| p.display().to_string()).collect();
     let backend = (format!("on the ODrive boards at {}", list.join(", ")), "[]");
     let run = run_on(robot, settings, &mut hardware, design, backend, stop);
@@ -243,13 +245,13 @@ fn run_on_odrive<const NY: usize, const NU: usize>(
     Ok(summary)
 }
 
-/// Opens every board's port of `bus` (`ports`, in board order) and the MoCap radio's (`mocap`,
-/// else `backend.odrive.mocap_port`) when a sensor reads it, and sets the boards up, each reply
-/// awaited `timeout`.
+/// Opens every board's port of `bus` (`ports`, in board order), the MoCap radio's (`mocap`,
+/// else `backend.odrive.mocap_port`) and the body IMU's bus (`imu`, else `backend.port`) when a
+/// sensor reads them, and sets the boards up, each reply awaited `timeout`.
 pub(crate) fn open_file_odrive(
     robot: &LoadedRobot,
     ports: &[PathBuf],
-    mocap: Option<&Path>,
+    (mocap, imu): (Option<&Path>, Option<&Path>),
     bus: crate::backend::FileOdriveBus,
     timeout: Duration,
 ) -> Result<crate::backend::FileOdrive<upright_drivers::odrive::SerialTransport>, AppError> {
@@ -300,31 +302,32 @@ pub(crate) fn open_file_odrive(
         .transpose()?;
     let imu = bus
         .reads_imu()
-        .then(|| open_body_imu(robot, timeout))
+        .then(|| open_body_imu(robot, imu, timeout))
         .transpose()?;
     let first = ports.first().cloned().unwrap_or_default();
     crate::backend::FileOdrive::connect_with_sensors(transports, radio, imu, bus, &client)
         .map_err(|e| odrive_error(&first, &e))
 }
 
-/// The body IMU of an ODrive robot (`backend.imu_id`) on the Dynamixel bus at `backend.port`
-/// (`backend.baud`), each reply awaited `timeout` beyond its wire time.
+/// The body IMU of an ODrive robot (`backend.imu_id`) on the Dynamixel bus at `port` (`None`:
+/// `backend.port`) at `backend.baud`, each reply awaited `timeout` beyond its wire time.
 fn open_body_imu(
     robot: &LoadedRobot,
+    port: Option<&Path>,
     timeout: Duration,
 ) -> Result<Box<dyn crate::backend::odrive_body_imu::BodyImu>, AppError> {
     let b = &robot.config.backend;
-    let (Some(id), Some(port)) = (b.imu_id, b.port.as_deref()) else {
+    let port = port.or(b.port.as_deref().map(Path::new));
+    let (Some(id), Some(path)) = (b.imu_id, port) else {
         return Err(AppError::Argument {
-            flag: "robot",
+            flag: "imu-port",
             message: format!(
-                "a sensor of {} reads the body IMU (backend.imu_id): give its bus's port as backend.port",
+                "a sensor of {} reads the body IMU (backend.imu_id): give its bus's port as --imu-port PATH or backend.port",
                 robot.path.display()
             ),
         });
     };
-    let path = Path::new(port);
-    let transport = SerialTransport::open(port, b.baud.unwrap_or(DEFAULT_BAUD))
+    let transport = SerialTransport::open(&path.to_string_lossy(), b.baud.unwrap_or(DEFAULT_BAUD))
         .map_err(|e| bus_error(path, &e))?;
     let link = transport.link(Duration::ZERO);
     let master = Master::new(transport, link).with_margin(timeout);

@@ -143,7 +143,7 @@ fn probe_sized<const NY: usize, const NU: usize>(
         };
         let first = ports.first().cloned().unwrap_or_default();
         let timeout = std::time::Duration::from_millis(LOCKSTEP_REPLY_TIMEOUT_MS);
-        let mut hardware = open_file_odrive(robot, &ports, None, bus, timeout)?;
+        let mut hardware = open_file_odrive(robot, &ports, (None, None), bus, timeout)?;
         let verdicts = probe.every_actuator::<_, NY, NU>(&mut hardware, &fixes);
         let shutdown = hardware.shutdown();
         let verdicts = verdicts.map_err(|e| bus_failure("odrive", &first, &e))?;

@@ -98,6 +98,8 @@ pub enum Backend {
         ports: Vec<PathBuf>,
         /// The MoCap radio's port; `None`: the config's `backend.odrive.mocap_port`.
         mocap_port: Option<PathBuf>,
+        /// The body IMU's Dynamixel bus (`backend.imu_id`); `None`: the config's `backend.port`.
+        imu_port: Option<PathBuf>,
         /// How long to wait for a board's reply before that cycle's readings count as stale.
         reply_timeout: Duration,
     },
@@ -115,6 +117,29 @@ fn runnable(config: &RobotConfig, path: &Path) -> Result<(), AppError> {
             "robot `{}`: `upright run` runs a robot whose file names its `urdf` and its \
              `[[states]]` (robots/README.md); this one names no `urdf`",
             config.name
+        ),
+    })
+}
+
+/// `--imu-port` names the bus of the body IMU the file declares (`backend.imu_id`): a file
+/// without one has no bus for it to replace, and the flag would be silently ignored.
+fn imu_bus_declared(config: &RobotConfig, path: &Path, backend: &Backend) -> Result<(), AppError> {
+    let Backend::Odrive {
+        imu_port: Some(port),
+        ..
+    } = backend
+    else {
+        return Ok(());
+    };
+    if config.backend.imu_id.is_some() {
+        return Ok(());
+    }
+    Err(AppError::Argument {
+        flag: "imu-port",
+        message: format!(
+            "{}: {} declares no body IMU (backend.imu_id) whose bus it would replace",
+            port.display(),
+            path.display()
         ),
     })
 }
@@ -146,6 +171,7 @@ impl LoadedRobot {
     pub fn from_text(text: &str, path: &Path, settings: &RunSettings) -> Result<Self, AppError> {
         let mut config = RobotConfig::from_str_at(text, path)?;
         runnable(&config, path)?;
+        imu_bus_declared(&config, path, &settings.backend)?;
         if let Some(d) = settings.duration_s {
             // The same rule as the config's loop.duration_s: finite, bounded, one cycle or more.
             crate::config::run_cycles(d, *config.loop_.rate_hz.get_ref()).map_err(|allowed| {
