@@ -57,7 +57,29 @@ pub fn run_hardware(
     settings: &HardwareSettings,
     stop: &AtomicBool,
 ) -> Result<HardwareSummary, AppError> {
+    refuse_hardware_backends(robot, &settings.run.backend)?;
     with_robot_size!(robot, run_file_robot_hardware(robot, settings, stop))
+}
+
+/// The node owns the simulation of the files only: a `--backend` of real (or emulated) hardware
+/// is refused rather than quietly simulated.
+fn refuse_hardware_backends(
+    robot: &LoadedRobot,
+    backend: &super::settings::Backend,
+) -> Result<(), AppError> {
+    let name = match backend {
+        super::settings::Backend::Sim => return Ok(()),
+        super::settings::Backend::Dynamixel { .. } => "dynamixel",
+        super::settings::Backend::Odrive { .. } => "odrive",
+    };
+    Err(AppError::Unsupported {
+        path: robot.path.clone(),
+        message: format!(
+            "upright node hardware runs the simulation of the robot's files only (--backend \
+             sim), not --backend {name}: run the robot's own hardware with `upright run \
+             --backend {name}` in one process"
+        ),
+    })
 }
 
 /// The index of the config's tilt channel among its sensors (0 when it names none).
