@@ -74,3 +74,15 @@ def upright_binary():
     if os.environ.get("UPRIGHT_REQUIRE_PEERS"):
         pytest.fail(message)
     pytest.skip(message)
+
+
+@pytest.fixture
+def sigint_raises():
+    """SIGINT raises KeyboardInterrupt for the test, whatever the process inherited: a shell's
+    background job starts with SIGINT ignored, and Python then leaves it ignored, so a test
+    that sends itself SIGINT would see nothing happen."""
+    import signal
+
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
+    yield
+    signal.signal(signal.SIGINT, previous)

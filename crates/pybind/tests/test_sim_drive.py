@@ -154,7 +154,7 @@ def _interrupt_once_running(robot):
 
 
 @pytest.mark.skipif(os.name != "posix", reason="SIGINT from a thread needs POSIX")
-def test_ctrl_c_stops_a_gain_rollout_and_keeps_its_rows():
+def test_ctrl_c_stops_a_gain_rollout_and_keeps_its_rows(sigint_raises):
     dog = upright.sim.Doggo(initial_pitch=0.005)
     K = _doggo_gain(dog)
     seconds = 3600.0

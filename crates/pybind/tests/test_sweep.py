@@ -119,7 +119,7 @@ def test_the_same_sweep_runs_on_ray():
 
 
 @pytest.mark.skipif(not hasattr(__import__("signal"), "SIGINT"), reason="needs SIGINT")
-def test_ctrl_c_cancels_a_threaded_sweep():
+def test_ctrl_c_cancels_a_threaded_sweep(sigint_raises):
     import os
     import signal
     import threading
